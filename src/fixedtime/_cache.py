@@ -1,0 +1,60 @@
+"""Where Numba keeps fixedtime's compiled kernels.
+
+Numba's on-disk cache checks only the modification time of the file that
+holds a cached function, not of the functions it calls in other files, so an
+edited control law could silently keep running stale machine code. fixedtime
+therefore caches into a folder named by a hash of its own sources: any change
+to any module gives a fresh cache. The folder is
+``$NUMBA_CACHE_DIR/fixedtime-<hash>`` when NUMBA_CACHE_DIR is set, else
+``$XDG_CACHE_HOME/fixedtime/numba/<hash>`` (``~/.cache`` by default).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+_PKG = Path(__file__).resolve().parent
+
+
+def source_hash() -> str:
+    """Hash of every module that defines compiled code (mentions ``njit``)."""
+    h = hashlib.sha256()
+    for path in sorted(_PKG.rglob("*.py")):
+        data = path.read_bytes()
+        if b"njit" in data:
+            h.update(path.relative_to(_PKG).as_posix().encode())
+            h.update(data)
+    return h.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    tag = source_hash()
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    if env:
+        return Path(env) / f"fixedtime-{tag}"
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "fixedtime" / "numba" / tag
+
+
+class kernel_cache:
+    """Context manager: point Numba's cache at :func:`cache_dir` while the
+    kernel modules are imported (decorated), then restore the user's setting."""
+
+    def __enter__(self):
+        from numba.core import config
+
+        self._config = config
+        self._old = config.CACHE_DIR
+        try:
+            d = cache_dir()
+            d.mkdir(parents=True, exist_ok=True)
+            config.CACHE_DIR = str(d)
+        except OSError:
+            pass  # unwritable home: Numba falls back to its own locations
+        return self
+
+    def __exit__(self, *exc):
+        self._config.CACHE_DIR = self._old
+        return False

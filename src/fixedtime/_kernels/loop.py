@@ -1,0 +1,315 @@
+"""The compiled closed loop: plant + controller + RK4, one run.
+
+``simulate_one`` integrates x = (q, dq, xc) with classic RK4 at a fixed step on
+the grid t_k = t0 + k dt. The reference and disturbance arrive precomputed on
+the half-step grid (index 2k at t_k, 2k+1 at t_k + dt/2), so one evaluation
+serves every run of a batch.
+
+hold = 0 ("stage"): the controller is evaluated at every RK stage (a
+    continuous-time controller; its state is RK4-integrated with the plant).
+hold = 1 ("zoh"): every ``every`` steps the controller samples the measured
+    state, its command is held until the next tick, and its state advances by
+    forward Euler over the control period: what a discrete-time implementation
+    on a real robot does (the real-time stepper does exactly this).
+
+Status codes: 0 ok, 1 diverged (|q| or |dq| left ``bound``), 2 non-finite
+(state or torque not finite, or a mass matrix not positive definite). The run
+stops at the first such event and keeps every sample before it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..controllers._compiled import control_law
+from ..plants._compiled import plant_mcg
+from .linalg import spd_solve
+from .rng import gaussian
+
+STATUS_OK = 0
+STATUS_DIVERGED = 1
+STATUS_NONFINITE = 2
+
+# metrics layout (per run): see fixedtime.simulate.METRIC_LAYOUT
+# [rms(n), maxe(n), conv(K*n), effort(n), peak(n), tv(n), sigma_time, t_stop]
+
+
+def metric_size(n, K):
+    return 5 * n + K * n + 2
+
+
+@njit(cache=True, inline="always")
+def _accel(pcode, pp, n, q, dq, tau, dist, gs, M, C, G, rhs, out, work):
+    plant_mcg(pcode, pp, q, dq, M, C, G)
+    for i in range(n):
+        s = tau[i] + dist[gs, i] - G[i]
+        for j in range(n):
+            s -= C[i, j] * dq[j]
+        rhs[i] = s
+    return spd_solve(M, rhs, out, work)
+
+
+@njit(cache=True, inline="always")
+def _control(mcode, mp, ccode, cg, co, n, t, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, C0, G0, b0,
+             cmd, dxc, W):
+    plant_mcg(mcode, mp, qm, dqm, M0, C0, G0)
+    for i in range(n):
+        s = G0[i]
+        for j in range(n):
+            s += C0[i, j] * dqm[j]
+        b0[i] = s
+    return control_law(ccode, cg, co, n, t, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, b0, cmd, dxc, W)
+
+
+@njit(cache=True, inline="always")
+def _saturate(n, cmd, lim, app):
+    sat = False
+    for i in range(n):
+        c = cmd[i]
+        L = lim[i]
+        if c > L:
+            app[i] = L
+            sat = True
+        elif c < -L:
+            app[i] = -L
+            sat = True
+        else:
+            app[i] = c
+    return sat
+
+
+@njit(cache=True, inline="always")
+def _measure(n, k, q, dq, std_q, std_dq, quant, seed, noisy, qm, dqm):
+    for i in range(n):
+        if noisy:
+            a = q[i] + std_q[i] * gaussian(seed, k, i, 0)
+            b = dq[i] + std_dq[i] * gaussian(seed, k, i, 1)
+        else:
+            a = q[i]
+            b = dq[i]
+        if quant > 0.0:
+            a = quant * math.floor(a / quant + 0.5)
+        qm[i] = a
+        dqm[i] = b
+
+
+@njit(cache=True, inline="always")
+def _finite(v, m):
+    for i in range(m):
+        if not math.isfinite(v[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
+                 ref_q, ref_dq, ref_ddq, dist,
+                 q0, dq0, xc0, t0, dt, N,
+                 hold, every, delay, tau_lim, anti_windup,
+                 std_q, std_dq, quant, seed, noisy, bound,
+                 save_every, out_q, out_dq, out_tau, out_xc, out_sig,
+                 do_metrics, w0, w1, tols, sig_band, out_m):
+    """Run one closed loop; returns (status, index of the last kept sample)."""
+    # --- buffers -------------------------------------------------------------
+    q = q0.copy()
+    dq = dq0.copy()
+    xc = np.zeros(max(nx, 1))
+    for i in range(nx):
+        xc[i] = xc0[i]
+    M = np.empty((n, n))
+    C = np.empty((n, n))
+    G = np.empty(n)
+    M0 = np.empty((n, n))
+    C0 = np.empty((n, n))
+    G0 = np.empty(n)
+    b0 = np.empty(n)
+    rhs = np.empty(n)
+    work = np.empty((n, n))
+    W = np.zeros((8, n))
+    qm = np.empty(n)
+    dqm = np.empty(n)
+    cmd = np.empty(n)
+    app = np.zeros(n)
+    prev_cmd = np.zeros(n)
+    dxc = np.zeros(max(nx, 1))
+    dxc_tick = np.zeros(max(nx, 1))
+    qs = np.empty(n)
+    dqs = np.empty(n)
+    xcs = np.empty(max(nx, 1))
+    kq = np.empty((4, n))
+    kdq = np.empty((4, n))
+    kxc = np.zeros((4, max(nx, 1)))
+    acc = np.empty(n)
+    # --- metrics accumulators ------------------------------------------------
+    K = tols.shape[0]
+    sumsq = np.zeros(n)
+    maxe = np.zeros(n)
+    lastbad = np.full((K, n), -1, dtype=np.int64)
+    effort = np.zeros(n)
+    peak = np.zeros(n)
+    tv = np.zeros(n)
+    prev_tau = np.zeros(n)
+    cnt = 0
+    first_w = -1
+    last_w = -1
+    lastsig = -1
+    sig_seen = False
+
+    status = STATUS_OK
+    klast = -1
+    signorm = -1.0
+    for k in range(N + 1):
+        t = t0 + k * dt
+        gi = 2 * k
+        for st in range(4):
+            # ---- stage state and time -----------------------------------------
+            if st == 0:
+                h = 0.0
+                gs = gi
+                for i in range(n):
+                    qs[i] = q[i]
+                    dqs[i] = dq[i]
+                for i in range(nx):
+                    xcs[i] = xc[i]
+            else:
+                h = dt if st == 3 else 0.5 * dt
+                gs = gi + 2 if st == 3 else gi + 1
+                for i in range(n):
+                    qs[i] = q[i] + h * kq[st - 1, i]
+                    dqs[i] = dq[i] + h * kdq[st - 1, i]
+                if hold == 0:
+                    for i in range(nx):
+                        xcs[i] = xc[i] + h * kxc[st - 1, i]
+            # ---- controller (the single call site, so inlining stays cheap) -----
+            if hold == 0 or (st == 0 and k % every == 0):
+                # noise of step k is held over its RK stages
+                _measure(n, k, qs, dqs, std_q, std_dq, quant, seed, noisy, qm, dqm)
+                sn = _control(mcode, mp, ccode, cg, co, n, t + h, qm, dqm, ref_q, ref_dq, ref_ddq, gs,
+                              xcs, M0, C0, G0, b0, cmd, dxc, W)
+                if st == 0:
+                    signorm = sn
+                if hold == 1 and delay == 1:
+                    sat = _saturate(n, prev_cmd, tau_lim, app)
+                    for i in range(n):
+                        prev_cmd[i] = cmd[i]
+                else:
+                    sat = _saturate(n, cmd, tau_lim, app)
+                if sat and anti_windup == 1:
+                    for i in range(nx):
+                        dxc[i] = 0.0
+                for i in range(nx):
+                    kxc[st, i] = dxc[i]
+                if st == 0 and not (_finite(app, n) and _finite(cmd, n) and _finite(dxc, nx)):
+                    status = STATUS_NONFINITE
+                    break
+            if st == 0:
+                # ---- record sample k --------------------------------------------
+                if save_every > 0 and k % save_every == 0:
+                    s = k // save_every
+                    for i in range(n):
+                        out_q[s, i] = q[i]
+                        out_dq[s, i] = dq[i]
+                        out_tau[s, i] = app[i]
+                    for i in range(nx):
+                        out_xc[s, i] = xc[i]
+                    out_sig[s] = signorm
+                if do_metrics:
+                    inwin = t >= w0 - 1e-9 * dt and t <= w1 + 1e-9 * dt
+                    for i in range(n):
+                        e = q[i] - ref_q[gi, i]
+                        ae = abs(e)
+                        for m in range(K):
+                            if ae > tols[m]:
+                                lastbad[m, i] = k
+                        if inwin:
+                            sumsq[i] += e * e
+                            if ae > maxe[i]:
+                                maxe[i] = ae
+                            if last_w == k - 1 and last_w >= 0:
+                                tv[i] += abs(app[i] - prev_tau[i])
+                        if k > 0:
+                            effort[i] += 0.5 * dt * (prev_tau[i] * prev_tau[i] + app[i] * app[i])
+                        if abs(app[i]) > peak[i]:
+                            peak[i] = abs(app[i])
+                        prev_tau[i] = app[i]
+                    if inwin:
+                        cnt += 1
+                        if first_w < 0:
+                            first_w = k
+                        last_w = k
+                    if signorm >= 0.0:
+                        sig_seen = True
+                        if signorm > sig_band:
+                            lastsig = k
+                klast = k
+                if k == N:
+                    break
+                if hold == 1:
+                    # a sampled controller keeps the tick's derivative for its Euler update
+                    for i in range(nx):
+                        dxc_tick[i] = dxc[i]
+            # ---- plant acceleration -----------------------------------------------
+            if not _accel(pcode, pp, n, qs, dqs, app, dist, gs, M, C, G, rhs, acc, work):
+                status = STATUS_NONFINITE
+                break
+            for i in range(n):
+                kq[st, i] = dqs[i]
+                kdq[st, i] = acc[i]
+        if status != STATUS_OK or k == N:
+            break
+        for i in range(n):
+            q[i] += dt / 6.0 * (kq[0, i] + 2.0 * kq[1, i] + 2.0 * kq[2, i] + kq[3, i])
+            dq[i] += dt / 6.0 * (kdq[0, i] + 2.0 * kdq[1, i] + 2.0 * kdq[2, i] + kdq[3, i])
+        if hold == 0:
+            for i in range(nx):
+                xc[i] += dt / 6.0 * (kxc[0, i] + 2.0 * kxc[1, i] + 2.0 * kxc[2, i] + kxc[3, i])
+        elif (k % every) == 0:
+            for i in range(nx):
+                xc[i] += every * dt * dxc_tick[i]
+        if not (_finite(q, n) and _finite(dq, n) and _finite(xc, nx)):
+            status = STATUS_NONFINITE
+            break
+        for i in range(n):
+            if abs(q[i]) > bound or abs(dq[i]) > bound:
+                status = STATUS_DIVERGED
+        if status != STATUS_OK:
+            break
+    # ---- finish metrics -------------------------------------------------------
+    if do_metrics:
+        failed = status != STATUS_OK
+        for i in range(n):
+            if failed or cnt == 0:
+                out_m[i] = math.inf
+                out_m[n + i] = math.inf
+            else:
+                out_m[i] = math.sqrt(sumsq[i] / cnt)
+                out_m[n + i] = maxe[i]
+            for m in range(K):
+                lb = lastbad[m, i]
+                if failed or lb == klast:
+                    out_m[2 * n + m * n + i] = math.inf
+                elif lb < 0:
+                    out_m[2 * n + m * n + i] = t0
+                else:
+                    out_m[2 * n + m * n + i] = t0 + (lb + 1) * dt
+            base = 2 * n + K * n
+            out_m[base + i] = effort[i]
+            out_m[base + n + i] = peak[i]
+            if last_w > first_w:
+                out_m[base + 2 * n + i] = tv[i] / ((last_w - first_w) * dt)
+            else:
+                out_m[base + 2 * n + i] = 0.0
+        base = 5 * n + K * n
+        if not sig_seen:
+            out_m[base] = math.nan
+        elif failed or lastsig == klast:
+            out_m[base] = math.inf
+        elif lastsig < 0:
+            out_m[base] = t0
+        else:
+            out_m[base] = t0 + (lastsig + 1) * dt
+        out_m[base + 1] = t0 + klast * dt
+    return status, klast

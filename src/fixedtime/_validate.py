@@ -1,0 +1,58 @@
+"""Small input checks shared by the public API.
+
+Every check raises ``ValueError`` (or ``TypeError`` for a wrong kind of object)
+with a message that names the argument, the value it got and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Iterable
+
+import numpy as np
+
+
+def finite_float(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """Return ``value`` as a float, checking that it is a finite real number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x!r}")
+    if positive and not x > 0.0:
+        raise ValueError(f"{name} must be > 0, got {x!r}")
+    if nonnegative and not x >= 0.0:
+        raise ValueError(f"{name} must be >= 0, got {x!r}")
+    return x
+
+
+def vector(name: str, value, n: int, *, positive: bool = False, nonnegative: bool = False,
+           allow_inf: bool = False) -> np.ndarray:
+    """Return ``value`` as a float64 vector of length ``n``.
+
+    A scalar broadcasts to all ``n`` entries; any other length is an error that
+    names the argument.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be a number or a sequence of {n} numbers, got {value!r}") from exc
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have length {n} (one entry per joint), got shape {arr.shape}")
+    bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
+    if bad.any():
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    if positive and not (arr > 0).all():
+        raise ValueError(f"{name} must be > 0 for every joint, got {arr.tolist()}")
+    if nonnegative and not (arr >= 0).all():
+        raise ValueError(f"{name} must be >= 0 for every joint, got {arr.tolist()}")
+    return arr.copy()
+
+
+def choice(name: str, value, allowed: Iterable[str]) -> str:
+    allowed = tuple(allowed)
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(repr(a) for a in allowed)}; got {value!r}")
+    return value

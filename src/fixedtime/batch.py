@@ -1,0 +1,257 @@
+"""``simulate_batch``: thousands of closed-loop runs in one compiled kernel.
+
+Runs differ in initial state, true-plant parameters, nominal-model parameters,
+controller gains and option codes; by default each run returns metrics computed
+inside the kernel (no trajectories kept), optionally trajectories decimated by
+``save_every``. ``executor=`` splits the batch into chunks and runs them on any
+``concurrent.futures.Executor`` (a process pool, a Dask ``Client.get_executor()``,
+a Ray pool); results are gathered in order and are identical whichever runs them.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validate import finite_float, vector
+from .results import Result, STATUSES
+from .simulate import make_result, prepare
+
+DEFAULT_TOLERANCES = (0.1, 0.01, 0.001)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Outcome of ``simulate_batch`` (B runs, n joints, K tolerances).
+
+    status (B,) : "ok" | "diverged" | "non-finite"; t_stop (B,) [s]
+    rms_error, max_error (B, n) over ``window`` [rad] (inf for failed runs)
+    convergence_time (B, K, n): first time after which |e_i| stays <= tolerance
+        until the end (inf: never / failed) [s]
+    effort (B, n): integral of tau_i^2 over the run (trapezoid) [N^2 m^2 s]
+    peak_tau (B, n) [N m]; tv_tau (B, n): total variation of tau per second
+        over ``window`` [N m / s]
+    sigma_time (B,): first time after which ||sigma|| stays <= sigma_band
+        (nan for controllers without a sliding variable)
+    t, q, dq, tau, controller_state, q_ref, dq_ref: trajectories when
+        save_every > 0 (time-major per run: q is (B, S, n)), else None.
+    """
+
+    status: np.ndarray
+    t_stop: np.ndarray
+    rms_error: np.ndarray
+    max_error: np.ndarray
+    convergence_time: np.ndarray
+    effort: np.ndarray
+    peak_tau: np.ndarray
+    tv_tau: np.ndarray
+    sigma_time: np.ndarray
+    tolerances: tuple
+    window: tuple
+    sigma_band: float
+    wall_time: float
+    t: np.ndarray | None = None
+    q: np.ndarray | None = None
+    dq: np.ndarray | None = None
+    tau: np.ndarray | None = None
+    controller_state: np.ndarray | None = None
+    q_ref: np.ndarray | None = None
+    dq_ref: np.ndarray | None = None
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def size(self) -> int:
+        return self.status.shape[0]
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == "ok"
+
+    def run(self, b: int) -> Result:
+        """Run ``b`` as a :class:`Result` (needs trajectories: save_every > 0)."""
+        if self.q is None:
+            raise ValueError("this batch kept no trajectories; pass save_every >= 1 to simulate_batch")
+        dt = self.t[1] - self.t[0] if self.t.size > 1 else 0.0
+        keep = int(np.searchsorted(self.t, self.t_stop[b] + 1e-9 * max(dt, 1e-12), side="right"))
+        return Result(t=self.t[:keep], q=self.q[b, :keep], dq=self.dq[b, :keep], q_ref=self.q_ref[:keep],
+                      dq_ref=self.dq_ref[:keep], tau=self.tau[b, :keep],
+                      controller_state=self.controller_state[b, :keep], status=str(self.status[b]),
+                      t_stop=float(self.t_stop[b]), settings=self.settings)
+
+
+def _stack(name, items, getter):
+    rows = [np.asarray(getter(x), dtype=np.float64) for x in items]
+    shapes = {r.shape for r in rows}
+    if len(shapes) != 1:
+        raise ValueError(f"every {name} of a batch must have the same parameter layout, got shapes {shapes}")
+    return np.ascontiguousarray(np.stack(rows))
+
+
+def _rows(name, arr, B, width, dtype=np.float64):
+    arr = np.asarray(arr, dtype=dtype)
+    if arr.ndim == 1:
+        arr = np.broadcast_to(arr, (B, arr.shape[0]))
+    if arr.shape != (B, width):
+        raise ValueError(f"{name} must have shape ({B}, {width}) (or ({width},) for every run), got {arr.shape}")
+    if dtype == np.float64 and not np.isfinite(arr).all():
+        raise ValueError(f"{name} must be finite")
+    return np.ascontiguousarray(arr)
+
+
+def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e-3, t0=0.0,
+                   disturbance=None, hold="stage", control_period=None, delay=False, torque_limit=None,
+                   anti_windup="none", noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0, bound=1e4,
+                   plant_params=None, model_params=None, gains=None, options=None, xc0=None,
+                   window=(5.0, 30.0), tolerances=DEFAULT_TOLERANCES, sigma_band=0.01, save_every=0,
+                   executor=None, chunk_size=32) -> BatchResult:
+    """Run B closed loops at once; B is the number of rows of ``q0``.
+
+    ``plant`` and ``controller`` are templates (their compiled family and
+    layout); per-run variation comes either from passing a sequence of B
+    plants / B controllers of one family, or from arrays of their kernel
+    parameters: ``plant_params`` (B, P) for the true plant, ``model_params``
+    (B, P) for the controller's nominal model, ``gains`` (B, G) and ``options``
+    (B, O) for the controller (``controller.kernel_spec()`` shows the layout).
+    A 1-D array applies to every run. Run b uses the noise seed ``seed + b``,
+    so it equals ``simulate(..., seed=seed + b)``.
+
+    ``window`` is clipped to the run; metrics are described in
+    :class:`BatchResult`. ``executor``: any ``concurrent.futures.Executor``;
+    the batch is split into chunks of ``chunk_size`` runs.
+    """
+    plants = list(plant) if isinstance(plant, (list, tuple)) else None
+    ctrls = list(controller) if isinstance(controller, (list, tuple)) else None
+    p_tmpl = plants[0] if plants else plant
+    c_tmpl = ctrls[0] if ctrls else controller
+    setup = prepare(p_tmpl, c_tmpl, reference, t_final=t_final, dt=dt, t0=t0, disturbance=disturbance,
+                    hold=hold, control_period=control_period, delay=delay, torque_limit=torque_limit,
+                    anti_windup=anti_windup, noise_q=noise_q, noise_dq=noise_dq,
+                    quantization=quantization, seed=seed, bound=bound)
+    n, N = setup.n, setup.N
+    Q0 = np.asarray(q0, dtype=np.float64)
+    if Q0.ndim != 2 or Q0.shape[1] != n:
+        raise ValueError(f"q0 must have shape (B, {n}), got {Q0.shape}")
+    B = Q0.shape[0]
+    if B < 1:
+        raise ValueError("q0 must hold at least one run")
+    Q0 = _rows("q0", Q0, B, n)
+    DQ0 = np.zeros((B, n)) if dq0 is None else _rows("dq0", dq0, B, n)
+    if not hasattr(p_tmpl, "kernel_spec") or not hasattr(c_tmpl.model, "kernel_spec"):
+        raise TypeError("simulate_batch needs compiled plants (TwoLinkArm, NLinkPlanarArm); "
+                        "loop over simulate() for other plants")
+    pcode, pp = p_tmpl.kernel_spec()
+    mcode, mp = c_tmpl.model.kernel_spec()
+    ccode, cg, co = c_tmpl.kernel_spec()
+    if plants:
+        if len(plants) != B:
+            raise ValueError(f"got {len(plants)} plants for {B} runs")
+        if plant_params is not None:
+            raise ValueError("give either a sequence of plants or plant_params, not both")
+        if any(p.kernel_spec()[0] != pcode for p in plants):
+            raise ValueError("every plant of a batch must be of the same family")
+        PP = _stack("plant", plants, lambda p: p.kernel_spec()[1])
+    else:
+        PP = _rows("plant_params", pp if plant_params is None else plant_params, B, pp.size)
+    if ctrls:
+        if len(ctrls) != B:
+            raise ValueError(f"got {len(ctrls)} controllers for {B} runs")
+        if gains is not None or options is not None or model_params is not None:
+            raise ValueError("give either a sequence of controllers or gains/options/model_params arrays")
+        if any(c.kernel_spec()[0] != ccode or type(c) is not type(c_tmpl) for c in ctrls):
+            raise ValueError("every controller of a batch must be of the same kind")
+        CG = _stack("controller gains", ctrls, lambda c: c.kernel_spec()[1])
+        CO = np.ascontiguousarray(np.stack([c.kernel_spec()[2] for c in ctrls]).astype(np.int64))
+        MP = _stack("controller model", ctrls, lambda c: c.model.kernel_spec()[1])
+        XC = np.stack([c.initial_state() for c in ctrls]) if xc0 is None else xc0
+    else:
+        CG = _rows("gains", cg if gains is None else gains, B, cg.size)
+        CO = _rows("options", co if options is None else options, B, co.size, dtype=np.int64)
+        MP = _rows("model_params", mp if model_params is None else model_params, B, mp.size)
+        XC = c_tmpl.initial_state() if xc0 is None else xc0
+    nx = c_tmpl.n_state
+    XC0 = _rows("xc0", XC, B, nx) if nx else np.zeros((B, 0))
+    tols = np.asarray(tolerances, dtype=np.float64).ravel()
+    if tols.size == 0 or not np.isfinite(tols).all() or not (tols > 0).all():
+        raise ValueError(f"tolerances must be positive finite numbers, got {tolerances!r}")
+    sigma_band = finite_float("sigma_band", sigma_band, positive=True)
+    if window is None:
+        window = (setup.t0, setup.t0 + N * setup.dt)
+    w0, w1 = (finite_float("window start", window[0]), finite_float("window end", window[1]))
+    t_end = setup.t0 + N * setup.dt
+    w1 = min(w1, t_end)
+    if not w0 <= w1:
+        raise ValueError(f"window {tuple(window)} holds no sample of a run ending at t={t_end:g} s")
+    if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) or save_every < 0:
+        raise ValueError(f"save_every must be a non-negative integer, got {save_every!r}")
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    seeds = setup.seed + np.arange(B, dtype=np.int64)
+    job = dict(pcode=pcode, mcode=mcode, ccode=ccode, n=n, nx=nx, setup=setup, tols=tols,
+               w0=w0, w1=w1, sigma_band=sigma_band, save_every=int(save_every))
+    arrays = dict(PP=PP, MP=MP, CG=CG, CO=CO, Q0=Q0, DQ0=DQ0, XC0=XC0, seeds=seeds)
+    t_start = time.perf_counter()
+    if executor is None:
+        out = _run_chunk(job, arrays)
+    else:
+        bounds = [(a, min(a + chunk_size, B)) for a in range(0, B, chunk_size)]
+        futures = [executor.submit(_run_chunk, job, {k: v[a:b] for k, v in arrays.items()})
+                   for a, b in bounds]
+        parts = [f.result() for f in futures]
+        out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    wall = time.perf_counter() - t_start
+    return _assemble(out, setup, tols, (w0, w1), sigma_band, wall, int(save_every), n)
+
+
+def _run_chunk(job, arrays):
+    """Run one chunk of a batch (top level, so process pools can pickle it)."""
+    from ._kernels.batch import simulate_many
+
+    setup = job["setup"]
+    n, nx, N = job["n"], job["nx"], setup.N
+    B = arrays["Q0"].shape[0]
+    K = job["tols"].size
+    se = job["save_every"]
+    S = N // se + 1 if se > 0 else 0
+    OQ = np.zeros((B, S, n))
+    ODQ = np.zeros((B, S, n))
+    OTAU = np.zeros((B, S, n))
+    OXC = np.zeros((B, S, nx))
+    OSIG = np.zeros((B, S))
+    OM = np.zeros((B, 5 * n + K * n + 2))
+    status = np.zeros(B, dtype=np.int64)
+    klast = np.zeros(B, dtype=np.int64)
+    simulate_many(job["pcode"], arrays["PP"], job["mcode"], arrays["MP"], job["ccode"], arrays["CG"],
+                  arrays["CO"], n, nx, setup.ref_q, setup.ref_dq, setup.ref_ddq, setup.dist,
+                  arrays["Q0"], arrays["DQ0"], arrays["XC0"], setup.t0, setup.dt, N,
+                  setup.hold, setup.every, setup.delay, setup.tau_lim, setup.anti_windup,
+                  setup.std_q, setup.std_dq, setup.quant, arrays["seeds"], setup.noisy, setup.bound,
+                  se, OQ, ODQ, OTAU, OXC, OSIG,
+                  True, job["w0"], job["w1"], job["tols"], job["sigma_band"], OM, status, klast)
+    out = dict(OM=OM, status=status, klast=klast)
+    if se > 0:
+        out.update(OQ=OQ, ODQ=ODQ, OTAU=OTAU, OXC=OXC)
+    return out
+
+
+def _assemble(out, setup, tols, window, sigma_band, wall, se, n):
+    OM = out["OM"]
+    K = tols.size
+    B = OM.shape[0]
+    status = np.array([STATUSES[int(s)] for s in out["status"]])
+    base = 2 * n + K * n
+    traj = {}
+    if se > 0:
+        S = out["OQ"].shape[1]
+        idx = np.arange(S) * se
+        traj = dict(t=setup.t0 + idx * setup.dt, q=out["OQ"], dq=out["ODQ"], tau=out["OTAU"],
+                    controller_state=out["OXC"], q_ref=setup.ref_q[2 * idx], dq_ref=setup.ref_dq[2 * idx])
+    return BatchResult(status=status, t_stop=OM[:, base + 3 * n + 1].copy(),
+                       rms_error=OM[:, :n].copy(), max_error=OM[:, n:2 * n].copy(),
+                       convergence_time=OM[:, 2 * n:base].reshape(B, K, n).copy(),
+                       effort=OM[:, base:base + n].copy(), peak_tau=OM[:, base + n:base + 2 * n].copy(),
+                       tv_tau=OM[:, base + 2 * n:base + 3 * n].copy(), sigma_time=OM[:, base + 3 * n].copy(),
+                       tolerances=tuple(tols.tolist()), window=tuple(window), sigma_band=sigma_band,
+                       wall_time=wall, settings=setup.settings, **traj)

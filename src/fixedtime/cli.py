@@ -1,0 +1,48 @@
+"""The ``fixedtime`` command line: a thin argparse front end.
+
+Each command lives in ``fixedtime.commands.<name>`` with a
+``register(subparsers)`` function that adds its parser and sets ``func``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: Commands in the order ``fixedtime --help`` lists them.
+COMMANDS = ["simulate"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="fixedtime",
+        description="Adaptive fixed-time nonsingular sliding-mode control of Euler-Lagrange systems: "
+                    "simulate, reproduce the paper, benchmark, test robustness.")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"fixedtime {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"fixedtime.commands.{name}").register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, TypeError, FileNotFoundError, PermissionError) as exc:
+        print(f"fixedtime {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"fixedtime {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

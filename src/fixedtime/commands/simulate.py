@@ -1,0 +1,56 @@
+"""``fixedtime simulate``: one closed-loop run of the paper's setup."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .. import paper
+from .._io import ensure_writable_dir
+from ..controllers.factory import controller_names, make_controller, settable_names
+from ..simulate import HOLDS, simulate
+
+
+def parse_sets(items, controller):
+    """['NAME=VALUE', ...] -> dict; a malformed item is an error naming it."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"--set expects NAME=VALUE, got {item!r}; settable for {controller}: "
+                             + ", ".join(settable_names(controller)))
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def register(sub):
+    p = sub.add_parser(
+        "simulate", help="simulate one closed loop and write a .npz result",
+        description="Simulate the paper's two-link arm (true plant, disturbance (26), reference (27)) "
+                    "under a controller from the initial state of Table 1 case N, and write the result "
+                    "(.npz with t, q, dq, q_ref, dq_ref, tau, controller_state, metadata).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--controller", choices=controller_names(), default="ftnsm")
+    p.add_argument("--case", type=int, choices=sorted(paper.CASES), default=1, help="Table 1 initial state")
+    p.add_argument("--t-final", type=float, default=paper.T_FINAL, help="horizon [s]")
+    p.add_argument("--dt", type=float, default=paper.DT, help="RK4 step [s]")
+    p.add_argument("--hold", choices=HOLDS, default="stage",
+                   help="stage: controller evaluated at every RK stage; zoh: once per step, held")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
+                   help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
+    p.add_argument("--out", type=Path, default=None, help="result file (.npz); omit to only print the summary")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args):
+    if args.out is not None:
+        ensure_writable_dir(args.out.parent if str(args.out.parent) else Path("."))
+    setup = paper.paper_case(args.case)
+    ctrl = make_controller(args.controller, setup.model, parse_sets(args.set, args.controller))
+    res = simulate(setup.plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, t_final=args.t_final,
+                   dt=args.dt, disturbance=setup.disturbance, hold=args.hold)
+    if args.out is not None:
+        res.save(args.out)
+    print(f"{args.controller} case {args.case}: {res.summary()}" + (f" -> {args.out}" if args.out else ""))
+    return 0 if res.ok else 1

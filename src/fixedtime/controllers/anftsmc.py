@@ -1,0 +1,170 @@
+"""Adaptive nonsingular fast terminal sliding-mode control, the paper's second
+baseline (Boukattaya et al. 2018, as printed in (28)-(30)).
+
+Per joint i, with z1 = q - q_d, z2 = dq - dq_d:
+
+    sigma_i = z1 + alpha1 sig^alpha(z1) + alpha2 sig^beta(z2)                       (28)
+    eq_i    = |z2|^(2-beta) (1 + alpha1 alpha |z1|^(alpha-1)) sign(z2) / (alpha2 beta)
+    rho_i   = b0_hat + b1_hat |q_i| + b2_hat |dq_i|^2 + xi
+    d/dt b0_hat = lambda0 |sigma| |z2|^(beta-1),  b1_hat: x |q_i|, b2_hat: x |dq_i|^2  (30)
+
+``sign_convention`` (NOTES.md):
+
+* ``standard`` (default): tau = -M0 (H + eq + k sigma + rho tanh(sigma/epsilon)),
+  i.e. sigma_dot = alpha2 beta |z2|^(beta-1) (-k sigma - rho tanh(sigma/epsilon) + D);
+* ``printed``: the printed parentheses, tau = -M0 (H + eq) + k sigma + rho tanh(sigma/epsilon)
+  (positive feedback: it diverges);
+* ``outside``: tau = -M0 (H + eq) - k sigma - rho tanh(sigma/epsilon) (the robust terms in N m).
+
+The paper says tanh(x/epsilon) replaces sign but gives no epsilon:
+``epsilon`` defaults to 0.01 and changes the result a lot.
+H = M0^-1 (-C0 dq - G0) - ddq_d, so -M0 H = C0 dq + G0 + M0 ddq_d.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numba import njit
+
+from .._validate import finite_float, vector
+from .._kernels.mathops import abspow, sign, sigpow
+from ..plants import TwoLinkArm
+from .base import ControllerBase
+
+ANFTSMC_CODE = 2
+
+
+@dataclass(frozen=True)
+class ANFTSMCGains:
+    """Section 4.1 parameters.
+
+    alpha, beta : exponents of (28), 1 < beta < 2, alpha > beta (2, 5/3)
+    alpha1, alpha2 : surface gains (1, 1)
+    k           : linear reaching gain (50)
+    xi          : constant robust term (0.5)
+    lambda0, lambda1, lambda2 : adaptation rates of (30) (0.01 each)
+    epsilon     : tanh boundary-layer width (not in the paper; 0.01)
+
+    Every gain but alpha, beta and epsilon may be given per joint.
+    """
+
+    alpha: float = 2.0
+    beta: float = 5.0 / 3.0
+    alpha1: object = 1.0
+    alpha2: object = 1.0
+    k: object = 50.0
+    xi: object = 0.5
+    lambda0: object = 0.01
+    lambda1: object = 0.01
+    lambda2: object = 0.01
+    epsilon: float = 0.01
+
+    PER_JOINT = ("alpha1", "alpha2", "k", "xi", "lambda0", "lambda1", "lambda2")
+
+    def __post_init__(self):
+        for name in ("alpha", "beta", "epsilon"):
+            object.__setattr__(self, name, finite_float(name, getattr(self, name), positive=True))
+        if not 1.0 < self.beta < 2.0:
+            raise ValueError(f"beta must satisfy 1 < beta < 2, got {self.beta!r}")
+        if not self.alpha > self.beta:
+            raise ValueError(f"alpha must be greater than beta, got alpha={self.alpha!r}, beta={self.beta!r}")
+        for name in self.PER_JOINT:
+            v = getattr(self, name)
+            arr = np.asarray(v, dtype=np.float64)
+            if arr.ndim > 1 or not np.isfinite(arr).all() or not (arr > 0).all():
+                raise ValueError(f"{name} must be positive and finite (a scalar or one value per joint), got {v!r}")
+            object.__setattr__(self, name, float(arr) if arr.ndim == 0 else tuple(arr.tolist()))
+
+    def as_array(self, n):
+        parts = [vector(f"ANFTSMC gain {name}", getattr(self, name), n) for name in self.PER_JOINT]
+        return np.concatenate(parts + [np.array([self.alpha, self.beta, self.epsilon])])
+
+
+@dataclass(frozen=True)
+class ANFTSMC(ControllerBase):
+    model: object = None
+    gains: ANFTSMCGains = ANFTSMCGains()
+    sign_convention: str = "standard"
+
+    code = ANFTSMC_CODE
+    name = "anftsmc"
+    OPTIONS = {"sign_convention": ("standard", "printed", "outside")}
+
+    def __post_init__(self):
+        if self.model is None:
+            object.__setattr__(self, "model", TwoLinkArm.paper_nominal())
+        if not isinstance(self.gains, ANFTSMCGains):
+            raise TypeError(f"gains must be ANFTSMCGains, got {type(self.gains).__name__}")
+        self._check_common()
+        self.gains.as_array(self.n_dof)
+
+    @property
+    def n_state(self):
+        return 3 * self.n_dof
+
+    def _gains_array(self):
+        return self.gains.as_array(self.n_dof)
+
+    def initial_state(self):
+        return np.zeros(3 * self.n_dof)
+
+    def sliding_variable(self, q, dq, qd, dqd):
+        g = self.gains
+        a1 = vector("alpha1", g.alpha1, self.n_dof)
+        a2 = vector("alpha2", g.alpha2, self.n_dof)
+        z1 = np.asarray(q, float) - np.asarray(qd, float)
+        z2 = np.asarray(dq, float) - np.asarray(dqd, float)
+        return z1 + a1 * np.abs(z1) ** g.alpha * np.sign(z1) + a2 * np.abs(z2) ** g.beta * np.sign(z2)
+
+    def sliding_derivative(self, q, dq, ddq, qd, dqd, ddqd):
+        g = self.gains
+        a1 = vector("alpha1", g.alpha1, self.n_dof)
+        a2 = vector("alpha2", g.alpha2, self.n_dof)
+        z1 = np.asarray(q, float) - np.asarray(qd, float)
+        z2 = np.asarray(dq, float) - np.asarray(dqd, float)
+        dz2 = np.asarray(ddq, float) - np.asarray(ddqd, float)
+        return z2 + a1 * g.alpha * np.abs(z1) ** (g.alpha - 1) * z2 + a2 * g.beta * np.abs(z2) ** (g.beta - 1) * dz2
+
+
+@njit(cache=True, inline="always")
+def anftsmc_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
+    """Law (29) with adaptation (30); returns ||sigma||."""
+    alpha = g[7 * n]
+    beta = g[7 * n + 1]
+    eps = g[7 * n + 2]
+    conv = o[0]
+    ns = 0.0
+    for i in range(n):
+        a1 = g[i]
+        a2 = g[n + i]
+        k = g[2 * n + i]
+        xi = g[3 * n + i]
+        z1 = q[i] - Rq[gi, i]
+        z2 = dq[i] - Rdq[gi, i]
+        sig = z1 + a1 * sigpow(z1, alpha) + a2 * sigpow(z2, beta)
+        ns += sig * sig
+        eq = abspow(z2, 2.0 - beta) * (1.0 + a1 * alpha * abspow(z1, alpha - 1.0)) * sign(z2) / (a2 * beta)
+        rho = xc[i] + xc[n + i] * abs(q[i]) + xc[2 * n + i] * dq[i] * dq[i] + xi
+        robust = k * sig + rho * math.tanh(sig / eps)
+        if conv == 0:
+            W[5, i] = Rddq[gi, i] - eq - robust
+            W[6, i] = 0.0
+        elif conv == 1:
+            W[5, i] = Rddq[gi, i] - eq
+            W[6, i] = robust
+        else:
+            W[5, i] = Rddq[gi, i] - eq
+            W[6, i] = -robust
+        w2 = abspow(z2, beta - 1.0) * abs(sig)
+        dxc[i] = g[4 * n + i] * w2
+        dxc[n + i] = g[5 * n + i] * w2 * abs(q[i])
+        dxc[2 * n + i] = g[6 * n + i] * w2 * dq[i] * dq[i]
+    for i in range(n):
+        t = b0[i] + W[6, i]
+        for j in range(n):
+            t += M0[i, j] * W[5, j]
+        tau[i] = t
+    return math.sqrt(ns)

@@ -1,0 +1,95 @@
+"""Computed-torque control on the nominal model (the paper's first baseline).
+
+The paper cites Van et al. (2018) with Kp = 200, Kd = 20 but prints no law;
+NOTES.md names two readings as ``form``:
+
+* ``standard`` (default): tau = M0 (ddq_d - Kd de - Kp e) + C0 dq + G0,
+  gains in 1/s^2 and 1/s;
+* ``torque_pd``: tau = M0 ddq_d + C0 dq + G0 - Kp e - Kd de, gains in N m/rad
+  and N m s/rad.
+
+e = q - q_d, de = dq - dq_d.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from .._validate import vector
+from ..plants import TwoLinkArm
+from .base import ControllerBase
+
+CTC_CODE = 0
+
+
+@dataclass(frozen=True)
+class CTCGains:
+    """Kp: position gain (Section 4.1: 200); Kd: velocity gain (20).
+    Scalars apply to every joint; a sequence gives one value per joint."""
+
+    Kp: object = 200.0
+    Kd: object = 20.0
+
+    def __post_init__(self):
+        for name in ("Kp", "Kd"):
+            v = getattr(self, name)
+            arr = np.asarray(v, dtype=np.float64)
+            if not np.isfinite(arr).all() or not (arr > 0).all():
+                raise ValueError(f"CTC gain {name} must be positive and finite, got {v!r}")
+            object.__setattr__(self, name, float(arr) if arr.ndim == 0 else tuple(arr.tolist()))
+
+    def per_joint(self, n):
+        return vector("CTC gain Kp", self.Kp, n), vector("CTC gain Kd", self.Kd, n)
+
+
+@dataclass(frozen=True)
+class ComputedTorque(ControllerBase):
+    """Computed-torque controller; see the module docstring for ``form``."""
+
+    model: object = None
+    gains: CTCGains = CTCGains()
+    form: str = "standard"
+
+    code = CTC_CODE
+    name = "ctc"
+    OPTIONS = {"form": ("standard", "torque_pd")}
+    n_state = 0
+
+    def __post_init__(self):
+        if self.model is None:
+            object.__setattr__(self, "model", TwoLinkArm.paper_nominal())
+        if not isinstance(self.gains, CTCGains):
+            raise TypeError(f"gains must be CTCGains, got {type(self.gains).__name__}")
+        self._check_common()
+        self.gains.per_joint(self.n_dof)
+
+    def _gains_array(self):
+        kp, kd = self.gains.per_joint(self.n_dof)
+        return np.concatenate([kp, kd])
+
+    def initial_state(self):
+        return np.zeros(0)
+
+
+@njit(cache=True, inline="always")
+def ctc_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W):
+    """Computed torque; reference rows ``gi`` of Rq/Rdq/Rddq. Returns -1 (no sliding variable)."""
+    form = o[0]
+    for i in range(n):
+        e = q[i] - Rq[gi, i]
+        de = dq[i] - Rdq[gi, i]
+        if form == 0:
+            W[5, i] = Rddq[gi, i] - g[n + i] * de - g[i] * e
+        else:
+            W[5, i] = Rddq[gi, i]
+    for i in range(n):
+        s = b0[i]
+        for j in range(n):
+            s += M0[i, j] * W[5, j]
+        if form == 1:
+            s -= g[i] * (q[i] - Rq[gi, i]) + g[n + i] * (dq[i] - Rdq[gi, i])
+        tau[i] = s
+    return -1.0

@@ -1,0 +1,380 @@
+"""The adaptive fixed-time nonsingular sliding-mode controller (paper Section 3).
+
+Sliding variable (12)-(14), its derivative (16)-(17), control law (19)-(22),
+adaptive term (23) and adaptation laws (24), on the nominal model. Every
+ambiguous or broken spot of the printed paper is a named option (NOTES.md):
+
+=================  =====================================  ==================
+option             values (default first)                 where
+=================  =====================================  ==================
+``j_coeff``        ``derived`` | ``printed``              j1, j2 of (13)
+``sbar_switch``    ``ignore`` | ``exact`` | ``tol``       branch of (13)/(17)
+``theta_switch``   ``norm`` | ``element``                 Theta of (12)
+``phi_switch``     ``norm`` | ``element``                 phi of (21)
+``uv``             ``linear`` | ``printed`` | ``corless`` u_v of (23)
+``second_exponent````varphi`` | ``phi``                  2nd term of (21)
+``surface``        ``ftnsm`` | ``huang_jia`` | ``ni``     Remark 2 variables
+=================  =====================================  ==================
+
+plus ``h0`` = (h1_hat(0), h2_hat(0)), default (0, 0).
+
+Notation: z1 = q - q_d, z2 = dq - dq_d (the paper's zeta_1, zeta_2),
+r = Theta3/Theta4. With C(zeta) = M0^-1 and H = M0^-1(-C0 dq - G0) - ddq_d the
+law (19)-(21) is
+
+    tau = C0 dq + G0 + M0 (ddq_d - chi_dot S - chi S_dot
+                           - Omega (alpha3 sig^phi(s) + alpha4 sig^e(s) + alpha5 s) - u_v)
+
+with S = a1 sig^Theta(z1) + a2 sigma_d(z1), S_dot its derivative along z2
+(Theta piecewise constant, as (16) does), e = varphi or phi. chi_dot, used in
+(16)/(20) but never written, is
+
+    chi_dot = (2 La Lb Lc / pi) ||z1||^(Lc-2) (z1 . z2) / (1 + Lb^2 ||z1||^(2 Lc)),
+
+which is smooth for Lc >= 2 and 0 at z1 = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numba import njit
+
+from .._validate import finite_float, vector
+from .._kernels.mathops import abspow, dsigpow, sign, sigpow, switch_exponent
+from ..plants import TwoLinkArm
+from .base import ControllerBase
+
+FTNSM_CODE = 1
+
+_PAPER_A1 = (1.6, 1.7)
+_PAPER_A2 = (0.7, 1.3)
+
+
+def _odd(name, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
+            or not float(v).is_integer() or int(v) < 1 or int(v) % 2 == 0:
+        raise ValueError(f"{name} must be a positive odd integer, got {v!r}")
+    return int(v)
+
+
+@dataclass(frozen=True)
+class FTNSMGains:
+    """Gains of the adaptive FTNSM; defaults are the paper's Section 4 values.
+
+    Sliding variable (12)-(14):
+        Lambda_a, Lambda_b, Lambda_c : chi(z1) = 1 + 2 La atan(Lb ||z1||^Lc)/pi (5, 2, 3);
+                                       Lc >= 1 so that chi_dot stays bounded at z1 = 0
+        Theta1, Theta2 : odd integers, Theta1 > Theta2; Theta switches 1 <-> Theta1/Theta2 (9, 7)
+        Theta3, Theta4 : odd integers, Theta4 > Theta3; sigma_d exponent Theta3/Theta4 (11, 13)
+        a1, a2         : diagonal gains alpha_1i, alpha_2i, per joint ((1.6, 1.7), (0.7, 1.3))
+        Delta          : Delta_sigma_i, width of the quadratic branch of (13) [rad] (0.01)
+    Reaching law (21)-(22):
+        phi1, phi2     : odd integers, phi1 > phi2; phi switches 1 <-> phi1/phi2 (9, 7)
+        varphi         : exponent of the second term, 0 < varphi < 1 (0.7)
+        Psi, nu, mu    : Omega(s) = 1 + Psi - Psi exp(-nu ||s||^mu) (0.25, 4.5, 4)
+        alpha3, alpha4, alpha5 : reaching gains (0.9, 0.6, 0.6)
+    Adaptive part (23)-(24):
+        Gamma          : boundary-layer width of u_v (0.01)
+        ell1, ell2     : adaptation rates ell_1, ell_2 (1.4, 1.4)
+        d1, d2         : leakage gains, printed as "partial_1", "partial_2" (1.5, 1.5)
+    Numerical:
+        sbar_tol       : tolerance of ``sbar_switch='tol'`` (1e-6)
+
+    ``a1``/``a2``/``Delta`` accept a scalar (every joint) or one value per
+    joint; ``None`` means the paper's two-joint values for n = 2 and the
+    paper's joint-1 value (1.6 / 0.7) on every joint for other n.
+    """
+
+    Lambda_a: float = 5.0
+    Lambda_b: float = 2.0
+    Lambda_c: float = 3.0
+    Theta1: int = 9
+    Theta2: int = 7
+    Theta3: int = 11
+    Theta4: int = 13
+    a1: object = None
+    a2: object = None
+    Delta: object = 0.01
+    phi1: int = 9
+    phi2: int = 7
+    varphi: float = 0.7
+    Psi: float = 0.25
+    nu: float = 4.5
+    mu: float = 4.0
+    alpha3: float = 0.9
+    alpha4: float = 0.6
+    alpha5: float = 0.6
+    Gamma: float = 0.01
+    ell1: float = 1.4
+    ell2: float = 1.4
+    d1: float = 1.5
+    d2: float = 1.5
+    sbar_tol: float = 1e-6
+
+    ODD = ("Theta1", "Theta2", "Theta3", "Theta4", "phi1", "phi2")
+    PER_JOINT = ("a1", "a2", "Delta")
+
+    def __post_init__(self):
+        for name in self.ODD:
+            object.__setattr__(self, name, _odd(name, getattr(self, name)))
+        if not self.Theta1 > self.Theta2:
+            raise ValueError(f"Theta1 must be an odd integer greater than Theta2 (got {self.Theta1}, {self.Theta2})")
+        if not self.Theta4 > self.Theta3:
+            raise ValueError(f"Theta4 must be an odd integer greater than Theta3 (got {self.Theta4}, {self.Theta3})")
+        if not self.phi1 > self.phi2:
+            raise ValueError(f"phi1 must be an odd integer greater than phi2 (got {self.phi1}, {self.phi2})")
+        for f in fields(self):
+            if f.name in self.ODD or f.name in self.PER_JOINT:
+                continue
+            object.__setattr__(self, f.name, finite_float(f.name, getattr(self, f.name), positive=True))
+        if not self.varphi < 1.0:
+            raise ValueError(f"varphi must satisfy 0 < varphi < 1, got {self.varphi!r}")
+        if not self.Lambda_c >= 1.0:
+            raise ValueError(f"Lambda_c must be >= 1 so that chi_dot is bounded at z1 = 0, got {self.Lambda_c!r}")
+        for name in self.PER_JOINT:
+            v = getattr(self, name)
+            if v is None:
+                continue
+            arr = np.asarray(v, dtype=np.float64)
+            if arr.ndim > 1 or not np.isfinite(arr).all() or not (arr > 0).all():
+                raise ValueError(f"{name} must be positive and finite (a scalar or one value per joint), got {v!r}")
+            object.__setattr__(self, name, float(arr) if arr.ndim == 0 else tuple(arr.tolist()))
+
+    def per_joint(self, name, n):
+        v = getattr(self, name)
+        if v is None:
+            paper = {"a1": _PAPER_A1, "a2": _PAPER_A2}[name]
+            v = paper if n == 2 else paper[0]
+        return vector(f"FTNSM gain {name}", v, n, positive=True)
+
+    def as_array(self, n):
+        scal = [self.Lambda_a, self.Lambda_b, self.Lambda_c, self.Theta1, self.Theta2, self.Theta3,
+                self.Theta4, self.phi1, self.phi2, self.varphi, self.Psi, self.nu, self.mu,
+                self.alpha3, self.alpha4, self.alpha5, self.Gamma, self.ell1, self.ell2, self.d1,
+                self.d2, self.sbar_tol]
+        return np.concatenate([self.per_joint("a1", n), self.per_joint("a2", n),
+                               self.per_joint("Delta", n), np.array(scal, dtype=np.float64)])
+
+
+@dataclass(frozen=True)
+class AdaptiveFTNSM(ControllerBase):
+    """Adaptive FTNSM controller (19)-(24); options as in the module docstring."""
+
+    model: object = None
+    gains: FTNSMGains = FTNSMGains()
+    j_coeff: str = "derived"
+    sbar_switch: str = "ignore"
+    theta_switch: str = "norm"
+    phi_switch: str = "norm"
+    uv: str = "linear"
+    second_exponent: str = "varphi"
+    surface: str = "ftnsm"
+    h0: tuple = (0.0, 0.0)
+
+    code = FTNSM_CODE
+    name = "ftnsm"
+    OPTIONS = {
+        "j_coeff": ("derived", "printed"),
+        "sbar_switch": ("ignore", "exact", "tol"),
+        "theta_switch": ("norm", "element"),
+        "phi_switch": ("norm", "element"),
+        "uv": ("linear", "printed", "corless"),
+        "second_exponent": ("varphi", "phi"),
+        "surface": ("ftnsm", "huang_jia", "ni"),
+    }
+    n_state = 2
+
+    def __post_init__(self):
+        if self.model is None:
+            object.__setattr__(self, "model", TwoLinkArm.paper_nominal())
+        if not isinstance(self.gains, FTNSMGains):
+            raise TypeError(f"gains must be FTNSMGains, got {type(self.gains).__name__}")
+        self._check_common()
+        h0 = vector("h0", self.h0, 2, nonnegative=True)
+        object.__setattr__(self, "h0", (float(h0[0]), float(h0[1])))
+        self.gains.as_array(self.n_dof)
+
+    def option_values(self):
+        d = super().option_values()
+        d["h0"] = list(self.h0)
+        return d
+
+    def _gains_array(self):
+        return self.gains.as_array(self.n_dof)
+
+    def initial_state(self):
+        return np.array(self.h0, dtype=np.float64)
+
+    # --- analysis helpers (Python) ------------------------------------------
+    def sliding_variable(self, q, dq, qd, dqd):
+        """sigma of (12) (or the chosen Remark 2 variable) at one state."""
+        W = self._scratch(q, dq, qd, dqd)
+        ftnsm_surface(self.n_dof, self._gains_array(), self._option_codes(), W)
+        return W[2].copy()
+
+    def sliding_derivative(self, q, dq, ddq, qd, dqd, ddqd):
+        """Analytic sigma_dot of (16) given the actual acceleration ``ddq``:
+        z2_dot + chi_dot S + chi S_dot."""
+        W = self._scratch(q, dq, qd, dqd)
+        chi, chid = ftnsm_surface(self.n_dof, self._gains_array(), self._option_codes(), W)
+        return np.asarray(ddq, float) - np.asarray(ddqd, float) + chid * W[3] + chi * W[4]
+
+    def _scratch(self, q, dq, qd, dqd):
+        W = np.zeros((8, self.n_dof))
+        W[0] = np.asarray(q, float) - np.asarray(qd, float)
+        W[1] = np.asarray(dq, float) - np.asarray(dqd, float)
+        return W
+
+    def j_coefficients(self):
+        """(j1, j2) per joint as used by the quadratic branch of (13)."""
+        g = self.gains
+        r = g.Theta3 / g.Theta4
+        D = self.gains.per_joint("Delta", self.n_dof)
+        if self.j_coeff == "derived":
+            return (2.0 - r) * D ** (r - 1.0), (r - 1.0) * D ** (r - 2.0)
+        return (2.0 * g.Theta4 - g.Theta3 / g.Theta4) * D ** (r - 1.0), \
+            (g.Theta3 - g.Theta4 / g.Theta4) * D ** (r - 2.0)
+
+
+# Offsets of the scalar gains after the 3n per-joint entries.
+_LA, _LB, _LC, _T1, _T2, _T3, _T4, _P1, _P2, _VPHI, _PSI, _NU, _MU, _A3, _A4, _A5, _GAM, \
+    _ELL1, _ELL2, _D1, _D2, _SBTOL = range(22)
+
+_Z_FLOOR = 1e-12  # rad; guards |z1|^(r-1) when sbar_switch='tol' picks the power branch near 0
+
+
+@njit(cache=True, inline="always")
+def ftnsm_surface(n, g, o, W):
+    """From z1 = W[0], z2 = W[1] compute sigma = z2 + chi S into W[2], with
+    S = a1 sig^Theta(z1) + a2 sigma_d(z1) into W[3] and S_dot into W[4];
+    returns (chi, chi_dot). (Rows of one scratch array: no views in the loop.)"""
+    s = 3 * n
+    La = g[s + _LA]
+    Lb = g[s + _LB]
+    Lc = g[s + _LC]
+    hi = g[s + _T1] / g[s + _T2]
+    r = g[s + _T3] / g[s + _T4]
+    jcode = o[0]
+    sbar = o[1]
+    theta_el = o[2] == 1
+    surf = o[6]
+    acc = 0.0
+    for i in range(n):
+        acc += W[0, i] * W[0, i]
+    nrm1 = math.sqrt(acc)
+    if surf == 0:
+        x = Lb * nrm1 ** Lc
+        chi = 1.0 + 2.0 * La * math.atan(x) / math.pi
+        if nrm1 == 0.0:
+            chid = 0.0
+        else:
+            dot = 0.0
+            for i in range(n):
+                dot += W[0, i] * W[1, i]
+            chid = 2.0 * La * Lb * Lc / math.pi * nrm1 ** (Lc - 2.0) * dot / (1.0 + x * x)
+    else:
+        chi = 1.0
+        chid = 0.0
+        if surf == 2:
+            theta_el = True
+    th_norm = switch_exponent(nrm1, hi)
+    for i in range(n):
+        a1 = g[i]
+        a2 = g[n + i]
+        D = g[2 * n + i]
+        z = W[0, i]
+        dz = W[1, i]
+        az = abs(z)
+        if surf == 1:
+            th = hi
+        elif theta_el:
+            th = switch_exponent(az, hi)
+        else:
+            th = th_norm
+        sT = sigpow(z, th)
+        dT = dsigpow(z, th, dz)
+        if jcode == 0:
+            j1 = (2.0 - r) * D ** (r - 1.0)
+            j2 = (r - 1.0) * D ** (r - 2.0)
+        else:
+            j1 = (2.0 * g[s + _T4] - g[s + _T3] / g[s + _T4]) * D ** (r - 1.0)
+            j2 = (g[s + _T3] - g[s + _T4] / g[s + _T4]) * D ** (r - 2.0)
+        power = az >= D
+        if not power and sbar != 0:
+            sb = dz + chi * (a1 * sT + a2 * sigpow(z, r))
+            if sbar == 1:
+                power = sb == 0.0
+            else:
+                power = abs(sb) < g[s + _SBTOL]
+        if power:
+            sd = sigpow(z, r)
+            if dz == 0.0:
+                sdd = 0.0
+            else:
+                sdd = r * max(az, _Z_FLOOR) ** (r - 1.0) * dz
+        else:
+            sd = j1 * z + j2 * sign(z) * z * z
+            sdd = j1 * dz + 2.0 * j2 * az * dz
+        W[3, i] = a1 * sT + a2 * sd
+        W[4, i] = a1 * dT + a2 * sdd
+        W[2, i] = dz + chi * W[3, i]
+    return chi, chid
+
+
+@njit(cache=True, inline="always")
+def ftnsm_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
+    """Control law (19)-(23) and adaptation (24). Returns ||sigma||."""
+    s = 3 * n
+    for i in range(n):
+        W[0, i] = q[i] - Rq[gi, i]
+        W[1, i] = dq[i] - Rdq[gi, i]
+    chi, chid = ftnsm_surface(n, g, o, W)
+    nsig = 0.0
+    Gq = 0.0
+    ndq2 = 0.0
+    for i in range(n):
+        nsig += W[2, i] * W[2, i]
+        Gq += q[i] * q[i]
+        ndq2 += dq[i] * dq[i]
+    nsig = math.sqrt(nsig)
+    Gm = math.sqrt(Gq) + ndq2
+    phi_hi = g[s + _P1] / g[s + _P2]
+    phi_norm = switch_exponent(nsig, phi_hi)
+    phi_el = o[3] == 1
+    uv = o[4]
+    second_phi = o[5] == 1
+    Psi = g[s + _PSI]
+    Omega = 1.0 + Psi - Psi * math.exp(-g[s + _NU] * abspow(nsig, g[s + _MU]))
+    h1 = xc[0]
+    h2 = xc[1]
+    K = h1 + h2 * Gm
+    Gam = g[s + _GAM]
+    for i in range(n):
+        si = W[2, i]
+        asi = abs(si)
+        ph = switch_exponent(asi, phi_hi) if phi_el else phi_norm
+        e2 = ph if second_phi else g[s + _VPHI]
+        reach = Omega * (g[s + _A3] * sigpow(si, ph) + g[s + _A4] * sigpow(si, e2) + g[s + _A5] * si)
+        if uv == 2:  # corless
+            if K * asi >= Gam:
+                u_v = sign(si) * K
+            else:
+                u_v = si * K * K / Gam
+        elif asi >= Gam:
+            u_v = sign(si) * K
+        elif uv == 0:  # linear
+            u_v = si * K / Gam
+        else:  # printed
+            u_v = si / (Gam * Gam) * K * K
+        W[5, i] = Rddq[gi, i] - chid * W[3, i] - chi * W[4, i] - reach - u_v
+    for i in range(n):
+        t = b0[i]
+        for j in range(n):
+            t += M0[i, j] * W[5, j]
+        tau[i] = t
+    dxc[0] = g[s + _ELL1] * (nsig - g[s + _D1] * h1)
+    dxc[1] = g[s + _ELL2] * (nsig * Gm - g[s + _D2] * h2)
+    return nsig

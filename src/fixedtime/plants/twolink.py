@@ -1,0 +1,120 @@
+"""The planar two-link manipulator of the paper, Section 4, eq. (25)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from .base import PlantBase
+from ._compiled import PLANT_TWOLINK, twolink_mcg
+
+
+@dataclass(frozen=True)
+class TwoLinkParams:
+    """Physical parameters of the two-link arm (SI units).
+
+    m1, m2 : link masses [kg] (point masses at the link ends, as in (25))
+    l1, l2 : link lengths [m]
+    J1, J2 : rotor / armature inertias [kg m^2]; they enter only the diagonal of M
+    g      : gravitational acceleration [m/s^2]; angles are measured from the
+             horizontal, so gravity acts through cos q1 and cos(q1 + q2)
+    """
+
+    m1: float = 0.6
+    m2: float = 1.8
+    l1: float = 1.0
+    l2: float = 0.8
+    J1: float = 6.0
+    J2: float = 6.0
+    g: float = 9.81
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise TypeError(f"TwoLinkParams.{f.name} must be a real number, got {v!r}")
+            if not math.isfinite(float(v)):
+                raise ValueError(f"TwoLinkParams.{f.name} must be finite, got {v!r}")
+            object.__setattr__(self, f.name, float(v))
+        for name in ("m1", "m2", "l1", "l2"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"TwoLinkParams.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("J1", "J2"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"TwoLinkParams.{name} must be >= 0, got {getattr(self, name)!r}")
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.m1, self.m2, self.l1, self.l2, self.J1, self.J2, self.g])
+
+
+@dataclass(frozen=True)
+class TwoLinkArm(PlantBase):
+    """Planar two-link arm, eq. (25) of the paper.
+
+    ``coriolis`` returns the Christoffel matrix
+    ``C = [[h dq2, h (dq1 + dq2)], [-h dq1, 0]]`` with ``h = -m2 l1 l2 sin q2``,
+    for which dM/dt - 2C is skew-symmetric. The paper prints
+    ``Z = [[2h dq2, h dq2], [-h dq1, 0]]``; ``Z dq = C dq``, so every control law
+    and the simulated motion are the same with either (:meth:`coriolis_printed`).
+    """
+
+    params: TwoLinkParams = TwoLinkParams()
+
+    n_dof = 2
+
+    def __post_init__(self):
+        if not isinstance(self.params, TwoLinkParams):
+            raise TypeError(f"params must be a TwoLinkParams, got {type(self.params).__name__}")
+
+    # --- constructors -----------------------------------------------------
+    @classmethod
+    def paper_true(cls) -> "TwoLinkArm":
+        """The simulated ("true") plant of Section 4: m1=0.6, m2=1.8, J1=J2=6."""
+        return cls(TwoLinkParams())
+
+    @classmethod
+    def paper_nominal(cls) -> "TwoLinkArm":
+        """The controllers' model of Section 4: m1=0.5, m2=1.5, J1=J2=5."""
+        return cls(TwoLinkParams(m1=0.5, m2=1.5, J1=5.0, J2=5.0))
+
+    def scaled(self, **factors) -> "TwoLinkArm":
+        """A copy with parameters multiplied by factors, e.g. ``scaled(m2=1.1)``."""
+        bad = set(factors) - {f.name for f in fields(TwoLinkParams)}
+        if bad:
+            raise ValueError(f"unknown TwoLinkParams field(s) {sorted(bad)}; allowed: "
+                             f"{[f.name for f in fields(TwoLinkParams)]}")
+        return TwoLinkArm(replace(self.params, **{k: getattr(self.params, k) * float(v)
+                                                  for k, v in factors.items()}))
+
+    # --- compiled-kernel hook ---------------------------------------------
+    def kernel_spec(self):
+        return PLANT_TWOLINK, self.params.as_array()
+
+    # --- the three pieces -------------------------------------------------
+    def _mcg(self, q, dq):
+        q = self._state("q", q)
+        dq = self._state("dq", dq)
+        M = np.empty((2, 2))
+        C = np.empty((2, 2))
+        G = np.empty(2)
+        twolink_mcg(self.params.as_array(), q, dq, M, C, G)
+        return M, C, G
+
+    def mass_matrix(self, q) -> np.ndarray:
+        return self._mcg(q, np.zeros(2))[0]
+
+    def coriolis(self, q, dq) -> np.ndarray:
+        return self._mcg(q, dq)[1]
+
+    def gravity(self, q) -> np.ndarray:
+        return self._mcg(q, np.zeros(2))[2]
+
+    def coriolis_printed(self, q, dq) -> np.ndarray:
+        """The matrix Z printed in (25); ``Z dq == C dq`` but Z is not Christoffel."""
+        q = self._state("q", q)
+        dq = self._state("dq", dq)
+        p = self.params
+        h = -p.m2 * p.l1 * p.l2 * math.sin(q[1])
+        return np.array([[2 * h * dq[1], h * dq[1]], [-h * dq[0], 0.0]])

@@ -1,0 +1,166 @@
+"""Desired trajectories ``t -> (q_d, dq_d, ddq_d)`` with analytic derivatives.
+
+A reference is evaluated on a whole time grid at once (``evaluate(t)`` with
+``t`` of shape (K,) returns three (K, n) arrays): the simulator evaluates it
+once per run on the RK4 stage grid and hands the arrays to the compiled loop,
+so the time-only terms are computed once for a whole batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ._validate import finite_float, vector
+
+
+class Reference:
+    """Base class: subclasses define ``n_dof`` and ``evaluate``."""
+
+    n_dof: int
+
+    def evaluate(self, t):
+        raise NotImplementedError
+
+    def __call__(self, t: float):
+        """(q_d, dq_d, ddq_d) at one time, each of shape (n,)."""
+        qd, dqd, ddqd = self.evaluate(np.array([float(t)]))
+        return qd[0], dqd[0], ddqd[0]
+
+
+@dataclass(frozen=True)
+class PaperReference(Reference):
+    """Eq. (27): q_d1 = 0.2 cos(0.7t) + 0.2 cos(0.5t - 0.2),
+    q_d2 = 0.2 cos(0.5t - 0.2) - 0.2 cos(0.7t) [rad]."""
+
+    n_dof = 2
+
+    def evaluate(self, t):
+        t = np.asarray(t, dtype=np.float64)
+        a = 0.2 * np.cos(0.7 * t)
+        b = 0.2 * np.cos(0.5 * t - 0.2)
+        da = -0.14 * np.sin(0.7 * t)
+        db = -0.1 * np.sin(0.5 * t - 0.2)
+        dda = -0.098 * np.cos(0.7 * t)
+        ddb = -0.05 * np.cos(0.5 * t - 0.2)
+        qd = np.stack([a + b, b - a], axis=-1)
+        dqd = np.stack([da + db, db - da], axis=-1)
+        ddqd = np.stack([dda + ddb, ddb - dda], axis=-1)
+        return qd, dqd, ddqd
+
+
+@dataclass(frozen=True)
+class ConstantReference(Reference):
+    """Hold a fixed joint position (set-point regulation)."""
+
+    q: tuple
+
+    def __post_init__(self):
+        q = np.asarray(self.q, dtype=np.float64).ravel()
+        object.__setattr__(self, "q", tuple(vector("q", q, q.size)))
+
+    @property
+    def n_dof(self):
+        return len(self.q)
+
+    def evaluate(self, t):
+        t = np.asarray(t, dtype=np.float64)
+        qd = np.broadcast_to(np.asarray(self.q), (t.size, self.n_dof)).copy()
+        z = np.zeros_like(qd)
+        return qd, z, z.copy()
+
+
+@dataclass(frozen=True)
+class SinusoidReference(Reference):
+    """Per joint: q_d = offset + amplitude sin(omega t + phase).
+
+    ``offset`` is the home posture [rad]; ``amplitude`` [rad], ``omega``
+    [rad/s] and ``phase`` [rad] broadcast from scalars to every joint.
+    """
+
+    offset: tuple
+    amplitude: object = 0.2
+    omega: object = 1.0
+    phase: object = 0.0
+
+    def __post_init__(self):
+        off = np.asarray(self.offset, dtype=np.float64).ravel()
+        n = off.size
+        object.__setattr__(self, "offset", tuple(vector("offset", off, n)))
+        object.__setattr__(self, "amplitude", tuple(vector("amplitude", self.amplitude, n)))
+        object.__setattr__(self, "omega", tuple(vector("omega", self.omega, n)))
+        object.__setattr__(self, "phase", tuple(vector("phase", self.phase, n)))
+
+    @property
+    def n_dof(self):
+        return len(self.offset)
+
+    def evaluate(self, t):
+        t = np.asarray(t, dtype=np.float64)[:, None]
+        A = np.asarray(self.amplitude)
+        w = np.asarray(self.omega)
+        arg = w * t + np.asarray(self.phase)
+        qd = np.asarray(self.offset) + A * np.sin(arg)
+        dqd = A * w * np.cos(arg)
+        ddqd = -A * w * w * np.sin(arg)
+        return qd, dqd, ddqd
+
+
+@dataclass(frozen=True)
+class QuinticReference(Reference):
+    """Point-to-point move from ``q_start`` to ``q_end`` along the quintic
+    s(x) = 10x^3 - 15x^4 + 6x^5, x = (t - t_start)/duration, which starts and
+    ends at rest with zero acceleration; constant outside [t_start, t_start + duration]."""
+
+    q_start: tuple
+    q_end: tuple
+    duration: float = 2.0
+    t_start: float = 0.0
+
+    def __post_init__(self):
+        a = np.asarray(self.q_start, dtype=np.float64).ravel()
+        object.__setattr__(self, "q_start", tuple(vector("q_start", a, a.size)))
+        object.__setattr__(self, "q_end", tuple(vector("q_end", self.q_end, a.size)))
+        object.__setattr__(self, "duration", finite_float("duration", self.duration, positive=True))
+        object.__setattr__(self, "t_start", finite_float("t_start", self.t_start))
+
+    @property
+    def n_dof(self):
+        return len(self.q_start)
+
+    def evaluate(self, t):
+        t = np.asarray(t, dtype=np.float64)
+        T = self.duration
+        x = np.clip((t - self.t_start) / T, 0.0, 1.0)[:, None]
+        inside = ((t > self.t_start) & (t < self.t_start + T))[:, None]
+        s = x**3 * (10 - 15 * x + 6 * x * x)
+        ds = np.where(inside, 30 * x * x * (1 - x) ** 2 / T, 0.0)
+        dds = np.where(inside, 60 * x * (1 - x) * (1 - 2 * x) / T**2, 0.0)
+        d = np.asarray(self.q_end) - np.asarray(self.q_start)
+        return np.asarray(self.q_start) + s * d, ds * d, dds * d
+
+
+@dataclass(frozen=True)
+class CallableReference(Reference):
+    """A user function ``fn(t) -> (q_d, dq_d, ddq_d)`` for scalar ``t``."""
+
+    fn: Callable
+    n_dof: int
+
+    def evaluate(self, t):
+        t = np.asarray(t, dtype=np.float64)
+        out = np.empty((3, t.size, self.n_dof))
+        for k, tk in enumerate(t):
+            vals = self.fn(float(tk))
+            if len(vals) != 3:
+                raise ValueError("a reference function must return (q_d, dq_d, ddq_d)")
+            for j in range(3):
+                v = np.asarray(vals[j], dtype=np.float64)
+                if v.shape != (self.n_dof,):
+                    raise ValueError(f"reference function returned shape {v.shape}, expected ({self.n_dof},)")
+                out[j, k] = v
+        if not np.isfinite(out).all():
+            raise ValueError("reference function returned a non-finite value")
+        return out[0], out[1], out[2]

@@ -1,0 +1,234 @@
+"""The closed-loop fixed-step driver (DESIGN.md principle 6).
+
+``simulate(plant, controller, reference, *, q0, ...)`` integrates the true
+``plant`` under ``controller`` (which holds its own nominal model) with classic
+RK4 on the grid t_k = t0 + k dt and returns a :class:`~fixedtime.results.Result`.
+Compiled plants run in one Numba kernel (:mod:`fixedtime._kernels.loop`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validate import choice, finite_float, vector
+from .controllers.base import ControllerBase
+from .disturbances import Disturbance, ZeroDisturbance
+from .references import Reference
+from .results import Result, STATUSES
+
+HOLDS = ("stage", "zoh")
+ANTI_WINDUP = ("none", "freeze")
+
+
+@dataclass(frozen=True)
+class LoopSetup:
+    """Everything the compiled loop needs, validated (shared by simulate and
+    simulate_batch)."""
+
+    n: int
+    N: int
+    t0: float
+    dt: float
+    hold: int
+    every: int
+    delay: int
+    tau_lim: np.ndarray
+    anti_windup: int
+    std_q: np.ndarray
+    std_dq: np.ndarray
+    quant: float
+    seed: int
+    noisy: bool
+    bound: float
+    ref_q: np.ndarray
+    ref_dq: np.ndarray
+    ref_ddq: np.ndarray
+    dist: np.ndarray
+    settings: dict
+
+
+def _check_parts(plant, controller, reference, disturbance):
+    for name, obj in (("plant", plant), ("controller's model", getattr(controller, "model", None))):
+        if not hasattr(obj, "n_dof") or not hasattr(obj, "mass_matrix"):
+            raise TypeError(f"{name} must be a plant (fixedtime.plants), got {type(obj).__name__}")
+    if not isinstance(controller, ControllerBase):
+        raise TypeError(f"controller must be a fixedtime controller, got {type(controller).__name__}")
+    if not isinstance(reference, Reference):
+        raise TypeError(f"reference must be a fixedtime Reference, got {type(reference).__name__}")
+    if not isinstance(disturbance, Disturbance):
+        raise TypeError(f"disturbance must be a fixedtime Disturbance, got {type(disturbance).__name__}")
+    n = plant.n_dof
+    for name, obj in (("controller", controller), ("reference", reference), ("disturbance", disturbance)):
+        if obj.n_dof != n:
+            raise ValueError(f"{name} has {obj.n_dof} degrees of freedom but the plant has {n}")
+    return n
+
+
+def prepare(plant, controller, reference, *, t_final, dt=1e-3, t0=0.0, disturbance=None,
+            hold="stage", control_period=None, delay=False, torque_limit=None, anti_windup="none",
+            noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0, bound=1e4) -> LoopSetup:
+    """Validate the run settings and evaluate the time-only terms on the grid."""
+    if disturbance is None:
+        disturbance = ZeroDisturbance(plant.n_dof)
+    n = _check_parts(plant, controller, reference, disturbance)
+    dt = finite_float("dt", dt, positive=True)
+    t0 = finite_float("t0", t0)
+    t_final = finite_float("t_final", t_final)
+    if not t_final >= dt:
+        raise ValueError(f"t_final must be >= dt ({dt!r}), got {t_final!r}")
+    N = int(round(t_final / dt))
+    if abs(N * dt - t_final) > 1e-9 * max(1.0, t_final):
+        raise ValueError(f"t_final ({t_final!r}) must be a whole number of steps dt ({dt!r})")
+    hold_s = choice("hold", hold, HOLDS)
+    if control_period is None:
+        every = 1
+    else:
+        cp = finite_float("control_period", control_period, positive=True)
+        every = int(round(cp / dt))
+        if every < 1 or abs(every * dt - cp) > 1e-9 * cp:
+            raise ValueError(f"control_period ({cp!r}) must be a positive whole multiple of dt ({dt!r})")
+        if hold_s == "stage":
+            hold_s = "zoh"  # a control period means a sampled-data controller
+    if not isinstance(delay, (bool, np.bool_)) and delay not in (0, 1):
+        raise ValueError(f"delay must be True/False (a one-period delay), got {delay!r}")
+    if delay and hold_s == "stage":
+        raise ValueError("delay needs a sampled controller: use hold='zoh' or a control_period")
+    if torque_limit is None:
+        lim = np.full(n, np.inf)
+    else:
+        lim = vector("torque_limit", torque_limit, n, allow_inf=True)
+        if not (lim > 0).all():
+            raise ValueError(f"torque_limit must be > 0 for every joint, got {lim.tolist()}")
+    aw = choice("anti_windup", anti_windup, ANTI_WINDUP)
+    std_q = vector("noise_q", noise_q, n, nonnegative=True)
+    std_dq = vector("noise_dq", noise_dq, n, nonnegative=True)
+    quant = finite_float("quantization", quantization, nonnegative=True)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    bound = finite_float("bound", bound, positive=True)
+    tg = t0 + 0.5 * dt * np.arange(2 * N + 1)
+    ref_q, ref_dq, ref_ddq = (np.ascontiguousarray(a, dtype=np.float64) for a in reference.evaluate(tg))
+    dist = np.ascontiguousarray(disturbance.evaluate(tg), dtype=np.float64)
+    for name, arr in (("reference", ref_q), ("reference velocity", ref_dq),
+                      ("reference acceleration", ref_ddq), ("disturbance", dist)):
+        if arr.shape != (2 * N + 1, n) or not np.isfinite(arr).all():
+            raise ValueError(f"{name} must give finite values of shape (K, {n}) on the time grid")
+    settings = {"t0": t0, "t_final": t_final, "dt": dt, "hold": hold_s, "control_period": every * dt,
+                "delay": bool(delay), "torque_limit": lim.tolist(), "anti_windup": aw,
+                "noise_q": std_q.tolist(), "noise_dq": std_dq.tolist(), "quantization": quant,
+                "seed": int(seed), "bound": bound, "plant": repr(plant), "reference": repr(reference),
+                "disturbance": repr(disturbance), **controller.describe()}
+    return LoopSetup(n=n, N=N, t0=t0, dt=dt, hold=HOLDS.index(hold_s), every=every, delay=int(bool(delay)),
+                     tau_lim=lim, anti_windup=ANTI_WINDUP.index(aw), std_q=std_q, std_dq=std_dq,
+                     quant=quant, seed=int(seed), noisy=bool((std_q > 0).any() or (std_dq > 0).any()),
+                     bound=bound, ref_q=ref_q, ref_dq=ref_dq, ref_ddq=ref_ddq, dist=dist,
+                     settings=settings)
+
+
+def initial_state(name, value, n):
+    return vector(name, value, n)
+
+
+_ALLOWED = ("q0", "dq0", "t_final", "dt", "t0", "disturbance", "hold", "control_period", "delay",
+            "torque_limit", "anti_windup", "noise_q", "noise_dq", "quantization", "seed", "bound",
+            "xc0")
+
+
+def simulate(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e-3, t0=0.0,
+             disturbance=None, hold="stage", control_period=None, delay=False, torque_limit=None,
+             anti_windup="none", noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0,
+             bound=1e4, xc0=None) -> Result:
+    """Simulate the closed loop ``plant`` + ``controller`` tracking ``reference``.
+
+    Parameters
+    ----------
+    plant : the true plant (e.g. ``TwoLinkArm.paper_true()``).
+    controller : a controller; it holds its own nominal model.
+    reference : desired trajectory (e.g. ``PaperReference()``).
+    q0, dq0 : initial joint positions / velocities [rad, rad/s] (dq0 default 0).
+    t_final, dt, t0 : horizon, fixed step and start time [s]; t_k = t0 + k dt.
+    disturbance : torque disturbance added at the plant input (default zero).
+    hold : "stage" (controller evaluated at every RK stage: continuous-time
+        control) or "zoh" (torque computed once per control period and held).
+    control_period : sampled-data control period, a whole multiple of dt
+        (implies "zoh"); delay : apply each command one period late.
+    torque_limit : per-joint actuator limits |tau_i| <= limit_i [N m]; the
+        controller sees its own unsaturated command (anti_windup="freeze"
+        stops the adaptation while any joint saturates).
+    noise_q, noise_dq, quantization, seed : Gaussian measurement noise standard
+        deviations per joint [rad, rad/s], encoder resolution of q [rad] (0 =
+        none), and the seed of the counter-based generator (reproducible).
+    bound : a run whose |q| or |dq| exceeds this stops with status "diverged".
+    xc0 : initial controller state (default: the controller's own).
+
+    Returns a :class:`Result`; a diverging run returns normally with its status.
+    """
+    setup = prepare(plant, controller, reference, t_final=t_final, dt=dt, t0=t0,
+                    disturbance=disturbance, hold=hold, control_period=control_period, delay=delay,
+                    torque_limit=torque_limit, anti_windup=anti_windup, noise_q=noise_q,
+                    noise_dq=noise_dq, quantization=quantization, seed=seed, bound=bound)
+    n = setup.n
+    q0 = initial_state("q0", q0, n)
+    dq0 = np.zeros(n) if dq0 is None else initial_state("dq0", dq0, n)
+    nx = controller.n_state
+    xc0 = controller.initial_state() if xc0 is None else vector("xc0", xc0, nx)
+    if not hasattr(plant, "kernel_spec") or not hasattr(controller.model, "kernel_spec"):
+        from ._pyloop import simulate_python
+
+        return simulate_python(plant, controller, setup, q0, dq0, xc0)
+    return _run_compiled(plant, controller, setup, q0, dq0, xc0)
+
+
+def _run_compiled(plant, controller, setup, q0, dq0, xc0):
+    from ._kernels.loop import simulate_one
+
+    n, N, nx = setup.n, setup.N, controller.n_state
+    pcode, pp = plant.kernel_spec()
+    mcode, mp = controller.model.kernel_spec()
+    ccode, cg, co = controller.kernel_spec()
+    S = N + 1
+    out_q = np.empty((S, n))
+    out_dq = np.empty((S, n))
+    out_tau = np.empty((S, n))
+    out_xc = np.empty((S, nx))
+    out_sig = np.empty(S)
+    args = [pcode, pp, mcode, mp, ccode, cg, co, n, nx,
+            setup.ref_q, setup.ref_dq, setup.ref_ddq, setup.dist,
+            q0, dq0, np.asarray(xc0, dtype=np.float64), setup.t0, setup.dt, N,
+            setup.hold, setup.every, setup.delay, setup.tau_lim, setup.anti_windup,
+            setup.std_q, setup.std_dq, setup.quant, setup.seed, setup.noisy, setup.bound,
+            1, out_q, out_dq, out_tau, out_xc, out_sig,
+            False, 0.0, 0.0, np.zeros(0), 0.0, np.zeros(0)]
+    if not simulate_one.signatures:
+        # compile (or load from cache) first, so wall_time measures the run alone
+        warm = list(args)
+        warm[18] = 0
+        simulate_one(*warm)
+    t_start = time.perf_counter()
+    status, klast = simulate_one(*args)
+    wall = time.perf_counter() - t_start
+    return make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall)
+
+
+def make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall, save_every=1):
+    keep = klast // save_every + 1
+    idx = np.arange(keep) * save_every
+    t = setup.t0 + idx * setup.dt
+    status_s = STATUSES[int(status)]
+    t_stop = setup.t0 + klast * setup.dt
+    if status_s == "ok":
+        msg = ""
+    elif status_s == "diverged":
+        msg = (f"diverged: |q| or |dq| exceeded bound={setup.bound:g} in the step after t={t_stop:.6g} s; "
+               f"kept {keep} samples")
+    else:
+        msg = f"non-finite state or torque in the step after t={t_stop:.6g} s; kept {keep} samples"
+    return Result(t=t, q=out_q[:keep].copy(), dq=out_dq[:keep].copy(),
+                  q_ref=setup.ref_q[2 * idx].copy(), dq_ref=setup.ref_dq[2 * idx].copy(),
+                  tau=out_tau[:keep].copy(), controller_state=out_xc[:keep].copy(),
+                  status=status_s, message=msg, t_stop=t_stop, settings=setup.settings, wall_time=wall,
+                  sigma_norm=out_sig[:keep].copy())
