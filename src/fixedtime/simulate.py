@@ -52,11 +52,11 @@ class LoopSetup:
 
 
 def _check_parts(plant, controller, reference, disturbance):
+    if not isinstance(controller, ControllerBase):
+        raise TypeError(f"controller must be a fixedtime controller, got {type(controller).__name__}")
     for name, obj in (("plant", plant), ("controller's model", getattr(controller, "model", None))):
         if not hasattr(obj, "n_dof") or not hasattr(obj, "mass_matrix"):
             raise TypeError(f"{name} must be a plant (fixedtime.plants), got {type(obj).__name__}")
-    if not isinstance(controller, ControllerBase):
-        raise TypeError(f"controller must be a fixedtime controller, got {type(controller).__name__}")
     if not isinstance(reference, Reference):
         raise TypeError(f"reference must be a fixedtime Reference, got {type(reference).__name__}")
     if not isinstance(disturbance, Disturbance):
@@ -203,7 +203,7 @@ def _run_compiled(plant, controller, setup, q0, dq0, xc0):
             setup.std_q, setup.std_dq, setup.quant, setup.seed, setup.noisy, setup.bound,
             1, out_q, out_dq, out_tau, out_xc, out_sig,
             False, 0.0, 0.0, np.zeros(0), 0.0, np.zeros(0)]
-    if not simulate_one.signatures:
+    if not getattr(simulate_one, "signatures", True):  # plain Python under NUMBA_DISABLE_JIT=1
         # compile (or load from cache) first, so wall_time measures the run alone
         warm = list(args)
         warm[18] = 0
