@@ -104,54 +104,27 @@ def _finite(v, m):
     return True
 
 
-@njit(cache=True)
-def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
-                 ref_q, ref_dq, ref_ddq, dist,
-                 q0, dq0, xc0, t0, dt, N,
-                 hold, every, delay, tau_lim, anti_windup,
-                 std_q, std_dq, quant, seed, noisy, bound,
-                 save_every, out_q, out_dq, out_tau, out_xc, out_sig,
-                 do_metrics, w0, w1, tols, sig_band, out_m):
-    """Run one closed loop; returns (status, index of the last kept sample)."""
-    # --- buffers -------------------------------------------------------------
-    q = q0.copy()
-    dq = dq0.copy()
-    xc = np.zeros(max(nx, 1))
-    for i in range(nx):
-        xc[i] = xc0[i]
-    M = np.empty((n, n))
-    C = np.empty((n, n))
-    G = np.empty(n)
-    M0 = np.empty((n, n))
-    C0 = np.empty((n, n))
-    G0 = np.empty(n)
-    b0 = np.empty(n)
-    rhs = np.empty(n)
-    work = np.empty((n, n))
-    W = np.zeros((8, n))
-    qm = np.empty(n)
-    dqm = np.empty(n)
-    cmd = np.empty(n)
-    app = np.zeros(n)
-    prev_cmd = np.zeros(n)
-    dxc = np.zeros(max(nx, 1))
-    dxc_tick = np.zeros(max(nx, 1))
-    qs = np.empty(n)
-    dqs = np.empty(n)
-    xcs = np.empty(max(nx, 1))
-    kq = np.empty((4, n))
-    kdq = np.empty((4, n))
-    kxc = np.zeros((4, max(nx, 1)))
-    acc = np.empty(n)
-    # --- metrics accumulators ------------------------------------------------
+@njit(cache=True, _nrt=False)
+def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
+         ref_q, ref_dq, ref_ddq, dist, t0, dt, N,
+         hold, every, delay, tau_lim, anti_windup,
+         std_q, std_dq, quant, seed, noisy, bound,
+         save_every, out_q, out_dq, out_tau, out_xc, out_sig,
+         do_metrics, w0, w1, tols, sig_band, out_m,
+         q, dq, xc, M, C, G, M0, C0, G0, b0, rhs, work, W, qm, dqm, cmd, app, prev_cmd,
+         dxc, dxc_tick, qs, dqs, xcs, kq, kdq, kxc, acc,
+         sumsq, maxe, lastbad, effort, peak, tv, prev_tau):
+    """The loop of :func:`simulate_one` on caller-provided buffers (q, dq, xc
+    hold the initial state and are advanced in place).
+
+    Compiled without Numba's reference counting (``_nrt=False``): every helper
+    is inlined at the Numba IR level, and each inlined array argument is a new
+    variable whose incref/decref pair (an atomic instruction each) the refcount
+    pruner does not remove inside loops and branches. Measured here, those
+    atomics took 25 % of a 30 s FTNSM run and two thirds of a CTC run. Nothing
+    in this function allocates, so it needs no runtime.
+    """
     K = tols.shape[0]
-    sumsq = np.zeros(n)
-    maxe = np.zeros(n)
-    lastbad = np.full((K, n), -1, dtype=np.int64)
-    effort = np.zeros(n)
-    peak = np.zeros(n)
-    tv = np.zeros(n)
-    prev_tau = np.zeros(n)
     cnt = 0
     first_w = -1
     last_w = -1
@@ -313,3 +286,154 @@ def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
             out_m[base] = t0 + (lastsig + 1) * dt
         out_m[base + 1] = t0 + klast * dt
     return status, klast
+
+
+@njit(cache=True)
+def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
+                 ref_q, ref_dq, ref_ddq, dist,
+                 q0, dq0, xc0, t0, dt, N,
+                 hold, every, delay, tau_lim, anti_windup,
+                 std_q, std_dq, quant, seed, noisy, bound,
+                 save_every, out_q, out_dq, out_tau, out_xc, out_sig,
+                 do_metrics, w0, w1, tols, sig_band, out_m):
+    """Run one closed loop; returns (status, index of the last kept sample)."""
+    # --- buffers -------------------------------------------------------------
+    q = q0.copy()
+    dq = dq0.copy()
+    xc = np.zeros(max(nx, 1))
+    for i in range(nx):
+        xc[i] = xc0[i]
+    M = np.empty((n, n))
+    C = np.empty((n, n))
+    G = np.empty(n)
+    M0 = np.empty((n, n))
+    C0 = np.empty((n, n))
+    G0 = np.empty(n)
+    b0 = np.empty(n)
+    rhs = np.empty(n)
+    work = np.empty((n, n))
+    W = np.zeros((8, n))
+    qm = np.empty(n)
+    dqm = np.empty(n)
+    cmd = np.empty(n)
+    app = np.zeros(n)
+    prev_cmd = np.zeros(n)
+    dxc = np.zeros(max(nx, 1))
+    dxc_tick = np.zeros(max(nx, 1))
+    qs = np.empty(n)
+    dqs = np.empty(n)
+    xcs = np.empty(max(nx, 1))
+    kq = np.empty((4, n))
+    kdq = np.empty((4, n))
+    kxc = np.zeros((4, max(nx, 1)))
+    acc = np.empty(n)
+    # --- metrics accumulators ------------------------------------------------
+    sumsq = np.zeros(n)
+    maxe = np.zeros(n)
+    lastbad = np.full((tols.shape[0], n), -1, dtype=np.int64)
+    effort = np.zeros(n)
+    peak = np.zeros(n)
+    tv = np.zeros(n)
+    prev_tau = np.zeros(n)
+
+    return _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
+                ref_q, ref_dq, ref_ddq, dist, t0, dt, N,
+                hold, every, delay, tau_lim, anti_windup,
+                std_q, std_dq, quant, seed, noisy, bound,
+                save_every, out_q, out_dq, out_tau, out_xc, out_sig,
+                do_metrics, w0, w1, tols, sig_band, out_m,
+                q, dq, xc, M, C, G, M0, C0, G0, b0, rhs, work, W, qm, dqm, cmd, app, prev_cmd,
+                dxc, dxc_tick, qs, dqs, xcs, kq, kdq, kxc, acc,
+                sumsq, maxe, lastbad, effort, peak, tv, prev_tau)
+
+
+# ---- the real-time stepper (fixedtime.realtime) ---------------------------------
+# One sampled-controller tick exactly as hold = 1 ("zoh") runs it above: the
+# command from the state xc of this tick, saturation and anti-windup, then
+# xc += period * dxc for the next tick. Its state lives in two arrays so that a
+# call from Python passes few arguments (each costs dispatcher time):
+#   I (int64): [mcode, ccode, n, nx, anti_windup, P, G, k_lo, O, options (O)]
+#   F (float64): [t0, period, ||sigma||, lim (n), model params (P), gains (G),
+#                 xc, dxc (max(nx, 1) each), M0, C0 (n*n each), G0, b0, cmd,
+#                 tau (n each), W (8 n)]
+# and R (3, K, n) holds q_d, dq_d, ddq_d at the ticks k_lo .. k_lo + K - 1.
+RT_OK = 0
+RT_NEED_REFERENCE = 1  # tick outside the reference block: refill and call again
+RT_OFF_GRID = 2        # t is not t0 + k period: pass the reference row explicitly
+RT_NONFINITE = 3       # command or state derivative not finite (state unchanged)
+RT_BAD_SIZE = 4        # q or dq has the wrong length
+
+
+@njit(cache=True, inline="always")
+def rt_offsets(n, nx, P, G):
+    """Offsets of (lim, mp, cg, xc, dxc, M0, C0, G0, b0, cmd, tau, W) in the
+    real-time float workspace, and its size."""
+    nxx = max(nx, 1)
+    o_lim = 3
+    o_mp = o_lim + n
+    o_cg = o_mp + P
+    o_xc = o_cg + G
+    o_dxc = o_xc + nxx
+    o_M0 = o_dxc + nxx
+    o_C0 = o_M0 + n * n
+    o_G0 = o_C0 + n * n
+    o_b0 = o_G0 + n
+    o_cmd = o_b0 + n
+    o_tau = o_cmd + n
+    o_W = o_tau + n
+    return o_lim, o_mp, o_cg, o_xc, o_dxc, o_M0, o_C0, o_G0, o_b0, o_cmd, o_tau, o_W, o_W + 8 * n
+
+
+@njit(cache=True, _nrt=False)
+def control_tick(t, q, dq, gi, R, F, I):
+    """One controller tick at time t from the measured q, dq; the applied
+    torque is left in F (see the layout above). ``gi`` >= 0 takes reference row
+    gi of R; gi < 0 finds the tick k of t and uses row k - k_lo. Returns an
+    RT_* code; the state advances only on RT_OK."""
+    mcode = I[0]
+    ccode = I[1]
+    n = I[2]
+    nx = I[3]
+    aw = I[4]
+    P = I[5]
+    Gn = I[6]
+    k_lo = I[7]
+    no = I[8]
+    co = I[9:9 + no]
+    if q.shape[0] != n or dq.shape[0] != n:
+        return RT_BAD_SIZE
+    period = F[1]
+    if gi < 0:
+        k = int(math.floor((t - F[0]) / period + 0.5))
+        if abs(t - (F[0] + k * period)) > 1e-6 * period:
+            return RT_OFF_GRID
+        gi = k - k_lo
+        if gi < 0 or gi >= R.shape[1]:
+            return RT_NEED_REFERENCE
+    o_lim, o_mp, o_cg, o_xc, o_dxc, o_M0, o_C0, o_G0, o_b0, o_cmd, o_tau, o_W, size = \
+        rt_offsets(n, nx, P, Gn)
+    nxx = max(nx, 1)
+    lim = F[o_lim:o_lim + n]
+    mp = F[o_mp:o_mp + P]
+    cg = F[o_cg:o_cg + Gn]
+    xc = F[o_xc:o_xc + nxx]
+    dxc = F[o_dxc:o_dxc + nxx]
+    M0 = F[o_M0:o_M0 + n * n].reshape((n, n))
+    C0 = F[o_C0:o_C0 + n * n].reshape((n, n))
+    G0 = F[o_G0:o_G0 + n]
+    b0 = F[o_b0:o_b0 + n]
+    cmd = F[o_cmd:o_cmd + n]
+    app = F[o_tau:o_tau + n]
+    W = F[o_W:o_W + 8 * n].reshape((8, n))
+    sn = _control(mcode, mp, ccode, cg, co, n, t, q, dq, R[0], R[1], R[2], gi,
+                  xc, M0, C0, G0, b0, cmd, dxc, W)
+    sat = _saturate(n, cmd, lim, app)
+    if sat and aw == 1:
+        for i in range(nx):
+            dxc[i] = 0.0
+    if not (_finite(app, n) and _finite(cmd, n) and _finite(dxc, nx)):
+        return RT_NONFINITE
+    F[2] = sn
+    for i in range(nx):
+        xc[i] += period * dxc[i]
+    return RT_OK

@@ -62,7 +62,7 @@ def nlink_mcg(p, q, dq, M, C, G):
     """
     n = int(p[0])
     g = p[1]
-    theta = np.empty(n)
+    theta = G  # G as scratch: G[a] is written only after its last read of theta[a] (no allocation)
     s = 0.0
     for j in range(n):
         s += q[j]
