@@ -1,0 +1,29 @@
+"""``fixedtime reproduce``: the paper's Sections 4.1 and 4.2, the printed
+readings, the bounds, Figures 4-10 and the claims report in one command."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub):
+    p = sub.add_parser(
+        "reproduce", help="reproduce the paper: simulations, figures 4-10, metrics, bounds, claims report",
+        description="Run the paper's Section 4.1 comparison (CTC, ANFTSMC, FTNSM, case 1), Section 4.2 "
+                    "(FTNSM, Table 1 cases 1-3) and the printed readings of NOTES.md; write PNG figures, "
+                    "metrics.csv, metrics.json, bounds.json, REPORT.md and REPORT.html to DIR.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--out", type=Path, default=Path("fixedtime-results"), metavar="DIR",
+                   help="output folder (created if needed)")
+    p.add_argument("--t-final", type=float, default=None, metavar="T",
+                   help="horizon [s] (default: the paper's 30 s; shorter horizons are for quick checks)")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args):
+    from ..report import reproduce
+
+    reproduce(args.out, t_final=args.t_final, progress=lambda s: print(s, flush=True))
+    return 0
