@@ -39,6 +39,21 @@ def register(sub):
     p.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                    help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
     p.add_argument("--out", type=Path, default=None, help="result file (.npz); omit to only print the summary")
+    r = p.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
+    r.add_argument("--robot", metavar="NAME|URDF", default=None,
+                   help="simulate a robot instead of the paper's arm: a name shipped by example-robot-data "
+                        "(panda, ur5, ...) or a URDF path; reference: a joint sinusoid around its home posture")
+    r.add_argument("--mass-error", type=float, default=0.1,
+                   help="the controller's model has link masses/inertias scaled by 1 - this")
+    r.add_argument("--lock", action="append", metavar="JOINT", default=None,
+                   help="joint to lock (repeatable; default: the robot's own, e.g. the Panda's fingers)")
+    r.add_argument("--amplitude", type=float, default=0.2, help="reference sinusoid amplitude [rad]")
+    r.add_argument("--omega", type=float, default=1.0, help="reference sinusoid frequency [rad/s]")
+    r.add_argument("--disturbance", type=float, default=0.0, metavar="SCALE",
+                   help="robot disturbance: the paper's (26) at the paper's acceleration level times SCALE (0 = none)")
+    r.add_argument("--scale-gains", action="store_true",
+                   help="scale the robust gains by the robot's uncertainty relative to the paper's "
+                        "(fixedtime.plants.pinocchio.scaled_gain_settings); --set still overrides")
     p.add_argument("--scenario", default=None, metavar="FILE",
                    help="run every run of a scenario TOML file (or a bundled name: section_4_1, section_4_2, "
                         "printed_readings) instead of --controller/--case/--set; --out is then a folder "
@@ -71,11 +86,24 @@ def run(args):
         return run_scenario(args)
     if args.out is not None:
         ensure_writable_dir(args.out.parent if str(args.out.parent) else Path("."))
-    setup = paper.paper_case(args.case)
-    ctrl = make_controller(args.controller, setup.model, parse_sets(args.set, args.controller))
+    sets = parse_sets(args.set, args.controller)
+    if args.robot is not None:
+        from ..plants.pinocchio import robot_case, robust_gain_scale, scaled_gain_settings
+
+        setup = robot_case(args.robot, mass_error=args.mass_error, amplitude=args.amplitude, omega=args.omega,
+                           disturbance_scale=args.disturbance, locked_joints=args.lock)
+        if args.scale_gains:
+            kappa = robust_gain_scale(setup.plant, setup.model, setup.disturbance)
+            sets = {**scaled_gain_settings(args.controller, kappa), **sets}
+            print(f"robust gains scaled by kappa = {kappa:.3g}")
+        label = f"{args.robot} ({setup.plant.n_dof} joints, mass error {args.mass_error:g})"
+    else:
+        setup = paper.paper_case(args.case)
+        label = f"case {args.case}"
+    ctrl = make_controller(args.controller, setup.model, sets)
     res = simulate(setup.plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, t_final=args.t_final,
                    dt=args.dt, disturbance=setup.disturbance, hold=args.hold)
     if args.out is not None:
         res.save(args.out)
-    print(f"{args.controller} case {args.case}: {res.summary()}" + (f" -> {args.out}" if args.out else ""))
+    print(f"{args.controller} {label}: {res.summary()}" + (f" -> {args.out}" if args.out else ""))
     return 0 if res.ok else 1

@@ -1,0 +1,194 @@
+"""The closed loop as a Python loop, for plants that cannot be compiled.
+
+:func:`fixedtime.simulate` sends here any plant (or nominal model) without a
+``kernel_spec``, e.g. a :class:`~fixedtime.plants.pinocchio.PinocchioRobot`. The
+loop is a line-by-line transcription of :func:`fixedtime._kernels.loop.simulate_one`
+(save every sample, no in-kernel metrics) with the same semantics:
+
+* classic RK4 on the grid t_k = t0 + k dt; the reference and disturbance come from
+  the half-step grid arrays of the :class:`~fixedtime.simulate.LoopSetup`
+  (index 2k at t_k, 2k+1 at t_k + dt/2);
+* ``hold`` "stage" evaluates the controller at every RK stage and RK4-integrates its
+  state; "zoh" samples every ``every`` steps, holds the command, and advances the
+  controller state by forward Euler over the period; ``delay`` applies each command
+  one period late;
+* saturation to ``tau_lim`` (the controller keeps its own unsaturated command),
+  ``anti_windup`` "freeze" zeroes dxc while any joint saturates;
+* measurement noise from the same counter-based generator
+  (:func:`fixedtime._kernels.rng.gaussian`, held over the RK stages of a step) and
+  quantisation of q;
+* status 0 ok, 1 diverged, 2 non-finite, stopping at the first event and keeping
+  every sample before it.
+
+The control law is the compiled :func:`fixedtime.controllers._compiled.control_law`,
+fed with M0 and b0 = C0 dq + G0 from the nominal model's Python methods; the plant
+acceleration comes from the plant's ``forward_dynamics``. One difference remains:
+the compiled loop solves with a Cholesky factorisation and reports a mass matrix
+that is not positive definite as non-finite; here a failed or non-finite
+``forward_dynamics`` is reported as non-finite.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+STATUS_OK = 0
+STATUS_DIVERGED = 1
+STATUS_NONFINITE = 2
+
+
+def _finite(v) -> bool:
+    return bool(np.isfinite(v).all())
+
+
+def simulate_python(plant, controller, setup, q0, dq0, xc0):
+    """Run one closed loop of ``plant`` under ``controller`` with the validated
+    ``setup`` (from :func:`fixedtime.simulate.prepare`); returns a Result."""
+    from ._kernels.rng import gaussian
+    from .controllers._compiled import control_law
+    from .simulate import make_result
+
+    n, N, dt, t0 = setup.n, setup.N, setup.dt, setup.t0
+    hold, every, delay = setup.hold, setup.every, setup.delay
+    lim, aw = setup.tau_lim, setup.anti_windup
+    std_q, std_dq, quant, seed, noisy = setup.std_q, setup.std_dq, setup.quant, setup.seed, setup.noisy
+    bound = setup.bound
+    Rq, Rdq, Rddq, dist = setup.ref_q, setup.ref_dq, setup.ref_ddq, setup.dist
+    model = controller.model
+    ccode, cg, co = controller.kernel_spec()
+    nx = controller.n_state
+    nxb = max(nx, 1)
+
+    S = N + 1
+    out_q = np.empty((S, n))
+    out_dq = np.empty((S, n))
+    out_tau = np.empty((S, n))
+    out_xc = np.empty((S, nx))
+    out_sig = np.empty(S)
+
+    q = np.array(q0, dtype=np.float64)
+    dq = np.array(dq0, dtype=np.float64)
+    xc = np.zeros(nxb)
+    xc[:nx] = xc0
+    xcs = np.empty(nxb)
+    W = np.zeros((8, n))
+    cmd = np.empty(n)
+    app = np.zeros(n)
+    prev_cmd = np.zeros(n)
+    dxc = np.zeros(nxb)
+    dxc_tick = np.zeros(nxb)
+    kq = np.empty((4, n))
+    kdq = np.empty((4, n))
+    kxc = np.zeros((4, nxb))
+
+    def measure(k, qs, dqs):
+        if noisy:
+            a = np.array([qs[i] + std_q[i] * gaussian(seed, k, i, 0) for i in range(n)])
+            b = np.array([dqs[i] + std_dq[i] * gaussian(seed, k, i, 1) for i in range(n)])
+        else:
+            a = qs.copy()
+            b = dqs.copy()
+        if quant > 0.0:
+            a = quant * np.floor(a / quant + 0.5)
+        return a, b
+
+    def law(t, qm, dqm, gs):
+        try:
+            M0 = np.ascontiguousarray(model.mass_matrix(qm), dtype=np.float64)
+            b0 = np.ascontiguousarray(model.bias(qm, dqm), dtype=np.float64)
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+            # a non-finite stage state that the model refuses: the command is not finite,
+            # which the loop reports as the compiled one does (status non-finite)
+            cmd[:] = np.nan
+            dxc[:] = np.nan
+            return -1.0
+        return control_law(ccode, cg, co, n, t, qm, dqm, Rq, Rdq, Rddq, gs, xcs, M0, b0, cmd, dxc, W)
+
+    # compile (or load from the cache) the law for Python arguments before timing
+    xcs[:] = xc
+    law(t0, q.copy(), dq.copy(), 0)
+    W[:] = 0.0
+    dxc[:] = 0.0
+
+    status = STATUS_OK
+    klast = -1
+    signorm = -1.0
+    t_start = time.perf_counter()
+    for k in range(N + 1):
+        t = t0 + k * dt
+        gi = 2 * k
+        for st in range(4):
+            # ---- stage state and time -----------------------------------------
+            if st == 0:
+                h = 0.0
+                gs = gi
+                qs = q.copy()
+                dqs = dq.copy()
+                xcs[:nx] = xc[:nx]
+            else:
+                h = dt if st == 3 else 0.5 * dt
+                gs = gi + 2 if st == 3 else gi + 1
+                qs = q + h * kq[st - 1]
+                dqs = dq + h * kdq[st - 1]
+                if hold == 0:
+                    xcs[:nx] = xc[:nx] + h * kxc[st - 1, :nx]
+            # ---- controller --------------------------------------------------
+            if hold == 0 or (st == 0 and k % every == 0):
+                qm, dqm = measure(k, qs, dqs)
+                sn = law(t + h, qm, dqm, gs)
+                if st == 0:
+                    signorm = sn
+                src = prev_cmd if (hold == 1 and delay == 1) else cmd
+                sat = bool(((src > lim) | (src < -lim)).any())
+                app = np.where(src > lim, lim, np.where(src < -lim, -lim, src))
+                if hold == 1 and delay == 1:
+                    prev_cmd[:] = cmd
+                if sat and aw == 1:
+                    dxc[:nx] = 0.0
+                kxc[st, :nx] = dxc[:nx]
+                if st == 0 and not (_finite(app) and _finite(cmd) and _finite(dxc[:nx])):
+                    status = STATUS_NONFINITE
+                    break
+            if st == 0:
+                # ---- record sample k ------------------------------------------
+                out_q[k] = q
+                out_dq[k] = dq
+                out_tau[k] = app
+                out_xc[k] = xc[:nx]
+                out_sig[k] = signorm
+                klast = k
+                if k == N:
+                    break
+                if hold == 1:
+                    dxc_tick[:nx] = dxc[:nx]
+            # ---- plant acceleration -------------------------------------------
+            try:
+                acc = np.asarray(plant.forward_dynamics(qs, dqs, app + dist[gs]), dtype=np.float64)
+            except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+                acc = None
+            if acc is None or acc.shape != (n,) or not _finite(acc):
+                status = STATUS_NONFINITE
+                break
+            kq[st] = dqs
+            kdq[st] = acc
+        if status != STATUS_OK or k == N:
+            break
+        q = q + dt / 6.0 * (kq[0] + 2.0 * kq[1] + 2.0 * kq[2] + kq[3])
+        dq = dq + dt / 6.0 * (kdq[0] + 2.0 * kdq[1] + 2.0 * kdq[2] + kdq[3])
+        if hold == 0:
+            xc[:nx] = xc[:nx] + dt / 6.0 * (kxc[0, :nx] + 2.0 * kxc[1, :nx] + 2.0 * kxc[2, :nx] + kxc[3, :nx])
+        elif (k % every) == 0:
+            xc[:nx] = xc[:nx] + every * dt * dxc_tick[:nx]
+        if not (_finite(q) and _finite(dq) and _finite(xc[:nx])):
+            status = STATUS_NONFINITE
+            break
+        if (np.abs(q) > bound).any() or (np.abs(dq) > bound).any():
+            status = STATUS_DIVERGED
+            break
+    wall = time.perf_counter() - t_start
+    return make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall)
+
+
+__all__ = ["simulate_python"]
