@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 __all__ = ["rms_error", "max_error", "iae", "ise", "control_effort", "peak_torque",
-           "total_variation_rate", "high_frequency_rms", "convergence_time", "wall_time",
+           "total_variation_rate", "high_frequency_rms", "torque_rms", "convergence_time", "wall_time",
            "summarize", "DEFAULT_WINDOW", "DEFAULT_TOLERANCES", "DEFAULT_CUTOFF"]
 
 DEFAULT_WINDOW = (5.0, 30.0)
@@ -119,6 +119,13 @@ def peak_torque(res, window=None) -> np.ndarray:
     """max |tau_i| over the kept samples (whole run by default) [N m]."""
     m = _window_mask(res, window)
     return np.max(np.abs(np.asarray(res.tau)[m]), axis=0)
+
+
+def torque_rms(res, window=DEFAULT_WINDOW) -> np.ndarray:
+    """RMS of tau_i over ``window`` [N m] (the scale chattering is compared with)."""
+    m = _window_mask(res, window)
+    tau = np.asarray(res.tau)[m]
+    return np.sqrt(np.mean(tau * tau, axis=0))
 
 
 def total_variation_rate(res, window=DEFAULT_WINDOW) -> np.ndarray:
@@ -218,7 +225,7 @@ def summarize(res, window=DEFAULT_WINDOW, tolerances=DEFAULT_TOLERANCES, cutoff=
     """Every metric of one run as a plain dict of floats / lists (per joint).
 
     Keys: status, t_stop, wall_time, window, rms_error, max_error, iae, ise
-    (whole run), effort, peak_tau, tv_rate, hf_rms (above ``cutoff``),
+    (whole run), effort, peak_tau, tv_rate, tau_rms (windowed), hf_rms (above ``cutoff``),
     hf_rms_no_dist (the same without the 98-102 Hz band of disturbance (26)), cutoff,
     tolerances and convergence_time ({str(tol): [per joint]}). Windowed
     metrics are NaN when the window holds no sample of the run.
@@ -243,6 +250,7 @@ def summarize(res, window=DEFAULT_WINDOW, tolerances=DEFAULT_TOLERANCES, cutoff=
         "effort": [float(v) for v in control_effort(res)],
         "peak_tau": [float(v) for v in peak_torque(res)],
         "tv_rate": wm(total_variation_rate, w),
+        "tau_rms": wm(torque_rms, w),
         "hf_rms": nan if w is None else [float(v) for v in high_frequency_rms(res, cutoff, w)],
         "hf_rms_no_dist": nan if w is None else [float(v) for v in high_frequency_rms(res, cutoff, w,
                                                                                       DISTURBANCE_BANDS)],

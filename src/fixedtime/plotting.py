@@ -163,19 +163,23 @@ def plot_bounds_check(rows, title="Theorem 1: reduced sliding dynamics vs bounds
     surfaces = list(dict.fromkeys(r["surface"] for r in rows))
     names = {"ftnsm": "FTNSM (chi, Theta on ||z||): bound (15)", "huang_jia": "Huang-Jia: bound T_a",
              "ni": "Ni et al.: bound T_b (derived)"}
+    lines = {}
     for k, s in enumerate(surfaces):
         rs = [r for r in rows if r["surface"] == s]
         x = [r["z0_norm"] for r in rs]
         ax.plot(x, [r["time"] for r in rs], "o-", color=_COLORS[k], label=f"{names.get(s, s)}: time")
-        ax.axhline(rs[0]["bound"], color=_COLORS[k], ls="--", lw=1.0)
-        ax.text(x[min(4 * k, len(x) - 1)], rs[0]["bound"], f" {s}: bound {rs[0]['bound']:.2f} s",
-                color=_COLORS[k], fontsize=8, va="bottom")
+        lines.setdefault(round(rs[0]["bound"], 9), []).append((s, k))
+    for bound, who in lines.items():
+        ax.axhline(bound, color=_COLORS[who[0][1]], ls="--", lw=1.0)
+        ax.text(0.01, bound, "bound of " + " and ".join(s for s, _ in who) + f": {bound:.2f} s",
+                transform=ax.get_yaxis_transform(), ha="left", va="bottom", fontsize=8,
+                color=_COLORS[who[0][1]])
     ax.set_xscale("log")
     ax.set_xlabel(r"initial error $\|z_1(0)\|$ [rad]")
     ax.set_ylabel(rf"time to $\|z_1\| \leq$ {rows[0]['tol']:g} rad [s]")
     ax.grid(alpha=0.3, which="both")
-    ax.set_ylim(0, 1.25 * max(max(r["bound"] for r in rows), max(r["time"] for r in rows)))
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, 0.9))
+    ax.set_ylim(0, 1.5 * max(max(r["bound"] for r in rows), max(r["time"] for r in rows)))
+    ax.legend(fontsize=8, loc="upper left", ncol=1)
     ax.set_title(title)
     return fig, ax
 

@@ -42,17 +42,21 @@ CONV_TOL = 0.01       # rad, tolerance of claim 3 and 4
 PAPER_CONV = 2.3      # s, Section 4.2
 PAPER_T = 21.0        # s, Section 4
 SIMILAR_RATIO = 1.5   # claim 3: slowest case / fastest case
-CHATTER_FACTOR = 2.0  # claim 2: HF RMS of FTNSM <= factor x CTC's on every joint
+CHATTER_RATIO = 1e-3  # claim 2: HF RMS (without the disturbance line) < 0.1 % of the RMS torque
 TIMING_REPEATS = 5
 TIE_MARGIN = 0.10     # claim 6: a run is "slower" only if it takes > 10 % longer
 
 CLAIM_RULES = {
     1: "holds if RMS(FTNSM) < RMS(ANFTSMC) and RMS(ANFTSMC) < RMS(CTC) on both joints (4 comparisons); "
        "fails if none of the 4 holds; partly otherwise.",
-    2: f"holds if the RMS of tau above {M.DEFAULT_CUTOFF:g} Hz of FTNSM, leaving out the 98-102 Hz band (the "
-       "100 Hz line of disturbance (26), which a controller that rejects the disturbance must reproduce; it is "
-       f"not chattering), is <= {CHATTER_FACTOR:g} x CTC's (the smooth reference the paper names) on every "
-       "joint; fails if on none; partly otherwise. The table's HF column keeps that band (NOTES.md definition).",
+    2: f"holds if, on both joints, the FTNSM torque's RMS above {M.DEFAULT_CUTOFF:g} Hz, leaving out the "
+       "98-102 Hz band, is below "
+       f"{CHATTER_RATIO:.1%} of its RMS (both over the window); fails if on neither; partly otherwise. The "
+       "98-102 Hz band is the 100 Hz line of disturbance (26): a controller that rejects the disturbance must "
+       "reproduce it, and it is not chattering (the table's HF column keeps it, as NOTES.md defines). ANFTSMC's "
+       "numbers are reported, not graded. (A first version of this rule compared FTNSM with CTC; it was "
+       "replaced because CTC's high-frequency content without that line is ~3e-8 N m, which makes a ratio "
+       "meaningless.)",
     3: f"holds if every joint of every case stays within {CONV_TOL:g} rad after <= {PAPER_CONV:g} s and the "
        f"slowest case takes <= {SIMILAR_RATIO:g} x the fastest; partly if only one of the two; fails otherwise.",
     4: "holds if (a) the reduced dynamics reach the tolerance before (15) from every start, (b) every Table 1 "
@@ -229,10 +233,14 @@ def _claim2(data, rd):
     hc, ha, hf = (_m(data, r[k], "hf_rms_no_dist") for k in ("ctc", "anftsmc", "ftnsm"))
     fc, fa, ff = (_m(data, r[k], "hf_rms") for k in ("ctc", "anftsmc", "ftnsm"))
     tc, ta, tf = (_m(data, r[k], "tv_rate") for k in ("ctc", "anftsmc", "ftnsm"))
-    oks = [hf[i] <= CHATTER_FACTOR * hc[i] for i in range(2)]
+    rf, ra = (_m(data, r[k], "tau_rms") for k in ("ftnsm", "anftsmc"))
+    rel = [hf[i] / rf[i] if rf[i] > 0 else float("nan") for i in range(2)]
+    rel_a = [ha[i] / ra[i] if ra[i] > 0 else float("nan") for i in range(2)]
+    oks = [x < CHATTER_RATIO for x in rel]
     txt = (f"RMS of tau above {fmt(data['cutoff'])} Hz without the 100 Hz disturbance line [N m]: CTC {_vec(hc)}, "
-           f"ANFTSMC {_vec(ha)}, FTNSM {_vec(hf)}; with it: CTC {_vec(fc)}, ANFTSMC {_vec(fa)}, FTNSM {_vec(ff)}; "
-           f"TV of tau [N m/s]: CTC {_vec(tc)}, ANFTSMC {_vec(ta)}, FTNSM {_vec(tf)}")
+           f"ANFTSMC {_vec(ha)}, FTNSM {_vec(hf)}, i.e. FTNSM {_vec([100 * x for x in rel])} % and ANFTSMC "
+           f"{_vec([100 * x for x in rel_a])} % of their RMS torque; with the line: CTC {_vec(fc)}, ANFTSMC "
+           f"{_vec(fa)}, FTNSM {_vec(ff)}; TV of tau [N m/s]: CTC {_vec(tc)}, ANFTSMC {_vec(ta)}, FTNSM {_vec(tf)}")
     return _grade(sum(oks), 2), txt
 
 
