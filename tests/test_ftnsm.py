@@ -524,3 +524,18 @@ def test_controller_validation():
     c = ctrl(h0=(0.25, 0.5))
     np.testing.assert_array_equal(c.initial_state(), [0.25, 0.5])
     assert c.option_values()["h0"] == [0.25, 0.5]
+
+
+@pytest.mark.parametrize("opts", [{}, {"j_coeff": "printed"}], ids=opt_id)
+def test_paper_case_is_converged_in_dt(opts):
+    """The Table 1 case 1 run at the paper's 1 ms step is the continuous-time closed loop:
+    halving the step changes the trajectory by far less than the tracking error."""
+    kw = dict(q0=[0.5, 0.2], t_final=10.0, disturbance=PaperDisturbance())
+    a = ft.simulate(TRUE, ctrl(**opts), REF, dt=1e-3, **kw)
+    b = ft.simulate(TRUE, ctrl(**opts), REF, dt=5e-4, **kw)
+    assert a.ok and b.ok
+    diff = np.abs(a.q - b.q[::2]).max()
+    # ~1e-8 with the continuous default; ~2e-5 with printed j, whose sigma jumps at |z1_i| = Delta
+    # (a discontinuous right-hand side costs RK4 its order at each crossing)
+    assert diff < (1e-7 if not opts else 1e-4)
+    assert diff < 1e-2 * np.abs(a.error[a.t >= 5]).max()

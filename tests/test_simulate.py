@@ -262,7 +262,7 @@ def _run(**kw):
     (dict(control_period=1.5e-3), ValueError, r"control_period .* must be a positive whole multiple of dt"),
     (dict(delay=True), ValueError, r"delay needs a sampled controller"),
     (dict(torque_limit=[10.0, -1.0]), ValueError, r"torque_limit must be > 0 for every joint"),
-    (dict(seed=-1), ValueError, r"seed must be a non-negative integer"),
+    (dict(seed=-1), ValueError, r"seed must be .*integer.*got -1"),
     (dict(xc0=[1.0]), ValueError, r"xc0 must have length 0"),
     (dict(tfinal=1.0), TypeError, r"unexpected keyword argument 'tfinal'"),
     (dict(solver="rk45"), TypeError, r"unexpected keyword argument 'solver'"),
@@ -325,3 +325,25 @@ def test_stage_torque_is_the_law_at_each_sample():
     for k in (0, 1, 123, 499):
         tau_k, _ = ctrl.output(res.t[k], res.q[k], res.dq[k], REF(res.t[k]), res.controller_state[k])
         np.testing.assert_allclose(res.tau[k], tau_k, rtol=1e-12, atol=1e-12)
+
+
+def test_zoh_controller_state_is_forward_euler():
+    """A sampled controller advances its state by dt * dxc(sample k) between ticks."""
+    ctrl = AdaptiveFTNSM(model=NOMINAL)
+    res = ft.simulate(TRUE, ctrl, REF, q0=Q0, t_final=0.3, dt=1e-3, hold="zoh", disturbance=PaperDisturbance())
+    for k in (0, 17, 150, 298):
+        _, dxc = ctrl.output(res.t[k], res.q[k], res.dq[k], REF(res.t[k]), res.controller_state[k])
+        np.testing.assert_allclose(res.controller_state[k + 1], res.controller_state[k] + 1e-3 * dxc,
+                                   rtol=1e-13, atol=1e-16)
+
+
+def test_stage_controller_state_follows_its_derivative():
+    """With hold='stage' the adaptive estimates are RK4-integrated with the plant: a central
+    difference of the recorded state equals the law's dxc at the sample."""
+    ctrl = AdaptiveFTNSM(model=NOMINAL)
+    res = ft.simulate(TRUE, ctrl, REF, q0=Q0, t_final=0.5, dt=1e-3)
+    x = res.controller_state
+    for k in (50, 200, 450):
+        _, dxc = ctrl.output(res.t[k], res.q[k], res.dq[k], REF(res.t[k]), x[k])
+        fd = (x[k + 1] - x[k - 1]) / 2e-3
+        np.testing.assert_allclose(fd, dxc, rtol=1e-4, atol=1e-8)
