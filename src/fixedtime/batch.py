@@ -173,12 +173,21 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
         XC = c_tmpl.initial_state() if xc0 is None else xc0
     nx = c_tmpl.n_state
     XC0 = _rows("xc0", XC, B, nx) if nx else np.zeros((B, 0))
+    _check_params("plant_params", p_tmpl, PP)
+    _check_params("model_params", c_tmpl.model, MP)
+    for j, (opt, allowed) in enumerate(getattr(c_tmpl, "OPTIONS", {}).items()):
+        bad = np.flatnonzero((CO[:, j] < 0) | (CO[:, j] >= len(allowed)))
+        if bad.size:
+            raise ValueError(f"options[{bad[0]}, {j}] ({opt}) must be a code in 0..{len(allowed) - 1} "
+                             f"({', '.join(allowed)}), got {CO[bad[0], j]}")
     tols = np.asarray(tolerances, dtype=np.float64).ravel()
     if tols.size == 0 or not np.isfinite(tols).all() or not (tols > 0).all():
         raise ValueError(f"tolerances must be positive finite numbers, got {tolerances!r}")
     sigma_band = finite_float("sigma_band", sigma_band, positive=True)
     if window is None:
         window = (setup.t0, setup.t0 + N * setup.dt)
+    if isinstance(window, (str, bytes)) or not hasattr(window, "__len__") or len(window) != 2:
+        raise ValueError(f"window must be a pair (start, end) of times [s] or None, got {window!r}")
     w0, w1 = (finite_float("window start", window[0]), finite_float("window end", window[1]))
     t_end = setup.t0 + N * setup.dt
     w1 = min(w1, t_end)
@@ -203,6 +212,23 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
         out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     wall = time.perf_counter() - t_start
     return _assemble(out, setup, tols, (w0, w1), sigma_band, wall, int(save_every), n)
+
+
+def _check_params(name, tmpl, arr):
+    """Check kernel parameter rows of the two built-in families as their constructors do."""
+    from .plants import NLinkPlanarArm, TwoLinkArm, TwoLinkParams
+
+    for b, row in enumerate(arr):
+        try:
+            if isinstance(tmpl, TwoLinkArm):
+                TwoLinkParams(*row.tolist())
+            elif isinstance(tmpl, NLinkPlanarArm):
+                n = tmpl.n_dof
+                if row[0] != n:
+                    raise ValueError(f"the first entry (number of links) must be {n}, got {row[0]!r}")
+                NLinkPlanarArm(tuple(row[2:2 + n]), tuple(row[2 + n:2 + 2 * n]), tuple(row[2 + 2 * n:]), row[1])
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} row {b}: {exc}") from None
 
 
 def _run_chunk(job, arrays):

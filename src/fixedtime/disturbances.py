@@ -11,7 +11,8 @@ from typing import Callable
 
 import numpy as np
 
-from ._validate import vector
+from ._validate import finite_float, vector
+from .references import _times
 
 
 class Disturbance:
@@ -21,7 +22,7 @@ class Disturbance:
         raise NotImplementedError
 
     def __call__(self, t: float):
-        return self.evaluate(np.array([float(t)]))[0]
+        return self.evaluate(np.array([finite_float("t", t)]))[0]
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,7 @@ class PaperDisturbance(Disturbance):
     n_dof = 2
 
     def evaluate(self, t):
-        t = np.asarray(t, dtype=np.float64)
+        t = _times(t)
         hf = 0.5 * np.sin(200.0 * np.pi * t)
         return np.stack([2.0 * np.sin(t) + hf, np.cos(2.0 * t) + hf], axis=-1)
 
@@ -67,7 +68,7 @@ class SinusoidalDisturbance(Disturbance):
         return len(self.amplitude)
 
     def evaluate(self, t):
-        t = np.asarray(t, dtype=np.float64)[:, None]
+        t = _times(t)[:, None]
         return (np.asarray(self.amplitude) * np.sin(np.asarray(self.omega) * t + np.asarray(self.phase))
                 + np.asarray(self.offset))
 
@@ -78,6 +79,11 @@ class ScaledDisturbance(Disturbance):
 
     base: Disturbance
     scale: float = 1.0
+
+    def __post_init__(self):
+        if not isinstance(self.base, Disturbance):
+            raise TypeError(f"ScaledDisturbance.base must be a Disturbance, got {type(self.base).__name__}")
+        object.__setattr__(self, "scale", finite_float("ScaledDisturbance.scale", self.scale))
 
     @property
     def n_dof(self):
@@ -95,7 +101,7 @@ class CallableDisturbance(Disturbance):
     n_dof: int
 
     def evaluate(self, t):
-        t = np.asarray(t, dtype=np.float64)
+        t = _times(t)
         out = np.empty((t.size, self.n_dof))
         for k, tk in enumerate(t):
             v = np.asarray(self.fn(float(tk)), dtype=np.float64)

@@ -16,6 +16,17 @@ import numpy as np
 from ._validate import finite_float, vector
 
 
+def _times(t) -> np.ndarray:
+    """Times as a finite float64 array (a reference is evaluated on a time grid)."""
+    try:
+        arr = np.asarray(t, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"t must be a number or an array of times [s], got {t!r}") from exc
+    if not np.isfinite(arr).all():
+        raise ValueError(f"t must be finite times [s], got {arr.ravel()[~np.isfinite(arr.ravel())][:3].tolist()}")
+    return arr
+
+
 class Reference:
     """Base class: subclasses define ``n_dof`` and ``evaluate``."""
 
@@ -26,7 +37,7 @@ class Reference:
 
     def __call__(self, t: float):
         """(q_d, dq_d, ddq_d) at one time, each of shape (n,)."""
-        qd, dqd, ddqd = self.evaluate(np.array([float(t)]))
+        qd, dqd, ddqd = self.evaluate(np.array([finite_float("t", t)]))
         return qd[0], dqd[0], ddqd[0]
 
 
@@ -38,7 +49,7 @@ class PaperReference(Reference):
     n_dof = 2
 
     def evaluate(self, t):
-        t = np.asarray(t, dtype=np.float64)
+        t = _times(t)
         a = 0.2 * np.cos(0.7 * t)
         b = 0.2 * np.cos(0.5 * t - 0.2)
         da = -0.14 * np.sin(0.7 * t)
@@ -66,7 +77,7 @@ class ConstantReference(Reference):
         return len(self.q)
 
     def evaluate(self, t):
-        t = np.asarray(t, dtype=np.float64)
+        t = _times(t)
         qd = np.broadcast_to(np.asarray(self.q), (t.size, self.n_dof)).copy()
         z = np.zeros_like(qd)
         return qd, z, z.copy()
@@ -98,7 +109,7 @@ class SinusoidReference(Reference):
         return len(self.offset)
 
     def evaluate(self, t):
-        t = np.asarray(t, dtype=np.float64)[:, None]
+        t = _times(t)[:, None]
         A = np.asarray(self.amplitude)
         w = np.asarray(self.omega)
         arg = w * t + np.asarray(self.phase)
@@ -131,7 +142,7 @@ class QuinticReference(Reference):
         return len(self.q_start)
 
     def evaluate(self, t):
-        t = np.asarray(t, dtype=np.float64)
+        t = _times(t)
         T = self.duration
         x = np.clip((t - self.t_start) / T, 0.0, 1.0)[:, None]
         inside = ((t > self.t_start) & (t < self.t_start + T))[:, None]
@@ -150,7 +161,7 @@ class CallableReference(Reference):
     n_dof: int
 
     def evaluate(self, t):
-        t = np.asarray(t, dtype=np.float64)
+        t = _times(t)
         out = np.empty((3, t.size, self.n_dof))
         for k, tk in enumerate(t):
             vals = self.fn(float(tk))

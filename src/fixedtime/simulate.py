@@ -73,6 +73,8 @@ def prepare(plant, controller, reference, *, t_final, dt=1e-3, t0=0.0, disturban
             noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0, bound=1e4) -> LoopSetup:
     """Validate the run settings and evaluate the time-only terms on the grid."""
     if disturbance is None:
+        if not hasattr(plant, "n_dof") or not hasattr(plant, "mass_matrix"):
+            raise TypeError(f"plant must be a plant (fixedtime.plants), got {type(plant).__name__}")
         disturbance = ZeroDisturbance(plant.n_dof)
     n = _check_parts(plant, controller, reference, disturbance)
     dt = finite_float("dt", dt, positive=True)
@@ -107,8 +109,8 @@ def prepare(plant, controller, reference, *, t_final, dt=1e-3, t0=0.0, disturban
     std_q = vector("noise_q", noise_q, n, nonnegative=True)
     std_dq = vector("noise_dq", noise_dq, n, nonnegative=True)
     quant = finite_float("quantization", quantization, nonnegative=True)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**62:
+        raise ValueError(f"seed must be an integer in [0, 2**62), got {seed!r}")
     bound = finite_float("bound", bound, positive=True)
     tg = t0 + 0.5 * dt * np.arange(2 * N + 1)
     ref_q, ref_dq, ref_ddq = (np.ascontiguousarray(a, dtype=np.float64) for a in reference.evaluate(tg))

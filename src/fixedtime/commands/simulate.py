@@ -9,6 +9,8 @@ from .. import paper
 from .._io import ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller, settable_names
 from ..simulate import HOLDS, simulate
+from .robustness import (add_simulation_options, reject_with_scenario, scaled_true_plant,
+                         simulation_options)
 
 
 def parse_sets(items, controller):
@@ -58,6 +60,7 @@ def register(sub):
                    help="run every run of a scenario TOML file (or a bundled name: section_4_1, section_4_2, "
                         "printed_readings) instead of --controller/--case/--set; --out is then a folder "
                         "that receives <id>.npz per run")
+    add_simulation_options(p)
     p.set_defaults(func=run)
     return p
 
@@ -82,6 +85,7 @@ def run_scenario(args):
 
 
 def run(args):
+    reject_with_scenario(args)
     if getattr(args, "scenario", None):
         return run_scenario(args)
     if args.out is not None:
@@ -101,8 +105,10 @@ def run(args):
         setup = paper.paper_case(args.case)
         label = f"case {args.case}"
     ctrl = make_controller(args.controller, setup.model, sets)
-    res = simulate(setup.plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, t_final=args.t_final,
-                   dt=args.dt, disturbance=setup.disturbance, hold=args.hold)
+    opts = simulation_options(args)
+    plant = scaled_true_plant(setup.plant, setup.model, args.scale)
+    res = simulate(plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, t_final=args.t_final,
+                   dt=args.dt, disturbance=setup.disturbance, hold=args.hold, **opts)
     if args.out is not None:
         res.save(args.out)
     print(f"{args.controller} {label}: {res.summary()}" + (f" -> {args.out}" if args.out else ""))

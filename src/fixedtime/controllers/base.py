@@ -13,7 +13,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from .._validate import choice
+from .._validate import choice, finite_float, vector
 from ..plants.base import Plant
 
 
@@ -62,10 +62,19 @@ class ControllerBase:
         from ._compiled import control_law
 
         n = self.n_dof
-        q = np.asarray(q, dtype=np.float64).reshape(n)
-        dq = np.asarray(dq, dtype=np.float64).reshape(n)
-        qd, dqd, ddqd = (np.asarray(r, dtype=np.float64).reshape(n) for r in ref)
-        xc = self.initial_state() if xc is None else np.asarray(xc, dtype=np.float64).reshape(self.n_state)
+        t = finite_float("t", t)
+        q = vector("q", q, n)
+        dq = vector("dq", dq, n)
+        if not isinstance(ref, (tuple, list)) or len(ref) != 3:
+            raise ValueError(f"ref must be the triple (q_d, dq_d, ddq_d), got {type(ref).__name__}"
+                             + (f" of length {len(ref)}" if hasattr(ref, "__len__") else ""))
+        qd, dqd, ddqd = (vector(name, r, n) for name, r in zip(("q_d", "dq_d", "ddq_d"), ref))
+        if xc is None:
+            xc = self.initial_state()
+        elif self.n_state:
+            xc = vector("xc", xc, self.n_state)
+        else:
+            xc = np.zeros(0)
         M0 = self.model.mass_matrix(q)
         b0 = self.model.bias(q, dq)
         code, g, o = self.kernel_spec()

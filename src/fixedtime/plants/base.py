@@ -48,6 +48,8 @@ class PlantBase:
         arr = np.asarray(value, dtype=np.float64)
         if arr.shape != (self.n_dof,):
             raise ValueError(f"{name} must have shape ({self.n_dof},), got {arr.shape}")
+        if not np.isfinite(arr).all():
+            raise ValueError(f"{name} must be finite, got {arr.tolist()}")
         return arr
 
     def bias(self, q, dq) -> np.ndarray:

@@ -45,10 +45,14 @@ class NLinkPlanarArm(PlantBase):
 
     @classmethod
     def uniform(cls, n: int, mass=1.0, length=0.5, inertia=0.0, g=9.81) -> "NLinkPlanarArm":
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"n must be a positive integer (number of links), got {n!r}")
         return cls((mass,) * n, (length,) * n, (inertia,) * n, g)
 
     def scaled(self, mass=1.0, inertia=1.0) -> "NLinkPlanarArm":
         """A copy with all masses and rotor inertias multiplied by the factors."""
+        mass = finite_float("mass factor", mass, positive=True)
+        inertia = finite_float("inertia factor", inertia, nonnegative=True)
         return NLinkPlanarArm(tuple(np.multiply(self.masses, mass)), self.lengths,
                               tuple(np.multiply(self.inertias, inertia)), self.g)
 

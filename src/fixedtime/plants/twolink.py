@@ -85,8 +85,10 @@ class TwoLinkArm(PlantBase):
         if bad:
             raise ValueError(f"unknown TwoLinkParams field(s) {sorted(bad)}; allowed: "
                              f"{[f.name for f in fields(TwoLinkParams)]}")
-        return TwoLinkArm(replace(self.params, **{k: getattr(self.params, k) * float(v)
-                                                  for k, v in factors.items()}))
+        from .._validate import finite_float
+
+        f = {k: finite_float(f"scale factor of {k}", v, nonnegative=True) for k, v in factors.items()}
+        return TwoLinkArm(replace(self.params, **{k: getattr(self.params, k) * v for k, v in f.items()}))
 
     # --- compiled-kernel hook ---------------------------------------------
     def kernel_spec(self):
