@@ -1,0 +1,82 @@
+"""``fixedtime certify``: test the fixed-time claim over many decades of initial error."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from .._io import ensure_writable_dir
+
+
+def register(sub):
+    p = sub.add_parser(
+        "certify", help="settling time against initial error over many decades; writes CERTIFICATE.md",
+        description="Sample initial tracking errors log-uniformly in magnitude (1e-3 .. 1e2 rad and rad/s, "
+                    "random directions), run the closed loop for each sliding variable (ftnsm, huang_jia, ni) "
+                    "and CTC/ANFTSMC, and the reduced sliding dynamics of Theorem 1, measure settling times "
+                    "and write figures, certificate.npz and CERTIFICATE.md into --out. Chunks are saved as "
+                    "they finish; --resume continues an interrupted run.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--out", type=Path, default=Path("certify-out"), help="output folder")
+    p.add_argument("--samples", type=int, default=10_000, help="sampled initial errors (reduced dynamics: all)")
+    p.add_argument("--closed-loop-samples", type=int, default=2_000,
+                   help="how many of the samples each closed-loop configuration runs")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--t-final", type=float, default=25.0, help="closed-loop horizon [s]")
+    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s]")
+    p.add_argument("--sigma-band", type=float, default=None,
+                   help="residual band of ||sigma|| (default: calibrated per configuration)")
+    p.add_argument("--configs", default="ftnsm,huang_jia,ni,ctc,anftsmc",
+                   help="closed-loop configurations, comma separated")
+    p.add_argument("--theta-switch", choices=("norm", "element"), default="norm",
+                   help="Theta switching of the ftnsm surface")
+    p.add_argument("--chunk-size", type=int, default=250, help="closed-loop runs per chunk")
+    p.add_argument("--executor", choices=("process", "none"), default="process",
+                   help="process: a pool of --workers processes (1 Numba thread each); none: in this process")
+    p.add_argument("--workers", type=int, default=2, help="processes of the pool")
+    p.add_argument("--resume", action="store_true", help="reuse the chunks already in OUT/chunks")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.set_defaults(func=run)
+    return p
+
+
+def _progress(done, total, label, seconds):
+    eta = seconds / done * (total - done) if done else float("nan")
+    print(f"[{done:3d}/{total}] {label}  ({seconds:6.1f} s elapsed, ~{eta:5.0f} s left)", file=sys.stderr,
+          flush=True)
+
+
+def run(args):
+    from ..certify import CertifySettings, certify
+
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    ensure_writable_dir(args.out)
+    configs = tuple(c.strip() for c in args.configs.split(",") if c.strip())
+    settings = CertifySettings(samples=args.samples, closed_loop_samples=args.closed_loop_samples,
+                               seed=args.seed, t_final=args.t_final, dt=args.dt, sigma_band=args.sigma_band,
+                               configs=configs, theta_switch=args.theta_switch, chunk_size=args.chunk_size)
+    t0 = time.perf_counter()
+    if args.executor == "process":
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        threads = max(1, (os.cpu_count() or 1) // args.workers)
+        with ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn")) as ex:
+            cert = certify(args.out, settings=settings, executor=ex, resume=args.resume, progress=_progress,
+                           threads=1 if threads >= 1 else 1, figures=not args.no_figures)
+    else:
+        cert = certify(args.out, settings=settings, executor=None, resume=args.resume, progress=_progress,
+                       figures=not args.no_figures)
+    S = cert.summary
+    print(f"certify: {cert.computed_chunks} chunks computed, {cert.reused_chunks} reused, "
+          f"{time.perf_counter() - t0:.1f} s -> {args.out / 'CERTIFICATE.md'}")
+    for c, row in S["closed"].items():
+        r = row["tolerances"][0]
+        print(f"  closed {c:9s} ok {100 * row['ok']:5.1f}%  tol {r['tol']:g}: {r['verdict']['code']}")
+    for surf, r in S["reduced"].items():
+        print(f"  reduced {surf:9s} max time to 0 {r['max_zero']:.3f} s vs {r['bound_name']} {r['bound']:.3f} s")
+    return 0
