@@ -40,6 +40,8 @@ def register(sub):
                    help="stage: controller evaluated at every RK stage; zoh: once per step, held")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                    help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
+    p.add_argument("--gains", type=Path, default=None, metavar="FILE",
+                   help="gains TOML (e.g. best_gains_ftnsm.toml from 'fixedtime tune'); --set overrides it")
     p.add_argument("--out", type=Path, default=None, help="result file (.npz); omit to only print the summary")
     r = p.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
     r.add_argument("--robot", metavar="NAME|URDF", default=None,
@@ -91,6 +93,10 @@ def run(args):
     if args.out is not None:
         ensure_writable_dir(args.out.parent if str(args.out.parent) else Path("."))
     sets = parse_sets(args.set, args.controller)
+    if getattr(args, "gains", None) is not None:
+        from ..tuning import read_gains_toml
+
+        sets = {**read_gains_toml(args.gains, args.controller)[1], **sets}
     if args.robot is not None:
         from ..plants.pinocchio import robot_case, robust_gain_scale, scaled_gain_settings
 

@@ -1,0 +1,85 @@
+"""``fixedtime tune``: tune a controller's gains with Optuna; compare tuned against paper gains."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def _window_start(text):
+    v = float(text)
+    if v < 0:
+        raise argparse.ArgumentTypeError("must be >= 0")
+    return v
+
+
+def register(sub):
+    p = sub.add_parser(
+        "tune", help="tune controller gains (Optuna, robust ensemble objective) and compare with the paper's",
+        description="Tune the gains of a controller on a seeded ensemble of perturbed runs (initial states around "
+                    "Table 1, true-plant masses and inertias around the paper's 1.2 x nominal, disturbance (26)). "
+                    "Score: worst-case RMS tracking error after the transient; runs that break the shared "
+                    "torque / chattering limits or diverge are penalised. The study lives in a database "
+                    "(default: OUT/study.db): rerunning the same command continues it; --storage with a "
+                    "PostgreSQL URL lets several machines share one study. '--controller all' tunes all three "
+                    "and writes the comparison; '--compare DIR' only writes the comparison of a folder.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--controller", choices=("ftnsm", "anftsmc", "ctc", "all"), default=None,
+                   help="controller to tune ('all': the three, then the comparison)")
+    p.add_argument("--trials", type=int, default=200,
+                   help="total complete trials the study should hold (a rerun only runs the missing ones)")
+    p.add_argument("--storage", default=None,
+                   help="Optuna storage URL (default sqlite:///OUT/study.db), e.g. postgresql://user:pw@host/db")
+    p.add_argument("--study", default=None, help="study name (default tune-<controller>)")
+    p.add_argument("--out", type=Path, default=Path("tune-out"), help="output folder")
+    p.add_argument("--sampler", choices=("cmaes", "tpe"), default="cmaes")
+    p.add_argument("--ensemble", type=int, default=12, help="runs per trial (objective ensemble size)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the objective ensemble and the sampler")
+    p.add_argument("--t-final", type=float, default=10.0, help="horizon of each ensemble run [s]")
+    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s]")
+    p.add_argument("--transient", type=_window_start, default=5.0,
+                   help="start of the scoring window [s] (the window ends at --t-final)")
+    p.add_argument("--peak-torque", type=float, default=300.0, help="limit on max |tau_i| over a run [N m]")
+    p.add_argument("--chattering", type=float, default=50.0,
+                   help="limit on the total variation of tau_i per second over the window [N m/s]")
+    p.add_argument("--compare", type=Path, default=None, metavar="DIR",
+                   help="write the paper-vs-tuned comparison of the studies in DIR and exit")
+    p.add_argument("--heldout", type=int, default=32, help="runs of the held-out ensemble (comparison)")
+    p.add_argument("--quiet", action="store_true", help="no per-trial progress lines")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args):
+    try:
+        return _run(args)
+    except ImportError as exc:  # Optuna / cmaes missing: say how to install them
+        raise ValueError(str(exc)) from exc
+
+
+def _run(args):
+    from .. import tuning
+
+    progress = None if args.quiet else tuning._print
+    if args.compare is not None:
+        tuning.compare(args.compare, heldout_size=args.heldout, progress=progress)
+        print(f"comparison written to {args.compare}/SUMMARY.md, comparison.md, comparison.png")
+        return 0
+    if args.controller is None:
+        raise ValueError("pass --controller ftnsm|anftsmc|ctc|all (or --compare DIR)")
+    spec = tuning.ObjectiveSpec(ensemble_size=args.ensemble, seed=args.seed, t_final=args.t_final, dt=args.dt,
+                                transient=args.transient,
+                                limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering))
+    names = tuning.TUNABLE if args.controller == "all" else (args.controller,)
+    if args.study is not None and len(names) > 1:
+        raise ValueError("--study names one study; with --controller all the studies are tune-<controller>")
+    for name in names:
+        r = tuning.tune(name, trials=args.trials, out=args.out, storage=args.storage, study_name=args.study,
+                        sampler=args.sampler, spec=spec, progress=progress)
+        state = "within limits" if r.best_feasible else "BREAKS A LIMIT"
+        print(f"{name}: best worst-case RMS {r.best_value:.4g} rad ({state}) after {r.n_complete} trials; "
+              f"median trial {r.trial_time:.2f} s -> {r.files['gains']}")
+    if args.controller == "all":
+        tuning.compare(args.out, heldout_size=args.heldout, progress=progress)
+        print(f"comparison written to {args.out}/SUMMARY.md")
+    return 0
