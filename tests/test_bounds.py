@@ -142,5 +142,7 @@ def test_settling_time_estimate_is_lemma1_plus_theorem1():
     Ts = [r["T"] for r in scan["rows"]]
     assert Ts == sorted(Ts, reverse=True)       # larger l: larger varpi, shorter T_bar
     assert scan["assumptions"]
+    lp = scan["l_for_paper_T"]
+    assert 0.5 < lp and B.settling_time_estimate(PAPER, 2, l=lp)["rows"][0]["T"] == pytest.approx(21.0, rel=1e-9)
     with pytest.raises(ValueError, match="l must"):
         B.settling_time_estimate(PAPER, 2, l=0.5)

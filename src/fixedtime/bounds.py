@@ -328,7 +328,8 @@ def settling_time_estimate(gains=None, n=2, l=None):
 
     ``l`` is the free constant l_1 = l_2 (default: a scan over 0.6 .. 1e3 is
     returned). Returns a dict with T_sigma, the T_bar and T for each l, and
-    the assumptions as text.
+    the assumptions as text; ``l_for_paper_T`` is the l at which this reading
+    gives 21 s (None if none does).
     """
     g = _gains(gains)
     n = _n(n)
@@ -336,19 +337,31 @@ def settling_time_estimate(gains=None, n=2, l=None):
     q1 = 0.5 * (1.0 + g.varphi)
     q2 = 0.5 * (1.0 + g.phi1 / g.phi2)
     ls = [float(l)] if l is not None else [0.6, 0.75, 1.0, 2.0, 5.0, 10.0, 100.0, 1000.0]
-    rows = []
-    for li in ls:
+    def row(li):
         if not li > 0.5:
             raise ValueError(f"l must be > 1/2 (Appendix B, (40)), got {li!r}")
         varpi = min(g.ell1 * g.d1 * (2 * li - 1) / (2 * li), g.ell2 * g.d2 * (2 * li - 1) / (2 * li))
         Pi1 = 3.0 ** ((1.0 - g.varphi) / 2) * min(2.0 ** q1 * n ** ((1.0 - g.varphi) / 2) * g.alpha3, varpi ** q1)
         Pi2 = min(2.0 ** q2 * g.alpha4, varpi ** q2)
         T_bar = lemma1_time_bound(Pi1, Pi2, q1, q2)
-        rows.append({"l": li, "varpi": varpi, "Pi1": Pi1, "Pi2": Pi2, "T_bar": T_bar, "T": T_bar + T_sigma})
+        return {"l": li, "varpi": varpi, "Pi1": Pi1, "Pi2": Pi2, "T_bar": T_bar, "T": T_bar + T_sigma}
+
+    rows = [row(li) for li in ls]
     Ts = [r["T"] for r in rows]
+    # T decreases with l: the l that gives the paper's 21 s, if any (bisection)
+    l_paper = None
+    lo, hi = 0.5 + 1e-9, 1e6
+    if row(hi)["T"] <= 21.0 <= row(lo)["T"]:
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if row(mid)["T"] > 21.0:
+                lo = mid
+            else:
+                hi = mid
+        l_paper = 0.5 * (lo + hi)
     return {
         "T_sigma": T_sigma, "q1": q1, "q2": q2, "rows": rows, "T_min": min(Ts), "T_max": max(Ts),
-        "paper_T": 21.0,
+        "paper_T": 21.0, "l_for_paper_T": l_paper,
         "assumptions": [
             "T_sigma: the bound (15) of Theorem 1 with the Section 4 gains.",
             "(47) read as dV/dt <= -Pi1 V^q1 - Pi2 V^q2 + kappa with q1 = (1+varphi)/2 and "

@@ -474,9 +474,11 @@ def markdown(data, figures, elapsed=None):
     L.append(_table(["l_i", "varpi", "Pi1", "Pi2", "T_bar [s]", "T = T_bar + T_sigma [s]"],
                     [[fmt(r["l"]), fmt(r["varpi"]), fmt(r["Pi1"]), fmt(r["Pi2"]), fmt(r["T_bar"]), fmt(r["T"])]
                      for r in est["rows"]]) + "\n")
+    lp = est.get("l_for_paper_T")
     L.append(f"Under these assumptions T runs from {fmt(est['T_min'])} s to {fmt(est['T_max'])} s with the free "
-             f"constant l_i, so the printed formulas do not determine the paper's {fmt(PAPER_T)} s; 21 s is "
-             "inside the range, which is all that can be said.\n")
+             f"constant l_i, so the printed formulas do not determine the paper's {fmt(PAPER_T)} s"
+             + (f"; this reading gives {fmt(PAPER_T)} s for l_i = {fmt(lp)}, a value the paper does not state."
+                if lp is not None else f"; no l_i gives {fmt(PAPER_T)} s.") + "\n")
     L.append("## Figures\n")
     for name, cap in figures:
         L.append(f"### {cap}\n\n![{cap}]({name})\n")
