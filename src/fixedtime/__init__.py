@@ -21,11 +21,12 @@ from .references import (CallableReference, ConstantReference, PaperReference, Q
 from .batch import BatchResult, simulate_batch
 from .results import Result
 from .simulate import simulate
+from .realtime import RealTimeController
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "simulate", "Result", "simulate_batch", "BatchResult",
+    "simulate", "Result", "simulate_batch", "BatchResult", "RealTimeController",
     "TwoLinkArm", "TwoLinkParams", "NLinkPlanarArm",
     "ComputedTorque", "CTCGains", "AdaptiveFTNSM", "FTNSMGains", "ANFTSMC", "ANFTSMCGains",
     "PaperReference", "ConstantReference", "SinusoidReference", "QuinticReference", "CallableReference",

@@ -36,8 +36,9 @@ class BatchResult:
         over ``window`` [N m / s]
     sigma_time (B,): first time after which ||sigma|| stays <= sigma_band
         (nan for controllers without a sliding variable)
-    t, q, dq, tau, controller_state, q_ref, dq_ref: trajectories when
-        save_every > 0 (time-major per run: q is (B, S, n)), else None.
+    t, q, dq, tau, controller_state, q_ref, dq_ref, sigma_norm: trajectories
+        when save_every > 0 (time-major per run: q is (B, S, n), sigma_norm is
+        (B, S), -1 without a sliding variable), else None.
     """
 
     status: np.ndarray
@@ -60,6 +61,7 @@ class BatchResult:
     controller_state: np.ndarray | None = None
     q_ref: np.ndarray | None = None
     dq_ref: np.ndarray | None = None
+    sigma_norm: np.ndarray | None = None
     settings: dict = field(default_factory=dict)
 
     @property
@@ -79,6 +81,7 @@ class BatchResult:
         return Result(t=self.t[:keep], q=self.q[b, :keep], dq=self.dq[b, :keep], q_ref=self.q_ref[:keep],
                       dq_ref=self.dq_ref[:keep], tau=self.tau[b, :keep],
                       controller_state=self.controller_state[b, :keep], status=str(self.status[b]),
+                      sigma_norm=self.sigma_norm[b, :keep],
                       t_stop=float(self.t_stop[b]), settings=self.settings)
 
 
@@ -218,7 +221,9 @@ def _check_params(name, tmpl, arr):
     """Check kernel parameter rows of the two built-in families as their constructors do."""
     from .plants import NLinkPlanarArm, TwoLinkArm, TwoLinkParams
 
-    for b, row in enumerate(arr):
+    # one check per distinct row: a 10,000-run batch usually has a handful
+    rows, first = np.unique(arr, axis=0, return_index=True)
+    for b, row in sorted(zip(first.tolist(), rows), key=lambda x: x[0]):
         try:
             if isinstance(tmpl, TwoLinkArm):
                 TwoLinkParams(*row.tolist())
@@ -258,7 +263,7 @@ def _run_chunk(job, arrays):
                   True, job["w0"], job["w1"], job["tols"], job["sigma_band"], OM, status, klast)
     out = dict(OM=OM, status=status, klast=klast)
     if se > 0:
-        out.update(OQ=OQ, ODQ=ODQ, OTAU=OTAU, OXC=OXC)
+        out.update(OQ=OQ, ODQ=ODQ, OTAU=OTAU, OXC=OXC, OSIG=OSIG)
     return out
 
 
@@ -273,7 +278,8 @@ def _assemble(out, setup, tols, window, sigma_band, wall, se, n):
         S = out["OQ"].shape[1]
         idx = np.arange(S) * se
         traj = dict(t=setup.t0 + idx * setup.dt, q=out["OQ"], dq=out["ODQ"], tau=out["OTAU"],
-                    controller_state=out["OXC"], q_ref=setup.ref_q[2 * idx], dq_ref=setup.ref_dq[2 * idx])
+                    controller_state=out["OXC"], q_ref=setup.ref_q[2 * idx], dq_ref=setup.ref_dq[2 * idx],
+                    sigma_norm=out["OSIG"])
     return BatchResult(status=status, t_stop=OM[:, base + 3 * n + 1].copy(),
                        rms_error=OM[:, :n].copy(), max_error=OM[:, n:2 * n].copy(),
                        convergence_time=OM[:, 2 * n:base].reshape(B, K, n).copy(),

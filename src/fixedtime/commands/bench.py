@@ -1,0 +1,40 @@
+"""``fixedtime bench``: measure speed on this machine and print the table."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(sub):
+    p = sub.add_parser(
+        "bench", help="measure simulation, batch, real-time and start-up speed on this machine",
+        description="Time one 30 s run per controller (compiled and as plain Python), batch throughput "
+                    "for B = 100 / 1,000 / 10,000 on one and on all threads, the memory of 10,000 runs, "
+                    "the real-time step latency and the new-process start-up time with a warm and a cold "
+                    "compile cache; print a table with the targets met or missed.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write every number as JSON")
+    p.add_argument("--quick", action="store_true",
+                   help="shrink every size (seconds instead of minutes; a smoke test, not a measurement)")
+    p.add_argument("--markdown", type=Path, default=None, metavar="FILE", help="also write the table as Markdown")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from .._io import write_text
+    from ..bench import format_report, run_benchmark
+
+    for path in (args.json, args.markdown):
+        if path is not None and path.parent and not path.parent.exists():
+            raise FileNotFoundError(f"output folder {str(path.parent)!r} does not exist")
+    res = run_benchmark(quick=args.quick, log=lambda msg: print(msg, flush=True))
+    table = format_report(res)
+    print()
+    print(table)
+    if args.json is not None:
+        write_text(args.json, json.dumps(res, indent=2) + "\n")
+    if args.markdown is not None:
+        write_text(args.markdown, table + "\n")
+    return 0

@@ -1,0 +1,191 @@
+"""A controller for a live control loop: ``step(t, q, dq) -> tau`` once a period.
+
+:class:`RealTimeController` holds a controller's adaptive state and advances it
+by forward Euler over the control period at every tick, exactly what the
+simulator's ``hold="zoh"`` mode does: measure, compute the command and the state
+derivative from the current state, saturate, then ``xc += period * dxc``. Given
+the same measurements it returns the same torques as a zoh simulation, bit for
+bit (``tests/test_realtime.py`` checks this on a recorded trajectory).
+
+A call allocates nothing: the state and every scratch buffer live in two
+preallocated arrays, the compiled tick (``fixedtime._kernels.loop.control_tick``)
+works in place, and the reference is evaluated ahead in blocks of ticks on the
+grid ``t0 + k * period`` (one block refill, which allocates, every
+``block`` ticks). ``step`` returns a read-only view of the torque buffer that the
+next call overwrites: copy it if you keep it.
+
+Example::
+
+    rt = RealTimeController(AdaptiveFTNSM(), PaperReference(), period=1e-3)
+    while running:
+        tau = rt.step(t, q, dq)      # q, dq: float64 arrays of length n
+        send(tau)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._validate import choice, finite_float, vector
+from .controllers.base import ControllerBase
+from .references import Reference
+
+_ANTI_WINDUP = ("none", "freeze")
+
+
+class RealTimeController:
+    """Sampled-data controller with state, for a fixed-period control loop.
+
+    Parameters
+    ----------
+    controller : a fixedtime controller (ComputedTorque, AdaptiveFTNSM, ANFTSMC)
+        with a compiled nominal model (TwoLinkArm, NLinkPlanarArm).
+    reference : the desired trajectory.
+    period : control period [s] (> 0).
+    t0 : time of tick 0 [s]; ticks are t0 + k * period.
+    torque_limit : per-joint actuator limit (None: none); the returned torque
+        is the saturated one, the controller's own command is ``command``.
+    anti_windup : "none" | "freeze" (no adaptation while any joint saturates).
+    block : ticks of reference evaluated at once (default 4096).
+    xc0 : initial controller state (default: the controller's own).
+
+    ``step(t, q, dq)`` with t on the tick grid (within 1e-6 periods) is the fast
+    path; another t evaluates the reference at t from Python (slower, allocates)
+    and still advances the state by one period.
+    """
+
+    def __init__(self, controller, reference, period, *, t0=0.0, torque_limit=None,
+                 anti_windup="none", block=4096, xc0=None):
+        from ._kernels.loop import RT_OK, control_tick, rt_offsets
+
+        if not isinstance(controller, ControllerBase):
+            raise TypeError(f"controller must be a fixedtime controller, got {type(controller).__name__}")
+        if not isinstance(reference, Reference):
+            raise TypeError(f"reference must be a fixedtime Reference, got {type(reference).__name__}")
+        if not hasattr(controller.model, "kernel_spec"):
+            raise TypeError("RealTimeController needs a controller whose nominal model is compiled "
+                            "(TwoLinkArm, NLinkPlanarArm)")
+        n = controller.n_dof
+        if reference.n_dof != n:
+            raise ValueError(f"reference has {reference.n_dof} degrees of freedom but the controller has {n}")
+        self.period = finite_float("period", period, positive=True)
+        self.t0 = finite_float("t0", t0)
+        if isinstance(block, bool) or not isinstance(block, (int, np.integer)) or block < 1:
+            raise ValueError(f"block must be a positive integer, got {block!r}")
+        lim = np.full(n, np.inf) if torque_limit is None else vector("torque_limit", torque_limit, n,
+                                                                      allow_inf=True)
+        if not (lim > 0).all():
+            raise ValueError(f"torque_limit must be > 0 for every joint, got {lim.tolist()}")
+        aw = choice("anti_windup", anti_windup, _ANTI_WINDUP)
+        self.controller = controller
+        self.reference = reference
+        self.n = n
+        self.nx = nx = controller.n_state
+        self._xc0 = controller.initial_state() if xc0 is None else vector("xc0", xc0, nx)
+        mcode, mp = controller.model.kernel_spec()
+        ccode, cg, co = controller.kernel_spec()
+        mp = np.asarray(mp, dtype=np.float64)
+        cg = np.asarray(cg, dtype=np.float64)
+        co = np.asarray(co, dtype=np.int64)
+        offs = rt_offsets(n, nx, mp.size, cg.size)
+        (o_lim, o_mp, o_cg, o_xc, o_dxc, _, _, _, _, o_cmd, o_tau, _, size) = offs
+        self._I = np.concatenate([np.array([mcode, ccode, n, nx, _ANTI_WINDUP.index(aw), mp.size, cg.size,
+                                            0, co.size], dtype=np.int64), co])
+        F = np.zeros(size)
+        F[0] = self.t0
+        F[1] = self.period
+        F[2] = math.nan
+        F[o_lim:o_lim + n] = lim
+        F[o_mp:o_mp + mp.size] = mp
+        F[o_cg:o_cg + cg.size] = cg
+        self._F = F
+        self._sl_xc = slice(o_xc, o_xc + nx)
+        self._tau = F[o_tau:o_tau + n]
+        self._tau_out = self._tau.view()
+        self._tau_out.flags.writeable = False
+        self._cmd = F[o_cmd:o_cmd + n]
+        self._block = int(block)
+        self._R = np.zeros((3, self._block, n))
+        self._R1 = np.zeros((3, 1, n))
+        self._tick = control_tick
+        self._OK = RT_OK
+        self.reset()
+        # compile (or load) now, so that the first real tick is not the slow one
+        self._tick(self.t0, np.zeros(n), np.zeros(n), 0, self._R, self._F.copy(), self._I.copy())
+
+    # ------------------------------------------------------------------------------
+    def reset(self, xc0=None):
+        """Back to the initial controller state (or ``xc0``) and tick block 0."""
+        if xc0 is not None:
+            self._xc0 = vector("xc0", xc0, self.nx)
+        self._F[self._sl_xc] = self._xc0
+        self._F[2] = math.nan
+        self._tau[:] = 0.0
+        self._cmd[:] = 0.0
+        self._fill(0)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The controller state used at the next tick (a copy)."""
+        return self._F[self._sl_xc].copy()
+
+    @property
+    def command(self) -> np.ndarray:
+        """The last unsaturated command (a copy)."""
+        return self._cmd.copy()
+
+    @property
+    def sigma_norm(self) -> float:
+        """||sigma|| at the last tick (-1 without a sliding variable, nan before the first)."""
+        return float(self._F[2])
+
+    def _fill(self, k_lo):
+        """Evaluate the reference at ticks k_lo .. k_lo + block - 1."""
+        t = self.t0 + self.period * np.arange(k_lo, k_lo + self._block, dtype=np.float64)
+        for j, arr in enumerate(self.reference.evaluate(t)):
+            self._R[j] = arr
+        self._I[7] = k_lo
+
+    def step(self, t, q, dq):
+        """Torque for the measurement (q, dq) at time t, and advance the state.
+
+        q, dq: float64 arrays of length n (anything else is converted, slower).
+        Returns a read-only view of the torque buffer, overwritten by the next call.
+        """
+        if q.__class__ is not np.ndarray or dq.__class__ is not np.ndarray:
+            return self._slow(t, q, dq, None)
+        code = self._tick(t, q, dq, -1, self._R, self._F, self._I)
+        if code != self._OK:
+            return self._slow(t, q, dq, code)
+        return self._tau_out
+
+    def _slow(self, t, q, dq, code):
+        from ._kernels.loop import RT_BAD_SIZE, RT_NEED_REFERENCE, RT_NONFINITE, RT_OFF_GRID
+
+        if code is None or code == RT_BAD_SIZE:
+            q = vector("q", q, self.n)
+            dq = vector("dq", dq, self.n)
+            code = self._tick(t, q, dq, -1, self._R, self._F, self._I)
+        if code == RT_NEED_REFERENCE:
+            k = int(math.floor((t - self.t0) / self.period + 0.5))
+            if k < 0:
+                raise ValueError(f"t={t!r} is before t0={self.t0!r}")
+            self._fill(k)
+            code = self._tick(t, q, dq, -1, self._R, self._F, self._I)
+        if code == RT_OFF_GRID:
+            t = finite_float("t", t)
+            for j, arr in enumerate(self.reference.evaluate(np.array([t]))):
+                self._R1[j] = arr
+            code = self._tick(t, q, dq, 0, self._R1, self._F, self._I)
+        if code == RT_NONFINITE:
+            raise FloatingPointError(f"non-finite torque or state derivative at t={t!r} "
+                                     "(state left unchanged)")
+        if code != self._OK:
+            raise ValueError(f"q and dq must be float arrays of length {self.n}")
+        return self._tau_out
+
+    def __repr__(self):
+        return (f"RealTimeController({self.controller.name}, period={self.period:g}, "
+                f"n={self.n}, state={self.state.tolist()})")

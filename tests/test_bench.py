@@ -1,0 +1,70 @@
+"""fixedtime bench: the quick run end to end, and the target verdicts."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from fixedtime.bench import TARGETS, evaluate_targets, format_report
+from fixedtime.cli import main
+
+
+def _fake(ftnsm_call_s, speedup, batch_ns, rt_us, warm_s, mem_mib, t_final=30.0):
+    c = {"call_s": ftnsm_call_s, "kernel_s": ftnsm_call_s, "python_scaled_s": speedup * ftnsm_call_s,
+         "python_measured_s": 1.0, "python_horizon_s": 1.0, "speedup": speedup, "matlab_s": 3.51}
+    return {"quick": False,
+            "machine": {"cpu": "X", "cpus": 2, "numba_threads": 2, "load_average_at_start": 0.0, "python": "3",
+                        "numba": "0", "numpy": "0"},
+            "single": {"t_final": t_final, "repeats": 5, "controllers": {"ftnsm": c}},
+            "batch": {"controller": "ftnsm", "sample_steps": 10,
+                      "rows": [{"B": 100, "steps": 1, "threads": 1, "ns_per_sample_step": batch_ns,
+                                "ns_per_sample_step_per_core": batch_ns, "cpu_ns_per_sample_step": batch_ns},
+                               {"B": 100, "steps": 1, "threads": 2, "ns_per_sample_step": batch_ns / 2,
+                                "ns_per_sample_step_per_core": batch_ns, "cpu_ns_per_sample_step": batch_ns}]},
+            "realtime": {"controller": "ftnsm", "calls": 10, "median_us": rt_us, "p99_us": rt_us, "max_us": rt_us,
+                         "mean_in_loop_us": rt_us},
+            "startup": {"warm_s": warm_s, "cold_s": 30.0},
+            "memory": {"B": 10000, "peak_rss_mib": mem_mib, "baseline_rss_mib": 100.0},
+            "elapsed_s": 1.0}
+
+
+def test_target_verdicts_follow_the_issue_limits():
+    good = _fake(0.049, 101.0, 999.0, 1.9, 0.9, 500.0)
+    verdicts = {r["target"]: r["met"] for r in evaluate_targets(good)}
+    assert sum(verdicts.values()) == len(verdicts) - 1  # all but the 0.5 us stretch goal
+    assert not verdicts["batch FTNSM, stretch"]
+    bad = _fake(0.051, 99.0, 1001.0, 2.1, 1.1, 1100.0)
+    assert not any(r["met"] for r in evaluate_targets(bad))
+    # a shorter horizon scales the 50 ms limit
+    rows = evaluate_targets(_fake(0.004, 150.0, 400.0, 1.0, 0.5, 200.0, t_final=3.0))
+    assert rows[0]["limit"] == pytest.approx(TARGETS["ftnsm_run_ms"] / 10) and rows[0]["met"]
+    res = _fake(0.04, 200.0, 800.0, 1.0, 0.5, 200.0)
+    res["targets"] = evaluate_targets(res)
+    text = format_report(res)
+    assert "| ftnsm | 40.0 ms |" in text and "MISSED" in text and "| met |" in text
+
+
+def test_bench_quick_runs_end_to_end_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    md = tmp_path / "bench.md"
+    assert main(["bench", "--quick", "--json", str(out), "--markdown", str(md)]) == 0
+    printed = capsys.readouterr().out
+    res = json.loads(out.read_text())
+    assert res["quick"] is True
+    for name in ("ctc", "anftsmc", "ftnsm"):
+        c = res["single"]["controllers"][name]
+        assert c["status"] == "ok" and 0 < c["kernel_s"] <= c["call_s"]
+        assert c["speedup"] > 1.0  # compiled beats plain Python even at this tiny size
+    assert {r["threads"] for r in res["batch"]["rows"]} >= {1}
+    assert all(r["ns_per_sample_step"] > 0 for r in res["batch"]["rows"])
+    assert 0 < res["realtime"]["median_us"] <= res["realtime"]["p99_us"]
+    assert res["startup"]["warm_s"] > 0 and res["startup"]["cold_s"] is None
+    assert res["memory"]["peak_rss_mib"] >= res["memory"]["baseline_rss_mib"] > 0
+    assert len(res["targets"]) == 7
+    assert md.read_text().strip() in printed
+    assert "QUICK MODE" in printed
+
+
+def test_bench_refuses_a_missing_output_folder(tmp_path):
+    assert main(["bench", "--quick", "--json", str(tmp_path / "no" / "b.json")]) == 2
