@@ -406,7 +406,9 @@ def _verdict(rows, key, series, variants):
         f = "never fails" if fail is None else f"fails from {fail:g} {fac.unit} ({why})"
         out.append(f"- {v}: {d}; {f}.")
     first = _first(res, fac.harder)
-    if first:
+    if first and len(first.split(", ")) == len(res) > 1:
+        out.append("- Degrades first: no difference, every variant degrades at the same level.")
+    elif first:
         out.append(f"- Degrades first: **{first}**.")
     return out
 

@@ -105,7 +105,7 @@ def plot_factor(rows, key, path):
     for i, s in enumerate(series):
         for j, (m, mlabel) in enumerate(METRICS):
             ax = axes[i, j]
-            for label, *_ in R.VARIANTS:
+            for vi, (label, *_) in enumerate(R.VARIANTS):
                 x, agg = R.aggregate(rows, key, s, label)
                 if x.size == 0:
                     continue
@@ -118,7 +118,8 @@ def plot_factor(rows, key, path):
                     bad = bad | ~np.isfinite(y)
                 if bad.any():
                     # failed runs: a cross on the upper edge
-                    ax.plot(x[bad], np.ones(bad.sum()), "x", color=c, ms=8, mew=2,
+                    # (staggered per variant so that coincident failures stay visible)
+                    ax.plot(x[bad], np.full(bad.sum(), 1.0 - 0.05 * vi), "x", color=c, ms=8, mew=2,
                             transform=ax.get_xaxis_transform(), clip_on=False)
                 b = R.baseline(rows, label)[m]
                 if np.isfinite(b) and b > 0:
