@@ -801,10 +801,13 @@ def summarize(data, s, bl, bands, extremes):
                          late=int((t[fin] > LATE_FRACTION * s.t_final).sum()))
             else:
                 r.update(max=math.inf, argmax=-1, q50=math.inf, q99=math.inf, late=0)
-            r["exceed"] = {name: int((t[fin] > v).sum()) for name, v in bl.items()}
+            # runs settling after LATE_FRACTION x horizon are reported in "late", not as bound violations
+            tc = _confirmed(t, s.t_final)
+            finc = np.isfinite(tc)
+            r["exceed"] = {name: int((tc[finc] > v).sum()) for name, v in bl.items()}
             worst = {}
             for name, v in bl.items():
-                over = np.nonzero(fin & (t > v))[0]
+                over = np.nonzero(finc & (tc > v))[0]
                 if over.size:
                     j = int(over[np.argmax(t[over])])
                     worst[name] = j
@@ -843,7 +846,9 @@ def summarize(data, s, bl, bands, extremes):
     # Remark 2: which surface converges fastest, run by run (paired on the same starts)
     T0s = np.stack([data[f"reduced_{x}/time_zero"] for x in SURFACES])
     fastest = np.argmin(T0s, axis=0)
-    out["remark2_reduced"] = {x: float((fastest == i).mean()) for i, x in enumerate(SURFACES)}
+    tie = (T0s == T0s.min(axis=0)).sum(axis=0) > 1
+    out["remark2_reduced"] = {x: float(((fastest == i) & ~tie).mean()) for i, x in enumerate(SURFACES)}
+    out["remark2_reduced"]["tie"] = float(tie.mean())
     out["remark2_reduced_max"] = {x: float(T0s[i].max()) for i, x in enumerate(SURFACES)}
     surf_cl = [x for x in SURFACES if x in s.configs]
     if surf_cl and B:
@@ -857,8 +862,13 @@ def summarize(data, s, bl, bands, extremes):
             row = {"starts": int(some.sum()),
                    "settled": {x: float(np.isfinite(Ts[i]).mean()) for i, x in enumerate(surf_cl)}}
             if some.any():
-                f = np.argmin(Ts[:, some], axis=0)   # inf (not settled) loses against any finite time
-                row["fastest"] = {x: float((f == i).mean()) for i, x in enumerate(surf_cl)}
+                sub = Ts[:, some]                      # inf (not settled) loses against any finite time
+                best = sub.min(axis=0)
+                winners = sub == best
+                tie = winners.sum(axis=0) > 1
+                f = np.argmin(sub, axis=0)
+                row["fastest"] = {x: float(((f == i) & ~tie).mean()) for i, x in enumerate(surf_cl)}
+                row["fastest"]["tie"] = float(tie.mean())
                 both = np.isfinite(Ts).all(axis=0)
                 row["paired"] = int(both.sum())
                 if both.any():
@@ -1024,8 +1034,11 @@ def render_markdown(cert: Certificate) -> str:
 
 
 def _remark2_line(frac):
+    frac = dict(frac)
+    tie = frac.pop("tie", 0.0)
     best = max(frac, key=frac.get)
     return (", ".join(f"{k} fastest in {100 * v:.1f}%" for k, v in frac.items())
+            + f", tied (e.g. all within the tolerance from t = 0) in {100 * tie:.1f}%"
             + f" -> {'the proposed ftnsm surface is' if best == 'ftnsm' else best + ' is'} fastest most often")
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -64,10 +63,10 @@ def run(args):
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
 
-        threads = max(1, (os.cpu_count() or 1) // args.workers)
+        # one Numba thread per worker: the pool already uses the cores, nested threads would oversubscribe
         with ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn")) as ex:
             cert = certify(args.out, settings=settings, executor=ex, resume=args.resume, progress=_progress,
-                           threads=1 if threads >= 1 else 1, figures=not args.no_figures)
+                           threads=1, figures=not args.no_figures)
     else:
         cert = certify(args.out, settings=settings, executor=None, resume=args.resume, progress=_progress,
                        figures=not args.no_figures)
