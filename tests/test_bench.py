@@ -42,7 +42,7 @@ def test_target_verdicts_follow_the_issue_limits():
     res = _fake(0.04, 200.0, 800.0, 1.0, 0.5, 200.0)
     res["targets"] = evaluate_targets(res)
     text = format_report(res)
-    assert "| ftnsm | 40.0 ms |" in text and "MISSED" in text and "| met |" in text
+    assert "| ftnsm | 40.0 ms | nan ms | 40.0 ms |" in text and "MISSED" in text and "| met |" in text
 
 
 def test_bench_quick_runs_end_to_end_and_writes_json(tmp_path, capsys):

@@ -20,6 +20,7 @@ Measured (paper case 1: true plant, disturbance (26), reference (27), dt = 1 ms)
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import statistics
@@ -153,14 +154,16 @@ def bench_single(t_final=30.0, repeats=5, py_t_final=1.0, log=print) -> dict:
         run = lambda: simulate(s.plant, c, s.reference, q0=s.q0, t_final=t_final,  # noqa: E731
                                disturbance=s.disturbance)
         run()  # warm-up: compile or load, first touch of the memory
-        calls, kernels = [], []
+        calls, kernels, cpus = [], [], []
         for _ in range(repeats):
+            c0 = time.process_time()
             t = time.perf_counter()
             r = run()
             calls.append(time.perf_counter() - t)
+            cpus.append(time.process_time() - c0)
             kernels.append(r.wall_time)
         out[name] = {"call_s": statistics.median(calls), "kernel_s": statistics.median(kernels),
-                     "call_all_s": calls, "status": r.status, "matlab_s": MATLAB_TIMES[name]}
+                     "call_cpu_s": statistics.median(cpus), "call_all_s": calls, "status": r.status, "matlab_s": MATLAB_TIMES[name]}
         log(f"[bench] {name}: {1e3 * out[name]['call_s']:.1f} ms per {t_final:g} s run "
             f"(kernel {1e3 * out[name]['kernel_s']:.1f} ms)")
     log(f"[bench] plain Python (NUMBA_DISABLE_JIT=1) over {py_t_final:g} s ...")
@@ -342,10 +345,12 @@ def format_report(res) -> str:
              "",
              f"One {T:g} s run at dt = 1 ms (paper case 1), median of {s['repeats']} after a warm-up:",
              "",
-             "| controller | simulate() call | kernel only | plain Python (scaled) | speed-up | MATLAB (paper) |",
-             "|---|---|---|---|---|---|"]
+             "| controller | simulate() call | its CPU time | kernel only | plain Python (scaled) | speed-up "
+             "| MATLAB (paper) |",
+             "|---|---|---|---|---|---|---|"]
     for name, o in s["controllers"].items():
-        lines.append(f"| {name} | {1e3 * o['call_s']:.1f} ms | {1e3 * o['kernel_s']:.1f} ms | "
+        lines.append(f"| {name} | {1e3 * o['call_s']:.1f} ms | {1e3 * o.get('call_cpu_s', math.nan):.1f} ms | "
+                     f"{1e3 * o['kernel_s']:.1f} ms | "
                      f"{o['python_scaled_s']:.1f} s ({o['python_measured_s']:.2f} s over "
                      f"{o['python_horizon_s']:g} s x {T / o['python_horizon_s']:g}) | {o['speedup']:.0f}x | "
                      f"{o['matlab_s']:.2f} s (30 s) |")
