@@ -86,6 +86,16 @@ def rss_mib():
     for line in open("/proc/self/status"):
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024.0
+def hwm_mib():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
+try:  # reset the peak-RSS mark, so that compiling the kernel above does not count
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+    reset = True
+except OSError:
+    reset = False
 base = rss_mib()
 # every run starts beyond bound, so it stops after one step: all buffers are
 # allocated exactly as for the full 30 s runs (the grid, the outputs, the
@@ -93,8 +103,8 @@ base = rss_mib()
 q0 = np.tile(s.q0, (B, 1))
 res = simulate_batch(s.plant, c, s.reference, q0=q0, dq0=np.full((B, 2), 2e4), t_final=30.0, bound=1e4,
                      window=(0.0, 30.0), disturbance=s.disturbance)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-print("BENCH-JSON " + json.dumps({"B": B, "baseline_rss_mib": base, "peak_rss_mib": peak,
+peak = hwm_mib() if reset else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+print("BENCH-JSON " + json.dumps({"B": B, "baseline_rss_mib": base, "peak_rss_mib": peak, "peak_reset": reset,
                                   "statuses": sorted(set(res.status.tolist()))}))
 """
 
