@@ -381,10 +381,8 @@ def test_interrupted_text_write_leaves_no_partial_file(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.xfail(strict=True, reason="per-joint gains are converted with np.asarray before any check "
-                   "(controllers/ctc.py:39, anftsmc.py:76, ftnsm.py:141; files with njit, not edited here)")
 @pytest.mark.parametrize("make", [lambda: ft.CTCGains(Kd="x"), lambda: ft.ANFTSMCGains(k="x"),
                                   lambda: ft.FTNSMGains(Delta="x")], ids=["ctc-Kd", "anftsmc-k", "ftnsm-Delta"])
 def test_per_joint_gain_of_the_wrong_type_names_the_gain(make):
-    with pytest.raises((TypeError, ValueError), match=r"(Kd|k|Delta) must"):
+    with pytest.raises(ValueError, match=r"gain (Kd|k|Delta) must be a number"):
         make()

@@ -13,17 +13,20 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
+_DECORATOR = re.compile(rb"^[ \t]*@(numba\.)?n?jit\b", re.MULTILINE)
 
 
 def source_hash() -> str:
-    """Hash of every module that defines compiled code (mentions ``njit``)."""
+    """Hash of every module that defines compiled code (has an ``@njit``
+    decorator); a module that only mentions Numba in prose does not count."""
     h = hashlib.sha256()
     for path in sorted(_PKG.rglob("*.py")):
         data = path.read_bytes()
-        if b"njit" in data:
+        if _DECORATOR.search(data):
             h.update(path.relative_to(_PKG).as_posix().encode())
             h.update(data)
     return h.hexdigest()[:16]

@@ -32,7 +32,7 @@ from numba import njit
 from .._validate import finite_float, vector
 from .._kernels.mathops import abspow, sign, sigpow
 from ..plants import TwoLinkArm
-from .base import ControllerBase
+from .base import ControllerBase, _gain_array
 
 ANFTSMC_CODE = 2
 
@@ -73,7 +73,7 @@ class ANFTSMCGains:
             raise ValueError(f"alpha must be greater than beta, got alpha={self.alpha!r}, beta={self.beta!r}")
         for name in self.PER_JOINT:
             v = getattr(self, name)
-            arr = np.asarray(v, dtype=np.float64)
+            arr = _gain_array(name, v)
             if arr.ndim > 1 or not np.isfinite(arr).all() or not (arr > 0).all():
                 raise ValueError(f"{name} must be positive and finite (a scalar or one value per joint), got {v!r}")
             object.__setattr__(self, name, float(arr) if arr.ndim == 0 else tuple(arr.tolist()))

@@ -86,6 +86,15 @@ class ControllerBase:
         return tau, dxc[: self.n_state].copy()
 
 
+def _gain_array(name, v):
+    """A gain value as a float array, or a ValueError that names the gain."""
+    try:
+        return np.asarray(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"gain {name} must be a number or a sequence of numbers (one per joint), "
+                         f"got {v!r}") from None
+
+
 def _plain(v):
     if isinstance(v, np.ndarray):
         return v.tolist()

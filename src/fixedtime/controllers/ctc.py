@@ -20,7 +20,7 @@ from numba import njit
 
 from .._validate import vector
 from ..plants import TwoLinkArm
-from .base import ControllerBase
+from .base import ControllerBase, _gain_array
 
 CTC_CODE = 0
 
@@ -36,7 +36,7 @@ class CTCGains:
     def __post_init__(self):
         for name in ("Kp", "Kd"):
             v = getattr(self, name)
-            arr = np.asarray(v, dtype=np.float64)
+            arr = _gain_array(name, v)
             if not np.isfinite(arr).all() or not (arr > 0).all():
                 raise ValueError(f"CTC gain {name} must be positive and finite, got {v!r}")
             object.__setattr__(self, name, float(arr) if arr.ndim == 0 else tuple(arr.tolist()))

@@ -45,7 +45,7 @@ from numba import njit
 from .._validate import finite_float, vector
 from .._kernels.mathops import abspow, dsigpow, sign, sigpow, switch_exponent
 from ..plants import TwoLinkArm
-from .base import ControllerBase
+from .base import ControllerBase, _gain_array
 
 FTNSM_CODE = 1
 
@@ -138,7 +138,7 @@ class FTNSMGains:
             v = getattr(self, name)
             if v is None:
                 continue
-            arr = np.asarray(v, dtype=np.float64)
+            arr = _gain_array(name, v)
             if arr.ndim > 1 or not np.isfinite(arr).all() or not (arr > 0).all():
                 raise ValueError(f"{name} must be positive and finite (a scalar or one value per joint), got {v!r}")
             object.__setattr__(self, name, float(arr) if arr.ndim == 0 else tuple(arr.tolist()))
@@ -274,7 +274,13 @@ def ftnsm_surface(n, g, o, W):
             dot = 0.0
             for i in range(n):
                 dot += W[0, i] * W[1, i]
-            chid = 2.0 * La * Lb * Lc / math.pi * nrm1 ** (Lc - 2.0) * dot / (1.0 + x * x)
+            if Lc == 3.0:
+                pw = nrm1
+            elif Lc == 2.0:
+                pw = 1.0
+            else:
+                pw = nrm1 ** (Lc - 2.0)
+            chid = 2.0 * La * Lb * Lc / math.pi * pw * dot / (1.0 + x * x)
     else:
         chi = 1.0
         chid = 0.0

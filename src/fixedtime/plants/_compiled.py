@@ -56,62 +56,63 @@ def nlink_mcg(p, q, dq, M, C, G):
     """n-link planar arm, point mass m_k at the end of link k, rotor inertia J_k
     on the diagonal; p = [n, g, m_1..m_n, l_1..l_n, J_1..J_n].
 
-    Mass k sits at p_k = sum_{j<=k} l_j (cos th_j, sin th_j), th_j = q_1+..+q_j,
-    so M_ab = sum_k m_k sum_{a<=j<=k} sum_{b<=i<=k} l_j l_i cos(th_j - th_i)
-    and C is built from the Christoffel symbols of the analytic dM/dq.
+    Mass k sits at p_k = sum_{j<=k} l_j (cos th_j, sin th_j), th_j = q_1+..+q_j.
+    With mu_j = sum_{k>=j} m_k (the mass carried beyond link j) and
+    w_ji = l_j l_i mu_max(i,j):
+
+        M_ab = sum_{j>=a} sum_{i>=b} w_ji cos(th_j - th_i)            (+ J_a on the diagonal)
+        C_ab = sum_{j>=a} sum_{i>=b} w_ji om_i sin(th_j - th_i),   om_i = dq_1 + .. + dq_i
+        G_a  = g sum_{j>=a} l_j mu_j cos th_j
+
+    C is sum_k m_k J_k^T dJ_k/dt, which for point masses *is* the Christoffel
+    matrix: Gamma_abc = sum_k m_k J_ka . d^2 p_k / dq_b dq_c, symmetric in b, c.
+    Each sum over j >= a, i >= b is a 2-D suffix sum of an n x n table built in
+    place in M and C: n^2 sines and cosines per call, no allocation (G holds the
+    absolute angles until the gravity pass).
     """
     n = int(p[0])
     g = p[1]
-    theta = G  # G as scratch: G[a] is written only after its last read of theta[a] (no allocation)
+    th = G
     s = 0.0
     for j in range(n):
         s += q[j]
-        theta[j] = s
-    for a in range(n):
-        for b in range(a, n):
-            acc = 0.0
-            for k in range(max(a, b), n):
-                mk = p[2 + k]
-                for j in range(a, k + 1):
-                    for i in range(b, k + 1):
-                        acc += mk * p[2 + n + j] * p[2 + n + i] * math.cos(theta[j] - theta[i])
-            M[a, b] = acc
-            M[b, a] = acc
+        th[j] = s
+    om = 0.0
+    for i in range(n):
+        om += dq[i]
+        li = p[2 + n + i]
+        for j in range(n):
+            k = i if i > j else j
+            mu = 0.0
+            for kk in range(k, n):
+                mu += p[2 + kk]
+            w = p[2 + n + j] * li * mu
+            d = th[j] - th[i]
+            M[j, i] = w * math.cos(d)
+            C[j, i] = w * om * math.sin(d)
+    # 2-D suffix sums, in place
+    for j in range(n - 2, -1, -1):
+        for i in range(n):
+            M[j, i] += M[j + 1, i]
+            C[j, i] += C[j + 1, i]
+    for i in range(n - 2, -1, -1):
+        for j in range(n):
+            M[j, i] += M[j, i + 1]
+            C[j, i] += C[j, i + 1]
     for a in range(n):
         M[a, a] += p[2 + 2 * n + a]
-    # Christoffel: C_ab = sum_c 0.5 (dM_ab/dq_c + dM_ac/dq_b - dM_bc/dq_a) dq_c
-    for a in range(n):
-        for b in range(n):
-            acc = 0.0
-            for c in range(n):
-                acc += 0.5 * (_nlink_dM(p, n, theta, a, b, c) + _nlink_dM(p, n, theta, a, c, b)
-                              - _nlink_dM(p, n, theta, b, c, a)) * dq[c]
-            C[a, b] = acc
-    # gravity: potential g sum_k m_k y_k with y_k = sum_{j<=k} l_j sin th_j
-    for a in range(n):
-        acc = 0.0
-        for k in range(a, n):
-            mk = p[2 + k]
-            for j in range(a, k + 1):
-                acc += mk * p[2 + n + j] * math.cos(theta[j])
-        G[a] = g * acc
-
-
-@njit(cache=True, inline="always")
-def _nlink_dM(p, n, theta, a, b, c):
-    """d M_ab / d q_c for the n-link point-mass arm (J terms are constant)."""
-    acc = 0.0
-    for k in range(max(a, b), n):
-        mk = p[2 + k]
-        for j in range(a, k + 1):
-            for i in range(b, k + 1):
-                # d(theta_j - theta_i)/dq_c = [c <= j] - [c <= i]
-                dj = 1.0 if c <= j else 0.0
-                di = 1.0 if c <= i else 0.0
-                d = dj - di
-                if d != 0.0:
-                    acc -= mk * p[2 + n + j] * p[2 + n + i] * math.sin(theta[j] - theta[i]) * d
-    return acc
+        for b in range(a + 1, n):
+            # the two suffix-sum orders round differently: make M exactly symmetric
+            m = 0.5 * (M[a, b] + M[b, a])
+            M[a, b] = m
+            M[b, a] = m
+    # gravity: per-link terms in place of the angles, then a suffix sum
+    mu = 0.0
+    for j in range(n - 1, -1, -1):
+        mu += p[2 + j]
+        G[j] = g * p[2 + n + j] * mu * math.cos(G[j])
+    for j in range(n - 2, -1, -1):
+        G[j] += G[j + 1]
 
 
 @njit(cache=True, inline="always")
