@@ -31,12 +31,21 @@ def sigpow(x, a):
 
 @njit(cache=True, inline="always")
 def abspow(x, a):
-    """|x|^a, exactly 1 when a == 0 (also at x == 0)."""
+    """|x|^a, exactly 1 when a == 0 (also at x == 0); small whole exponents
+    (2, 3, 4: the paper's Lambda_c and mu) by multiplication instead of pow."""
     if a == 0.0:
         return 1.0
+    ax = abs(x)
     if a == 1.0:
-        return abs(x)
-    return abs(x) ** a
+        return ax
+    if a == 2.0:
+        return ax * ax
+    if a == 3.0:
+        return ax * ax * ax
+    if a == 4.0:
+        a2 = ax * ax
+        return a2 * a2
+    return ax ** a
 
 
 @njit(cache=True, inline="always")

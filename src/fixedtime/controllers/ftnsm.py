@@ -266,7 +266,7 @@ def ftnsm_surface(n, g, o, W):
         acc += W[0, i] * W[0, i]
     nrm1 = math.sqrt(acc)
     if surf == 0:
-        x = Lb * nrm1 ** Lc
+        x = Lb * abspow(nrm1, Lc)
         chi = 1.0 + 2.0 * La * math.atan(x) / math.pi
         if nrm1 == 0.0:
             chid = 0.0
@@ -302,12 +302,6 @@ def ftnsm_surface(n, g, o, W):
             th = th_norm
         sT = sigpow(z, th)
         dT = dsigpow(z, th, dz)
-        if jcode == 0:
-            j1 = (2.0 - r) * D ** (r - 1.0)
-            j2 = (r - 1.0) * D ** (r - 2.0)
-        else:
-            j1 = (2.0 * g[s + _T4] - g[s + _T3] / g[s + _T4]) * D ** (r - 1.0)
-            j2 = (g[s + _T3] - g[s + _T4] / g[s + _T4]) * D ** (r - 2.0)
         power = az >= D
         if not power and sbar != 0:
             sb = dz + chi * (a1 * sT + a2 * sigpow(z, r))
@@ -316,12 +310,23 @@ def ftnsm_surface(n, g, o, W):
             else:
                 power = abs(sb) < g[s + _SBTOL]
         if power:
-            sd = sigpow(z, r)
+            # one pow serves both: |z|^(r-1) = |z|^r / |z|
+            pz = az ** r
+            sd = pz if z > 0.0 else -pz
             if dz == 0.0:
                 sdd = 0.0
+            elif az >= _Z_FLOOR:
+                sdd = r * (pz / az) * dz
             else:
-                sdd = r * max(az, _Z_FLOOR) ** (r - 1.0) * dz
+                sdd = r * _Z_FLOOR ** (r - 1.0) * dz
         else:
+            # j1, j2 of (13) are needed only on the quadratic branch
+            if jcode == 0:
+                j1 = (2.0 - r) * D ** (r - 1.0)
+                j2 = (r - 1.0) * D ** (r - 2.0)
+            else:
+                j1 = (2.0 * g[s + _T4] - g[s + _T3] / g[s + _T4]) * D ** (r - 1.0)
+                j2 = (g[s + _T3] - g[s + _T4] / g[s + _T4]) * D ** (r - 2.0)
             sd = j1 * z + j2 * sign(z) * z * z
             sdd = j1 * dz + 2.0 * j2 * az * dz
         W[3, i] = a1 * sT + a2 * sd
