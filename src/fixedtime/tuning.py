@@ -49,6 +49,9 @@ from .controllers.factory import CONTROLLERS, make_controller
 from .controllers.spaces import search_space
 from .plants import TwoLinkArm
 
+#: Two tuned controllers whose errors differ by less than this factor are called "on par" in SUMMARY.md:
+#: the objective and held-out ensembles (same distribution, other seeds) already differ by ~2-30 %.
+ON_PAR = 1.25
 #: Score floor for a trial that breaks a limit or diverges [rad]; far above any feasible RMS.
 PENALTY = 10.0
 SAMPLERS = ("cmaes", "tpe")
@@ -625,14 +628,18 @@ def _summary(rows, found, spec, held, metas, table):
             for what, a, b in (("held-out ensemble (worst-case RMS)", f_h, o_h), ("paper case 1 (RMS)", f_1, o_1)):
                 if not a.feasible and b.feasible:
                     L.append(f"- On the {what}, tuned FTNSM breaks a limit while tuned {c.upper()} does not: "
-                             f"FTNSM does **not** beat {c.upper()}.")
+                             f"FTNSM does **not** beat {c.upper()} ({a.worst_rms:.3e} vs {b.worst_rms:.3e} rad).")
                     continue
                 if a.feasible and not b.feasible:
                     L.append(f"- On the {what}, tuned {c.upper()} breaks a limit while tuned FTNSM does not: "
-                             f"FTNSM beats {c.upper()}.")
+                             f"FTNSM beats {c.upper()} ({a.worst_rms:.3e} vs {b.worst_rms:.3e} rad, "
+                             f"{b.worst_rms / a.worst_rms:.3g}x lower error).")
                     continue
                 ra, rb = a.worst_rms, b.worst_rms
-                if ra < rb:
+                if 1.0 / ON_PAR < rb / ra < ON_PAR:
+                    L.append(f"- On the {what}, tuned FTNSM and tuned {c.upper()} are **on par**: {ra:.3e} vs "
+                             f"{rb:.3e} rad (ratio {rb / ra:.2f}, within {ON_PAR:g}x either way).")
+                elif ra < rb:
                     L.append(f"- On the {what}, tuned FTNSM **beats** tuned {c.upper()}: {ra:.3e} vs {rb:.3e} rad, "
                              f"{rb / ra:.2f}x lower error.")
                 else:
@@ -641,11 +648,14 @@ def _summary(rows, found, spec, held, metas, table):
         L.append("")
     L.append("Tuning versus the paper's gains (held-out worst-case RMS):")
     L.append("")
+    def nbad(e):
+        return int(np.sum((e.status != "ok") | (e.peak > lim.peak_torque) | (e.tv > lim.chattering)))
+
     for c in found:
         p, t = rows[(c, "paper")]["heldout"], tuned(c, "heldout")
         ratio = p.worst_rms / t.worst_rms if math.isfinite(p.worst_rms) and t.worst_rms > 0 else float("nan")
-        L.append(f"- {c}: paper {_fmt(p.worst_rms)} ({'within' if p.feasible else 'breaks'} limits) -> tuned "
-                 f"{_fmt(t.worst_rms)} ({'within' if t.feasible else 'breaks'} limits); {ratio:.2f}x.")
+        L.append(f"- {c}: paper {_fmt(p.worst_rms)} (runs breaking a limit: {nbad(p)}/{p.size}) -> tuned "
+                 f"{_fmt(t.worst_rms)} ({nbad(t)}/{t.size}); error ratio paper/tuned {ratio:.3g}.")
     L.append("")
     L.append("## Table")
     L.append("")
