@@ -166,6 +166,17 @@ def test_process_pool_chunks_equal_in_process_bit_for_bit():
     _assert_same(ref, got)
 
 
+def test_fork_process_pool_after_an_in_process_batch_works():
+    # The in-process batch starts Numba's threading layer (GNU OpenMP here); a
+    # forked worker that touched it again would be aborted by libgomp. Chunks on an
+    # executor therefore run the serial kernel, which this checks with "fork".
+    c, kw = _chunk_case()
+    ref = ft.simulate_batch(S.plant, c, S.reference, **kw)
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as ex:
+        got = ft.simulate_batch(S.plant, c, S.reference, executor=ex, chunk_size=2, **kw)
+    _assert_same(ref, got)
+
+
 def test_thread_pool_chunks_equal_in_process_bit_for_bit():
     c, kw = _chunk_case()
     ref = ft.simulate_batch(S.plant, c, S.reference, **kw)

@@ -209,6 +209,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
         out = _run_chunk(job, arrays)
     else:
         bounds = [(a, min(a + chunk_size, B)) for a in range(0, B, chunk_size)]
+        job = dict(job, serial=True)
         futures = [executor.submit(_run_chunk, job, {k: v[a:b] for k, v in arrays.items()})
                    for a, b in bounds]
         parts = [f.result() for f in futures]
@@ -238,7 +239,9 @@ def _check_params(name, tmpl, arr):
 
 def _run_chunk(job, arrays):
     """Run one chunk of a batch (top level, so process pools can pickle it)."""
-    from ._kernels.batch import simulate_many
+    from ._kernels.batch import simulate_many, simulate_many_serial
+
+    kernel = simulate_many_serial if job.get("serial") else simulate_many
 
     setup = job["setup"]
     n, nx, N = job["n"], job["nx"], setup.N
@@ -254,7 +257,7 @@ def _run_chunk(job, arrays):
     OM = np.zeros((B, 5 * n + K * n + 2))
     status = np.zeros(B, dtype=np.int64)
     klast = np.zeros(B, dtype=np.int64)
-    simulate_many(job["pcode"], arrays["PP"], job["mcode"], arrays["MP"], job["ccode"], arrays["CG"],
+    kernel(job["pcode"], arrays["PP"], job["mcode"], arrays["MP"], job["ccode"], arrays["CG"],
                   arrays["CO"], n, nx, setup.ref_q, setup.ref_dq, setup.ref_ddq, setup.dist,
                   arrays["Q0"], arrays["DQ0"], arrays["XC0"], setup.t0, setup.dt, N,
                   setup.hold, setup.every, setup.delay, setup.tau_lim, setup.anti_windup,
