@@ -32,7 +32,8 @@ def register(sub):
                     "under a controller from the initial state of Table 1 case N, and write the result "
                     "(.npz with t, q, dq, q_ref, dq_ref, tau, controller_state, metadata).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--controller", choices=controller_names(), default="ftnsm")
+    p.add_argument("--controller", choices=controller_names(), default="ftnsm",
+                   help="ctc: computed torque; ftnsm: the paper's adaptive FTNSM (19)-(24); anftsmc: (28)-(30)")
     p.add_argument("--case", type=int, choices=sorted(paper.CASES), default=1, help="Table 1 initial state")
     p.add_argument("--t-final", type=float, default=paper.T_FINAL, help="horizon [s]")
     p.add_argument("--dt", type=float, default=paper.DT, help="RK4 step [s]")
