@@ -95,13 +95,16 @@ def test_batch_metrics_equal_numpy_metrics_of_each_full_trajectory(name):
     q0 = S.q0 + rng.uniform(-0.3, 0.3, (B, 2))
     _, g, _ = c.kernel_spec()
     gains = np.tile(g, (B, 1)) * rng.uniform(0.8, 1.2, (B, g.size))
+    # perturbed exponents are not valid FTNSM gains: hand them to the kernel unchecked
     b = ft.simulate_batch(S.plant, c, S.reference, q0=q0, t_final=T, disturbance=S.disturbance, gains=gains,
+                          check_gains=False,
                           window=WINDOW, tolerances=TOLS, sigma_band=BAND)
     assert b.q is None and b.size == B
     assert np.isfinite(b.convergence_time[:, 0]).all()  # the 0.1 rad band is reached: a real check
     for k in range(B):
         single = ft.simulate_batch(S.plant, c, S.reference, q0=q0[k:k + 1], t_final=T, disturbance=S.disturbance,
-                                   gains=gains[k], window=WINDOW, tolerances=TOLS, sigma_band=BAND, save_every=1)
+                                   gains=gains[k], window=WINDOW, tolerances=TOLS, sigma_band=BAND, save_every=1,
+                                   check_gains=False)
         r = single.run(0)
         ref = _numpy_metrics(r, WINDOW, TOLS, BAND)
         for f in ("max_error", "convergence_time", "peak_tau"):
@@ -131,7 +134,7 @@ def test_diverging_runs_get_their_status_and_the_others_are_unharmed():
     gains = np.tile(g, (B, 1))
     gains[1] = [-200.0, -200.0, 20.0, 20.0]  # positive feedback: leaves bound within the horizon
     kw = dict(t_final=T, disturbance=S.disturbance, window=WINDOW, bound=50.0)
-    b = ft.simulate_batch(S.plant, c, S.reference, q0=q0, dq0=dq0, gains=gains, save_every=1, **kw)
+    b = ft.simulate_batch(S.plant, c, S.reference, q0=q0, dq0=dq0, gains=gains, save_every=1, check_gains=False, **kw)
     assert b.status.tolist() == ["ok", "diverged", "ok", "diverged", "ok"]
     assert b.t_stop[3] == 0.0 and 0.0 < b.t_stop[1] < T
     for k in (1, 3):
@@ -139,7 +142,7 @@ def test_diverging_runs_get_their_status_and_the_others_are_unharmed():
         assert b.run(k).status == "diverged" and b.run(k).t[-1] == b.t_stop[k]
     for k in (0, 2, 4):
         one = ft.simulate_batch(S.plant, c, S.reference, q0=q0[k:k + 1], dq0=dq0[k], gains=gains[k],
-                                save_every=1, **kw)
+                                save_every=1, check_gains=False, **kw)
         for f, v in _fields(one).items():
             if f in ("t", "q_ref", "dq_ref"):
                 assert np.array_equal(getattr(b, f), v), f
@@ -198,3 +201,26 @@ def test_bad_batch_settings_raise_value_error_naming_them(kw, match):
     with pytest.raises(ValueError, match=match):
         ft.simulate_batch(S.plant, _ctrl("ctc"), S.reference, q0=S.q0[None], t_final=0.1,
                           **({"window": (0.0, 0.1)} | kw))
+
+
+def test_raw_gain_rows_obey_the_gains_dataclass_rules():
+    # Theta1 = 8 is not odd: the same rule FTNSMGains(Theta1=8) enforces
+    c = _ctrl("ftnsm")
+    g = np.tile(c.kernel_spec()[1], (3, 1))
+    g[2, 3 * 2 + 3] = 8.0
+    with pytest.raises(ValueError, match=r"gains row 2: Theta1 must be a positive odd integer"):
+        ft.simulate_batch(S.plant, c, S.reference, q0=np.tile(S.q0, (3, 1)), t_final=0.1, window=None, gains=g)
+    ctc = _ctrl("ctc")
+    g = np.tile(ctc.kernel_spec()[1], (2, 1))
+    g[1, 0] = -1.0
+    with pytest.raises(ValueError, match=r"gains row 1: CTC gain Kp must be positive"):
+        ft.simulate_batch(S.plant, ctc, S.reference, q0=np.tile(S.q0, (2, 1)), t_final=0.1, window=None, gains=g)
+
+
+@pytest.mark.parametrize("gains, n", [(ft.FTNSMGains(), 2), (ft.FTNSMGains(a1=(1.0, 2.0, 3.0), a2=0.5), 3),
+                                      (ft.ANFTSMCGains(k=(40.0, 60.0)), 2), (ft.CTCGains(Kp=(100.0, 300.0)), 2)])
+def test_gains_from_array_inverts_the_kernel_layout(gains, n):
+    arr = gains.as_array(n) if hasattr(gains, "as_array") else np.concatenate(gains.per_joint(n))
+    back = type(gains).from_array(arr, n)
+    arr2 = back.as_array(n) if hasattr(back, "as_array") else np.concatenate(back.per_joint(n))
+    assert np.array_equal(arr, arr2)

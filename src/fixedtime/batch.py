@@ -109,7 +109,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
                    anti_windup="none", noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0, bound=1e4,
                    plant_params=None, model_params=None, gains=None, options=None, xc0=None,
                    window=(5.0, 30.0), tolerances=DEFAULT_TOLERANCES, sigma_band=0.01, save_every=0,
-                   executor=None, chunk_size=32) -> BatchResult:
+                   executor=None, chunk_size=32, check_gains=True) -> BatchResult:
     """Run B closed loops at once; B is the number of rows of ``q0``.
 
     ``plant`` and ``controller`` are templates (their compiled family and
@@ -122,7 +122,10 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
     so it equals ``simulate(..., seed=seed + b)``.
 
     ``window`` is clipped to the run; metrics are described in
-    :class:`BatchResult`. ``executor``: any ``concurrent.futures.Executor``;
+    :class:`BatchResult`. Raw ``gains`` rows are checked against the gains
+    dataclass rules (odd integers, orderings, positivity) unless
+    ``check_gains=False``, which hands any finite values to the kernel (e.g. to
+    study a deliberately unstable loop). ``executor``: any ``concurrent.futures.Executor``;
     the batch is split into chunks of ``chunk_size`` runs.
     """
     plants = list(plant) if isinstance(plant, (list, tuple)) else None
@@ -178,6 +181,8 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
     XC0 = _rows("xc0", XC, B, nx) if nx else np.zeros((B, 0))
     _check_params("plant_params", p_tmpl, PP)
     _check_params("model_params", c_tmpl.model, MP)
+    if not ctrls and gains is not None and check_gains:
+        _check_gains(c_tmpl, CG)
     for j, (opt, allowed) in enumerate(getattr(c_tmpl, "OPTIONS", {}).items()):
         bad = np.flatnonzero((CO[:, j] < 0) | (CO[:, j] >= len(allowed)))
         if bad.size:
@@ -235,6 +240,19 @@ def _check_params(name, tmpl, arr):
                 NLinkPlanarArm(tuple(row[2:2 + n]), tuple(row[2 + n:2 + 2 * n]), tuple(row[2 + 2 * n:]), row[1])
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{name} row {b}: {exc}") from None
+
+
+def _check_gains(tmpl, CG):
+    """Rebuild the gains dataclass from each distinct raw row, so that a gains
+    array obeys the same rules (odd integers, orderings, positivity) as the
+    dataclass; the error names the run."""
+    gcls = type(tmpl.gains)
+    rows, first = np.unique(CG, axis=0, return_index=True)
+    for b, row in sorted(zip(first.tolist(), rows), key=lambda x: x[0]):
+        try:
+            gcls.from_array(row, tmpl.n_dof)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"gains row {b}: {exc}") from None
 
 
 def _run_chunk(job, arrays):

@@ -82,6 +82,16 @@ class ANFTSMCGains:
         parts = [vector(f"ANFTSMC gain {name}", getattr(self, name), n) for name in self.PER_JOINT]
         return np.concatenate(parts + [np.array([self.alpha, self.beta, self.epsilon])])
 
+    @classmethod
+    def from_array(cls, arr, n):
+        """Inverse of :meth:`as_array`; validates like the constructor."""
+        arr = np.asarray(arr, dtype=np.float64)
+        k = len(cls.PER_JOINT)
+        if arr.shape != (k * n + 3,):
+            raise ValueError(f"ANFTSMC gains array must have length {k * n + 3} for n = {n}, got shape {arr.shape}")
+        kw = {name: tuple(arr[i * n:(i + 1) * n].tolist()) for i, name in enumerate(cls.PER_JOINT)}
+        return cls(alpha=float(arr[k * n]), beta=float(arr[k * n + 1]), epsilon=float(arr[k * n + 2]), **kw)
+
 
 @dataclass(frozen=True)
 class ANFTSMC(ControllerBase):

@@ -44,6 +44,14 @@ class CTCGains:
     def per_joint(self, n):
         return vector("CTC gain Kp", self.Kp, n), vector("CTC gain Kd", self.Kd, n)
 
+    @classmethod
+    def from_array(cls, arr, n):
+        """Inverse of the kernel layout [Kp(n), Kd(n)]; validates like the constructor."""
+        arr = np.asarray(arr, dtype=np.float64)
+        if arr.shape != (2 * n,):
+            raise ValueError(f"CTC gains array must have length {2 * n} for n = {n}, got shape {arr.shape}")
+        return cls(Kp=tuple(arr[:n].tolist()), Kd=tuple(arr[n:].tolist()))
+
 
 @dataclass(frozen=True)
 class ComputedTorque(ControllerBase):

@@ -150,11 +150,24 @@ class FTNSMGains:
             v = paper if n == 2 else paper[0]
         return vector(f"FTNSM gain {name}", v, n, positive=True)
 
+    SCALARS = ("Lambda_a", "Lambda_b", "Lambda_c", "Theta1", "Theta2", "Theta3", "Theta4", "phi1", "phi2",
+               "varphi", "Psi", "nu", "mu", "alpha3", "alpha4", "alpha5", "Gamma", "ell1", "ell2", "d1",
+               "d2", "sbar_tol")
+
+    @classmethod
+    def from_array(cls, arr, n):
+        """Inverse of :meth:`as_array`; validates like the constructor (odd
+        integers, orderings, positivity)."""
+        arr = np.asarray(arr, dtype=np.float64)
+        m = 3 * n + len(cls.SCALARS)
+        if arr.shape != (m,):
+            raise ValueError(f"FTNSM gains array must have length {m} for n = {n}, got shape {arr.shape}")
+        kw = {name: float(arr[3 * n + i]) for i, name in enumerate(cls.SCALARS)}
+        return cls(a1=tuple(arr[:n].tolist()), a2=tuple(arr[n:2 * n].tolist()),
+                   Delta=tuple(arr[2 * n:3 * n].tolist()), **kw)
+
     def as_array(self, n):
-        scal = [self.Lambda_a, self.Lambda_b, self.Lambda_c, self.Theta1, self.Theta2, self.Theta3,
-                self.Theta4, self.phi1, self.phi2, self.varphi, self.Psi, self.nu, self.mu,
-                self.alpha3, self.alpha4, self.alpha5, self.Gamma, self.ell1, self.ell2, self.d1,
-                self.d2, self.sbar_tol]
+        scal = [getattr(self, name) for name in self.SCALARS]
         return np.concatenate([self.per_joint("a1", n), self.per_joint("a2", n),
                                self.per_joint("Delta", n), np.array(scal, dtype=np.float64)])
 
