@@ -20,7 +20,9 @@ loop is a line-by-line transcription of :func:`fixedtime._kernels.loop.simulate_
 * status 0 ok, 1 diverged, 2 non-finite, stopping at the first event and keeping
   every sample before it.
 
-The control law is the compiled :func:`fixedtime.controllers._compiled.control_law`,
+Measurement (noise, quantisation) and saturation call the compiled loop's own
+``_measure`` and ``_saturate``, so those semantics have one definition. The
+control law is the compiled :func:`fixedtime.controllers._compiled.control_law`,
 fed with M0 and b0 = C0 dq + G0 from the nominal model's Python methods; the plant
 acceleration comes from the plant's ``forward_dynamics``. One difference remains:
 the compiled loop solves with a Cholesky factorisation and reports a mass matrix
@@ -46,7 +48,7 @@ def _finite(v) -> bool:
 def simulate_python(plant, controller, setup, q0, dq0, xc0):
     """Run one closed loop of ``plant`` under ``controller`` with the validated
     ``setup`` (from :func:`fixedtime.simulate.prepare`); returns a Result."""
-    from ._kernels.rng import gaussian
+    from ._kernels.loop import _measure, _saturate
     from .controllers._compiled import control_law
     from .simulate import make_result
 
@@ -83,16 +85,8 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     kdq = np.empty((4, n))
     kxc = np.zeros((4, nxb))
 
-    def measure(k, qs, dqs):
-        if noisy:
-            a = np.array([qs[i] + std_q[i] * gaussian(seed, k, i, 0) for i in range(n)])
-            b = np.array([dqs[i] + std_dq[i] * gaussian(seed, k, i, 1) for i in range(n)])
-        else:
-            a = qs.copy()
-            b = dqs.copy()
-        if quant > 0.0:
-            a = quant * np.floor(a / quant + 0.5)
-        return a, b
+    qm = np.empty(n)
+    dqm = np.empty(n)
 
     def law(t, qm, dqm, gs):
         try:
@@ -136,13 +130,13 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
                     xcs[:nx] = xc[:nx] + h * kxc[st - 1, :nx]
             # ---- controller --------------------------------------------------
             if hold == 0 or (st == 0 and k % every == 0):
-                qm, dqm = measure(k, qs, dqs)
+                # the compiled loop's own measurement and saturation helpers (one definition)
+                _measure(n, k, qs, dqs, std_q, std_dq, quant, seed, noisy, qm, dqm)
                 sn = law(t + h, qm, dqm, gs)
                 if st == 0:
                     signorm = sn
                 src = prev_cmd if (hold == 1 and delay == 1) else cmd
-                sat = bool(((src > lim) | (src < -lim)).any())
-                app = np.where(src > lim, lim, np.where(src < -lim, -lim, src))
+                sat = _saturate(n, src, lim, app)
                 if hold == 1 and delay == 1:
                     prev_cmd[:] = cmd
                 if sat and aw == 1:
