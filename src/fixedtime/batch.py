@@ -223,36 +223,38 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
     return _assemble(out, setup, tols, (w0, w1), sigma_band, wall, int(save_every), n)
 
 
+def _check_rows(name, arr, check):
+    """Run ``check(row)`` once per distinct row of ``arr`` (a 10,000-run batch
+    usually has a handful), in run order; its error is re-raised naming the run."""
+    rows, first = np.unique(arr, axis=0, return_index=True)
+    for b, row in sorted(zip(first.tolist(), rows), key=lambda x: x[0]):
+        try:
+            check(row)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} row {b}: {exc}") from None
+
+
 def _check_params(name, tmpl, arr):
     """Check kernel parameter rows of the two built-in families as their constructors do."""
     from .plants import NLinkPlanarArm, TwoLinkArm, TwoLinkParams
 
-    # one check per distinct row: a 10,000-run batch usually has a handful
-    rows, first = np.unique(arr, axis=0, return_index=True)
-    for b, row in sorted(zip(first.tolist(), rows), key=lambda x: x[0]):
-        try:
-            if isinstance(tmpl, TwoLinkArm):
-                TwoLinkParams(*row.tolist())
-            elif isinstance(tmpl, NLinkPlanarArm):
-                n = tmpl.n_dof
-                if row[0] != n:
-                    raise ValueError(f"the first entry (number of links) must be {n}, got {row[0]!r}")
-                NLinkPlanarArm(tuple(row[2:2 + n]), tuple(row[2 + n:2 + 2 * n]), tuple(row[2 + 2 * n:]), row[1])
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name} row {b}: {exc}") from None
+    def check(row):
+        if isinstance(tmpl, TwoLinkArm):
+            TwoLinkParams(*row.tolist())
+        elif isinstance(tmpl, NLinkPlanarArm):
+            n = tmpl.n_dof
+            if row[0] != n:
+                raise ValueError(f"the first entry (number of links) must be {n}, got {row[0]!r}")
+            NLinkPlanarArm(tuple(row[2:2 + n]), tuple(row[2 + n:2 + 2 * n]), tuple(row[2 + 2 * n:]), row[1])
+
+    _check_rows(name, arr, check)
 
 
 def _check_gains(tmpl, CG):
     """Rebuild the gains dataclass from each distinct raw row, so that a gains
     array obeys the same rules (odd integers, orderings, positivity) as the
-    dataclass; the error names the run."""
-    gcls = type(tmpl.gains)
-    rows, first = np.unique(CG, axis=0, return_index=True)
-    for b, row in sorted(zip(first.tolist(), rows), key=lambda x: x[0]):
-        try:
-            gcls.from_array(row, tmpl.n_dof)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"gains row {b}: {exc}") from None
+    dataclass."""
+    _check_rows("gains", CG, lambda row: type(tmpl.gains).from_array(row, tmpl.n_dof))
 
 
 def _run_chunk(job, arrays):
