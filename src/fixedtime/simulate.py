@@ -131,15 +131,6 @@ def prepare(plant, controller, reference, *, t_final, dt=1e-3, t0=0.0, disturban
                      settings=settings)
 
 
-def initial_state(name, value, n):
-    return vector(name, value, n)
-
-
-_ALLOWED = ("q0", "dq0", "t_final", "dt", "t0", "disturbance", "hold", "control_period", "delay",
-            "torque_limit", "anti_windup", "noise_q", "noise_dq", "quantization", "seed", "bound",
-            "xc0")
-
-
 def simulate(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e-3, t0=0.0,
              disturbance=None, hold="stage", control_period=None, delay=False, torque_limit=None,
              anti_windup="none", noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0,
@@ -174,8 +165,8 @@ def simulate(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e-3, t0
                     torque_limit=torque_limit, anti_windup=anti_windup, noise_q=noise_q,
                     noise_dq=noise_dq, quantization=quantization, seed=seed, bound=bound)
     n = setup.n
-    q0 = initial_state("q0", q0, n)
-    dq0 = np.zeros(n) if dq0 is None else initial_state("dq0", dq0, n)
+    q0 = vector("q0", q0, n)
+    dq0 = np.zeros(n) if dq0 is None else vector("dq0", dq0, n)
     nx = controller.n_state
     xc0 = controller.initial_state() if xc0 is None else vector("xc0", xc0, nx)
     if not hasattr(plant, "kernel_spec") or not hasattr(controller.model, "kernel_spec"):
