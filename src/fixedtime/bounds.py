@@ -23,12 +23,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
+from ._kernels.mathops import switch_exponent
 from .controllers.ftnsm import FTNSMGains
 
 __all__ = ["theorem1_bound", "remark2_Ta", "remark2_Tb", "lemma1_time_bound", "lemma1_residual_set",
-           "reduced_dynamics_rhs", "reduced_dynamics_time", "theorem1_check", "settling_time_estimate",
-           "SURFACES"]
+           "reduced_dynamics_rhs", "reduced_dynamics_time", "reduced_times", "theorem1_check",
+           "settling_time_estimate", "SURFACES", "NORMS"]
 
 SURFACES = ("ftnsm", "huang_jia", "ni")
 THETA_SWITCHES = ("norm", "element")
@@ -121,6 +123,10 @@ def lemma1_residual_set(alpha1, beta1, q1, q2, nu_t, nu_theta) -> float:
 
 
 # ---- reduced sliding dynamics ----------------------------------------------------------
+#: names of the joint reductions the stop test can use
+NORMS = ("2", "max")
+
+
 def _switch(arg, high):
     """Exact switching exponent: 1 below 1, ``high`` above, the midpoint at 1."""
     if arg > 1.0:
@@ -138,163 +144,321 @@ def _sig(x, a):
     return math.copysign(abs(x) ** a, x)
 
 
-class _RHS:
-    """The reduced dynamics on plain floats (fast enough for thousands of steps)."""
-
-    def __init__(self, gains, n, surface, theta_switch):
-        if surface not in SURFACES:
-            raise ValueError(f"surface must be one of {', '.join(SURFACES)}; got {surface!r}")
-        if theta_switch not in THETA_SWITCHES:
-            raise ValueError(f"theta_switch must be one of {', '.join(THETA_SWITCHES)}; got {theta_switch!r}")
-        g, a1, a2 = _a12(gains, n)
-        self.n = n
-        self.a1 = [float(v) for v in a1]
-        self.a2 = [float(v) for v in a2]
-        self.hi = g.Theta1 / g.Theta2
-        self.r = g.Theta3 / g.Theta4
-        self.La, self.Lb, self.Lc = g.Lambda_a, g.Lambda_b, g.Lambda_c
-        self.surface = surface
-        self.element = surface == "ni" or (surface == "ftnsm" and theta_switch == "element")
-
-    def __call__(self, z):
-        nrm = math.sqrt(sum(v * v for v in z))
-        if self.surface == "ftnsm":
-            chi = 1.0 + 2.0 * self.La * math.atan(self.Lb * nrm ** self.Lc) / math.pi
-        else:
-            chi = 1.0
-        th_n = _switch(nrm, self.hi)
-        out = []
-        for i, zi in enumerate(z):
-            if self.surface == "huang_jia":
-                th = self.hi
-            elif self.element:
-                th = _switch(abs(zi), self.hi)
-            else:
-                th = th_n
-            out.append(-chi * (self.a1[i] * _sig(zi, th) + self.a2[i] * _sig(zi, self.r)))
-        return out
+def _check_surface(surface, theta_switch):
+    if surface not in SURFACES:
+        raise ValueError(f"surface must be one of {', '.join(SURFACES)}; got {surface!r}")
+    if theta_switch not in THETA_SWITCHES:
+        raise ValueError(f"theta_switch must be one of {', '.join(THETA_SWITCHES)}; got {theta_switch!r}")
 
 
 def reduced_dynamics_rhs(z, gains=None, surface="ftnsm", theta_switch="norm") -> np.ndarray:
-    """dz1/dt = -chi(z1) (a1 sig^Theta(z1) + a2 sig^(T3/T4)(z1)) at the vector ``z``."""
+    """dz1/dt = -chi(z1) (a1 sig^Theta(z1) + a2 sig^(T3/T4)(z1)) at the vector ``z``
+    (plain Python floats; the solvers below integrate the same field in the
+    variable P = |z1|^(1 - T3/T4))."""
     z = np.asarray(z, dtype=np.float64).ravel()
     if z.size == 0 or not np.isfinite(z).all():
         raise ValueError(f"z must be a finite vector, got {z!r}")
-    return np.array(_RHS(gains, z.size, surface, theta_switch)(z.tolist()))
+    _check_surface(surface, theta_switch)
+    g, a1, a2 = _a12(gains, z.size)
+    hi, r = g.Theta1 / g.Theta2, g.Theta3 / g.Theta4
+    nrm = math.sqrt(float(z @ z))
+    chi = 1.0 + 2.0 * g.Lambda_a * math.atan(g.Lambda_b * nrm ** g.Lambda_c) / math.pi if surface == "ftnsm" else 1.0
+    element = surface == "ni" or (surface == "ftnsm" and theta_switch == "element")
+    out = np.empty(z.size)
+    for i, zi in enumerate(z.tolist()):
+        th = hi if surface == "huang_jia" else _switch(abs(zi) if element else nrm, hi)
+        out[i] = -chi * (a1[i] * _sig(zi, th) + a2[i] * _sig(zi, r))
+    return out
 
 
-# Dormand-Prince 5(4) tableau
-_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
-_A = ((),
-      (1 / 5,),
-      (3 / 40, 9 / 40),
-      (44 / 45, -56 / 15, 32 / 9),
-      (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
-      (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
-      (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84))
-_B5 = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0)
-_B4 = (5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40)
+# The solver integrates each |z1_i| in the variable P_i = |z1_i|^(1 - r) (Appendix A):
+#     dP_i/dt = -(1 - r) chi (a1_i |z1_i|^(Theta_i - r) + a2_i),
+# finite and nonzero at z1_i = 0, so a component crosses 0 transversally at a finite time and
+# the singular |z|^r of the original variable is gone. For P_i <= 0 the component is read as
+# z1_i = 0 (the right-hand side stays continuous there), which is how the true solution, stopped
+# at the origin, enters chi and Theta. The sign of z1_i never changes on the surface and the
+# field depends on |z1| only, so the magnitudes are all that is integrated.
+@njit(cache=True)
+def _abs_z(P, n, inv, absz):
+    for i in range(n):
+        absz[i] = P[i] ** inv if P[i] > 0.0 else 0.0
 
 
-def _dp_step(f, y, k1, h):
-    n = len(y)
-    ks = [k1]
-    for s in range(1, 7):
-        a = _A[s]
-        ys = [y[i] + h * sum(a[j] * ks[j][i] for j in range(s)) for i in range(n)]
-        ks.append(f(ys))
-    y5 = [y[i] + h * sum(_B5[j] * ks[j][i] for j in range(7)) for i in range(n)]
-    err = [h * sum((_B5[j] - _B4[j]) * ks[j][i] for j in range(7)) for i in range(n)]
-    return y5, err, ks[6]
+@njit(cache=True)
+def _rhs_p(P, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, absz, out):
+    """dP/dt at P; theta_mode 0: Theta switched on ||z1||, 1: per element,
+    2: fixed Theta1/Theta2. ``absz`` is scratch (ends holding |z1|)."""
+    _abs_z(P, n, 1.0 / (1.0 - r), absz)
+    s = 0.0
+    for i in range(n):
+        s += absz[i] * absz[i]
+    nrm = math.sqrt(s)
+    chi = 1.0 + 2.0 * La * math.atan(Lb * nrm ** Lc) / math.pi if use_chi else 1.0
+    th_norm = switch_exponent(nrm, hi)
+    for i in range(n):
+        z = absz[i]
+        if theta_mode == 0:
+            th = th_norm
+        elif theta_mode == 1:
+            th = switch_exponent(z, hi)
+        else:
+            th = hi
+        pw = z ** (th - r) if z > 0.0 else 0.0
+        out[i] = -(1.0 - r) * chi * (a1[i] * pw + a2[i])
+
+
+# Dormand-Prince 5(4) tableau (the only copy in the package)
+_DP_A = np.array([
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [1 / 5, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3 / 40, 9 / 40, 0.0, 0.0, 0.0, 0.0],
+    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0, 0.0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0, 0.0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0.0],
+    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+])
+_DP_B5 = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
+_DP_B4 = np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
+
+
+@njit(cache=True)
+def _dp_step(P, h, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, K, Y, absz, out, err):
+    """One Dormand-Prince 5(4) step of length h from P (K[0] = f(P) given):
+    5th-order result into ``out``, error estimate into ``err``; K[1:] is scratch."""
+    for st in range(1, 7):
+        for i in range(n):
+            acc = P[i]
+            for j in range(st):
+                acc += h * _DP_A[st, j] * K[j, i]
+            Y[i] = acc
+        _rhs_p(Y, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, absz, K[st])
+    for i in range(n):
+        y5 = P[i]
+        e = 0.0
+        for j in range(7):
+            y5 += h * _DP_B5[j] * K[j, i]
+            e += h * (_DP_B5[j] - _DP_B4[j]) * K[j, i]
+        out[i] = y5
+        err[i] = e
+
+
+@njit(cache=True)
+def _reached(P, absz, n, norm_mode, j, level):
+    """Is the stop test met? norm_mode 0: ||z1||_2 <= level, 1: max_i |z1_i| <= level,
+    2: |z1_j| <= level; level 0 means exactly at the origin (P <= 0)."""
+    if level == 0.0:
+        if norm_mode == 2:
+            return P[j] <= 0.0
+        for i in range(n):
+            if P[i] > 0.0:
+                return False
+        return True
+    if norm_mode == 2:
+        return absz[j] <= level
+    m = 0.0
+    if norm_mode == 1:
+        for i in range(n):
+            m = max(m, absz[i])
+        return m <= level
+    for i in range(n):
+        m += absz[i] * absz[i]
+    return math.sqrt(m) <= level
+
+
+@njit(cache=True)
+def _reduced_batch(Z0, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, norm_mode, levels, t_max, rtol,
+                   atol, max_steps, T):
+    """For each row b of Z0 and level m the first time the stop test holds, into
+    T[b, m * J + j] (J = n for norm_mode 2, else 1; inf if not before t_max).
+    Returns the number of rows that ran out of steps."""
+    B, n = Z0.shape
+    L = levels.shape[0]
+    J = n if norm_mode == 2 else 1
+    inv = 1.0 / (1.0 - r)
+    P = np.empty(n)
+    Pn = np.empty(n)
+    Pm = np.empty(n)
+    err = np.empty(n)
+    K = np.empty((7, n))
+    Km = np.empty((7, n))
+    Y = np.empty(n)
+    absz = np.empty(n)
+    absm = np.empty(n)
+    exhausted = 0
+    for b in range(B):
+        pmax = 0.0
+        for i in range(n):
+            P[i] = abs(Z0[b, i]) ** (1.0 - r)
+            pmax = max(pmax, P[i])
+        _abs_z(P, n, inv, absm)
+        remaining = 0
+        for m in range(L):
+            for j in range(J):
+                if _reached(P, absm, n, norm_mode, j, levels[m]):
+                    T[b, m * J + j] = 0.0
+                else:
+                    T[b, m * J + j] = math.inf
+                    remaining += 1
+        if remaining == 0:
+            continue
+        _rhs_p(P, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, absz, K[0])
+        fmax = 0.0
+        for i in range(n):
+            fmax = max(fmax, abs(K[0, i]))
+        h = min(0.1, max(1e-8, 0.01 * pmax / max(fmax, 1e-300)))
+        t = 0.0
+        steps = 0
+        while remaining > 0 and t < t_max:
+            if steps >= max_steps:
+                exhausted += 1
+                break
+            steps += 1
+            h = min(h, t_max - t)
+            _dp_step(P, h, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, K, Y, absz, Pn, err)
+            en = 0.0
+            cnt = 0
+            for i in range(n):
+                if P[i] > 0.0:
+                    sc = atol + rtol * max(abs(P[i]), abs(Pn[i]))
+                    en += (err[i] / sc) ** 2
+                    cnt += 1
+            en = math.sqrt(en / max(cnt, 1))
+            if en > 1.0:
+                h *= max(0.2, 0.9 * en ** -0.2)
+                continue
+            _abs_z(Pn, n, inv, absm)
+            for m in range(L):
+                for j in range(J):
+                    e = m * J + j
+                    if math.isinf(T[b, e]) and _reached(Pn, absm, n, norm_mode, j, levels[m]):
+                        # bisection on the step length from the accepted state P
+                        lo = 0.0
+                        up = h
+                        for i in range(n):
+                            Km[0, i] = K[0, i]
+                        for _ in range(60):
+                            mid = 0.5 * (lo + up)
+                            _dp_step(P, mid, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, Km, Y, absz,
+                                     Pm, err)
+                            _abs_z(Pm, n, inv, absz)
+                            if _reached(Pm, absz, n, norm_mode, j, levels[m]):
+                                up = mid
+                            else:
+                                lo = mid
+                            if up - lo <= 1e-14 * max(1.0, t):
+                                break
+                        T[b, e] = t + up
+                        remaining -= 1
+            t += h
+            for i in range(n):
+                P[i] = Pn[i] if Pn[i] > 0.0 else 0.0
+            _rhs_p(P, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, absz, K[0])
+            h *= min(5.0, 0.9 * en ** -0.2) if en > 0.0 else 5.0
+    return exhausted
+
+
+_MAX_STEPS = 1_000_000
+
+
+def _norm_mode(norm, allow_each=False):
+    if norm == 2 and not isinstance(norm, bool):
+        norm = "2"
+    if norm in NORMS:
+        return NORMS.index(norm)
+    raise ValueError("norm must be '2' (Euclidean norm of z1 over the joints) or 'max' (largest |z1_i|), "
+                     f"got {norm!r}")
+
+
+def _solve(z0, gains, levels, surface, theta_switch, mode, t_max, rtol, atol):
+    """Run the compiled solver on validated input: returns T (B, L * J)."""
+    Z0 = np.asarray(z0, dtype=np.float64)
+    if Z0.ndim == 1:
+        Z0 = Z0[None, :]
+    if Z0.ndim != 2 or Z0.shape[1] == 0 or not np.isfinite(Z0).all():
+        raise ValueError(f"z0 must be a finite (B, n) array of initial errors, got shape {np.shape(z0)}")
+    _check_surface(surface, theta_switch)
+    t_max = _pos("t_max", t_max)
+    rtol = _pos("rtol", rtol)
+    atol = _pos("atol", atol)
+    n = Z0.shape[1]
+    g, a1, a2 = _a12(gains, n)
+    r = g.Theta3 / g.Theta4
+    hi = g.Theta1 / g.Theta2
+    use_chi = surface == "ftnsm"
+    theta_mode = {"huang_jia": 2, "ni": 1}.get(surface, 0 if theta_switch == "norm" else 1)
+    J = n if mode == 2 else 1
+    T = np.empty((Z0.shape[0], levels.size * J))
+    bad = _reduced_batch(np.ascontiguousarray(Z0), np.ascontiguousarray(a1, dtype=np.float64),
+                         np.ascontiguousarray(a2, dtype=np.float64), hi, r, float(g.Lambda_a), float(g.Lambda_b),
+                         float(g.Lambda_c), use_chi, theta_mode, mode, levels, t_max, rtol, atol, _MAX_STEPS, T)
+    if bad:
+        raise RuntimeError(f"reduced dynamics: {bad} start(s) needed more than {_MAX_STEPS} steps "
+                           f"(rtol={rtol}, atol={atol}); loosen the tolerances")
+    return T
+
+
+def _levels(tolerances):
+    tols = np.atleast_1d(np.asarray(tolerances, dtype=np.float64)).ravel()
+    if tols.size == 0 or not (np.isfinite(tols).all() and (tols > 0).all()):
+        raise ValueError(f"tolerances must be positive finite numbers, got {tolerances!r}")
+    return tols
+
+
+def reduced_times(z0, gains=None, tolerances=(0.1, 0.01, 0.001), surface="ftnsm", theta_switch="norm", *,
+                  norm, t_max=1e3, rtol=1e-10, atol=1e-12):
+    """Times [s] at which the reduced sliding dynamics of Theorem 1 started at
+    each row of ``z0`` (B, n) first reach each tolerance [rad], and reach
+    z1 = 0: returns (T (B, K), T0 (B,)); inf where not before ``t_max``.
+
+    ``norm`` (required) names the reduction over the joints of the stop test:
+    ``"2"``: ||z1||_2 <= tol (the norm Theorem 1 is stated in), ``"max"``:
+    max_i |z1_i| <= tol (every joint within tol). ``surface`` (ftnsm,
+    huang_jia, ni) and ``theta_switch`` (norm, element; ftnsm only) select the
+    sliding variable.
+
+    Integrated with an adaptive Dormand-Prince 5(4) method in
+    P_i = |z1_i|^(1 - Theta3/Theta4) (Appendix A): relative tolerance
+    ``rtol``, absolute ``atol`` (in P); each crossing is located by bisection
+    on the step length. Compiled with Numba, one start after another.
+    """
+    mode = _norm_mode(norm)
+    tols = _levels(tolerances)
+    T = _solve(z0, gains, np.append(tols, 0.0), surface, theta_switch, mode, t_max, rtol, atol)
+    return T[:, :-1].copy(), T[:, -1].copy()
 
 
 def reduced_dynamics_time(z0, gains=None, tol=1e-6, surface="ftnsm", theta_switch="norm",
-                          t_max=1e3, criterion="norm", rtol=1e-10):
-    """Time at which the reduced sliding dynamics started at ``z0`` first reach
-    ``tol``: ||z1|| <= tol (``criterion="norm"``, returns a float) or each
-    |z1_i| <= tol (``criterion="each"``, returns one time per joint) [s].
+                          t_max=1e3, criterion="norm", rtol=1e-10, norm="2", atol=1e-12):
+    """Time [s] at which the reduced sliding dynamics started at the single
+    initial error ``z0`` (n,) first reach ``tol`` [rad].
 
-    Integrated with an adaptive Dormand-Prince 5(4) method (relative
-    tolerance ``rtol``, absolute 1e-9 tol); the crossing is located by
-    bisection on the step length. On the surface each |z1_i| decreases
-    monotonically and reaches 0 in finite time; a component below 1e-3 tol
-    (or one that a step carries through 0) is set to 0 and stays there.
-    Returns inf where the tolerance is not reached before ``t_max``.
+    ``criterion="norm"`` returns one float: the first time the joint
+    reduction ``norm`` of z1 is <= tol (``"2"``: ||z1||_2, the default,
+    the norm of Theorem 1; ``"max"``: max_i |z1_i|). ``criterion="each"``
+    returns one time per joint (|z1_i| <= tol). inf where not before
+    ``t_max``. Same solver as :func:`reduced_times` (``rtol``, and ``atol``
+    in the variable P = |z1|^(1 - Theta3/Theta4)).
     """
-    z0 = np.asarray(z0, dtype=np.float64).ravel()
-    if z0.size == 0 or not np.isfinite(z0).all():
-        raise ValueError(f"z0 must be a finite vector, got {z0!r}")
-    tol = _pos("tol", tol)
-    t_max = _pos("t_max", t_max)
+    z0 = np.asarray(z0, dtype=np.float64)
+    if z0.ndim != 1 or z0.size == 0 or not np.isfinite(z0).all():
+        raise ValueError(f"z0 must be a finite vector (one start), got {z0!r}")
     if criterion not in ("norm", "each"):
         raise ValueError(f"criterion must be 'norm' or 'each', got {criterion!r}")
-    n = z0.size
-    f = _RHS(gains, n, surface, theta_switch)
-    dead = 1e-3 * tol
-    atol = 1e-9 * tol
-
-    def gfun(y):
-        if criterion == "norm":
-            return [math.sqrt(sum(v * v for v in y))]
-        return [abs(v) for v in y]
-
-    y = [0.0 if abs(v) <= dead else float(v) for v in z0]
-    t = 0.0
-    gy = gfun(y)
-    times = [0.0 if gv <= tol else math.inf for gv in gy]
-    k1 = f(y)
-    fn = math.sqrt(sum(v * v for v in k1))
-    yn = math.sqrt(sum(v * v for v in y))
-    h = 1e-3 if fn == 0.0 else min(1e-2 * max(yn, tol) / fn, 1.0)
-    steps = 0
-    while any(math.isinf(x) for x in times) and t < t_max:
-        steps += 1
-        if steps > 2_000_000:
-            raise RuntimeError("reduced_dynamics_time: too many steps")
-        h = min(h, t_max - t)
-        y5, err, k7 = _dp_step(f, y, k1, h)
-        en = 0.0
-        cnt = 0
-        for i in range(n):
-            if max(abs(y[i]), abs(y5[i])) <= dead or (y5[i] * y[i] < 0.0 and abs(y[i]) <= 10 * dead):
-                continue
-            sc = atol + rtol * max(abs(y[i]), abs(y5[i]))
-            en += (err[i] / sc) ** 2
-            cnt += 1
-        en = math.sqrt(en / max(cnt, 1))
-        if en > 1.0 or any(y5[i] * y[i] < 0.0 and abs(y[i]) > 10 * dead for i in range(n)):
-            h *= max(0.2, 0.9 * en ** -0.2) if en > 1.0 else 0.5
-            continue
-        g5 = gfun(y5)
-        for m, gv in enumerate(g5):
-            if math.isinf(times[m]) and gv <= tol:
-                # bisection on the step length from the accepted state y
-                lo, hi = 0.0, h
-                for _ in range(80):
-                    mid = 0.5 * (lo + hi)
-                    ym, _, _ = _dp_step(f, y, k1, mid)
-                    if gfun(ym)[m] <= tol:
-                        hi = mid
-                    else:
-                        lo = mid
-                    if hi - lo <= 1e-13 * max(t, 1.0):
-                        break
-                times[m] = t + hi
-        t += h
-        y = [0.0 if (abs(v) <= dead or v * y[i] < 0.0) else v for i, v in enumerate(y5)]
-        k1 = f(y) if any(v == 0.0 for v in y) else k7
-        h *= min(5.0, 0.9 * en ** -0.2) if en > 0 else 5.0
-    return times[0] if criterion == "norm" else np.array(times)
+    mode = 2 if criterion == "each" else _norm_mode(norm)
+    tols = _levels(_pos("tol", tol))
+    T = _solve(z0[None, :], gains, tols, surface, theta_switch, mode, t_max, rtol, atol)
+    return float(T[0, 0]) if criterion == "norm" else T[0].copy()
 
 
 def theorem1_check(gains=None, starts=None, tol=1e-6, surfaces=SURFACES, directions=((1.0, 1.0),),
-                   theta_switch="norm", rtol=1e-8):
+                   theta_switch="norm", rtol=1e-8, norm="2"):
     """Integrate the reduced dynamics from initial errors z0 = s * d (each
     start s, each direction d) for each surface and compare the time to reach
-    ||z1|| <= tol with the bounds: (15) for ftnsm, T_a for huang_jia, T_b
-    (derived) for ni. ``rtol``: the integrator's relative tolerance. Returns a
-    list of dict rows."""
+    ``norm``(z1) <= tol (default the 2-norm, as Theorem 1 is stated) with the
+    bounds: (15) for ftnsm, T_a for huang_jia, T_b (derived) for ni. ``rtol``:
+    the integrator's relative tolerance. Returns a list of dict rows."""
     g = _gains(gains)
+    _norm_mode(norm)
     starts = np.logspace(-1, 4, 11) if starts is None else np.asarray(starts, dtype=float).ravel()
     rows = []
     for d in directions:
@@ -303,8 +467,8 @@ def theorem1_check(gains=None, starts=None, tol=1e-6, surfaces=SURFACES, directi
         bounds = {"ftnsm": theorem1_bound(g, n)[1], "huang_jia": remark2_Ta(g, n),
                   "ni": remark2_Tb(g, n, "derived")}
         for surf in surfaces:
-            for s in starts:
-                tt = reduced_dynamics_time(s * d, g, tol, surface=surf, theta_switch=theta_switch, rtol=rtol)
+            T, _ = reduced_times(starts[:, None] * d[None, :], g, (tol,), surf, theta_switch, norm=norm, rtol=rtol)
+            for s, tt in zip(starts, T[:, 0]):
                 rows.append({"surface": surf, "direction": d.tolist(), "start": float(s),
                              "z0_norm": float(s * np.linalg.norm(d)), "tol": tol, "time": float(tt),
                              "bound": bounds[surf], "within": bool(tt <= bounds[surf])})
