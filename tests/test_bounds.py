@@ -133,16 +133,46 @@ def test_theorem1_holds_numerically_from_far_away():
     assert rows[1]["time"] < 1.5 * B.reduced_dynamics_time([10.0, 10.0], PAPER, 1e-6)
 
 
-def test_settling_time_estimate_is_lemma1_plus_theorem1():
-    est = B.settling_time_estimate(PAPER, 2, l=1.0)
-    row = est["rows"][0]
-    assert row["T_bar"] == pytest.approx(B.lemma1_time_bound(row["Pi1"], row["Pi2"], 0.85, 8 / 7))
-    assert row["T"] == pytest.approx(row["T_bar"] + B.theorem1_bound(PAPER)[1])
+# ---- the T = T_bar + T_sigma reconstruction ------------------------------------------------
+def hand_T(l):
+    """(47)-(52) and Lemma 1 (4) evaluated by hand with the Section 4 gains
+    (alpha3 = 0.9, alpha4 = 0.6, phi1/phi2 = 9/7, varphi = 0.7, ell = 1.4,
+    d = 1.5, n = 2): alpha3 pairs with sig^phi, exponent (1 + 9/7)/2 = 8/7 > 1,
+    with the printed Pi1 (the Lemma 3 form); alpha4 with sig^varphi, exponent
+    (1 + 0.7)/2 = 0.85 < 1, with the printed Pi2 (Lemma 2, no 3 or n factor)."""
+    varpi = 1.4 * 1.5 * (2 * l - 1) / (2 * l)
+    pi1 = 3 ** ((1 - 9 / 7) / 2) * min(2 ** ((1 + 9 / 7) / 2) * 2 ** ((1 - 9 / 7) / 2) * 0.9, varpi ** (8 / 7))
+    pi2 = min(2 ** 0.85 * 0.6, varpi ** 0.85)
+    t_bar = 1 / (pi2 * (1 - 0.85)) + 1 / (pi1 * (8 / 7 - 1))
+    t_sigma = max(13 / (1.6 * 2) * math.log(1 + 1.6 / 0.7) + 7 / (1.6 * 2),
+                  13 / (1.7 * 2) * math.log(1 + 1.7 / 1.3) + 7 / (1.7 * 2))
+    return pi1, pi2, t_bar, t_bar + t_sigma
+
+
+def test_settling_time_estimate_equals_hand_evaluation():
     scan = B.settling_time_estimate(PAPER, 2)
-    Ts = [r["T"] for r in scan["rows"]]
-    assert Ts == sorted(Ts, reverse=True)       # larger l: larger varpi, shorter T_bar
+    assert (scan["q1"], scan["q2"]) == (pytest.approx(0.85), pytest.approx(8 / 7))
+    for row in scan["rows"]:
+        pi1, pi2, t_bar, t = hand_T(row["l"])
+        assert (row["Pi1"], row["Pi2"], row["T_bar"], row["T"]) == (
+            pytest.approx(pi1, rel=1e-12), pytest.approx(pi2, rel=1e-12), pytest.approx(t_bar, rel=1e-12),
+            pytest.approx(t, rel=1e-12))
+    # the numbers the documentation quotes
+    assert hand_T(1.0)[3] == pytest.approx(21.16, abs=5e-3)
+    assert scan["T_max"] == pytest.approx(hand_T(0.6)[3], rel=1e-12)
+    # l -> infinity: varpi -> 2.1, Pi1 -> 3^(-1/7) 1.8, Pi2 -> 2^0.85 0.6
+    lim = 1 / (2 ** 0.85 * 0.6 * 0.15) + 7 / (3 ** (-1 / 7) * 1.8) + hand_T(1.0)[3] - hand_T(1.0)[2]
+    assert scan["T_limit"] == pytest.approx(lim, rel=1e-12) and scan["T_min"] == pytest.approx(lim, rel=1e-12)
+    assert scan["T_limit"] == pytest.approx(17.734, abs=1e-3)
+    # the l that gives the paper's 21 s, found by a bisection on the hand formula
+    lo, hi = 0.6, 1000.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if hand_T(mid)[3] > 21.0 else (lo, mid)
+    assert scan["l_for_paper_T"] == pytest.approx(lo, rel=1e-9) and lo == pytest.approx(1.0116, abs=1e-4)
+    assert B.settling_time_estimate(PAPER, 2, l=lo)["rows"][0]["T"] == pytest.approx(21.0, rel=1e-9)
     assert scan["assumptions"]
-    lp = scan["l_for_paper_T"]
-    assert 0.5 < lp and B.settling_time_estimate(PAPER, 2, l=lp)["rows"][0]["T"] == pytest.approx(21.0, rel=1e-9)
-    with pytest.raises(ValueError, match="l must"):
-        B.settling_time_estimate(PAPER, 2, l=0.5)
+    for bad in (0.5, float("inf"), "1", True):
+        with pytest.raises(ValueError, match="l must"):
+            B.settling_time_estimate(PAPER, 2, l=bad)
+

@@ -479,39 +479,62 @@ def settling_time_estimate(gains=None, n=2, l=None):
     """A reconstruction of the paper's "T = T_bar + T_sigma ~ 21 s" (Section 4).
 
     T_sigma is the bound (15). T_bar of (47)-(52) cannot be evaluated as
-    printed: Pi_1 is defined twice, l_i is a free constant (> 1/2), the bound
-    h_bar of the estimation errors is unknown, and (52) mixes phi and phi_2.
-    This function states one reading and evaluates it:
+    printed: (47) has the same exponent (phi+1)/2 on both terms (not a
+    fixed-time inequality), Pi_1 is defined twice, l_i is a free constant
+    (> 1/2), the bound h_bar of the estimation errors is unknown, and (52)
+    mixes phi and phi_2. This function states one reading and evaluates it.
 
-    * (47) is read as dV/dt <= -Pi_1 V^q1 - Pi_2 V^q2 + kappa with the two
-      exponents the reaching law (21) supplies: q1 = (1 + varphi)/2 (< 1) and
-      q2 = (1 + phi1/phi2)/2 (> 1, the phi branch far from the surface);
-    * Pi_1 = 3^((1-varphi)/2) min(2^q1 n^((1-varphi)/2) alpha3, varpi^q1) and
-      Pi_2 = min(2^q2 alpha4, varpi^q2), with varpi = min_i ell_i d_i (2 l_i - 1)/(2 l_i);
-    * T_bar is Lemma 1's bound (4) for those constants (kappa does not enter it).
+    Assumptions (also returned as text):
 
-    ``l`` is the free constant l_1 = l_2 (default: a scan over 0.6 .. 1e3 is
-    returned). Returns a dict with T_sigma, the T_bar and T for each l, and
-    the assumptions as text; ``l_for_paper_T`` is the l at which this reading
-    gives 21 s (None if none does).
+    * The reaching law (21) pairs alpha3 with sig^phi and alpha4 with
+      sig^varphi (``second_exponent="varphi"``, the default reading). Far from
+      the surface phi = phi1/phi2 > 1, so (47) is read as
+      dV/dt <= -Pi_1 V^q2 - Pi_2 V^q1 + kappa with
+      q2 = (1 + phi1/phi2)/2 > 1 (alpha3) and q1 = (1 + varphi)/2 < 1 (alpha4).
+      The phi = 1 branch near the surface is not modelled.
+    * Pi_1 is the printed first Pi_1, which has exactly the Lemma 3 form for
+      the exponent q2 > 1: Pi_1 = 3^(1-q2) min(2^q2 n^(1-q2) alpha3, varpi^q2)
+      (3 terms of V: sigma and the two estimation errors; n joints).
+    * Pi_2 = min(2^q1 alpha4, varpi^q1): for q1 < 1 Lemma 2 applies and gives
+      no factor 3^(1-q1) or n^(1-q1). (Lemma 3 (6) is false for exponents
+      below 1: y = (1, 0, 0) gives 1 >= 3^(1-q1) > 1.) This is the printed
+      Pi_2 with the exponent varphi in place of phi.
+    * varpi = min_i ell_i d_i (2 l_i - 1)/(2 l_i), with l_1 = l_2 = l; Omega >= 1
+      is dropped; the second printed Pi_1 is kappa's bound, which sets the
+      residual set, not the time.
+    * T_bar is Lemma 1's bound (4): 1/(Pi_2 (1 - q1)) + 1/(Pi_1 (q2 - 1)).
+
+    ``l`` is the free constant l (default: a scan over 0.6 .. 1e3). Returns a
+    dict with T_sigma, q1, q2, one row per l (varpi, Pi1, Pi2, T_bar, T),
+    T_min and T_max over the rows, ``T_limit`` (T as l -> infinity, the
+    infimum over all l; T grows without bound as l -> 1/2),
+    ``l_for_paper_T`` (the l at which this reading gives 21 s, None if none
+    does) and the assumptions as text.
     """
     g = _gains(gains)
     n = _n(n)
     T_sigma = theorem1_bound(g, n)[1]
-    q1 = 0.5 * (1.0 + g.varphi)
-    q2 = 0.5 * (1.0 + g.phi1 / g.phi2)
-    ls = [float(l)] if l is not None else [0.6, 0.75, 1.0, 2.0, 5.0, 10.0, 100.0, 1000.0]
+    q1 = 0.5 * (1.0 + g.varphi)            # alpha4 sig^varphi: exponent below 1
+    q2 = 0.5 * (1.0 + g.phi1 / g.phi2)     # alpha3 sig^phi, phi = phi1/phi2 far from the surface
+    ls = [l] if l is not None else [0.6, 0.75, 1.0, 2.0, 5.0, 10.0, 100.0, 1000.0]
+
     def row(li):
-        if not li > 0.5:
-            raise ValueError(f"l must be > 1/2 (Appendix B, (40)), got {li!r}")
-        varpi = min(g.ell1 * g.d1 * (2 * li - 1) / (2 * li), g.ell2 * g.d2 * (2 * li - 1) / (2 * li))
-        Pi1 = 3.0 ** ((1.0 - g.varphi) / 2) * min(2.0 ** q1 * n ** ((1.0 - g.varphi) / 2) * g.alpha3, varpi ** q1)
-        Pi2 = min(2.0 ** q2 * g.alpha4, varpi ** q2)
-        T_bar = lemma1_time_bound(Pi1, Pi2, q1, q2)
+        if isinstance(li, bool) or not isinstance(li, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(li) or not li > 0.5:
+            raise ValueError(f"l must be a finite number > 1/2 (Appendix B, (40)), got {li!r}")
+        li = float(li)
+        varpi = min(g.ell1 * g.d1, g.ell2 * g.d2) * (2 * li - 1) / (2 * li)
+        Pi1 = 3.0 ** (1.0 - q2) * min(2.0 ** q2 * n ** (1.0 - q2) * g.alpha3, varpi ** q2)
+        Pi2 = min(2.0 ** q1 * g.alpha4, varpi ** q1)
+        T_bar = lemma1_time_bound(Pi2, Pi1, q1, q2)
         return {"l": li, "varpi": varpi, "Pi1": Pi1, "Pi2": Pi2, "T_bar": T_bar, "T": T_bar + T_sigma}
 
     rows = [row(li) for li in ls]
     Ts = [r["T"] for r in rows]
+    # l -> infinity: varpi -> min_i ell_i d_i
+    vp = min(g.ell1 * g.d1, g.ell2 * g.d2)
+    lim = lemma1_time_bound(min(2.0 ** q1 * g.alpha4, vp ** q1),
+                            3.0 ** (1.0 - q2) * min(2.0 ** q2 * n ** (1.0 - q2) * g.alpha3, vp ** q2), q1, q2)
     # T decreases with l: the l that gives the paper's 21 s, if any (bisection)
     l_paper = None
     lo, hi = 0.5 + 1e-9, 1e6
@@ -525,17 +548,19 @@ def settling_time_estimate(gains=None, n=2, l=None):
         l_paper = 0.5 * (lo + hi)
     return {
         "T_sigma": T_sigma, "q1": q1, "q2": q2, "rows": rows, "T_min": min(Ts), "T_max": max(Ts),
-        "paper_T": 21.0, "l_for_paper_T": l_paper,
+        "T_bar_limit": lim, "T_limit": lim + T_sigma, "paper_T": 21.0, "l_for_paper_T": l_paper,
         "assumptions": [
             "T_sigma: the bound (15) of Theorem 1 with the Section 4 gains.",
-            "(47) read as dV/dt <= -Pi1 V^q1 - Pi2 V^q2 + kappa with q1 = (1+varphi)/2 and "
-            "q2 = (1+phi1/phi2)/2 (the printed (47) has the same exponent (phi+1)/2 twice, which is not "
-            "a fixed-time inequality).",
-            "Pi1 = 3^((1-varphi)/2) min(2^q1 n^((1-varphi)/2) alpha3, varpi^q1), "
-            "Pi2 = min(2^q2 alpha4, varpi^q2); the printed Pi1 is defined twice, the second one is "
-            "kappa's bound and does not enter the time.",
-            "varpi_i = ell_i d_i (2 l_i - 1)/(2 l_i) with the free constant l_i > 1/2 scanned.",
-            "T_bar = Lemma 1 bound (4) for (Pi1, Pi2, q1, q2); (52) as printed mixes phi and phi2 and "
-            "cannot be evaluated.",
+            "(47) read as dV/dt <= -Pi1 V^q2 - Pi2 V^q1 + kappa with q2 = (1+phi1/phi2)/2 > 1 from "
+            "alpha3 sig^phi and q1 = (1+varphi)/2 < 1 from alpha4 sig^varphi, the pairing of the reaching "
+            "law (21) (the printed (47) has the same exponent (phi+1)/2 twice, which is not a fixed-time "
+            "inequality); the phi = 1 branch near the surface is not modelled.",
+            "Pi1 = 3^(1-q2) min(2^q2 n^(1-q2) alpha3, varpi^q2), the printed first Pi1 (the Lemma 3 form, "
+            "valid for q2 > 1); Pi2 = min(2^q1 alpha4, varpi^q1), Lemma 2 for q1 < 1, which has no factors "
+            "3^(1-q1), n^(1-q1) (Lemma 3 is false below 1: y = (1, 0, 0)). The second printed Pi1 is "
+            "kappa's bound and does not enter the time; Omega >= 1 is dropped.",
+            "varpi = min_i ell_i d_i (2 l_i - 1)/(2 l_i) with the free constant l_1 = l_2 = l > 1/2 scanned.",
+            "T_bar = Lemma 1 bound (4): 1/(Pi2 (1-q1)) + 1/(Pi1 (q2-1)); (52) as printed mixes phi and phi2 "
+            "and cannot be evaluated.",
         ],
     }
