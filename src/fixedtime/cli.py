@@ -11,7 +11,7 @@ import importlib
 import sys
 
 #: Commands in the order ``fixedtime --help`` lists them.
-COMMANDS = ["simulate", "reproduce", "robustness", "certify", "tune", "bench"]
+COMMANDS = ["simulate", "reproduce", "robustness", "certify", "tune", "bench", "export-c"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,7 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"fixedtime {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        importlib.import_module(f"fixedtime.commands.{name}").register(sub)
+        importlib.import_module(f"fixedtime.commands.{name.replace('-', '_')}").register(sub)
     return parser
 
 

@@ -1,0 +1,91 @@
+/* Internal helpers of the fixedtime C controllers (not part of the API).
+ * Each one evaluates exactly what the Python package's compiled kernels do, in
+ * the same order of operations, so that both give the same numbers. */
+#ifndef FIXEDTIME_FT_MATH_H
+#define FIXEDTIME_FT_MATH_H
+
+#include <math.h>
+
+#include "ft.h"
+
+#define FT_PI 3.141592653589793
+
+static inline double ft_sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
+
+/* sig^a(x) = |x|^a sign(x); exactly x when a == 1 and 0 at x == 0 */
+static inline double ft_sigpow(double x, double a) {
+    if (a == 1.0) return x;
+    if (x == 0.0) return 0.0;
+    if (x > 0.0) return pow(x, a);
+    return -pow(-x, a);
+}
+
+/* |x|^a, exactly 1 when a == 0; whole exponents 2, 3, 4 by multiplication */
+static inline double ft_abspow(double x, double a) {
+    double ax, a2;
+    if (a == 0.0) return 1.0;
+    ax = fabs(x);
+    if (a == 1.0) return ax;
+    if (a == 2.0) return ax * ax;
+    if (a == 3.0) return ax * ax * ax;
+    if (a == 4.0) {
+        a2 = ax * ax;
+        return a2 * a2;
+    }
+    return pow(ax, a);
+}
+
+/* the switching exponent 1/2 + h/2 + (h/2 - 1/2) sign(arg - 1), exactly:
+ * 1 below the switch, high above it, the midpoint on it */
+static inline double ft_switch_exponent(double arg, double high) {
+    if (arg > 1.0) return high;
+    if (arg < 1.0) return 1.0;
+    return 0.5 + 0.5 * high;
+}
+
+/* d/dt sig^a(z) = a |z|^(a-1) dz for a >= 1 */
+static inline double ft_dsigpow(double z, double a, double dz) {
+    if (a == 1.0) return dz;
+    if (z == 0.0 || dz == 0.0) return 0.0;
+    return a * pow(fabs(z), a - 1.0) * dz;
+}
+
+/* tau = b0 + M0 w with b0 = C0 dq + G0 (plus an extra per-joint term) */
+static inline void ft_model_torque(const ft_input *in, const double w[FT_NDOF], const double extra[FT_NDOF],
+                                   double cmd[FT_NDOF]) {
+    int i, j;
+    for (i = 0; i < FT_NDOF; ++i) {
+        double t = in->G0[i] + in->C0dq[i];
+        if (extra) t += extra[i];
+        for (j = 0; j < FT_NDOF; ++j) t += in->M0[i][j] * w[j];
+        cmd[i] = t;
+    }
+}
+
+/* Saturate the command into out->tau; zero dxc under FREEZE anti-windup while
+ * saturated; returns 1 when the command, torque and dxc are all finite. */
+static inline int ft_finish(const ft_loop *loop, ft_output *out, double *dxc, int nx) {
+    int i, sat = 0, ok = 1;
+    for (i = 0; i < FT_NDOF; ++i) {
+        double c = out->command[i], L = loop->torque_limit[i];
+        if (c > L) {
+            out->tau[i] = L;
+            sat = 1;
+        } else if (c < -L) {
+            out->tau[i] = -L;
+            sat = 1;
+        } else {
+            out->tau[i] = c;
+        }
+    }
+    out->saturated = sat;
+    if (sat && loop->anti_windup == FT_ANTI_WINDUP_FREEZE)
+        for (i = 0; i < nx; ++i) dxc[i] = 0.0;
+    for (i = 0; i < FT_NDOF; ++i)
+        if (!isfinite(out->tau[i]) || !isfinite(out->command[i])) ok = 0;
+    for (i = 0; i < nx; ++i)
+        if (!isfinite(dxc[i])) ok = 0;
+    return ok;
+}
+
+#endif /* FIXEDTIME_FT_MATH_H */

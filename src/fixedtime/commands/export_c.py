@@ -1,0 +1,64 @@
+"""``fixedtime export-c``: a controller's gains and options as dependency-free C99."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..controllers.factory import controller_names
+
+
+def register(sub):
+    p = sub.add_parser(
+        "export-c", help="write a controller as C99 sources (ft.h), a gains header, Makefile, CMakeLists.txt "
+                         "and the paper's closed loop as a standalone example",
+        description="Write the fixedtime C library (one step function per controller, only <math.h>), "
+                    "ft_export.h with the chosen gains and options as const initialisers, a Makefile, a "
+                    "CMakeLists.txt, example.c (the paper's case 1 for 30 s under disturbance (26), the "
+                    "two-link arm in C, RK4 at 1 ms with the torque held per tick, CSV "
+                    "t,q1,q2,dq1,dq2,tau1,tau2) and ft_bench.c (a timing loop) into DIR. "
+                    "'make' in DIR builds ./example; compare its CSV with "
+                    "'fixedtime simulate --hold zoh'.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--controller", choices=controller_names(), default="ftnsm",
+                   help="ctc: computed torque; ftnsm: the paper's adaptive FTNSM (19)-(24); anftsmc: (28)-(30)")
+    p.add_argument("--gains", type=Path, default=None, metavar="FILE",
+                   help="gains TOML (e.g. best_gains_ftnsm.toml from 'fixedtime tune'); --set overrides it")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
+                   help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="output folder (created if needed; files of the same names are replaced)")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args):
+    from .._io import ensure_writable_dir
+    from ..controllers.factory import make_controller
+    from ..export_c import export_c
+    from ..plants import TwoLinkArm
+    from .simulate import parse_sets
+
+    sets = parse_sets(args.set, args.controller)  # its message names --set
+    file_gains = {}
+    source = ""
+    if args.gains is not None:
+        from ..tuning import read_gains_toml
+
+        try:
+            file_gains = read_gains_toml(args.gains, args.controller)[1]
+        except (ValueError, FileNotFoundError) as exc:
+            raise type(exc)(f"--gains: {exc}") from None
+        source = args.gains.name
+    try:
+        ctrl = make_controller(args.controller, TwoLinkArm.paper_nominal(), {**file_gains, **sets})
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"--set: {exc}") from None
+    try:
+        ensure_writable_dir(args.out)
+    except PermissionError as exc:
+        raise PermissionError(f"--out: {exc}") from None
+    written = export_c(ctrl, args.out, source=source)
+    print(f"{args.controller}: wrote {len(written)} files to {args.out} "
+          f"(ft_export.h holds the gains and options); build the example with: make -C {args.out}")
+    return 0
