@@ -301,7 +301,8 @@ def _struct_type(name, fields):
 
 
 _STATE_FIELDS = {
-    "ftnsm": [("h", _D * 2), ("ticks", ctypes.c_ulong)],
+    "ftnsm": [("h", _D * 2), ("ticks", ctypes.c_ulong), ("j1", _DN), ("j2", _DN), ("jkey_Delta", _DN),
+              ("jkey_r", _D), ("jkey_code", ctypes.c_int)],
     "anftsmc": [("b0_hat", _DN), ("b1_hat", _DN), ("b2_hat", _DN), ("ticks", ctypes.c_ulong)],
     "ctc": [("ticks", ctypes.c_ulong)],
 }
