@@ -174,6 +174,29 @@ def test_the_library_compiles_for_another_joint_count(tmp_path):
     _strict_compile(tmp_path, [str(C_DIR / s) for s in LIBRARY_SOURCES], "-DFT_NDOF=7", "-O2")
 
 
+def test_the_ctypes_structs_have_the_c_sizes(tmp_path, lib):
+    """The binding's structs match ft.h (a mismatch would corrupt memory silently)."""
+    import ctypes
+
+    from fixedtime import export_c as E
+
+    names = ["ft_input", "ft_loop", "ft_output", "ft_twolink_params"] + \
+        [f"ft_{c}_{k}" for c in CLASSES for k in ("gains", "options", "state")]
+    src = tmp_path / "sizes.c"
+    src.write_text('#include <stdio.h>\n#include "ft.h"\n#include "ft_twolink.h"\nint main(void) {\n'
+                   + "".join(f'    printf("{n} %lu\\n", (unsigned long)sizeof({n}));\n' for n in names)
+                   + "    return 0;\n}\n")
+    subprocess.run([CC, "-std=c99", f"-I{C_DIR}", str(src), "-o", str(tmp_path / "sizes")], check=True)
+    out = subprocess.run([str(tmp_path / "sizes")], capture_output=True, text=True, check=True).stdout
+    c_sizes = {k: int(v) for k, v in (line.split() for line in out.splitlines())}
+    py = {"ft_input": E._Input, "ft_loop": E._Loop, "ft_output": E._Output, "ft_twolink_params": E._TwoLinkParams}
+    for name in CLASSES:
+        cc = lib.controller(make_controller(name, S1.model, {}))
+        py[f"ft_{name}_gains"], py[f"ft_{name}_options"], py[f"ft_{name}_state"] = \
+            type(cc.gains), type(cc.options), type(cc.state)
+    assert {k: ctypes.sizeof(v) for k, v in py.items()} == c_sizes
+
+
 def test_c_enums_mirror_the_python_option_names_and_values():
     text = (C_DIR / "ft.h").read_text()
     consts = {m: int(v) for m, v in re.findall(r"\b(FT_[A-Z0-9_]+) = (\d+)", text)}
@@ -215,6 +238,23 @@ def test_the_exported_example_reproduces_simulate_zoh_for_30_s(tmp_path, name):
     assert np.max(np.abs(data[:, 1:3] - res.q)) <= 1e-9
     assert np.max(np.abs(data[:, 3:5] - res.dq)) <= 1e-8
     assert np.max(np.abs(data[:, 5:7] - res.tau)) <= 1e-6 * np.max(np.abs(res.tau))
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="no make")
+@pytest.mark.parametrize("name", ["ftnsm", "ctc"])
+def test_an_example_with_torque_limits_and_anti_windup_reproduces_simulate_zoh(tmp_path, name):
+    out = tmp_path / "c"
+    lim = [30.0, 10.0]
+    assert main(["export-c", "--controller", name, "--torque-limit", "30,10", "--anti-windup", "freeze",
+                 "--out", str(out)]) == 0
+    _make(out)
+    assert subprocess.run(["./example", "lim.csv"], cwd=out).returncode == 0
+    data = np.loadtxt(out / "lim.csv", delimiter=",", skiprows=1)
+    res = ft.simulate(S1.plant, make_controller(name, S1.model, {}), S1.reference, q0=S1.q0, t_final=30.0,
+                      disturbance=S1.disturbance, hold="zoh", torque_limit=lim, anti_windup="freeze")
+    assert res.status == "ok"
+    assert (np.abs(res.tau) >= np.array(lim) - 1e-12).any(axis=0).all()  # both limits act
+    assert np.max(np.abs(data[:, 1:3] - res.q)) <= 1e-9
 
 
 def _sanitizers_work(tmp_path):
@@ -312,6 +352,10 @@ def test_the_header_holds_the_options_and_h0(tmp_path):
     (["--set", "Gamma"], "--set"),
     (["--controller", "ctc", "--set", "form=pd"], "form"),
     (["--gains", "missing.toml"], "--gains"),
+    (["--torque-limit", "-5"], "--torque-limit"),
+    (["--torque-limit", "1,2,3"], "--torque-limit"),
+    (["--torque-limit", "abc"], "--torque-limit"),
+    (["--anti-windup", "hold"], "--anti-windup"),
 ])
 def test_bad_arguments_exit_2_naming_the_argument_and_write_nothing(tmp_path, capsys, argv, needle):
     out = tmp_path / "out"

@@ -154,7 +154,16 @@ def render_header(controller, *, period: float = EXPORT_PERIOD, torque_limit=Non
     settings as const initialisers, and ``ft_export_*`` aliases of its types
     and functions (used by example.c and ft_bench.c)."""
     name = _name_of(controller)
-    lim = (math.inf,) * N_DOF if torque_limit is None else tuple(float(v) for v in torque_limit)
+    from ._validate import choice, finite_float, vector
+
+    period = finite_float("period", period, positive=True)
+    anti_windup = choice("anti_windup", anti_windup, _ANTI_WINDUP)
+    if torque_limit is None:
+        lim = (math.inf,) * N_DOF
+    else:
+        lim = tuple(vector("torque_limit", torque_limit, N_DOF, allow_inf=True).tolist())
+        if not all(v > 0 for v in lim):
+            raise ValueError(f"torque_limit must be > 0 for every joint, got {list(lim)}")
 
     def block(ctype, var, fields):
         body = ",\n".join(f"    .{f.name} = {_c_value(f)}" for f in fields)
@@ -228,14 +237,16 @@ def _parse_c_value(v: str):
 
 # ---- the export ---------------------------------------------------------------------------
 
-def export_c(controller, out, *, source: str = "") -> list[Path]:
+def export_c(controller, out, *, torque_limit=None, anti_windup: str = "none", source: str = "") -> list[Path]:
     """Write the C library, ``ft_export.h`` for ``controller`` (a 2-joint
     fixedtime controller), the Makefile, CMakeLists.txt, the example and the
-    timing loop into the folder ``out`` (created if needed). Returns the paths
-    written. ``make`` in ``out`` then builds ``./example``."""
+    timing loop into the folder ``out`` (created if needed). ``torque_limit``
+    (per joint, None: none) and ``anti_windup`` ('none' | 'freeze') go into
+    ``ft_export_loop``. Returns the paths written. ``make`` in ``out`` then
+    builds ``./example``."""
     _name_of(controller)
+    header = render_header(controller, torque_limit=torque_limit, anti_windup=anti_windup, source=source)
     out = ensure_writable_dir(out)
-    header = render_header(controller, source=source)
     written = []
     for fname in SHIPPED_FILES:
         dest = out / fname
@@ -407,19 +418,31 @@ def _option_code(option, value):
 
 # ---- timing -----------------------------------------------------------------------------------
 
-def bench_c_step(controller=None, *, reps: int = 301, cc=None, flags=("-std=c99", "-O2", "-ffp-contract=off")):
-    """Median wall time of one C step [ns], measured by the C timing loop
-    (``ft_bench.c``) of an export of ``controller`` (default: the paper's
-    FTNSM): 2000 ticks per pass, ``reps`` passes, the median pass's time per
-    step. The step alone is timed, not the model or any Python."""
+def bench_c(controller=None, *, reps: int = 301, cc=None, flags=("-std=c99", "-O2", "-ffp-contract=off")) -> dict:
+    """Time the exported step of ``controller`` (default: the paper's FTNSM)
+    with the C timing loop ``ft_bench.c``: ``reps`` passes over 2000 prepared
+    ticks, timed in chunks of 100 ticks. Returns the median, minimum and 90th
+    percentile of the time per step [ns] over the chunks, with the compiler and
+    flags. The step alone is timed, not the model or any Python."""
     if controller is None:
         controller = AdaptiveFTNSM()
+    if isinstance(reps, bool) or not isinstance(reps, int) or not 1 <= reps <= 2001:
+        raise ValueError(f"reps must be an integer in 1..2001, got {reps!r}")
+    cc = cc or find_compiler()
     with tempfile.TemporaryDirectory(prefix="fixedtime-c-bench-") as d:
         export_c(controller, d)
         exe = Path(d) / "bench"
         compile_c(["ft_bench.c", *LIBRARY_SOURCES], exe, flags=flags, cwd=d, cc=cc)
-        r = subprocess.run([str(exe), str(int(reps))], capture_output=True, text=True, check=True)
-    m = re.search(r"median_wall_ns_per_step ([0-9.]+)", r.stdout)
-    if not m:
+        r = subprocess.run([str(exe), str(reps)], capture_output=True, text=True, check=True)
+    vals = dict(re.findall(r"^(\w+)_wall_ns_per_step ([0-9.]+)$", r.stdout, flags=re.M))
+    if set(vals) != {"median", "min", "p90"}:
         raise RuntimeError(f"unexpected output of the C timing loop:\n{r.stdout}{r.stderr}")
-    return float(m.group(1))
+    return {"controller": controller.name, "median_ns": float(vals["median"]), "min_ns": float(vals["min"]),
+            "p90_ns": float(vals["p90"]), "ticks": 2000, "chunk": 100, "passes": reps, "compiler": cc,
+            "flags": " ".join(flags)}
+
+
+def bench_c_step(controller=None, *, reps: int = 301, cc=None, flags=("-std=c99", "-O2", "-ffp-contract=off")):
+    """Median wall time of one C step [ns] for ``controller`` (default: the
+    paper's FTNSM), measured by the C timing loop (see :func:`bench_c`)."""
+    return bench_c(controller, reps=reps, cc=cc, flags=flags)["median_ns"]

@@ -26,6 +26,11 @@ def register(sub):
                    help="gains TOML (e.g. best_gains_ftnsm.toml from 'fixedtime tune'); --set overrides it")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                    help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
+    p.add_argument("--torque-limit", metavar="L[,L2]", default=None,
+                   help="actuator limit |tau_i| <= L_i [N m] written into ft_export_loop (default: none; "
+                        "inf = no limit); compare with 'fixedtime simulate --hold zoh --torque-limit'")
+    p.add_argument("--anti-windup", choices=("none", "freeze"), default="none",
+                   help="freeze: the adaptive state stops while any joint saturates (ft_export_loop)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
                    help="output folder (created if needed; files of the same names are replaced)")
     p.set_defaults(func=run)
@@ -54,11 +59,28 @@ def run(args):
         ctrl = make_controller(args.controller, TwoLinkArm.paper_nominal(), {**file_gains, **sets})
     except (ValueError, TypeError) as exc:
         raise ValueError(f"--set: {exc}") from None
+    limit = _torque_limit(args.torque_limit)
     try:
         ensure_writable_dir(args.out)
     except PermissionError as exc:
         raise PermissionError(f"--out: {exc}") from None
-    written = export_c(ctrl, args.out, source=source)
+    written = export_c(ctrl, args.out, source=source, torque_limit=limit, anti_windup=args.anti_windup)
     print(f"{args.controller}: wrote {len(written)} files to {args.out} "
           f"(ft_export.h holds the gains and options); build the example with: make -C {args.out}")
     return 0
+
+
+def _torque_limit(text):
+    """'60' or '60,20' (inf allowed) -> two positive limits, or None."""
+    if text is None:
+        return None
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise ValueError(f"--torque-limit must be one or two positive numbers [N m] (inf = no limit), "
+                         f"got {text!r}") from None
+    if len(vals) not in (1, 2) or any(not v > 0 or v != v for v in vals):
+        raise ValueError(f"--torque-limit must be one or two positive numbers [N m] (inf = no limit), "
+                         f"got {text!r}")
+    return vals * 2 if len(vals) == 1 else vals
