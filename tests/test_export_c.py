@@ -170,6 +170,28 @@ def test_exported_sources_compile_cleanly_with_strict_flags(tmp_path, name):
     _strict_compile(tmp_path, ["ft_bench.c"], "-O2")
 
 
+@pytest.mark.skipif(shutil.which("c++") is None, reason="no C++ compiler")
+def test_the_api_links_into_cpp_for_a_ros2_control_style_host(tmp_path):
+    """ft.h and the exported header compile as C++ and the C step links and runs from it."""
+    export_c(make_controller("ftnsm", TwoLinkArm.paper_nominal(), {}), tmp_path)
+    (tmp_path / "host.cpp").write_text(
+        '#include "ft_export.h"\n#include "ft_twolink.h"\n#include <cstdio>\n'
+        'int main() {\n  ft_twolink_params m = FT_TWOLINK_PAPER_NOMINAL;\n  ft_export_state st;\n'
+        '  ft_input in = {};\n  ft_output out;\n  in.q[0] = 0.5; in.q[1] = 0.2;\n'
+        '  ft_export_init(&st, &ft_export_options);\n  ft_twolink_input(&m, &in);\n'
+        '  int rc = ft_export_step(&ft_export_gains, &ft_export_options, &ft_export_loop, &in, &st, &out);\n'
+        '  std::printf("%d %.17g %.17g\\n", rc, out.tau[0], out.tau[1]);\n  return rc;\n}\n')
+    _strict_compile(tmp_path, list(LIBRARY_SOURCES), "-O2")
+    r = subprocess.run(["c++", "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O2", "-o", "host",
+                        "host.cpp", *[s.replace(".c", ".o") for s in LIBRARY_SOURCES], "-lm"],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rc, t0, t1 = subprocess.run(["./host"], cwd=tmp_path, capture_output=True, text=True).stdout.split()
+    ctrl = make_controller("ftnsm", S1.model, {})
+    tau, _ = ctrl.output(0.0, [0.5, 0.2], [0.0, 0.0], (np.zeros(2), np.zeros(2), np.zeros(2)))
+    assert rc == "0" and np.allclose([float(t0), float(t1)], tau, rtol=1e-12, atol=0)
+
+
 def test_the_library_compiles_for_another_joint_count(tmp_path):
     _strict_compile(tmp_path, [str(C_DIR / s) for s in LIBRARY_SOURCES], "-DFT_NDOF=7", "-O2")
 
@@ -328,6 +350,21 @@ def test_the_exported_header_round_trips_the_gains_of_a_tune_result(tmp_path, na
         else:
             assert hg[f] == value and type(hg[f]) is type(value if not isinstance(value, bool) else 0), f
     assert set(written) <= set(hg)
+    # the positional initialiser lands in the members of the same names: read them back in C
+    lines = []
+    for f, v in hg.items():
+        for j in range(len(v) if isinstance(v, tuple) else 1):
+            ref = f"ft_export_gains.{f}" + (f"[{j}]" if isinstance(v, tuple) else "")
+            lines.append(f'    printf("{f} %.17g\\n", (double){ref});\n')
+    (out / "readback.c").write_text('#include <stdio.h>\n#include "ft_export.h"\nint main(void) {\n'
+                                    + "".join(lines) + "    return 0;\n}\n")
+    subprocess.run([CC, *STRICT_FLAGS, "-o", "readback", "readback.c"], cwd=out, check=True)
+    got = {}
+    for line in subprocess.run(["./readback"], cwd=out, capture_output=True, text=True, check=True).stdout.splitlines():
+        k, v = line.split()
+        got.setdefault(k, []).append(float(v))
+    for f, v in hg.items():
+        assert tuple(got[f]) == (v if isinstance(v, tuple) else (float(v),)), f
 
 
 def test_the_header_holds_the_options_and_h0(tmp_path):

@@ -151,8 +151,9 @@ def _c_value(f: CField) -> str:
 def render_header(controller, *, period: float = EXPORT_PERIOD, torque_limit=None, anti_windup="none",
                   source: str = "") -> str:
     """Text of ``ft_export.h``: the controller's gains, options and loop
-    settings as const initialisers, and ``ft_export_*`` aliases of its types
-    and functions (used by example.c and ft_bench.c)."""
+    settings as const initialisers (positional, in struct order, each member
+    named in a comment, valid C99 and C++), and ``ft_export_*`` aliases of its
+    types and functions (used by example.c and ft_bench.c)."""
     name = _name_of(controller)
     from ._validate import choice, finite_float, vector
 
@@ -166,7 +167,8 @@ def render_header(controller, *, period: float = EXPORT_PERIOD, torque_limit=Non
             raise ValueError(f"torque_limit must be > 0 for every joint, got {list(lim)}")
 
     def block(ctype, var, fields):
-        body = ",\n".join(f"    .{f.name} = {_c_value(f)}" for f in fields)
+        # positional (members in struct order) so that C++ before C++20 accepts it too
+        body = ",\n".join(f"    /* .{f.name} = */ {_c_value(f)}" for f in fields)
         return f"static const {ctype} {var} = {{\n{body}\n}};\n"
 
     opts = ", ".join(f"{k}={v!r}" for k, v in controller.option_values().items())
@@ -216,7 +218,7 @@ def parse_header(text: str) -> dict:
     out = {}
     for var, body in re.findall(r"static const \w+ (\w+) = \{\n(.*?)\n\};", text, flags=re.S):
         members = {}
-        for m, v in re.findall(r"^\s*\.(\w+) = (\{[^}]*\}|[^,\n]+),?$", body, flags=re.M):
+        for m, v in re.findall(r"^\s*/\* \.(\w+) = \*/ (\{[^}]*\}|[^,\n]+),?$", body, flags=re.M):
             members[m] = _parse_c_value(v.strip())
         out[var] = members
     return out
