@@ -80,7 +80,7 @@ def _torque_limit(text):
     except ValueError:
         raise ValueError(f"--torque-limit must be one or two positive numbers [N m] (inf = no limit), "
                          f"got {text!r}") from None
-    if len(vals) not in (1, 2) or any(not v > 0 or v != v for v in vals):
+    if len(vals) not in (1, 2) or any(not v > 0 for v in vals):
         raise ValueError(f"--torque-limit must be one or two positive numbers [N m] (inf = no limit), "
                          f"got {text!r}")
     return vals * 2 if len(vals) == 1 else vals
