@@ -192,6 +192,24 @@ def test_the_api_links_into_cpp_for_a_ros2_control_style_host(tmp_path):
     assert rc == "0" and np.allclose([float(t0), float(t1)], tau, rtol=1e-12, atol=0)
 
 
+@pytest.mark.skipif(shutil.which("nm") is None, reason="no nm")
+def test_the_library_has_no_mutable_globals_and_calls_only_libm(tmp_path):
+    """The objects define only code and read-only constants (no data or bss: no
+    globals or statics) and need nothing outside libm (no malloc, no stdio)."""
+    _strict_compile(tmp_path, [str(C_DIR / s) for s in LIBRARY_SOURCES], "-O2")
+    objs = [s.replace(".c", ".o") for s in LIBRARY_SOURCES]
+    out = subprocess.run(["nm", *objs], cwd=tmp_path, capture_output=True, text=True, check=True).stdout
+    syms = [line.split() for line in out.splitlines() if line.strip() and not line.endswith(":")]
+    kinds = {sym[-2] for sym in syms}
+    assert kinds <= {"T", "t", "r", "R", "U"}, kinds
+    undefined = {sym[-1] for sym in syms if sym[-2] == "U"}
+    libm = {"atan", "exp", "pow", "sqrt", "tanh", "sin", "cos", "sincos", "fabs"}
+    assert undefined <= libm, undefined - libm
+    assert {sym[-1] for sym in syms if sym[-2] == "T"} == {
+        "ft_ftnsm_init", "ft_ftnsm_step", "ft_anftsmc_init", "ft_anftsmc_step", "ft_ctc_init", "ft_ctc_step",
+        "ft_twolink_mcg", "ft_twolink_input"}
+
+
 def test_the_library_compiles_for_another_joint_count(tmp_path):
     _strict_compile(tmp_path, [str(C_DIR / s) for s in LIBRARY_SOURCES], "-DFT_NDOF=7", "-O2")
 
