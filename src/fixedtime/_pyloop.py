@@ -50,7 +50,7 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     ``setup`` (from :func:`fixedtime.simulate.prepare`); returns a Result."""
     from ._kernels.loop import _measure, _saturate
     from .controllers._compiled import control_law
-    from .simulate import make_result
+    from .results import make_result
 
     n, N, dt, t0 = setup.n, setup.N, setup.dt, setup.t0
     hold, every, delay = setup.hold, setup.every, setup.delay

@@ -1,4 +1,4 @@
-"""Simulation results: time-major arrays plus a status (DESIGN.md principle 7)."""
+"""Simulation results: time-major arrays plus a status."""
 
 from __future__ import annotations
 
@@ -9,9 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from ._io import atomic_path
+from .status import STATUS_VALUES, Status
 
 ARRAY_NAMES = ("t", "q", "dq", "q_ref", "dq_ref", "tau", "controller_state")
-STATUSES = ("ok", "diverged", "non-finite")
+#: The status strings in kernel-code order (kept for old imports; see :class:`Status`).
+STATUSES = STATUS_VALUES
 
 
 @dataclass(frozen=True)
@@ -22,7 +24,8 @@ class Result:
     (N, n), ``controller_state`` (N, nx). ``tau`` is the torque that reached the
     plant (after saturation, if any) at each sample. ``sigma_norm`` (N,) is the
     norm of the controller's sliding variable (-1 where it has none; not saved).
-    ``status`` is "ok", "diverged" or "non-finite"; a run that stopped early
+    ``status`` is a :class:`~fixedtime.status.Status` ("ok", "diverged" or
+    "non-finite"; it compares equal to those strings); a run that stopped early
     keeps every sample before ``t_stop``.
     """
 
@@ -33,7 +36,7 @@ class Result:
     dq_ref: np.ndarray
     tau: np.ndarray
     controller_state: np.ndarray
-    status: str = "ok"
+    status: Status = Status.OK
     message: str = ""
     t_stop: float = 0.0
     settings: dict = field(default_factory=dict)
@@ -45,16 +48,15 @@ class Result:
             arr = np.asarray(getattr(self, name))
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
-        if self.status not in STATUSES:
-            raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+        object.__setattr__(self, "status", Status.parse(self.status))
 
     @property
     def ok(self) -> bool:
-        return self.status == "ok"
+        return self.status is Status.OK
 
     @property
     def error(self) -> np.ndarray:
-        """Tracking error e = q - q_d, (N, n)."""
+        """Tracking error e = q - q_ref, (N, n)."""
         return self.q - self.q_ref
 
     @property
@@ -71,7 +73,7 @@ class Result:
         except ValueError:
             pass
         parts.append(f"wall={self.wall_time * 1e3:.1f} ms")
-        if self.status != "ok":
+        if self.status is not Status.OK:
             parts.append(self.message)
         return " ".join(parts)
 
@@ -81,7 +83,7 @@ class Result:
         controller_state and a JSON ``metadata`` entry (status, message,
         t_stop, wall_time, settings). The write is atomic."""
         path = Path(path)
-        meta = {"status": self.status, "message": self.message, "t_stop": self.t_stop,
+        meta = {"status": self.status.value, "message": self.message, "t_stop": self.t_stop,
                 "wall_time": self.wall_time, "settings": self.settings}
         with atomic_path(path, suffix=".npz") as tmp:
             with open(tmp, "wb") as fh:
@@ -100,6 +102,22 @@ class Result:
         return cls(**arrays, status=meta.get("status", "ok"), message=meta.get("message", ""),
                    t_stop=meta.get("t_stop", float(arrays["t"][-1]) if arrays["t"].size else 0.0),
                    settings=meta.get("settings", {}), wall_time=meta.get("wall_time", float("nan")))
+
+
+def make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall, save_every=1) -> Result:
+    """A :class:`Result` from a loop's output buffers (the compiled and the
+    Python loop share it): ``status`` is the kernel code, ``klast`` the last
+    step reached, ``setup`` the prepared run (:func:`fixedtime.simulate.prepare`)."""
+    keep = klast // save_every + 1
+    idx = np.arange(keep) * save_every
+    t = setup.t0 + idx * setup.dt
+    st = Status.from_code(status)
+    t_stop = setup.t0 + klast * setup.dt
+    return Result(t=t, q=out_q[:keep].copy(), dq=out_dq[:keep].copy(),
+                  q_ref=setup.ref_q[2 * idx].copy(), dq_ref=setup.ref_dq[2 * idx].copy(),
+                  tau=out_tau[:keep].copy(), controller_state=out_xc[:keep].copy(),
+                  status=st, message=st.message(t_stop=t_stop, kept=keep, bound=setup.bound),
+                  t_stop=t_stop, settings=setup.settings, wall_time=wall, sigma_norm=out_sig[:keep].copy())
 
 
 def _json_default(o):
