@@ -10,15 +10,16 @@ a Ray pool); results are gathered in order and are identical whichever runs them
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._validate import finite_float, vector
-from .results import Result, STATUSES
-from .simulate import make_result, prepare
+from .options import RunOptions
+from .results import Result
+from .simulate import prepare
+from .status import Status
 
 DEFAULT_TOLERANCES = (0.1, 0.01, 0.001)
 
@@ -27,7 +28,8 @@ DEFAULT_TOLERANCES = (0.1, 0.01, 0.001)
 class BatchResult:
     """Outcome of ``simulate_batch`` (B runs, n joints, K tolerances).
 
-    status (B,) : "ok" | "diverged" | "non-finite"; t_stop (B,) [s]
+    status (B,) : the :class:`~fixedtime.status.Status` values "ok" | "diverged" |
+        "non-finite" (a string array); t_stop (B,) [s]
     rms_error, max_error (B, n) over ``window`` [rad] (inf for failed runs)
     convergence_time (B, K, n): first time after which |e_i| stays <= tolerance
         until the end (inf: never / failed) [s]
@@ -80,7 +82,7 @@ class BatchResult:
         keep = int(np.searchsorted(self.t, self.t_stop[b] + 1e-9 * max(dt, 1e-12), side="right"))
         return Result(t=self.t[:keep], q=self.q[b, :keep], dq=self.dq[b, :keep], q_ref=self.q_ref[:keep],
                       dq_ref=self.dq_ref[:keep], tau=self.tau[b, :keep],
-                      controller_state=self.controller_state[b, :keep], status=str(self.status[b]),
+                      controller_state=self.controller_state[b, :keep], status=Status.parse(str(self.status[b])),
                       sigma_norm=self.sigma_norm[b, :keep],
                       t_stop=float(self.t_stop[b]), settings=self.settings)
 
@@ -104,12 +106,10 @@ def _rows(name, arr, B, width, dtype=np.float64):
     return np.ascontiguousarray(arr)
 
 
-def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e-3, t0=0.0,
-                   disturbance=None, hold="stage", control_period=None, delay=False, torque_limit=None,
-                   anti_windup="none", noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0, bound=1e4,
+def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=None,
                    plant_params=None, model_params=None, gains=None, options=None, xc0=None,
                    window=(5.0, 30.0), tolerances=DEFAULT_TOLERANCES, sigma_band=0.01, save_every=0,
-                   executor=None, chunk_size=32, check_gains=True) -> BatchResult:
+                   executor=None, chunk_size=32, check_gains=True, **run_options) -> BatchResult:
     """Run B closed loops at once; B is the number of rows of ``q0``.
 
     ``plant`` and ``controller`` are templates (their compiled family and
@@ -120,6 +120,12 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
     (B, O) for the controller (``controller.kernel_spec()`` shows the layout).
     A 1-D array applies to every run. Run b uses the noise seed ``seed + b``,
     so it equals ``simulate(..., seed=seed + b)``.
+
+    The run options (t_final, dt, t0, hold, control_period, delay,
+    torque_limit, anti_windup, noise_q, noise_dq, quantization, seed, bound)
+    are :class:`~fixedtime.options.RunOptions` fields, given as keywords as for
+    :func:`~fixedtime.simulate.simulate` or as ``options=RunOptions(...)``
+    (``options=`` given an array is the controllers' option codes, as before).
 
     ``window`` is clipped to the run; metrics are described in
     :class:`BatchResult`. Raw ``gains`` rows are checked against the gains
@@ -132,10 +138,10 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
     ctrls = list(controller) if isinstance(controller, (list, tuple)) else None
     p_tmpl = plants[0] if plants else plant
     c_tmpl = ctrls[0] if ctrls else controller
-    setup = prepare(p_tmpl, c_tmpl, reference, t_final=t_final, dt=dt, t0=t0, disturbance=disturbance,
-                    hold=hold, control_period=control_period, delay=delay, torque_limit=torque_limit,
-                    anti_windup=anti_windup, noise_q=noise_q, noise_dq=noise_dq,
-                    quantization=quantization, seed=seed, bound=bound)
+    run_opts = None
+    if isinstance(options, RunOptions):
+        run_opts, options = options, None
+    setup = prepare(p_tmpl, c_tmpl, reference, disturbance=disturbance, options=run_opts, **run_options)
     n, N = setup.n, setup.N
     Q0 = np.asarray(q0, dtype=np.float64)
     if Q0.ndim != 2 or Q0.shape[1] != n:
@@ -294,7 +300,7 @@ def _assemble(out, setup, tols, window, sigma_band, wall, se, n):
     OM = out["OM"]
     K = tols.size
     B = OM.shape[0]
-    status = np.array([STATUSES[int(s)] for s in out["status"]])
+    status = np.array([Status.from_code(s).value for s in out["status"]])
     base = 2 * n + K * n
     traj = {}
     if se > 0:

@@ -28,11 +28,15 @@ import math
 
 import numpy as np
 
-from ._validate import choice, finite_float, vector
+from ._validate import finite_float, vector
 from .controllers.base import ControllerBase
+from .options import ANTI_WINDUP, resolve
 from .references import Reference
 
-_ANTI_WINDUP = ("none", "freeze")
+_ANTI_WINDUP = ANTI_WINDUP
+#: The run options a live controller uses; the others belong to the simulated plant
+#: and sensors (noise, quantization, delay, seed, bound) or its time grid (dt, t_final).
+LIVE_OPTIONS = ("t0", "control_period", "torque_limit", "anti_windup", "hold")
 
 
 class RealTimeController:
@@ -43,21 +47,27 @@ class RealTimeController:
     controller : a fixedtime controller (ComputedTorque, AdaptiveFTNSM, ANFTSMC)
         with a compiled nominal model (TwoLinkArm, NLinkPlanarArm).
     reference : the desired trajectory.
-    period : control period [s] (> 0).
+    period : control period [s] (> 0); may instead come from
+        ``options.control_period``.
     t0 : time of tick 0 [s]; ticks are t0 + k * period.
     torque_limit : per-joint actuator limit (None: none); the returned torque
         is the saturated one, the controller's own command is ``command``.
     anti_windup : "none" | "freeze" (no adaptation while any joint saturates).
     block : ticks of reference evaluated at once (default 4096).
     xc0 : initial controller state (default: the controller's own).
+    options : a :class:`~fixedtime.options.RunOptions` instead of the keywords
+        t0, torque_limit, anti_windup (and period as ``control_period``); the
+        same options as a zoh simulation work, as long as they set nothing a
+        live controller cannot do (noise, quantization, delay, seed, bound,
+        dt, t_final are the simulated plant's and sensors').
 
     ``step(t, q, dq)`` with t on the tick grid (within 1e-6 periods) is the fast
     path; another t evaluates the reference at t from Python (slower, allocates)
     and still advances the state by one period.
     """
 
-    def __init__(self, controller, reference, period, *, t0=0.0, torque_limit=None,
-                 anti_windup="none", block=4096, xc0=None):
+    def __init__(self, controller, reference, period=None, *, block=4096, xc0=None, options=None,
+                 **run_options):
         from ._kernels.loop import RT_OK, control_tick, rt_offsets
 
         if not isinstance(controller, ControllerBase):
@@ -70,15 +80,32 @@ class RealTimeController:
         n = controller.n_dof
         if reference.n_dof != n:
             raise ValueError(f"reference has {reference.n_dof} degrees of freedom but the controller has {n}")
+        bad = [k for k in run_options if k not in LIVE_OPTIONS]
+        if bad:
+            raise TypeError(f"RealTimeController() got an unexpected keyword argument {bad[0]!r} "
+                            f"(run options of a live controller: {', '.join(LIVE_OPTIONS[:4])})")
+        opts = resolve(options, run_options, caller="RealTimeController")
+        foreign = sorted(set(opts.non_default()) - set(LIVE_OPTIONS))
+        if foreign:
+            raise ValueError(f"options: {', '.join(foreign)} do not apply to a live controller (they "
+                             "describe the simulated plant, sensors or time grid); allowed: "
+                             + ", ".join(LIVE_OPTIONS[:4]))
+        if period is None:
+            if opts.control_period is None:
+                raise TypeError("RealTimeController needs the control period: period=... "
+                                "(or options=RunOptions(control_period=...))")
+            period = opts.control_period
         self.period = finite_float("period", period, positive=True)
-        self.t0 = finite_float("t0", t0)
+        if opts.control_period is not None and opts.control_period != self.period:
+            raise ValueError(f"period ({self.period!r}) and options.control_period "
+                             f"({opts.control_period!r}) disagree; give one")
+        self.options = opts
+        self.t0 = opts.t0
         if isinstance(block, bool) or not isinstance(block, (int, np.integer)) or block < 1:
             raise ValueError(f"block must be a positive integer, got {block!r}")
-        lim = np.full(n, np.inf) if torque_limit is None else vector("torque_limit", torque_limit, n,
-                                                                      allow_inf=True)
-        if not (lim > 0).all():
-            raise ValueError(f"torque_limit must be > 0 for every joint, got {lim.tolist()}")
-        aw = choice("anti_windup", anti_windup, _ANTI_WINDUP)
+        lim = np.full(n, np.inf) if opts.torque_limit is None else \
+            vector("torque_limit", opts.torque_limit, n, allow_inf=True)
+        aw = opts.anti_windup
         self.controller = controller
         self.reference = reference
         self.n = n

@@ -1,27 +1,26 @@
-"""The closed-loop fixed-step driver (DESIGN.md principle 6).
+"""The closed-loop fixed-step driver.
 
 ``simulate(plant, controller, reference, *, q0, ...)`` integrates the true
 ``plant`` under ``controller`` (which holds its own nominal model) with classic
 RK4 on the grid t_k = t0 + k dt and returns a :class:`~fixedtime.results.Result`.
 Compiled plants run in one Numba kernel (:mod:`fixedtime._kernels.loop`).
+The run options (time grid, sampling, limits, noise, bound) are a
+:class:`~fixedtime.options.RunOptions`, given as keywords or as ``options=``.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import choice, finite_float, vector
+from ._validate import vector
 from .controllers.base import ControllerBase
 from .disturbances import Disturbance, ZeroDisturbance
+from .options import ANTI_WINDUP, HOLDS, RunOptions, resolve
 from .references import Reference
-from .results import Result, STATUSES
-
-HOLDS = ("stage", "zoh")
-ANTI_WINDUP = ("none", "freeze")
+from .results import Result, make_result  # noqa: F401 (make_result: old import path)
 
 
 @dataclass(frozen=True)
@@ -49,6 +48,7 @@ class LoopSetup:
     ref_ddq: np.ndarray
     dist: np.ndarray
     settings: dict
+    options: RunOptions | None = None
 
 
 def _check_parts(plant, controller, reference, disturbance):
@@ -68,50 +68,26 @@ def _check_parts(plant, controller, reference, disturbance):
     return n
 
 
-def prepare(plant, controller, reference, *, t_final, dt=1e-3, t0=0.0, disturbance=None,
-            hold="stage", control_period=None, delay=False, torque_limit=None, anti_windup="none",
-            noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0, bound=1e4) -> LoopSetup:
-    """Validate the run settings and evaluate the time-only terms on the grid."""
+def prepare(plant, controller, reference, *, disturbance=None, options=None, **run_options) -> LoopSetup:
+    """Check the run and evaluate the time-only terms on the grid.
+
+    ``run_options`` are :class:`~fixedtime.options.RunOptions` fields (``t_final``
+    is required, here or in ``options``)."""
     if disturbance is None:
         if not hasattr(plant, "n_dof") or not hasattr(plant, "mass_matrix"):
             raise TypeError(f"plant must be a plant (fixedtime.plants), got {type(plant).__name__}")
         disturbance = ZeroDisturbance(plant.n_dof)
     n = _check_parts(plant, controller, reference, disturbance)
-    dt = finite_float("dt", dt, positive=True)
-    t0 = finite_float("t0", t0)
-    t_final = finite_float("t_final", t_final)
-    if not t_final >= dt:
-        raise ValueError(f"t_final must be >= dt ({dt!r}), got {t_final!r}")
-    N = int(round(t_final / dt))
-    if abs(N * dt - t_final) > 1e-9 * max(1.0, t_final):
-        raise ValueError(f"t_final ({t_final!r}) must be a whole number of steps dt ({dt!r})")
-    hold_s = choice("hold", hold, HOLDS)
-    if control_period is None:
-        every = 1
-    else:
-        cp = finite_float("control_period", control_period, positive=True)
-        every = int(round(cp / dt))
-        if every < 1 or abs(every * dt - cp) > 1e-9 * cp:
-            raise ValueError(f"control_period ({cp!r}) must be a positive whole multiple of dt ({dt!r})")
-        if hold_s == "stage":
-            hold_s = "zoh"  # a control period means a sampled-data controller
-    if not isinstance(delay, (bool, np.bool_)) and delay not in (0, 1):
-        raise ValueError(f"delay must be True/False (a one-period delay), got {delay!r}")
-    if delay and hold_s == "stage":
-        raise ValueError("delay needs a sampled controller: use hold='zoh' or a control_period")
-    if torque_limit is None:
-        lim = np.full(n, np.inf)
-    else:
-        lim = vector("torque_limit", torque_limit, n, allow_inf=True)
-        if not (lim > 0).all():
-            raise ValueError(f"torque_limit must be > 0 for every joint, got {lim.tolist()}")
-    aw = choice("anti_windup", anti_windup, ANTI_WINDUP)
-    std_q = vector("noise_q", noise_q, n, nonnegative=True)
-    std_dq = vector("noise_dq", noise_dq, n, nonnegative=True)
-    quant = finite_float("quantization", quantization, nonnegative=True)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**62:
-        raise ValueError(f"seed must be an integer in [0, 2**62), got {seed!r}")
-    bound = finite_float("bound", bound, positive=True)
+    opts = resolve(options, run_options, caller="simulate")
+    if opts.t_final is None:
+        raise TypeError("simulate() needs the horizon t_final [s] (a keyword or in options=)")
+    dt, t0, N = opts.dt, opts.t0, opts.n_steps
+    hold_s = opts.sampled_hold
+    lim = np.full(n, np.inf) if opts.torque_limit is None else \
+        vector("torque_limit", opts.torque_limit, n, allow_inf=True)
+    std_q = vector("noise_q", opts.noise_q, n, nonnegative=True)
+    std_dq = vector("noise_dq", opts.noise_dq, n, nonnegative=True)
+    every = opts.steps_per_control
     tg = t0 + 0.5 * dt * np.arange(2 * N + 1)
     ref_q, ref_dq, ref_ddq = (np.ascontiguousarray(a, dtype=np.float64) for a in reference.evaluate(tg))
     dist = np.ascontiguousarray(disturbance.evaluate(tg), dtype=np.float64)
@@ -119,22 +95,21 @@ def prepare(plant, controller, reference, *, t_final, dt=1e-3, t0=0.0, disturban
                       ("reference acceleration", ref_ddq), ("disturbance", dist)):
         if arr.shape != (2 * N + 1, n) or not np.isfinite(arr).all():
             raise ValueError(f"{name} must give finite values of shape (K, {n}) on the time grid")
-    settings = {"t0": t0, "t_final": t_final, "dt": dt, "hold": hold_s, "control_period": every * dt,
-                "delay": bool(delay), "torque_limit": lim.tolist(), "anti_windup": aw,
-                "noise_q": std_q.tolist(), "noise_dq": std_dq.tolist(), "quantization": quant,
-                "seed": int(seed), "bound": bound, "plant": repr(plant), "reference": repr(reference),
+    settings = {"t0": t0, "t_final": opts.t_final, "dt": dt, "hold": hold_s, "control_period": every * dt,
+                "delay": opts.delay, "torque_limit": lim.tolist(), "anti_windup": opts.anti_windup,
+                "noise_q": std_q.tolist(), "noise_dq": std_dq.tolist(), "quantization": opts.quantization,
+                "seed": opts.seed, "bound": opts.bound, "plant": repr(plant), "reference": repr(reference),
                 "disturbance": repr(disturbance), **controller.describe()}
-    return LoopSetup(n=n, N=N, t0=t0, dt=dt, hold=HOLDS.index(hold_s), every=every, delay=int(bool(delay)),
-                     tau_lim=lim, anti_windup=ANTI_WINDUP.index(aw), std_q=std_q, std_dq=std_dq,
-                     quant=quant, seed=int(seed), noisy=bool((std_q > 0).any() or (std_dq > 0).any()),
-                     bound=bound, ref_q=ref_q, ref_dq=ref_dq, ref_ddq=ref_ddq, dist=dist,
-                     settings=settings)
+    return LoopSetup(n=n, N=N, t0=t0, dt=dt, hold=HOLDS.index(hold_s), every=every, delay=int(opts.delay),
+                     tau_lim=lim, anti_windup=ANTI_WINDUP.index(opts.anti_windup), std_q=std_q, std_dq=std_dq,
+                     quant=opts.quantization, seed=opts.seed,
+                     noisy=bool((std_q > 0).any() or (std_dq > 0).any()),
+                     bound=opts.bound, ref_q=ref_q, ref_dq=ref_dq, ref_ddq=ref_ddq, dist=dist,
+                     settings=settings, options=opts)
 
 
-def simulate(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e-3, t0=0.0,
-             disturbance=None, hold="stage", control_period=None, delay=False, torque_limit=None,
-             anti_windup="none", noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0,
-             bound=1e4, xc0=None) -> Result:
+def simulate(plant, controller, reference, *, q0, dq0=None, disturbance=None, xc0=None, options=None,
+             **run_options) -> Result:
     """Simulate the closed loop ``plant`` + ``controller`` tracking ``reference``.
 
     Parameters
@@ -143,8 +118,16 @@ def simulate(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e-3, t0
     controller : a controller; it holds its own nominal model.
     reference : desired trajectory (e.g. ``PaperReference()``).
     q0, dq0 : initial joint positions / velocities [rad, rad/s] (dq0 default 0).
-    t_final, dt, t0 : horizon, fixed step and start time [s]; t_k = t0 + k dt.
     disturbance : torque disturbance added at the plant input (default zero).
+    xc0 : initial controller state (default: the controller's own).
+    options : a :class:`~fixedtime.options.RunOptions`; or give its fields as
+        keywords (below). A keyword may add to ``options`` but not repeat a
+        field it sets.
+
+    Run options (:class:`~fixedtime.options.RunOptions`):
+
+    t_final, dt, t0 : horizon (required), fixed step and start time [s];
+        t_k = t0 + k dt.
     hold : "stage" (controller evaluated at every RK stage: continuous-time
         control) or "zoh" (torque computed once per control period and held).
     control_period : sampled-data control period, a whole multiple of dt
@@ -156,14 +139,10 @@ def simulate(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e-3, t0
         deviations per joint [rad, rad/s], encoder resolution of q [rad] (0 =
         none), and the seed of the counter-based generator (reproducible).
     bound : a run whose |q| or |dq| exceeds this stops with status "diverged".
-    xc0 : initial controller state (default: the controller's own).
 
     Returns a :class:`Result`; a diverging run returns normally with its status.
     """
-    setup = prepare(plant, controller, reference, t_final=t_final, dt=dt, t0=t0,
-                    disturbance=disturbance, hold=hold, control_period=control_period, delay=delay,
-                    torque_limit=torque_limit, anti_windup=anti_windup, noise_q=noise_q,
-                    noise_dq=noise_dq, quantization=quantization, seed=seed, bound=bound)
+    setup = prepare(plant, controller, reference, disturbance=disturbance, options=options, **run_options)
     n = setup.n
     q0 = vector("q0", q0, n)
     dq0 = np.zeros(n) if dq0 is None else vector("dq0", dq0, n)
@@ -205,23 +184,3 @@ def _run_compiled(plant, controller, setup, q0, dq0, xc0):
     status, klast = simulate_one(*args)
     wall = time.perf_counter() - t_start
     return make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall)
-
-
-def make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall, save_every=1):
-    keep = klast // save_every + 1
-    idx = np.arange(keep) * save_every
-    t = setup.t0 + idx * setup.dt
-    status_s = STATUSES[int(status)]
-    t_stop = setup.t0 + klast * setup.dt
-    if status_s == "ok":
-        msg = ""
-    elif status_s == "diverged":
-        msg = (f"diverged: |q| or |dq| exceeded bound={setup.bound:g} in the step after t={t_stop:.6g} s; "
-               f"kept {keep} samples")
-    else:
-        msg = f"non-finite state or torque in the step after t={t_stop:.6g} s; kept {keep} samples"
-    return Result(t=t, q=out_q[:keep].copy(), dq=out_dq[:keep].copy(),
-                  q_ref=setup.ref_q[2 * idx].copy(), dq_ref=setup.ref_dq[2 * idx].copy(),
-                  tau=out_tau[:keep].copy(), controller_state=out_xc[:keep].copy(),
-                  status=status_s, message=msg, t_stop=t_stop, settings=setup.settings, wall_time=wall,
-                  sigma_norm=out_sig[:keep].copy())

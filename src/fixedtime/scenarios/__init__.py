@@ -2,7 +2,10 @@
 
 A scenario file has a ``name``, a ``title``, an optional ``description``, a
 ``[defaults]`` table and one ``[[runs]]`` table per closed-loop run. A run's
-keys (and the defaults') are ``simulate``'s arguments plus:
+keys (and the defaults') are the run options (the fields of
+:class:`~fixedtime.options.RunOptions`: t_final, dt, t0, hold, control_period,
+delay, torque_limit, anti_windup, noise_q, noise_dq, quantization, seed, bound),
+``q0``, ``dq0`` and:
 
 * ``id`` (run only, required, unique): a short name used for output files;
 * ``label`` (run only): the legend text;
@@ -24,7 +27,7 @@ a path.
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +36,9 @@ from .. import paper
 from ..controllers.factory import controller_names, make_controller
 from ..disturbances import ZeroDisturbance
 from .._validate import vector
-from ..simulate import ANTI_WINDUP, HOLDS, prepare, simulate
+from .. import options as _options
+from ..options import RunOptions
+from ..simulate import prepare, simulate
 
 __all__ = ["Scenario", "RunSpec", "load_scenario", "bundled_scenarios", "SCENARIO_DIR"]
 
@@ -46,6 +51,11 @@ _BOOL = "true or false"
 _VEC = "a number or a list of numbers (one per joint)"
 _TABLE = "a table"
 
+_KINDS = {_options.NUMBER: _NUM, _options.INTEGER: _INT, _options.BOOL: _BOOL, _options.CHOICE: _STR,
+          _options.PER_JOINT: _VEC}
+#: run-option key -> (kind, allowed values or None), read off RunOptions
+OPTION_KEYS = {f.name: (_KINDS[f.metadata["kind"]], f.metadata["choices"]) for f in fields(RunOptions)}
+
 #: key -> (kind, allowed values or None)
 RUN_KEYS = {
     "controller": (_STR, controller_names()),
@@ -54,24 +64,11 @@ RUN_KEYS = {
     "disturbance": (_STR, ("paper", "none")),
     "q0": (_VEC, None),
     "dq0": (_VEC, None),
-    "t_final": (_NUM, None),
-    "dt": (_NUM, None),
-    "t0": (_NUM, None),
-    "hold": (_STR, HOLDS),
-    "control_period": (_NUM, None),
-    "delay": (_BOOL, None),
-    "torque_limit": (_VEC, None),
-    "anti_windup": (_STR, ANTI_WINDUP),
-    "noise_q": (_VEC, None),
-    "noise_dq": (_VEC, None),
-    "quantization": (_NUM, None),
-    "seed": (_INT, None),
-    "bound": (_NUM, None),
+    **OPTION_KEYS,
 }
 RUN_ONLY = {"id": (_STR, None), "label": (_STR, None)}
 TOP_KEYS = ("name", "title", "description", "defaults", "runs")
-SIM_KEYS = ("q0", "dq0", "t_final", "dt", "t0", "hold", "control_period", "delay", "torque_limit",
-            "anti_windup", "noise_q", "noise_dq", "quantization", "seed", "bound")
+SIM_KEYS = ("q0", "dq0", *OPTION_KEYS)
 
 
 def _is_num(v):
@@ -112,6 +109,13 @@ class RunSpec:
     case: int = 1
     disturbance: str = "paper"
     sim: dict = field(default_factory=dict)
+
+    @property
+    def options(self) -> RunOptions:
+        """This run's :class:`~fixedtime.options.RunOptions` (the paper's horizon
+        and step unless the file sets them)."""
+        given = {k: (tuple(v) if isinstance(v, list) else v) for k, v in self.sim.items() if k in OPTION_KEYS}
+        return RunOptions(**{"t_final": paper.T_FINAL, "dt": paper.DT, **given})
 
     def build(self, t_final=None):
         """(plant, controller, reference, simulate keyword arguments)."""
@@ -214,6 +218,7 @@ def load_scenario(path) -> Scenario:
                        case=merged.get("case", 1), disturbance=merged.get("disturbance", "paper"),
                        sim={k: merged[k] for k in SIM_KEYS if k in merged})
         try:
+            spec.options  # the run options alone, then the run as a whole
             plant, ctrl, ref, kw = spec.build()
             for name in ("q0", "dq0"):
                 vector(name, kw[name], plant.n_dof)
