@@ -8,9 +8,9 @@ from pathlib import Path
 from .. import paper
 from .._io import ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller, settable_names
-from ..simulate import HOLDS, simulate
-from .robustness import (add_simulation_options, reject_with_scenario, scaled_true_plant,
-                         simulation_options)
+from ..simulate import simulate
+from ._run_options import (add_run_option_arguments, add_scale_argument, given_run_option_flags,
+                           run_options_from_args, scaled_true_plant)
 
 
 def parse_sets(items, controller):
@@ -35,10 +35,6 @@ def register(sub):
     p.add_argument("--controller", choices=controller_names(), default="ftnsm",
                    help="ctc: computed torque; ftnsm: the paper's adaptive FTNSM (19)-(24); anftsmc: (28)-(30)")
     p.add_argument("--case", type=int, choices=sorted(paper.CASES), default=1, help="Table 1 initial state")
-    p.add_argument("--t-final", type=float, default=paper.T_FINAL, help="horizon [s]")
-    p.add_argument("--dt", type=float, default=paper.DT, help="RK4 step [s]")
-    p.add_argument("--hold", choices=HOLDS, default="stage",
-                   help="stage: controller evaluated at every RK stage; zoh: once per step, held")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                    help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
     p.add_argument("--gains", type=Path, default=None, metavar="FILE",
@@ -58,12 +54,14 @@ def register(sub):
                    help="robot disturbance: the paper's (26) at the paper's acceleration level times SCALE (0 = none)")
     r.add_argument("--scale-gains", action="store_true",
                    help="scale the robust gains by the robot's uncertainty relative to the paper's "
-                        "(fixedtime.plants.pinocchio.scaled_gain_settings); --set still overrides")
+                        "(fixedtime.robots.scaled_gain_settings); --set still overrides")
     p.add_argument("--scenario", default=None, metavar="FILE",
                    help="run every run of a scenario TOML file (or a bundled name: section_4_1, section_4_2, "
                         "printed_readings) instead of --controller/--case/--set; --out is then a folder "
                         "that receives <id>.npz per run")
-    add_simulation_options(p)
+    add_run_option_arguments(p, t_final=paper.T_FINAL, dt=paper.DT)
+    m = p.add_argument_group("model error (paper arm)")
+    add_scale_argument(m)
     p.set_defaults(func=run)
     return p
 
@@ -87,19 +85,34 @@ def run_scenario(args):
     return 0 if ok else 1
 
 
+def reject_with_scenario(args):
+    """The run options are per-run settings; with --scenario they belong in the file."""
+    if not getattr(args, "scenario", None):
+        return
+    given = given_run_option_flags(args) + (["--scale"] if args.scale else [])
+    if given:
+        raise ValueError(f"{', '.join(given)} cannot be combined with --scenario: put the settings in the "
+                         "scenario file")
+
+
 def run(args):
     reject_with_scenario(args)
     if getattr(args, "scenario", None):
         return run_scenario(args)
+    options = run_options_from_args(args)
     if args.out is not None:
         ensure_writable_dir(args.out.parent if str(args.out.parent) else Path("."))
     sets = parse_sets(args.set, args.controller)
     if getattr(args, "gains", None) is not None:
-        from ..tuning import read_gains_toml
+        from ..controllers.gains_file import read_gains_toml
 
-        sets = {**read_gains_toml(args.gains, args.controller)[1], **sets}
+        try:
+            gains = read_gains_toml(args.gains, args.controller)[1]
+        except ValueError as exc:
+            raise ValueError(f"--gains: {exc}") from None
+        sets = {**gains, **sets}
     if args.robot is not None:
-        from ..plants.pinocchio import robot_case, robust_gain_scale, scaled_gain_settings
+        from ..robots import robot_case, robust_gain_scale, scaled_gain_settings
 
         setup = robot_case(args.robot, mass_error=args.mass_error, amplitude=args.amplitude, omega=args.omega,
                            disturbance_scale=args.disturbance, locked_joints=args.lock)
@@ -112,10 +125,9 @@ def run(args):
         setup = paper.paper_case(args.case)
         label = f"case {args.case}"
     ctrl = make_controller(args.controller, setup.model, sets)
-    opts = simulation_options(args)
     plant = scaled_true_plant(setup.plant, setup.model, args.scale)
-    res = simulate(plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, t_final=args.t_final,
-                   dt=args.dt, disturbance=setup.disturbance, hold=args.hold, **opts)
+    res = simulate(plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, disturbance=setup.disturbance,
+                   options=options)
     if args.out is not None:
         res.save(args.out)
     print(f"{args.controller} {label}: {res.summary()}" + (f" -> {args.out}" if args.out else ""))

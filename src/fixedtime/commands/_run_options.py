@@ -1,0 +1,156 @@
+"""The command-line flags of :class:`~fixedtime.options.RunOptions`, declared once.
+
+:func:`add_run_option_arguments` adds one flag per RunOptions field (``--t-final``
+for ``t_final``, and so on); :func:`run_options_from_args` reads them back into a
+RunOptions and turns its errors, which name the fields, into errors that name
+the flags. Per-joint options take a number or comma-separated numbers.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from ..options import ANTI_WINDUP, HOLDS, RunOptions
+
+GROUP_TITLE = "run options (time grid, sampling, actuator and sensor imperfections)"
+#: the argparse dest names of the flags, which are the RunOptions field names
+_DEFAULTS_KEY = "_run_option_defaults"
+
+
+def flag(name: str) -> str:
+    """The CLI flag of a RunOptions field: ``t_final`` -> ``--t-final``."""
+    return "--" + name.replace("_", "-")
+
+
+def add_run_option_arguments(parser, *, t_final=None, dt=None):
+    """Add the run-option flags to ``parser`` in one group; returns the group.
+
+    ``t_final`` and ``dt`` are the command's defaults for the horizon and the
+    step (default: RunOptions' own)."""
+    base = RunOptions()
+    dt = base.dt if dt is None else dt
+    g = parser.add_argument_group(GROUP_TITLE)
+    g.add_argument(flag("t_final"), dest="t_final", type=float, default=t_final, help="horizon [s]")
+    g.add_argument(flag("dt"), dest="dt", type=float, default=dt, help="RK4 step [s]")
+    g.add_argument(flag("t0"), dest="t0", type=float, default=base.t0, help="start time [s]")
+    g.add_argument(flag("hold"), dest="hold", choices=HOLDS, default=base.hold,
+                   help="stage: controller evaluated at every RK stage; zoh: once per step, held")
+    g.add_argument(flag("control_period"), dest="control_period", metavar="T", default=None,
+                   help="sampled-data control period [s], a whole multiple of --dt (implies zero-order hold)")
+    g.add_argument(flag("delay"), dest="delay", action="store_true",
+                   help="apply each command one control period late")
+    g.add_argument(flag("torque_limit"), dest="torque_limit", metavar="L[,L2,...]", default=None,
+                   help="actuator limit |tau_i| <= L_i [N m] applied to what reaches the plant (default: none)")
+    g.add_argument(flag("anti_windup"), dest="anti_windup", choices=ANTI_WINDUP, default=base.anti_windup,
+                   help="none: the controller never sees the saturation; freeze: its adaptive state stops "
+                        "while any joint saturates")
+    g.add_argument(flag("noise_q"), dest="noise_q", metavar="STD[,STD2]", default="0",
+                   help="std of Gaussian noise on the measured q, per joint [rad]")
+    g.add_argument(flag("noise_dq"), dest="noise_dq", metavar="STD[,STD2]", default="0",
+                   help="std of Gaussian noise on the measured dq, per joint [rad/s]")
+    g.add_argument(flag("quantization"), dest="quantization", metavar="RES", default="0",
+                   help="encoder resolution of the measured q [rad] (0: none)")
+    g.add_argument(flag("seed"), dest="seed", type=int, default=base.seed,
+                   help="seed of the measurement-noise generator")
+    g.add_argument(flag("bound"), dest="bound", type=float, default=base.bound,
+                   help="a run whose |q| or |dq| exceeds this stops with status 'diverged'")
+    parser.set_defaults(**{_DEFAULTS_KEY: {a.dest: a.default for a in g._group_actions}})
+    return g
+
+
+def numbers(flag_name, text, *, positive=False, nonnegative=False, allow_inf=False):
+    """'5' -> 5.0, '5,3' -> [5.0, 3.0]; a bad entry is an error naming the flag and the range."""
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise ValueError(f"{flag_name} expects a number or comma-separated numbers (one per joint), "
+                         f"got {text!r}") from None
+    rule = "> 0" if positive else (">= 0" if nonnegative else "finite")
+    for v in vals:
+        if math.isnan(v) or (math.isinf(v) and not (allow_inf and v > 0)) \
+                or (positive and not v > 0) or (nonnegative and not v >= 0):
+            raise ValueError(f"{flag_name} values must be {rule}"
+                             + (" (inf = no limit)" if allow_inf else "") + f", got {text!r}")
+    return vals[0] if len(vals) == 1 else vals
+
+
+def _one(name, text, **rule):
+    v = numbers(flag(name), text, **rule)
+    if isinstance(v, list):
+        raise ValueError(f"{flag(name)} takes one value for every joint, got {text!r}")
+    return v
+
+
+def to_flags(message: str) -> str:
+    """Rewrite the RunOptions field names in an error message as their flags."""
+    names = sorted((f for f in RunOptions.__dataclass_fields__), key=len, reverse=True)
+    return re.sub(r"(?<![\w-])(" + "|".join(names) + r")(?![\w(])", lambda m: flag(m.group(1)), message)
+
+
+def run_options_from_args(args) -> RunOptions:
+    """The RunOptions of the flags added by :func:`add_run_option_arguments`."""
+    if args.seed < 0:
+        raise ValueError(f"--seed must be a non-negative integer, got {args.seed}")
+    values = {"t_final": args.t_final, "dt": args.dt, "t0": args.t0, "hold": args.hold,
+              "delay": bool(args.delay), "anti_windup": args.anti_windup, "seed": args.seed,
+              "bound": args.bound,
+              "noise_q": numbers("--noise-q", args.noise_q, nonnegative=True),
+              "noise_dq": numbers("--noise-dq", args.noise_dq, nonnegative=True),
+              "quantization": _one("quantization", args.quantization, nonnegative=True)}
+    if args.torque_limit is not None:
+        values["torque_limit"] = numbers("--torque-limit", args.torque_limit, positive=True, allow_inf=True)
+    if args.control_period is not None:
+        values["control_period"] = _one("control_period", args.control_period, positive=True)
+    values = {k: (tuple(v) if isinstance(v, list) else v) for k, v in values.items()}
+    try:
+        return RunOptions(**values)
+    except (ValueError, TypeError) as exc:
+        raise type(exc)(to_flags(str(exc))) from None
+
+
+def given_run_option_flags(args) -> list:
+    """The run-option flags whose value differs from the command's default."""
+    defaults = getattr(args, _DEFAULTS_KEY, {})
+    return [flag(dest) for dest, default in defaults.items() if getattr(args, dest) != default]
+
+
+def add_scale_argument(parser):
+    """``--scale NAME=FACTOR`` (repeatable): the true plant's parameters relative to the model's."""
+    parser.add_argument("--scale", action="append", metavar="NAME=FACTOR", default=[],
+                        help="true-plant parameter NAME = FACTOR x the nominal model's NAME "
+                             "(m1, m2, l1, l2, J1, J2, g; repeatable; paper arm only)")
+
+
+def parse_scale(items) -> dict:
+    """['m2=1.5', ...] -> {'m2': 1.5}; a malformed item is an error naming the flag."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"--scale expects NAME=FACTOR (e.g. m2=1.5), got {item!r}")
+        k, v = (s.strip() for s in item.split("=", 1))
+        f = numbers(f"--scale {k}", v, positive=True)
+        if isinstance(f, list):
+            raise ValueError(f"--scale {k} takes one factor, got {v!r}")
+        out[k] = f
+    return out
+
+
+def scaled_true_plant(plant, model, items):
+    """``plant`` with each parameter named in ``--scale`` items set to FACTOR x ``model``'s value."""
+    factors = parse_scale(items)
+    if not factors:
+        return plant
+    from ..plants import TwoLinkArm
+
+    if not isinstance(plant, TwoLinkArm) or not isinstance(model, TwoLinkArm):
+        raise ValueError("--scale applies to the paper's two-link arm only (not to --robot plants)")
+    try:
+        return plant.relative_to(model, **factors)
+    except ValueError as exc:
+        raise ValueError(f"--scale: {exc}") from None
+
+
+__all__ = ["add_run_option_arguments", "run_options_from_args", "given_run_option_flags", "flag",
+           "to_flags", "numbers", "add_scale_argument", "parse_scale", "scaled_true_plant"]
