@@ -9,7 +9,7 @@ Panda's ready pose.
 
 Runs: FTNSM with the paper's gains; FTNSM and ANFTSMC with their robust terms scaled by
 kappa (the Panda's lumped uncertainty in rad/s^2 over the paper's, see
-``fixedtime.plants.pinocchio.scaled_gain_settings``); CTC (Kp = 200, Kd = 20 as in the
+``fixedtime.robots.scaled_gain_settings``); CTC (Kp = 200, Kd = 20 as in the
 paper). Writes figures like the paper's Figs. 4-8 and a summary.json to the output folder.
 
     python examples/panda_tracking.py --out panda-figures --t-final 10
@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 
 from fixedtime import simulate  # noqa: E402
 from fixedtime.controllers.factory import make_controller  # noqa: E402
-from fixedtime.plants.pinocchio import robot_case, robust_gain_scale, scaled_gain_settings  # noqa: E402
+from fixedtime.robots import robot_case, robust_gain_scale, scaled_gain_settings  # noqa: E402
 
 COLORS = {"FTNSM (paper gains)": "tab:orange", "FTNSM (scaled)": "tab:red", "ANFTSMC (scaled)": "tab:blue",
           "CTC": "tab:green"}

@@ -29,7 +29,7 @@ class Disturbance:
 class PaperDisturbance(Disturbance):
     """Eq. (26): [2 sin t + 0.5 sin(200 pi t), cos 2t + 0.5 sin(200 pi t)] N m.
 
-    The 100 Hz term has 10 samples a period at dt = 1 ms (NOTES.md: keep it)."""
+    The 100 Hz term has 10 samples a period at dt = 1 ms (docs/paper-notes.md: keep it)."""
 
     n_dof = 2
 
@@ -111,3 +111,27 @@ class CallableDisturbance(Disturbance):
         if not np.isfinite(out).all():
             raise ValueError("disturbance function returned a non-finite value")
         return out
+
+
+@dataclass(frozen=True)
+class JointDisturbance(Disturbance):
+    """d_i(t) = amplitude_i * s_i(t), with s_i the columns of the paper's (26) taken in
+    turn: s_i = 2 sin t + 0.5 sin(200 pi t) for joints 1, 3, 5, ... and
+    cos 2t + 0.5 sin(200 pi t) for joints 2, 4, ... [N m per unit amplitude].
+    ``JointDisturbance((1, 1))`` is (26) itself."""
+
+    amplitude: tuple
+
+    def __post_init__(self):
+        a = np.asarray(self.amplitude, dtype=np.float64).ravel()
+        object.__setattr__(self, "amplitude", tuple(vector("amplitude", a, a.size).tolist()))
+
+    @property
+    def n_dof(self):
+        return len(self.amplitude)
+
+    def evaluate(self, t):
+        t = np.asarray(t, dtype=np.float64)
+        hf = 0.5 * np.sin(200.0 * np.pi * t)
+        cols = [(2.0 * np.sin(t) if i % 2 == 0 else np.cos(2.0 * t)) + hf for i in range(self.n_dof)]
+        return np.asarray(self.amplitude) * np.stack(cols, axis=-1)

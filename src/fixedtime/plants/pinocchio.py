@@ -9,7 +9,7 @@ It has no ``kernel_spec``, so :func:`fixedtime.simulate` runs it in the Python-l
 loop (:mod:`fixedtime._pyloop`).
 
 The paper's split between the simulated ("true") plant and the controller's nominal
-model carries over through :meth:`PinocchioRobot.nominal`, which scales every link mass,
+model carries over through :meth:`PinocchioRobot.nominal` (or :meth:`PinocchioRobot.scaled`), which scales every link mass,
 every link's rotational inertia and the joint armature (the analogue of the paper's
 rotor inertias J1, J2): the paper's nominal arm is its true arm scaled by 5/6.
 
@@ -17,19 +17,20 @@ Robot names are looked up among the URDFs installed by the ``example-robot-data`
 wheel (under its ``share/example-robot-data/robots`` data folder). The separate
 ``example-robot-data-loaders`` package pins an older data release, so it is not used:
 nothing is downloaded.
+
+The robot counterpart of the paper's setup (disturbance, uncertainty, gain
+scaling, :func:`~fixedtime.robots.robot_case`) is in :mod:`fixedtime.robots`.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .._validate import finite_float, vector
-from ..disturbances import Disturbance
 from .base import PlantBase
 
 _INSTALL = "pip install 'fixedtime[robots]'"
@@ -248,19 +249,26 @@ class PinocchioRobot(PlantBase):
         return dict(locked_joints=self._locked, locked_positions=self._lpos, gravity=self._gravity,
                     armature=self._armature, mass_scale=self._ms, inertia_scale=self._js)
 
-    def nominal(self, mass_scale=0.9, inertia_scale=None, armature_scale=None) -> "PinocchioRobot":
-        """The controller's model: this robot with link masses times ``mass_scale``,
-        link rotational inertias times ``inertia_scale`` and armature times
-        ``armature_scale`` (both default to ``mass_scale``, as the paper's nominal
-        arm has masses and J scaled by the same 5/6). ``nominal(0.9)`` is a 10 %
-        mass error."""
-        ms = finite_float("mass_scale", mass_scale, positive=True)
-        js = ms if inertia_scale is None else finite_float("inertia_scale", inertia_scale, positive=True)
-        as_ = ms if armature_scale is None else finite_float("armature_scale", armature_scale, positive=True)
+    def scaled(self, mass=1.0, inertia=None, armature=None) -> "PinocchioRobot":
+        """A copy with every link mass times ``mass``, every link's rotational
+        inertia times ``inertia`` and the armature times ``armature`` (both
+        default to ``mass``, as the paper's nominal arm has masses and J scaled
+        by the same 5/6). The same meaning as :meth:`TwoLinkArm.scaled`."""
+        ms = finite_float("mass factor", mass, positive=True)
+        js = ms if inertia is None else finite_float("inertia factor", inertia, positive=True)
+        as_ = ms if armature is None else finite_float("armature factor", armature, positive=True)
         kw = self._kwargs()
         kw.update(mass_scale=self._ms * ms, inertia_scale=self._js * js,
                   armature=tuple(np.multiply(self._armature, as_)))
         return PinocchioRobot(self._robot, **kw)
+
+    def nominal(self, mass_scale=0.9, inertia_scale=None, armature_scale=None) -> "PinocchioRobot":
+        """The controller's model: :meth:`scaled` with its defaults for a model,
+        ``nominal(0.9)`` being a 10 % mass error."""
+        ms = finite_float("mass_scale", mass_scale, positive=True)
+        js = None if inertia_scale is None else finite_float("inertia_scale", inertia_scale, positive=True)
+        as_ = None if armature_scale is None else finite_float("armature_scale", armature_scale, positive=True)
+        return self.scaled(ms, js, as_)
 
     def __repr__(self):
         parts = [repr(self._robot)]
@@ -314,123 +322,19 @@ class PinocchioRobot(PlantBase):
         return _pin().aba(self._model, self._data, q, dq, tau).copy()
 
 
-@dataclass(frozen=True)
-class JointDisturbance(Disturbance):
-    """d_i(t) = amplitude_i * s_i(t), with s_i the columns of the paper's (26) taken in
-    turn: s_i = 2 sin t + 0.5 sin(200 pi t) for joints 1, 3, 5, ... and
-    cos 2t + 0.5 sin(200 pi t) for joints 2, 4, ... [N m per unit amplitude].
-    ``JointDisturbance((1, 1))`` is (26) itself."""
-
-    amplitude: tuple
-
-    def __post_init__(self):
-        a = np.asarray(self.amplitude, dtype=np.float64).ravel()
-        object.__setattr__(self, "amplitude", tuple(vector("amplitude", a, a.size).tolist()))
-
-    @property
-    def n_dof(self):
-        return len(self.amplitude)
-
-    def evaluate(self, t):
-        t = np.asarray(t, dtype=np.float64)
-        hf = 0.5 * np.sin(200.0 * np.pi * t)
-        cols = [(2.0 * np.sin(t) if i % 2 == 0 else np.cos(2.0 * t)) + hf for i in range(self.n_dof)]
-        return np.asarray(self.amplitude) * np.stack(cols, axis=-1)
+# moved to fixedtime.robots / fixedtime.disturbances; the old names keep working
+_MOVED = {"JointDisturbance": "fixedtime.disturbances", "PAPER_M11": "fixedtime.robots",
+          "robot_disturbance": "fixedtime.robots", "acceleration_uncertainty": "fixedtime.robots",
+          "paper_uncertainty": "fixedtime.robots", "robust_gain_scale": "fixedtime.robots",
+          "scaled_gain_settings": "fixedtime.robots", "robot_case": "fixedtime.robots"}
 
 
-#: M11 of the paper's true arm at q = 0 [kg m^2]: J1 + (m1 + m2) l1^2 + m2 l2^2 + 2 m2 l1 l2.
-PAPER_M11 = 6.0 + 2.4 * 1.0 + 1.8 * 0.64 + 2 * 1.8 * 0.8
+def __getattr__(name):
+    if name in _MOVED:
+        import importlib
+        import warnings
 
-
-def robot_disturbance(plant, scale=1.0, q=None) -> JointDisturbance:
-    """The paper's disturbance (26) carried over to an n-joint robot at the same
-    acceleration level.
-
-    On the paper's arm, (26)'s 2 N m acts on M11(0) = 12.4 kg m^2: about 0.16 rad/s^2.
-    Joint i of the robot gets the shape of (26) (:class:`JointDisturbance`) with amplitude
-    ``scale * M_ii(q) / 12.4``, M_ii its own diagonal inertia at ``q`` (default: the home
-    posture), so every joint sees the acceleration the paper's joint 1 sees. (The paper's
-    2 N m on a Panda wrist of about 0.02 kg m^2 would be some 100 rad/s^2.)"""
-    q = plant.home() if q is None else q
-    s = finite_float("scale", scale, nonnegative=True)
-    return JointDisturbance(tuple((s * np.diag(plant.mass_matrix(q)) / PAPER_M11).tolist()))
-
-
-def acceleration_uncertainty(plant, model, q, disturbance=None) -> float:
-    """Size of the lumped uncertainty the robust terms must dominate, in rad/s^2:
-    ``||M0^-1 (G - G0)||_inf + ||M0^-1 d_peak||_inf`` at the posture ``q``, with G the
-    true gravity, G0 and M0 the nominal model's and d_peak the per-joint peak of the
-    disturbance over t in [0, 2 pi]. For the paper's arm at q = 0 with (26) it is
-    0.57 + 0.20 = 0.77 rad/s^2 (:func:`paper_uncertainty`)."""
-    q = np.asarray(q, dtype=np.float64)
-    M0 = model.mass_matrix(q)
-    u = np.abs(np.linalg.solve(M0, plant.gravity(q) - model.gravity(q))).max()
-    if disturbance is not None:
-        peak = np.abs(disturbance.evaluate(np.linspace(0.0, 2 * np.pi, 20001))).max(axis=0)
-        u += np.abs(np.linalg.solve(M0, peak)).max()
-    return float(u)
-
-
-def paper_uncertainty() -> float:
-    """:func:`acceleration_uncertainty` of the paper's Section 4 setup at q = 0."""
-    from ..disturbances import PaperDisturbance
-    from .twolink import TwoLinkArm
-
-    return acceleration_uncertainty(TwoLinkArm.paper_true(), TwoLinkArm.paper_nominal(), np.zeros(2),
-                                    PaperDisturbance())
-
-
-def robust_gain_scale(plant, model, disturbance=None, q=None) -> float:
-    """kappa = (this robot's lumped uncertainty) / (the paper's), both in rad/s^2 and
-    never below 1: how much larger the robust terms must be than the paper sized them."""
-    q = plant.home() if q is None else q
-    return max(1.0, acceleration_uncertainty(plant, model, q, disturbance) / paper_uncertainty())
-
-
-def scaled_gain_settings(controller: str, kappa: float) -> dict:
-    """Gain settings (for ``make_controller``) that scale the paper's robust terms by kappa.
-
-    FTNSM: the reaching gains alpha3, alpha4, alpha5 (rad/s^2 per unit sigma) times kappa,
-    and the leakage d1, d2 of (24) divided by kappa, since the adaptation settles at
-    h1 = ||sigma|| / d1, h2 = ||sigma|| G / d2, so the robust bound h1 + h2 G it can hold at
-    a given ||sigma|| scales as 1/d. ANFTSMC: its constant robust term xi times kappa. CTC
-    has no robust term: nothing changes."""
-    k = finite_float("kappa", kappa, positive=True)
-    if controller == "ftnsm":
-        return {"alpha3": 0.9 * k, "alpha4": 0.6 * k, "alpha5": 0.6 * k, "d1": 1.5 / k, "d2": 1.5 / k}
-    if controller == "anftsmc":
-        return {"xi": 0.5 * k}
-    if controller == "ctc":
-        return {}
-    raise ValueError(f"controller must be one of ftnsm, anftsmc, ctc; got {controller!r}")
-
-
-def robot_case(robot="panda", *, mass_error=0.1, amplitude=0.2, omega=1.0, disturbance_scale=1.0,
-               locked_joints=None, armature=0.0):
-    """The robot counterpart of :func:`fixedtime.paper.paper_case`: (plant, nominal model,
-    reference, disturbance, q0, dq0).
-
-    The true plant is the URDF robot; the controller's model has every link mass and
-    inertia (and the armature) scaled by ``1 - mass_error``; the reference is a joint-space
-    sinusoid of ``amplitude`` [rad] and ``omega`` [rad/s] around the home posture (phase 0,
-    so q_d(0) = home but dq_d(0) != 0: the run starts with a velocity error); the
-    disturbance is :func:`robot_disturbance` times ``disturbance_scale`` (0 = none);
-    q0 = home, dq0 = 0."""
-    from ..paper import PaperSetup
-    from ..references import SinusoidReference
-
-    me = finite_float("mass_error", mass_error)
-    if not -1.0 < me < 1.0:
-        raise ValueError(f"mass_error must be in (-1, 1) (0.1 = nominal masses 10 % low), got {me!r}")
-    plant = robot if isinstance(robot, PinocchioRobot) else PinocchioRobot(
-        robot, locked_joints=locked_joints, armature=armature)
-    model = plant.nominal(1.0 - me)
-    home = plant.home()
-    ref = SinusoidReference(offset=tuple(home), amplitude=amplitude, omega=omega)
-    ds = finite_float("disturbance_scale", disturbance_scale, nonnegative=True)
-    if ds > 0:
-        dist = robot_disturbance(plant, ds)
-    else:
-        from ..disturbances import ZeroDisturbance
-        dist = ZeroDisturbance(plant.n_dof)
-    return PaperSetup(plant=plant, model=model, reference=ref, disturbance=dist, q0=home, dq0=np.zeros(plant.n_dof))
+        warnings.warn(f"fixedtime.plants.pinocchio.{name} moved to {_MOVED[name]}.{name}",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(importlib.import_module(_MOVED[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

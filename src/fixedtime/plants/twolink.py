@@ -79,16 +79,47 @@ class TwoLinkArm(PlantBase):
         """The controllers' model of Section 4: m1=0.5, m2=1.5, J1=J2=5."""
         return cls(TwoLinkParams(m1=0.5, m2=1.5, J1=5.0, J2=5.0))
 
-    def scaled(self, **factors) -> "TwoLinkArm":
-        """A copy with parameters multiplied by factors, e.g. ``scaled(m2=1.1)``."""
-        bad = set(factors) - {f.name for f in fields(TwoLinkParams)}
-        if bad:
-            raise ValueError(f"unknown TwoLinkParams field(s) {sorted(bad)}; allowed: "
-                             f"{[f.name for f in fields(TwoLinkParams)]}")
+    def scaled(self, mass=None, inertia=None, **factors) -> "TwoLinkArm":
+        """A copy with parameters multiplied by factors.
+
+        ``mass`` multiplies both link masses (m1, m2) and ``inertia`` both rotor
+        inertias (J1, J2), as :meth:`NLinkPlanarArm.scaled` and
+        :meth:`~fixedtime.plants.pinocchio.PinocchioRobot.scaled` do; single
+        parameters are named, e.g. ``scaled(m2=1.1)``."""
         from .._validate import finite_float
 
+        names = [f.name for f in fields(TwoLinkParams)]
+        bad = set(factors) - set(names)
+        if bad:
+            raise ValueError(f"unknown TwoLinkParams field(s) {sorted(bad)}; allowed: {names} "
+                             "(or mass=, inertia= for both links)")
         f = {k: finite_float(f"scale factor of {k}", v, nonnegative=True) for k, v in factors.items()}
+        for group, members in (("mass", ("m1", "m2")), ("inertia", ("J1", "J2"))):
+            value = {"mass": mass, "inertia": inertia}[group]
+            if value is None:
+                continue
+            both = [m for m in members if m in f]
+            if both:
+                raise ValueError(f"give {group}= or {', '.join(both)}=, not both")
+            g = finite_float(f"{group} factor", value, nonnegative=True)
+            f.update({m: g for m in members})
         return TwoLinkArm(replace(self.params, **{k: getattr(self.params, k) * v for k, v in f.items()}))
+
+    def relative_to(self, model: "TwoLinkArm", **factors) -> "TwoLinkArm":
+        """This (true) plant with each named parameter set to factor x ``model``'s
+        value, the others kept: ``true.relative_to(nominal, m2=1.5)`` is a true arm
+        whose m2 is 1.5 times the controller's. (:meth:`scaled` multiplies this
+        plant's own values instead.)"""
+        if not isinstance(model, TwoLinkArm):
+            raise TypeError(f"model must be a TwoLinkArm, got {type(model).__name__}")
+        from .._validate import finite_float
+
+        names = [f.name for f in fields(TwoLinkParams)]
+        bad = sorted(set(factors) - set(names))
+        if bad:
+            raise ValueError(f"unknown parameter(s) {bad}; allowed: {', '.join(names)}")
+        f = {k: finite_float(f"factor of {k}", v, positive=True) for k, v in factors.items()}
+        return TwoLinkArm(replace(self.params, **{k: getattr(model.params, k) * v for k, v in f.items()}))
 
     # --- compiled-kernel hook ---------------------------------------------
     def kernel_spec(self):

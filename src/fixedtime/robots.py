@@ -1,0 +1,120 @@
+"""The paper's setup carried over to other robots: disturbance, uncertainty, gains.
+
+The paper sizes its disturbance (26) and its robust gains for one two-link arm.
+For another robot (a :class:`~fixedtime.plants.pinocchio.PinocchioRobot`, or
+any plant) this module gives
+
+* :func:`robot_disturbance`: (26) at the paper's acceleration level, per joint;
+* :func:`acceleration_uncertainty` / :func:`paper_uncertainty`: the lumped
+  uncertainty the robust terms must dominate [rad/s^2];
+* :func:`robust_gain_scale` (kappa) and :func:`scaled_gain_settings`: the
+  paper's robust gains scaled by kappa;
+* :func:`robot_case`: the counterpart of :func:`fixedtime.paper.paper_case`.
+
+Nothing here needs Pinocchio except :func:`robot_case` given a robot name or URDF.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validate import finite_float
+from .disturbances import JointDisturbance, PaperDisturbance, ZeroDisturbance
+from .paper import PaperSetup
+from .plants import TwoLinkArm
+from .plants.pinocchio import PinocchioRobot
+from .references import SinusoidReference
+
+__all__ = ["PAPER_M11", "robot_disturbance", "acceleration_uncertainty", "paper_uncertainty",
+           "robust_gain_scale", "scaled_gain_settings", "robot_case", "JointDisturbance"]
+
+
+#: M11 of the paper's true arm at q = 0 [kg m^2]: J1 + (m1 + m2) l1^2 + m2 l2^2 + 2 m2 l1 l2.
+PAPER_M11 = 6.0 + 2.4 * 1.0 + 1.8 * 0.64 + 2 * 1.8 * 0.8
+
+
+def robot_disturbance(plant, scale=1.0, q=None) -> JointDisturbance:
+    """The paper's disturbance (26) carried over to an n-joint robot at the same
+    acceleration level.
+
+    On the paper's arm, (26)'s 2 N m acts on M11(0) = 12.4 kg m^2: about 0.16 rad/s^2.
+    Joint i of the robot gets the shape of (26) (:class:`JointDisturbance`) with amplitude
+    ``scale * M_ii(q) / 12.4``, M_ii its own diagonal inertia at ``q`` (default: the home
+    posture), so every joint sees the acceleration the paper's joint 1 sees. (The paper's
+    2 N m on a Panda wrist of about 0.02 kg m^2 would be some 100 rad/s^2.)"""
+    q = plant.home() if q is None else q
+    s = finite_float("scale", scale, nonnegative=True)
+    return JointDisturbance(tuple((s * np.diag(plant.mass_matrix(q)) / PAPER_M11).tolist()))
+
+
+def acceleration_uncertainty(plant, model, q, disturbance=None) -> float:
+    """Size of the lumped uncertainty the robust terms must dominate, in rad/s^2:
+    ``||M0^-1 (G - G0)||_inf + ||M0^-1 d_peak||_inf`` at the posture ``q``, with G the
+    true gravity, G0 and M0 the nominal model's and d_peak the per-joint peak of the
+    disturbance over t in [0, 2 pi]. For the paper's arm at q = 0 with (26) it is
+    0.57 + 0.20 = 0.77 rad/s^2 (:func:`paper_uncertainty`)."""
+    q = np.asarray(q, dtype=np.float64)
+    M0 = model.mass_matrix(q)
+    u = np.abs(np.linalg.solve(M0, plant.gravity(q) - model.gravity(q))).max()
+    if disturbance is not None:
+        peak = np.abs(disturbance.evaluate(np.linspace(0.0, 2 * np.pi, 20001))).max(axis=0)
+        u += np.abs(np.linalg.solve(M0, peak)).max()
+    return float(u)
+
+
+def paper_uncertainty() -> float:
+    """:func:`acceleration_uncertainty` of the paper's Section 4 setup at q = 0."""
+    return acceleration_uncertainty(TwoLinkArm.paper_true(), TwoLinkArm.paper_nominal(), np.zeros(2),
+                                    PaperDisturbance())
+
+
+def robust_gain_scale(plant, model, disturbance=None, q=None) -> float:
+    """kappa = (this robot's lumped uncertainty) / (the paper's), both in rad/s^2 and
+    never below 1: how much larger the robust terms must be than the paper sized them."""
+    q = plant.home() if q is None else q
+    return max(1.0, acceleration_uncertainty(plant, model, q, disturbance) / paper_uncertainty())
+
+
+def scaled_gain_settings(controller: str, kappa: float) -> dict:
+    """Gain settings (for ``make_controller``) that scale the paper's robust terms by kappa.
+
+    FTNSM: the reaching gains alpha3, alpha4, alpha5 (rad/s^2 per unit sigma) times kappa,
+    and the leakage d1, d2 of (24) divided by kappa, since the adaptation settles at
+    h1 = ||sigma|| / d1, h2 = ||sigma|| G / d2, so the robust bound h1 + h2 G it can hold at
+    a given ||sigma|| scales as 1/d. ANFTSMC: its constant robust term xi times kappa. CTC
+    has no robust term: nothing changes."""
+    k = finite_float("kappa", kappa, positive=True)
+    if controller == "ftnsm":
+        return {"alpha3": 0.9 * k, "alpha4": 0.6 * k, "alpha5": 0.6 * k, "d1": 1.5 / k, "d2": 1.5 / k}
+    if controller == "anftsmc":
+        return {"xi": 0.5 * k}
+    if controller == "ctc":
+        return {}
+    raise ValueError(f"controller must be one of ftnsm, anftsmc, ctc; got {controller!r}")
+
+
+def robot_case(robot="panda", *, mass_error=0.1, amplitude=0.2, omega=1.0, disturbance_scale=1.0,
+               locked_joints=None, armature=0.0):
+    """The robot counterpart of :func:`fixedtime.paper.paper_case`: (plant, nominal model,
+    reference, disturbance, q0, dq0).
+
+    The true plant is the URDF robot; the controller's model has every link mass and
+    inertia (and the armature) scaled by ``1 - mass_error``; the reference is a joint-space
+    sinusoid of ``amplitude`` [rad] and ``omega`` [rad/s] around the home posture (phase 0,
+    so q_ref(0) = home but dq_ref(0) != 0: the run starts with a velocity error); the
+    disturbance is :func:`robot_disturbance` times ``disturbance_scale`` (0 = none);
+    q0 = home, dq0 = 0."""
+    me = finite_float("mass_error", mass_error)
+    if not -1.0 < me < 1.0:
+        raise ValueError(f"mass_error must be in (-1, 1) (0.1 = nominal masses 10 % low), got {me!r}")
+    plant = robot if isinstance(robot, PinocchioRobot) else PinocchioRobot(
+        robot, locked_joints=locked_joints, armature=armature)
+    model = plant.nominal(1.0 - me)
+    home = plant.home()
+    ref = SinusoidReference(offset=tuple(home), amplitude=amplitude, omega=omega)
+    ds = finite_float("disturbance_scale", disturbance_scale, nonnegative=True)
+    if ds > 0:
+        dist = robot_disturbance(plant, ds)
+    else:
+        dist = ZeroDisturbance(plant.n_dof)
+    return PaperSetup(plant=plant, model=model, reference=ref, disturbance=dist, q0=home, dq0=np.zeros(plant.n_dof))
