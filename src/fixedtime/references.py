@@ -1,4 +1,4 @@
-"""Desired trajectories ``t -> (q_d, dq_d, ddq_d)`` with analytic derivatives.
+"""Desired trajectories ``t -> (q_ref, dq_ref, ddq_ref)`` with analytic derivatives.
 
 A reference is evaluated on a whole time grid at once (``evaluate(t)`` with
 ``t`` of shape (K,) returns three (K, n) arrays): the simulator evaluates it
@@ -36,9 +36,9 @@ class Reference:
         raise NotImplementedError
 
     def __call__(self, t: float):
-        """(q_d, dq_d, ddq_d) at one time, each of shape (n,)."""
-        qd, dqd, ddqd = self.evaluate(np.array([finite_float("t", t)]))
-        return qd[0], dqd[0], ddqd[0]
+        """(q_ref, dq_ref, ddq_ref) at one time, each of shape (n,)."""
+        q_ref, dq_ref, ddq_ref = self.evaluate(np.array([finite_float("t", t)]))
+        return q_ref[0], dq_ref[0], ddq_ref[0]
 
 
 @dataclass(frozen=True)
@@ -56,10 +56,10 @@ class PaperReference(Reference):
         db = -0.1 * np.sin(0.5 * t - 0.2)
         dda = -0.098 * np.cos(0.7 * t)
         ddb = -0.05 * np.cos(0.5 * t - 0.2)
-        qd = np.stack([a + b, b - a], axis=-1)
-        dqd = np.stack([da + db, db - da], axis=-1)
-        ddqd = np.stack([dda + ddb, ddb - dda], axis=-1)
-        return qd, dqd, ddqd
+        q_ref = np.stack([a + b, b - a], axis=-1)
+        dq_ref = np.stack([da + db, db - da], axis=-1)
+        ddq_ref = np.stack([dda + ddb, ddb - dda], axis=-1)
+        return q_ref, dq_ref, ddq_ref
 
 
 @dataclass(frozen=True)
@@ -78,14 +78,14 @@ class ConstantReference(Reference):
 
     def evaluate(self, t):
         t = _times(t)
-        qd = np.broadcast_to(np.asarray(self.q), (t.size, self.n_dof)).copy()
-        z = np.zeros_like(qd)
-        return qd, z, z.copy()
+        q_ref = np.broadcast_to(np.asarray(self.q), (t.size, self.n_dof)).copy()
+        z = np.zeros_like(q_ref)
+        return q_ref, z, z.copy()
 
 
 @dataclass(frozen=True)
 class SinusoidReference(Reference):
-    """Per joint: q_d = offset + amplitude sin(omega t + phase).
+    """Per joint: q_ref = offset + amplitude sin(omega t + phase).
 
     ``offset`` is the home posture [rad]; ``amplitude`` [rad], ``omega``
     [rad/s] and ``phase`` [rad] broadcast from scalars to every joint.
@@ -113,10 +113,10 @@ class SinusoidReference(Reference):
         A = np.asarray(self.amplitude)
         w = np.asarray(self.omega)
         arg = w * t + np.asarray(self.phase)
-        qd = np.asarray(self.offset) + A * np.sin(arg)
-        dqd = A * w * np.cos(arg)
-        ddqd = -A * w * w * np.sin(arg)
-        return qd, dqd, ddqd
+        q_ref = np.asarray(self.offset) + A * np.sin(arg)
+        dq_ref = A * w * np.cos(arg)
+        ddq_ref = -A * w * w * np.sin(arg)
+        return q_ref, dq_ref, ddq_ref
 
 
 @dataclass(frozen=True)
@@ -155,7 +155,7 @@ class QuinticReference(Reference):
 
 @dataclass(frozen=True)
 class CallableReference(Reference):
-    """A user function ``fn(t) -> (q_d, dq_d, ddq_d)`` for scalar ``t``."""
+    """A user function ``fn(t) -> (q_ref, dq_ref, ddq_ref)`` for scalar ``t``."""
 
     fn: Callable
     n_dof: int
@@ -166,7 +166,7 @@ class CallableReference(Reference):
         for k, tk in enumerate(t):
             vals = self.fn(float(tk))
             if len(vals) != 3:
-                raise ValueError("a reference function must return (q_d, dq_d, ddq_d)")
+                raise ValueError("a reference function must return (q_ref, dq_ref, ddq_ref)")
             for j in range(3):
                 v = np.asarray(vals[j], dtype=np.float64)
                 if v.shape != (self.n_dof,):

@@ -1,14 +1,14 @@
 """Adaptive nonsingular fast terminal sliding-mode control, the paper's second
 baseline (Boukattaya et al. 2018, as printed in (28)-(30)).
 
-Per joint i, with z1 = q - q_d, z2 = dq - dq_d:
+Per joint i, with z1 = q - q_ref, z2 = dq - dq_ref:
 
     sigma_i = z1 + alpha1 sig^alpha(z1) + alpha2 sig^beta(z2)                       (28)
     eq_i    = |z2|^(2-beta) (1 + alpha1 alpha |z1|^(alpha-1)) sign(z2) / (alpha2 beta)
     rho_i   = b0_hat + b1_hat |q_i| + b2_hat |dq_i|^2 + xi
     d/dt b0_hat = lambda0 |sigma| |z2|^(beta-1),  b1_hat: x |q_i|, b2_hat: x |dq_i|^2  (30)
 
-``sign_convention`` (NOTES.md):
+``sign_convention`` (docs/paper-notes.md):
 
 * ``standard`` (default): tau = -M0 (H + eq + k sigma + rho tanh(sigma/epsilon)),
   i.e. sigma_dot = alpha2 beta |z2|^(beta-1) (-k sigma - rho tanh(sigma/epsilon) + D);
@@ -18,7 +18,7 @@ Per joint i, with z1 = q - q_d, z2 = dq - dq_d:
 
 The paper says tanh(x/epsilon) replaces sign but gives no epsilon:
 ``epsilon`` defaults to 0.01 and changes the result a lot.
-H = M0^-1 (-C0 dq - G0) - ddq_d, so -M0 H = C0 dq + G0 + M0 ddq_d.
+H = M0^-1 (-C0 dq - G0) - ddq_ref, so -M0 H = C0 dq + G0 + M0 ddq_ref.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from numba import njit
 from .._validate import finite_float, vector
 from .._kernels.mathops import abspow, sign, sigpow
 from ..plants import TwoLinkArm
-from .base import ControllerBase, _gain_array
+from .base import REF_RENAMES, ControllerBase, _gain_array, renamed_keywords
 
 ANFTSMC_CODE = 2
 
@@ -121,21 +121,23 @@ class ANFTSMC(ControllerBase):
     def initial_state(self):
         return np.zeros(3 * self.n_dof)
 
-    def sliding_variable(self, q, dq, qd, dqd):
+    @renamed_keywords(**REF_RENAMES)
+    def sliding_variable(self, q, dq, q_ref, dq_ref):
         g = self.gains
         a1 = vector("alpha1", g.alpha1, self.n_dof)
         a2 = vector("alpha2", g.alpha2, self.n_dof)
-        z1 = np.asarray(q, float) - np.asarray(qd, float)
-        z2 = np.asarray(dq, float) - np.asarray(dqd, float)
+        z1 = np.asarray(q, float) - np.asarray(q_ref, float)
+        z2 = np.asarray(dq, float) - np.asarray(dq_ref, float)
         return z1 + a1 * np.abs(z1) ** g.alpha * np.sign(z1) + a2 * np.abs(z2) ** g.beta * np.sign(z2)
 
-    def sliding_derivative(self, q, dq, ddq, qd, dqd, ddqd):
+    @renamed_keywords(**REF_RENAMES)
+    def sliding_derivative(self, q, dq, ddq, q_ref, dq_ref, ddq_ref):
         g = self.gains
         a1 = vector("alpha1", g.alpha1, self.n_dof)
         a2 = vector("alpha2", g.alpha2, self.n_dof)
-        z1 = np.asarray(q, float) - np.asarray(qd, float)
-        z2 = np.asarray(dq, float) - np.asarray(dqd, float)
-        dz2 = np.asarray(ddq, float) - np.asarray(ddqd, float)
+        z1 = np.asarray(q, float) - np.asarray(q_ref, float)
+        z2 = np.asarray(dq, float) - np.asarray(dq_ref, float)
+        dz2 = np.asarray(ddq, float) - np.asarray(ddq_ref, float)
         return z2 + a1 * g.alpha * np.abs(z1) ** (g.alpha - 1) * z2 + a2 * g.beta * np.abs(z2) ** (g.beta - 1) * dz2
 
 
@@ -178,3 +180,6 @@ def anftsmc_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
             t += M0[i, j] * W[5, j]
         tau[i] = t
     return math.sqrt(ns)
+
+
+ANFTSMC._law = staticmethod(anftsmc_law)

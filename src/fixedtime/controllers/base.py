@@ -2,7 +2,7 @@
 
 A controller is a frozen description (gains, options, the nominal model it
 uses) that compiles to ``(code, gains_array, option_codes)`` for the closed
-loop, plus its state size and initial state (DESIGN.md principle 2). Its
+loop, plus its state size and initial state. Its
 output ``tau = u(t, q, dq, ref, xc)`` and state derivative ``dxc`` come from
 one compiled law, which :meth:`ControllerBase.output` also calls from Python.
 """
@@ -54,21 +54,23 @@ class ControllerBase:
         return {"controller": self.name, "gains": g, "options": self.option_values(),
                 "model": repr(self.model)}
 
+    #: the compiled law of this controller, with the signature of
+    #: ``fixedtime.controllers._compiled.control_law`` less its code (set by each subclass)
+    _law = None
+
     def output(self, t, q, dq, ref, xc=None):
         """Evaluate the law once from Python: returns (tau, dxc).
 
-        ``ref`` is (q_d, dq_d, ddq_d); ``xc`` the controller state (default:
+        ``ref`` is (q_ref, dq_ref, ddq_ref); ``xc`` the controller state (default:
         the initial state)."""
-        from ._compiled import control_law
-
         n = self.n_dof
         t = finite_float("t", t)
         q = vector("q", q, n)
         dq = vector("dq", dq, n)
         if not isinstance(ref, (tuple, list)) or len(ref) != 3:
-            raise ValueError(f"ref must be the triple (q_d, dq_d, ddq_d), got {type(ref).__name__}"
+            raise ValueError(f"ref must be the triple (q_ref, dq_ref, ddq_ref), got {type(ref).__name__}"
                              + (f" of length {len(ref)}" if hasattr(ref, "__len__") else ""))
-        qd, dqd, ddqd = (vector(name, r, n) for name, r in zip(("q_d", "dq_d", "ddq_d"), ref))
+        q_ref, dq_ref, ddq_ref = (vector(name, r, n) for name, r in zip(("q_ref", "dq_ref", "ddq_ref"), ref))
         if xc is None:
             xc = self.initial_state()
         elif self.n_state:
@@ -81,9 +83,32 @@ class ControllerBase:
         tau = np.empty(n)
         dxc = np.empty(max(self.n_state, 1))
         W = np.zeros((8, n))
-        control_law(code, g, o, n, float(t), q, dq, qd[None], dqd[None], ddqd[None], 0, xc, M0, b0,
-                    tau, dxc, W)
+        type(self)._law(n, g, o, q, dq, q_ref[None], dq_ref[None], ddq_ref[None], 0, xc, M0, b0, tau, dxc, W)
         return tau, dxc[: self.n_state].copy()
+
+
+def renamed_keywords(**old_to_new):
+    """Accept the old keyword names of a method (with a DeprecationWarning)."""
+    import functools
+    import warnings
+
+    def wrap(fn):
+        @functools.wraps(fn)
+        def inner(*args, **kwargs):
+            for old, new in old_to_new.items():
+                if old in kwargs:
+                    if new in kwargs:
+                        raise TypeError(f"{fn.__name__}() got both {old!r} and its new name {new!r}")
+                    warnings.warn(f"{fn.__name__}(): keyword {old!r} is now {new!r}", DeprecationWarning,
+                                  stacklevel=2)
+                    kwargs[new] = kwargs.pop(old)
+            return fn(*args, **kwargs)
+        return inner
+    return wrap
+
+
+#: the reference's old keyword names in the analysis helpers
+REF_RENAMES = dict(qd="q_ref", dqd="dq_ref", ddqd="ddq_ref")
 
 
 def _gain_array(name, v):

@@ -1,14 +1,14 @@
 """Computed-torque control on the nominal model (the paper's first baseline).
 
 The paper cites Van et al. (2018) with Kp = 200, Kd = 20 but prints no law;
-NOTES.md names two readings as ``form``:
+docs/paper-notes.md names two readings as ``form``:
 
-* ``standard`` (default): tau = M0 (ddq_d - Kd de - Kp e) + C0 dq + G0,
+* ``standard`` (default): tau = M0 (ddq_ref - Kd de - Kp e) + C0 dq + G0,
   gains in 1/s^2 and 1/s;
-* ``torque_pd``: tau = M0 ddq_d + C0 dq + G0 - Kp e - Kd de, gains in N m/rad
+* ``torque_pd``: tau = M0 ddq_ref + C0 dq + G0 - Kp e - Kd de, gains in N m/rad
   and N m s/rad.
 
-e = q - q_d, de = dq - dq_d.
+e = q - q_ref, de = dq - dq_ref.
 """
 
 from __future__ import annotations
@@ -101,3 +101,11 @@ def ctc_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W):
             s -= g[i] * (q[i] - Rq[gi, i]) + g[n + i] * (dq[i] - Rdq[gi, i])
         tau[i] = s
     return -1.0
+
+
+def _ctc_law_python(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
+    """ctc_law with the common signature of the stateful laws (for ``output``)."""
+    return ctc_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W)
+
+
+ComputedTorque._law = staticmethod(_ctc_law_python)

@@ -2,7 +2,7 @@
 
 Sliding variable (12)-(14), its derivative (16)-(17), control law (19)-(22),
 adaptive term (23) and adaptation laws (24), on the nominal model. Every
-ambiguous or broken spot of the printed paper is a named option (NOTES.md):
+ambiguous or broken spot of the printed paper is a named option (docs/paper-notes.md):
 
 =================  =====================================  ==================
 option             values (default first)                 where
@@ -18,11 +18,11 @@ option             values (default first)                 where
 
 plus ``h0`` = (h1_hat(0), h2_hat(0)), default (0, 0).
 
-Notation: z1 = q - q_d, z2 = dq - dq_d (the paper's zeta_1, zeta_2),
-r = Theta3/Theta4. With C(zeta) = M0^-1 and H = M0^-1(-C0 dq - G0) - ddq_d the
+Notation: z1 = q - q_ref, z2 = dq - dq_ref (the paper's zeta_1, zeta_2),
+r = Theta3/Theta4. With C(zeta) = M0^-1 and H = M0^-1(-C0 dq - G0) - ddq_ref the
 law (19)-(21) is
 
-    tau = C0 dq + G0 + M0 (ddq_d - chi_dot S - chi S_dot
+    tau = C0 dq + G0 + M0 (ddq_ref - chi_dot S - chi S_dot
                            - Omega (alpha3 sig^phi(s) + alpha4 sig^e(s) + alpha5 s) - u_v)
 
 with S = a1 sig^Theta(z1) + a2 sigma_d(z1), S_dot its derivative along z2
@@ -45,7 +45,7 @@ from numba import njit
 from .._validate import finite_float, vector
 from .._kernels.mathops import abspow, dsigpow, sign, sigpow, switch_exponent
 from ..plants import TwoLinkArm
-from .base import ControllerBase, _gain_array
+from .base import REF_RENAMES, ControllerBase, _gain_array, renamed_keywords
 
 FTNSM_CODE = 1
 
@@ -222,23 +222,25 @@ class AdaptiveFTNSM(ControllerBase):
         return np.array(self.h0, dtype=np.float64)
 
     # --- analysis helpers (Python) ------------------------------------------
-    def sliding_variable(self, q, dq, qd, dqd):
+    @renamed_keywords(**REF_RENAMES)
+    def sliding_variable(self, q, dq, q_ref, dq_ref):
         """sigma of (12) (or the chosen Remark 2 variable) at one state."""
-        W = self._scratch(q, dq, qd, dqd)
+        W = self._scratch(q, dq, q_ref, dq_ref)
         ftnsm_surface(self.n_dof, self._gains_array(), self._option_codes(), W)
         return W[2].copy()
 
-    def sliding_derivative(self, q, dq, ddq, qd, dqd, ddqd):
+    @renamed_keywords(**REF_RENAMES)
+    def sliding_derivative(self, q, dq, ddq, q_ref, dq_ref, ddq_ref):
         """Analytic sigma_dot of (16) given the actual acceleration ``ddq``:
         z2_dot + chi_dot S + chi S_dot."""
-        W = self._scratch(q, dq, qd, dqd)
+        W = self._scratch(q, dq, q_ref, dq_ref)
         chi, chid = ftnsm_surface(self.n_dof, self._gains_array(), self._option_codes(), W)
-        return np.asarray(ddq, float) - np.asarray(ddqd, float) + chid * W[3] + chi * W[4]
+        return np.asarray(ddq, float) - np.asarray(ddq_ref, float) + chid * W[3] + chi * W[4]
 
-    def _scratch(self, q, dq, qd, dqd):
+    def _scratch(self, q, dq, q_ref, dq_ref):
         W = np.zeros((8, self.n_dof))
-        W[0] = np.asarray(q, float) - np.asarray(qd, float)
-        W[1] = np.asarray(dq, float) - np.asarray(dqd, float)
+        W[0] = np.asarray(q, float) - np.asarray(q_ref, float)
+        W[1] = np.asarray(dq, float) - np.asarray(dq_ref, float)
         return W
 
     def j_coefficients(self):
@@ -402,3 +404,6 @@ def ftnsm_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
     dxc[0] = g[s + _ELL1] * (nsig - g[s + _D1] * h1)
     dxc[1] = g[s + _ELL2] * (nsig * Gm - g[s + _D2] * h2)
     return nsig
+
+
+AdaptiveFTNSM._law = staticmethod(ftnsm_law)
