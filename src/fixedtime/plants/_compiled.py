@@ -22,7 +22,7 @@ PLANT_NLINK = 1
 
 @njit(cache=True, inline="always")
 def twolink_mcg(p, q, dq, M, C, G):
-    """Paper eq. (25) with the Christoffel Coriolis matrix (NOTES.md).
+    """Paper eq. (25) with the Christoffel Coriolis matrix (docs/paper-notes.md).
 
     p = [m1, m2, l1, l2, J1, J2, g]; angles from the horizontal.
     """

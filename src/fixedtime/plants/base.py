@@ -4,7 +4,7 @@ A plant describes ``M(q) ddq + C(q, dq) dq + G(q) = tau + d``. It exposes the
 three pieces ``mass_matrix``, ``coriolis`` (the Christoffel matrix) and
 ``gravity``; :class:`PlantBase` derives ``bias``, ``inverse_dynamics`` and
 ``forward_dynamics`` from them, so a closed-form arm, an n-link arm and a URDF
-robot are interchangeable (DESIGN.md principle 3).
+robot are interchangeable.
 
 Plants that can run inside the compiled closed loop also provide
 ``kernel_spec()`` returning ``(plant_code, parameter_array)``; see
