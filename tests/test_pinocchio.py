@@ -16,9 +16,10 @@ from fixedtime import AdaptiveFTNSM, SinusoidReference, TwoLinkArm, TwoLinkParam
 from fixedtime.controllers.factory import make_controller  # noqa: E402
 from fixedtime.disturbances import PaperDisturbance  # noqa: E402
 from fixedtime.plants import PinocchioRobot  # noqa: E402
-from fixedtime.plants.pinocchio import (JointDisturbance, available_robots, paper_uncertainty,  # noqa: E402
-                                        robot_case, robot_disturbance, robust_gain_scale,
-                                        scaled_gain_settings)
+from fixedtime.disturbances import JointDisturbance  # noqa: E402
+from fixedtime.plants.pinocchio import available_robots  # noqa: E402
+from fixedtime.robots import (paper_uncertainty, robot_case, robot_disturbance, robust_gain_scale,  # noqa: E402
+                              scaled_gain_settings)
 
 TWO_LINK_URDF = """<?xml version="1.0"?>
 <robot name="paper_two_link">

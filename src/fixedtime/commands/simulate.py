@@ -10,7 +10,7 @@ from .._io import ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller, settable_names
 from ..simulate import simulate
 from ._run_options import (add_run_option_arguments, add_scale_argument, given_run_option_flags,
-                           run_options_from_args, scaled_true_plant)
+                           run_options_from_args, scaled_true_plant, to_flags)
 
 
 def parse_sets(items, controller):
@@ -109,7 +109,8 @@ def run(args):
         try:
             gains = read_gains_toml(args.gains, args.controller)[1]
         except ValueError as exc:
-            raise ValueError(f"--gains: {exc}") from None
+            hint = "; pass --controller with it" if "gains, not" in str(exc) else ""
+            raise ValueError(f"--gains: {exc}{hint}") from None
         sets = {**gains, **sets}
     if args.robot is not None:
         from ..robots import robot_case, robust_gain_scale, scaled_gain_settings
@@ -126,8 +127,11 @@ def run(args):
         label = f"case {args.case}"
     ctrl = make_controller(args.controller, setup.model, sets)
     plant = scaled_true_plant(setup.plant, setup.model, args.scale)
-    res = simulate(plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, disturbance=setup.disturbance,
-                   options=options)
+    try:
+        res = simulate(plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, disturbance=setup.disturbance,
+                       options=options)
+    except ValueError as exc:  # e.g. a per-joint option of the wrong length for this robot
+        raise ValueError(to_flags(str(exc))) from None
     if args.out is not None:
         res.save(args.out)
     print(f"{args.controller} {label}: {res.summary()}" + (f" -> {args.out}" if args.out else ""))

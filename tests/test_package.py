@@ -1,0 +1,136 @@
+"""The package as a whole: the public namespace, and no import circles."""
+
+from __future__ import annotations
+
+import ast
+import pathlib
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import fixedtime as ft
+
+ROOT = pathlib.Path(ft.__file__).parent
+
+
+def test_import_fixedtime_is_enough_for_the_documented_names():
+    for name in ("paper_case", "make_controller", "RunOptions", "Status", "simulate", "simulate_batch",
+                 "RealTimeController", "Result", "BatchResult", "PinocchioRobot", "metrics", "bounds", "robots"):
+        assert name in ft.__all__ and hasattr(ft, name), name
+    assert ft.metrics.rms_error is not None and ft.bounds.__name__ == "fixedtime.bounds"
+    s = ft.paper_case(2)
+    np.testing.assert_array_equal(s.q0, [1.0, -0.5])  # Table 1 case 2
+    assert type(ft.make_controller("ftnsm", s.model, {"Gamma": 0.02})) is ft.AdaptiveFTNSM
+
+
+def test_import_fixedtime_does_not_import_pinocchio_or_the_studies():
+    code = ("import sys, fixedtime as ft; ft.PinocchioRobot; "
+            "print(sorted(m for m in ('pinocchio', 'fixedtime.metrics', 'fixedtime.bounds', 'fixedtime.certify', "
+            "'fixedtime.tuning', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def _module_name(path):
+    rel = path.relative_to(ROOT.parent).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(parts)
+
+
+def import_graph():
+    """{module: set of fixedtime modules it imports anywhere in its body}."""
+    modules = {_module_name(p): p for p in ROOT.rglob("*.py")}
+    graph = {}
+    for mod, path in modules.items():
+        pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names if a.name.startswith("fixedtime")}
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = pkg.split(".")
+                    base = base[:len(base) - node.level + 1]
+                    target = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    target = node.module or ""
+                if not target.startswith("fixedtime"):
+                    continue
+                for a in node.names:  # "from . import x" imports the submodule x
+                    sub = f"{target}.{a.name}"
+                    deps.add(sub if sub in modules else target)
+        graph[mod] = {d for d in deps if d in modules and d != mod}
+    return graph
+
+
+def _reaches(graph, a, b):
+    seen, todo = set(), [a]
+    while todo:
+        m = todo.pop()
+        if m == b:
+            return True
+        if m not in seen:
+            seen.add(m)
+            todo.extend(graph.get(m, ()))
+    return False
+
+
+@pytest.mark.parametrize("a,b", [
+    ("fixedtime.simulate", "fixedtime._pyloop"),
+    ("fixedtime.controllers._compiled", "fixedtime.controllers.ftnsm"),
+    ("fixedtime.controllers._compiled", "fixedtime.controllers.base"),
+    ("fixedtime.paper", "fixedtime.plants.pinocchio"),
+    ("fixedtime.commands.simulate", "fixedtime.commands.robustness"),
+])
+def test_the_named_circles_are_gone(a, b):
+    g = import_graph()
+    assert not (_reaches(g, a, b) and _reaches(g, b, a)), (a, b)
+
+
+def test_core_modules_import_no_command_and_sit_on_no_circle():
+    g = import_graph()
+    core = ["fixedtime.simulate", "fixedtime.batch", "fixedtime.realtime", "fixedtime.options",
+            "fixedtime.status", "fixedtime.results", "fixedtime.paper", "fixedtime.robots",
+            "fixedtime.disturbances", "fixedtime.references", "fixedtime.scenarios",
+            "fixedtime.controllers.base", "fixedtime.controllers.ftnsm", "fixedtime.controllers.factory",
+            "fixedtime.controllers.gains_file", "fixedtime.plants.pinocchio", "fixedtime.plants.twolink"]
+    for m in core:
+        assert not any(d.startswith("fixedtime.commands") for d in g[m]), m
+        for d in g[m]:
+            assert not _reaches(g, d, m), f"{m} -> {d} -> ... -> {m}"
+
+
+def test_old_robot_import_paths_still_work_with_a_warning():
+    import fixedtime.plants.pinocchio as old
+    import fixedtime.robots as new
+
+    for name in ("robot_disturbance", "robust_gain_scale", "scaled_gain_settings", "robot_case"):
+        with pytest.warns(DeprecationWarning, match=f"moved to fixedtime.robots.{name}"):
+            assert getattr(old, name) is getattr(new, name)
+    with pytest.warns(DeprecationWarning):
+        assert old.JointDisturbance is ft.disturbances.JointDisturbance
+    with pytest.raises(AttributeError):
+        old.no_such_name
+
+
+def test_reference_keywords_are_q_ref_and_the_old_ones_warn():
+    s = ft.paper_case(1)
+    for ctrl in (ft.AdaptiveFTNSM(model=s.model), ft.ANFTSMC(model=s.model)):
+        q, dq = s.q0, np.array([0.1, -0.2])
+        qr, dqr, ddqr = s.reference(0.3)
+        new = ctrl.sliding_variable(q, dq, q_ref=qr, dq_ref=dqr)
+        with pytest.warns(DeprecationWarning, match="'qd' is now 'q_ref'"):
+            old = ctrl.sliding_variable(q, dq, qd=qr, dqd=dqr)
+        np.testing.assert_array_equal(new, old)
+        ddq = np.array([0.5, 0.4])
+        with pytest.warns(DeprecationWarning, match="'ddqd' is now 'ddq_ref'"):
+            old_d = ctrl.sliding_derivative(q, dq, ddq, q_ref=qr, dq_ref=dqr, ddqd=ddqr)
+        np.testing.assert_array_equal(old_d, ctrl.sliding_derivative(q, dq, ddq, qr, dqr, ddqr))
+        with pytest.raises(TypeError, match="both 'qd' and its new name 'q_ref'"):
+            ctrl.sliding_variable(q, dq, qd=qr, q_ref=qr, dq_ref=dqr)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            ctrl.sliding_variable(q, dq, qr, dqr)  # positional use never warns

@@ -1,0 +1,54 @@
+"""fixedtime.robots: the paper's disturbance and gains carried over to other plants
+(no Pinocchio needed for these; tests/test_pinocchio.py covers the URDF robots)."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+import fixedtime as ft
+from fixedtime import robots
+
+
+def test_paper_m11_by_hand():
+    p = ft.TwoLinkArm.paper_true().params
+    by_hand = p.J1 + (p.m1 + p.m2) * p.l1 ** 2 + p.m2 * p.l2 ** 2 + 2 * p.m2 * p.l1 * p.l2
+    assert robots.PAPER_M11 == pytest.approx(by_hand, rel=1e-12)
+
+
+def test_robot_disturbance_on_the_paper_arm_is_26_at_joint_one():
+    arm = ft.TwoLinkArm.paper_true()
+    d = robots.robot_disturbance(arm, q=np.zeros(2))
+    p = arm.params
+    m22 = p.J2 + p.m2 * p.l2 ** 2  # M22 of the closed form at q = 0
+    np.testing.assert_allclose(d.amplitude, [1.0, m22 / robots.PAPER_M11], rtol=1e-12)
+    t = np.linspace(0.0, 3.0, 301)
+    np.testing.assert_allclose(d.evaluate(t)[:, 0], ft.PaperDisturbance().evaluate(t)[:, 0], atol=1e-12)
+    assert robots.robot_disturbance(arm, scale=0.0, q=np.zeros(2)).amplitude == (0.0, 0.0)
+    with pytest.raises(ValueError, match="scale must be >= 0"):
+        robots.robot_disturbance(arm, scale=-1.0, q=np.zeros(2))
+
+
+def test_gain_scale_of_the_paper_itself_is_one_and_gives_the_paper_gains():
+    s = ft.paper_case(1)
+    kappa = robots.robust_gain_scale(s.plant, s.model, s.disturbance, q=np.zeros(2))
+    assert kappa == pytest.approx(1.0, abs=1e-12)
+    defaults = {f.name: f.default for f in fields(ft.FTNSMGains)}
+    for k, v in robots.scaled_gain_settings("ftnsm", 1.0).items():
+        assert v == pytest.approx(np.asarray(defaults[k]).ravel()[0]), k
+    assert robots.scaled_gain_settings("anftsmc", 2.0)["xi"] == pytest.approx(
+        2.0 * np.asarray({f.name: f.default for f in fields(ft.ANFTSMCGains)}["xi"]).ravel()[0])
+    assert robots.scaled_gain_settings("ctc", 3.0) == {}
+    with pytest.raises(ValueError, match="controller must be one of"):
+        robots.scaled_gain_settings("pid", 1.0)
+
+
+def test_a_larger_model_error_needs_larger_gains():
+    true = ft.TwoLinkArm.paper_true()
+    small = robots.acceleration_uncertainty(true, true.scaled(mass=0.9), np.zeros(2))
+    large = robots.acceleration_uncertainty(true, true.scaled(mass=0.5), np.zeros(2))
+    assert 0.0 < small < large
+    # no model error, no disturbance: nothing to dominate
+    assert robots.acceleration_uncertainty(true, true, np.zeros(2)) == pytest.approx(0.0, abs=1e-12)
