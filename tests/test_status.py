@@ -36,17 +36,18 @@ def test_kernel_codes_match_the_enum():
 def test_a_diverging_run_carries_the_status_into_result_batch_and_file(tmp_path):
     s = paper.paper_case(1)
     ctrl = ft.ComputedTorque(model=s.model)
-    res = ft.simulate(s.plant, ctrl, s.reference, q0=s.q0, t_final=1.0, bound=0.55)
+    far = np.array([4.9, 0.0])  # 4.9 rad from the reference: CTC's correction overshoots |dq| <= 5
+    res = ft.simulate(s.plant, ctrl, s.reference, q0=far, t_final=1.0, bound=5.0)
     assert res.status is Status.DIVERGED and res.status == "diverged" and not res.ok
-    assert res.message.startswith("diverged: |q| or |dq| exceeded bound=0.55")
+    assert res.message.startswith("diverged: |q| or |dq| exceeded bound=5")
     # the samples kept are those before the bound was crossed, independently checked
-    assert np.abs(res.q).max() <= 0.55 and res.t_stop < 1.0
+    assert max(np.abs(res.q).max(), np.abs(res.dq).max()) <= 5.0 and res.t_stop < 1.0
     back = ft.Result.load(res.save(tmp_path / "r.npz"))
     assert back.status is Status.DIVERGED
     with np.load(tmp_path / "r.npz") as data:
         assert json.loads(str(data["metadata"]))["status"] == "diverged"
-    b = ft.simulate_batch(s.plant, ctrl, s.reference, q0=np.array([s.q0, [0.0, 0.0]]), t_final=1.0,
-                          bound=0.55, window=None, save_every=1)
+    b = ft.simulate_batch(s.plant, ctrl, s.reference, q0=np.array([far, s.q0]), t_final=1.0,
+                          bound=5.0, window=None, save_every=1)
     assert b.status.tolist() == ["diverged", "ok"]
     assert b.run(0).status is Status.DIVERGED and b.run(1).ok
     ok = ft.Result(**{k: getattr(res, k) for k in ("t", "q", "dq", "q_ref", "dq_ref", "tau",

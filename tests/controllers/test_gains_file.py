@@ -9,11 +9,14 @@ from fixedtime.controllers.gains_file import read_gains_toml, write_gains_toml
 
 
 def test_round_trip_and_the_file_text(tmp_path):
-    p = write_gains_toml(tmp_path / "g.toml", "ftnsm", {"Gamma": 0.02, "a1": (1.6, 1.7), "q1": 5},
+    p = write_gains_toml(tmp_path / "g.toml", "ftnsm", {"Gamma": 0.02, "a1": (1.6, 1.7)},
                          comment="tuned\nby hand")
-    assert p.read_text() == '# tuned\n# by hand\ncontroller = "ftnsm"\nGamma = 0.02\na1 = [1.6, 1.7]\nq1 = 5\n'
-    assert read_gains_toml(p) == ("ftnsm", {"Gamma": 0.02, "a1": (1.6, 1.7), "q1": 5})
+    assert p.read_text() == '# tuned\n# by hand\ncontroller = "ftnsm"\nGamma = 0.02\na1 = [1.6, 1.7]\n'
+    assert read_gains_toml(p) == ("ftnsm", {"Gamma": 0.02, "a1": (1.6, 1.7)})
     assert read_gains_toml(p, "ftnsm")[0] == "ftnsm"
+    q = write_gains_toml(tmp_path / "c.toml", "ctc", {"Kp": 100, "Kd": (20.0, 21.5)})
+    assert q.read_text() == 'controller = "ctc"\nKp = 100\nKd = [20.0, 21.5]\n'
+    assert read_gains_toml(q) == ("ctc", {"Kp": 100, "Kd": (20.0, 21.5)})
 
 
 def test_the_tuning_reader_agrees(tmp_path):
