@@ -41,7 +41,7 @@ def add_run_option_arguments(parser, *, t_final=None, dt=None):
     g.add_argument(flag("delay"), dest="delay", action="store_true",
                    help="apply each command one control period late")
     g.add_argument(flag("torque_limit"), dest="torque_limit", metavar="L[,L2,...]", default=None,
-                   help="actuator limit |tau_i| <= L_i [N m] applied to what reaches the plant (default: none)")
+                   help="actuator limit |tau_i| <= L_i [N m] applied to what reaches the plant (None: no limit)")
     g.add_argument(flag("anti_windup"), dest="anti_windup", choices=ANTI_WINDUP, default=base.anti_windup,
                    help="none: the controller never sees the saturation; freeze: its adaptive state stops "
                         "while any joint saturates")
