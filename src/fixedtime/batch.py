@@ -125,7 +125,8 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     torque_limit, anti_windup, noise_q, noise_dq, quantization, seed, bound)
     are :class:`~fixedtime.options.RunOptions` fields, given as keywords as for
     :func:`~fixedtime.simulate.simulate` or as ``options=RunOptions(...)``
-    (``options=`` given an array is the controllers' option codes, as before).
+    (``options=`` given an array is the controllers' option codes, as before;
+    to give both, pass the run options as keywords).
 
     ``window`` is clipped to the run; metrics are described in
     :class:`BatchResult`. Raw ``gains`` rows are checked against the gains
