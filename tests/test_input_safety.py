@@ -200,8 +200,8 @@ def test_plants_reject_bad_parameters_and_states(s):
         ft.TwoLinkParams(m1=-1.0)
     with pytest.raises(ValueError, match="TwoLinkParams.J1 must be finite"):
         ft.TwoLinkParams(J1=np.nan)
-    with pytest.raises(ValueError, match=r"unknown TwoLinkParams field\(s\) \['mass'\]"):
-        s.plant.scaled(mass=2.0)
+    with pytest.raises(ValueError, match=r"unknown TwoLinkParams field\(s\) \['mass_scale'\]"):
+        s.plant.scaled(mass_scale=2.0)  # (mass= scales both link masses, as on the other plants)
     with pytest.raises(TypeError, match="scale factor of m1 must be a real number"):
         s.plant.scaled(m1="double")
     with pytest.raises(ValueError, match="scale factor of m2 must be finite"):
@@ -284,7 +284,7 @@ CLI_CASES = [
     (["--scale", "m2=-2"], ["--scale m2", "> 0"]),
     (["--torque-limit", "30", "--noise-q", "1e-3", "--noise-q", "inf"], ["--noise-q", ">= 0"]),
     (["--scenario", "section_4_1", "--noise-q", "1e-3"], ["--noise-q", "cannot be combined with --scenario"]),
-    (["--t-final", "nan"], ["t_final", "finite"]),
+    (["--t-final", "nan"], ["--t-final", "finite"]),  # the CLI names its flags, not the fields
     (["--dt", "-1"], ["dt", "> 0"]),
     (["--set", "Gamma"], ["--set", "NAME=VALUE"]),
 ]

@@ -245,8 +245,8 @@ def test_two_link_scaled():
     arm = TwoLinkArm.paper_nominal().scaled(m2=1.2, J1=1.2)
     assert arm.params.m2 == pytest.approx(1.8) and arm.params.J1 == pytest.approx(6.0)
     assert arm.params.m1 == 0.5
-    with pytest.raises(ValueError, match=r"unknown TwoLinkParams field\(s\) \['mass'\]"):
-        TwoLinkArm.paper_nominal().scaled(mass=2.0)
+    with pytest.raises(ValueError, match=r"unknown TwoLinkParams field\(s\) \['mass_scale'\]"):
+        TwoLinkArm.paper_nominal().scaled(mass_scale=2.0)  # (mass= scales both link masses)
 
 
 # ---------------------------------------------------------------------------
