@@ -1,0 +1,128 @@
+"""Plumbing shared by every study and figure: number formatting, Markdown
+tables, JSON-safe conversion, figure saving, the colour table and atomic
+writes. Studies (``fixedtime.studies``) and figures (``fixedtime.plotting``)
+both build on this module; it imports nothing of theirs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+from ._io import atomic_path, ensure_writable_dir, write_text
+
+__all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table", "save_figure",
+           "COLOR_CYCLE", "STYLE_CYCLE", "CONTROLLER_COLORS", "color_of", "atomic_path", "write_text",
+           "ensure_writable_dir"]
+
+
+# ---- numbers -------------------------------------------------------------------------------
+def fmt(x, digits=4, *, spec="g", none="n/a", nan="n/a", inf="inf", neg_inf="-inf"):
+    """One number as the studies print it: ``digits`` significant digits in
+    format ``spec`` ("g" or "e"), with words for the special values (``none``
+    for None, ``nan`` for NaN, ``inf`` / ``neg_inf`` for the infinities).
+    Strings are passed through; other non-floats are ``str()``-ed."""
+    if x is None:
+        return none
+    if isinstance(x, str):
+        return x
+    if isinstance(x, (bool, np.bool_)):
+        return str(bool(x))
+    x = float(x)
+    if math.isnan(x):
+        return nan
+    if math.isinf(x):
+        return inf if x > 0 else neg_inf
+    if spec == "e":
+        return f"{x:.{digits}e}"
+    return f"{x:.{digits}g}"
+
+
+def vec(values, digits=3, **kw):
+    """``[a, b, ...]`` with each entry through :func:`fmt`."""
+    return "[" + ", ".join(fmt(x, digits, **kw) for x in values) + "]"
+
+
+# ---- JSON ----------------------------------------------------------------------------------
+def jsonable(o):
+    """Strict-JSON form: inf -> "inf", -inf -> "-inf", nan -> None, numpy -> Python."""
+    if isinstance(o, dict):
+        return {str(k): jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return jsonable(o.tolist())
+    if isinstance(o, (np.floating, float)):
+        x = float(o)
+        if math.isnan(x):
+            return None
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return x
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.bool_):
+        return bool(o)
+    return o
+
+
+def from_json_number(x):
+    """Inverse of :func:`jsonable` for one number."""
+    if x is None:
+        return float("nan")
+    if x == "inf":
+        return float("inf")
+    if x == "-inf":
+        return float("-inf")
+    return float(x)
+
+
+def dump_json(obj, indent=1) -> str:
+    """``obj`` as strict JSON text (through :func:`jsonable`), newline-terminated."""
+    return json.dumps(jsonable(obj), indent=indent, allow_nan=False) + "\n"
+
+
+# ---- Markdown ------------------------------------------------------------------------------
+def md_table(header, rows, *, escape=True) -> str:
+    """A Markdown table; cells are ``str()``-ed and, with ``escape``, their
+    ``|`` escaped as ``\\|``."""
+    def cell(c):
+        s = str(c)
+        return s.replace("|", "\\|") if escape else s
+
+    lines = ["| " + " | ".join(str(h) for h in header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        lines.append("| " + " | ".join(cell(c) for c in r) + " |")
+    return "\n".join(lines)
+
+
+# ---- figures -------------------------------------------------------------------------------
+#: colour cycle of the line plots (k-th series), and its line styles
+COLOR_CYCLE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
+STYLE_CYCLE = ("-", "-", "-", "--", "-.", ":")
+
+#: one colour per controller / variant / sliding variable, the same in every study's figures
+CONTROLLER_COLORS = {
+    "ctc": "tab:blue", "CTC": "tab:blue",
+    "anftsmc": "tab:orange", "ANFTSMC": "tab:orange",
+    "ftnsm": "tab:green", "FTNSM": "tab:green",
+    "ftnsm_printed": "tab:red", "FTNSM printed": "tab:red",
+    "huang_jia": "tab:red", "ni": "tab:purple",
+}
+
+
+def color_of(name, k=0):
+    """The colour of a controller / variant name, else the k-th cycle colour."""
+    return CONTROLLER_COLORS.get(name, COLOR_CYCLE[k % len(COLOR_CYCLE)])
+
+
+def save_figure(fig, path, dpi=110):
+    """Write ``fig`` as PNG to ``path`` atomically and close it; returns ``path``."""
+    import matplotlib.pyplot as plt
+
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    plt.close(fig)
+    return path
