@@ -1,6 +1,6 @@
 """Figures in the paper's layout. Every function takes results and returns
-``(fig, axes)``; none calls ``show()``. Save with :func:`save_figure`
-(atomic, PNG).
+``(fig, axes)``; none calls ``show()``. Save with
+:func:`fixedtime.plotting.save_figure` (atomic, PNG).
 
 * :func:`plot_tracking`: Fig. 4 / Fig. 9, q_i(t) against q_d,i(t) per joint,
   with a zoom panel on the first seconds;
@@ -13,20 +13,14 @@
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.ticker import MaxNLocator
 
-matplotlib.use("Agg")
+from .._report import COLOR_CYCLE as _COLORS
+from .._report import STYLE_CYCLE as _STYLES
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
-
-from ._io import atomic_path  # noqa: E402
-
-__all__ = ["plot_tracking", "plot_errors", "plot_control", "plot_bounds_check", "save_figure"]
-
-_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
-_STYLES = ["-", "-", "-", "--", "-.", ":"]
+__all__ = ["plot_tracking", "plot_errors", "plot_control", "plot_bounds_check"]
 
 
 def _pairs(results):
@@ -182,11 +176,3 @@ def plot_bounds_check(rows, title="Theorem 1: reduced sliding dynamics vs bounds
     ax.legend(fontsize=8, loc="upper left", ncol=1)
     ax.set_title(title)
     return fig, ax
-
-
-def save_figure(fig, path, dpi=110):
-    """Write ``fig`` as PNG to ``path`` atomically and close it."""
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
-    plt.close(fig)
-    return path

@@ -1,0 +1,27 @@
+"""Every figure of the package. Each function returns ``(fig, axes)`` and
+never calls ``show()``; :func:`save_figure` writes a figure as PNG
+atomically and closes it. The studies (``fixedtime.studies``) call these.
+
+* paper layout (:mod:`.paper`): :func:`plot_tracking`, :func:`plot_errors`,
+  :func:`plot_control`, :func:`plot_bounds_check`;
+* robustness sweeps (:mod:`.robustness`): :func:`plot_factor`;
+* certification (:mod:`.certify`): :func:`plot_certify_closed_loop`,
+  :func:`plot_certify_reduced`, :func:`plot_certify_remark2`;
+* gain tuning (:mod:`.tuning`): :func:`plot_history`, :func:`plot_comparison`.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+from .._report import save_figure  # noqa: E402
+from .certify import plot_certify_closed_loop, plot_certify_reduced, plot_certify_remark2  # noqa: E402
+from .paper import plot_bounds_check, plot_control, plot_errors, plot_tracking  # noqa: E402
+from .robustness import plot_factor  # noqa: E402
+from .tuning import plot_comparison, plot_history  # noqa: E402
+
+__all__ = ["plot_tracking", "plot_errors", "plot_control", "plot_bounds_check", "plot_factor",
+           "plot_certify_closed_loop", "plot_certify_reduced", "plot_certify_remark2", "plot_history",
+           "plot_comparison", "save_figure"]
