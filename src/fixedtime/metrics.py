@@ -1,7 +1,11 @@
-"""Metrics: pure functions of results (definitions in NOTES.md).
+"""Metrics: the one definition of every published quantity (docs/paper-notes.md).
 
 Every function takes a :class:`~fixedtime.results.Result` (anything with
-``t``, ``tau``, ``error``, ``status``) and returns one value per joint. The
+``t``, ``tau``, ``error``, ``status``; :func:`trace` wraps bare arrays) and
+returns one value per joint, or one number per run when the keyword ``reduce``
+names a reducer over the joints (:func:`reduce_joints`): ``"joint"`` (the
+default: per joint, no reduction), ``"max"`` (the largest joint) or ``"norm"``
+(the 2-norm over the joints). Each study states which reducer its tables use. The
 definitions are exactly those the compiled batch kernel accumulates
 (``fixedtime._kernels.loop``, :class:`fixedtime.batch.BatchResult`), so metrics
 computed here from full trajectories equal the in-kernel ones:
@@ -16,16 +20,22 @@ computed here from full trajectories equal the in-kernel ones:
   |e_i| never exceeds tol, and inf if it exceeds tol at the last sample;
 * effort: trapezoid of tau_i^2 over the whole run [N^2 m^2 s];
 * total variation rate: sum of |tau_i[k] - tau_i[k-1]| over consecutive samples
-  inside the window, divided by the window's length in time [N m / s].
+  inside the window, divided by the window's length in time [N m / s];
+* high-frequency RMS (HF): RMS of tau_i above ``cutoff`` (default 20 Hz) over
+  the window (default 5-30 s), after removing the straight line through the
+  window's end samples and tapering with a Hann window; ``exclude`` bands are
+  left out (none for ``hf_rms``; 98-102 Hz, the 100 Hz line of disturbance
+  (26), for ``hf_rms_no_dist``); see :func:`high_frequency_rms`.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
-__all__ = ["rms_error", "max_error", "iae", "ise", "control_effort", "peak_torque",
+__all__ = ["REDUCERS", "reduce_joints", "trace", "rms_error", "max_error", "iae", "ise", "control_effort", "peak_torque",
            "total_variation_rate", "high_frequency_rms", "torque_rms", "convergence_time", "wall_time",
            "summarize", "DEFAULT_WINDOW", "DEFAULT_TOLERANCES", "DEFAULT_CUTOFF"]
 
@@ -34,6 +44,63 @@ DEFAULT_TOLERANCES = (0.1, 0.01, 0.001)
 DEFAULT_CUTOFF = 20.0
 #: the 100 Hz line of the paper's disturbance (26), left out of ``hf_rms_no_dist``
 DISTURBANCE_BANDS = ((98.0, 102.0),)
+
+
+#: the reducers over joints every metric accepts as ``reduce=``
+REDUCERS = ("joint", "max", "norm")
+
+
+def reduce_joints(values, reduce="joint"):
+    """Reduce per-joint values (last axis) by ``reduce``: "joint" returns them
+    unchanged, "max" the largest, "norm" the 2-norm over the joints."""
+    if reduce not in REDUCERS:
+        raise ValueError(f"reduce must be one of {', '.join(map(repr, REDUCERS))}, got {reduce!r}")
+    a = np.asarray(values, dtype=np.float64)
+    if reduce == "joint":
+        return a
+    if reduce == "max":
+        return np.max(a, axis=-1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.sqrt(np.sum(a * a, axis=-1))
+
+
+def _reducible(fn):
+    """Give a per-joint metric the keyword ``reduce`` (see :func:`reduce_joints`)."""
+    @functools.wraps(fn)
+    def metric(*args, reduce="joint", **kwargs):
+        if reduce not in REDUCERS:
+            raise ValueError(f"reduce must be one of {', '.join(map(repr, REDUCERS))}, got {reduce!r}")
+        return reduce_joints(fn(*args, **kwargs), reduce)
+
+    metric.__doc__ = (fn.__doc__ or "") + ("\n\n    ``reduce``: \"joint\" (per joint, the default), \"max\" or "
+                                          "\"norm\" over the joints.")
+    return metric
+
+
+class _Trace:
+    __slots__ = ("t", "tau", "error", "q", "status")
+
+    def __init__(self, t, tau, error, status):
+        self.t = t
+        self.tau = tau
+        self.error = error
+        self.q = tau if error is None else error
+        self.status = status
+
+
+def trace(t, tau, error=None, status="ok"):
+    """Bare arrays (t (S,), tau (S, n), optionally error (S, n)) as an object
+    the metric functions accept, e.g. one run of a BatchResult saved with
+    ``save_every=1``. The error metrics need ``error``."""
+    t = np.asarray(t, dtype=np.float64)
+    tau = np.asarray(tau, dtype=np.float64)
+    if t.ndim != 1 or tau.ndim != 2 or tau.shape[0] != t.shape[0]:
+        raise ValueError(f"t must be (S,) and tau (S, n) with the same S, got {t.shape} and {tau.shape}")
+    if error is not None:
+        error = np.asarray(error, dtype=np.float64)
+        if error.shape != tau.shape:
+            raise ValueError(f"error must have the shape of tau {tau.shape}, got {error.shape}")
+    return _Trace(t, tau, error, str(status))
 
 
 def _dt(res):
@@ -68,6 +135,7 @@ def _inf(res):
     return np.full(res.q.shape[1], np.inf)
 
 
+@_reducible
 def rms_error(res, window=DEFAULT_WINDOW) -> np.ndarray:
     """RMS of e = q - q_d per joint over the samples with t in ``window`` (inclusive) [rad]."""
     m = _window_mask(res, window)
@@ -77,6 +145,7 @@ def rms_error(res, window=DEFAULT_WINDOW) -> np.ndarray:
     return np.sqrt(np.mean(e * e, axis=0))
 
 
+@_reducible
 def max_error(res, window=DEFAULT_WINDOW) -> np.ndarray:
     """max |e_i| over the samples in ``window`` [rad]."""
     m = _window_mask(res, window)
@@ -91,6 +160,7 @@ def _trapz(y, t):
     return np.trapezoid(y, t, axis=0)
 
 
+@_reducible
 def iae(res, window=None) -> np.ndarray:
     """Integral of |e_i| dt over ``window`` (default: the whole run), trapezoid [rad s]."""
     m = _window_mask(res, window)
@@ -99,6 +169,7 @@ def iae(res, window=None) -> np.ndarray:
     return _trapz(np.abs(res.error[m]), res.t[m])
 
 
+@_reducible
 def ise(res, window=None) -> np.ndarray:
     """Integral of e_i^2 dt over ``window`` (default: the whole run), trapezoid [rad^2 s]."""
     m = _window_mask(res, window)
@@ -108,6 +179,7 @@ def ise(res, window=None) -> np.ndarray:
     return _trapz(e * e, res.t[m])
 
 
+@_reducible
 def control_effort(res, window=None) -> np.ndarray:
     """Integral of tau_i^2 dt, trapezoid over the kept samples [N^2 m^2 s]."""
     m = _window_mask(res, window)
@@ -115,12 +187,14 @@ def control_effort(res, window=None) -> np.ndarray:
     return _trapz(tau * tau, res.t[m])
 
 
+@_reducible
 def peak_torque(res, window=None) -> np.ndarray:
     """max |tau_i| over the kept samples (whole run by default) [N m]."""
     m = _window_mask(res, window)
     return np.max(np.abs(np.asarray(res.tau)[m]), axis=0)
 
 
+@_reducible
 def torque_rms(res, window=DEFAULT_WINDOW) -> np.ndarray:
     """RMS of tau_i over ``window`` [N m] (the scale chattering is compared with)."""
     m = _window_mask(res, window)
@@ -128,6 +202,7 @@ def torque_rms(res, window=DEFAULT_WINDOW) -> np.ndarray:
     return np.sqrt(np.mean(tau * tau, axis=0))
 
 
+@_reducible
 def total_variation_rate(res, window=DEFAULT_WINDOW) -> np.ndarray:
     """Total variation of tau_i over ``window`` per second [N m / s]: the sum
     of |tau_i[k] - tau_i[k-1]| over consecutive window samples divided by the
@@ -141,8 +216,14 @@ def total_variation_rate(res, window=DEFAULT_WINDOW) -> np.ndarray:
     return np.sum(np.abs(np.diff(tau, axis=0)), axis=0) / span
 
 
+@_reducible
 def high_frequency_rms(res, cutoff=DEFAULT_CUTOFF, window=DEFAULT_WINDOW, exclude=()) -> np.ndarray:
     """RMS of tau_i above ``cutoff`` Hz over ``window`` [N m], a chattering measure.
+
+    Published settings: window (5, 30) s (clipped to the run; the reproduce
+    study scales it into shorter horizons), cutoff 20 Hz, no excluded band for
+    ``hf_rms`` and the band (98, 102) Hz for ``hf_rms_no_dist``. This is the
+    only HF definition of the package (the robustness study uses it too).
 
     The straight line through the window's first and last samples is removed,
     the rest is tapered with a Hann window (so the slow, large trajectory
@@ -180,6 +261,7 @@ def high_frequency_rms(res, cutoff=DEFAULT_CUTOFF, window=DEFAULT_WINDOW, exclud
     return np.sqrt(power / (N * np.sum(win * win)))
 
 
+@_reducible
 def convergence_time(res, tol) -> np.ndarray:
     """Settling time per joint for tolerance ``tol`` [s]: the first time after
     which |e_i| <= tol until the end of the run (``res.t[0]`` if it never
