@@ -11,7 +11,7 @@ def register(sub):
     p = sub.add_parser(
         "reproduce", help="reproduce the paper: simulations, figures 4-10, metrics, bounds, claims report",
         description="Run the paper's Section 4.1 comparison (CTC, ANFTSMC, FTNSM, case 1), Section 4.2 "
-                    "(FTNSM, Table 1 cases 1-3) and the printed readings of NOTES.md; write PNG figures, "
+                    "(FTNSM, Table 1 cases 1-3) and the printed readings of docs/paper-notes.md; write PNG figures, "
                     "metrics.csv, metrics.json, bounds.json, REPORT.md and REPORT.html to DIR.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", type=Path, default=Path("fixedtime-results"), metavar="DIR",
@@ -23,7 +23,11 @@ def register(sub):
 
 
 def run(args):
-    from ..report import reproduce
+    import math
 
+    from ..studies.reproduce import reproduce
+
+    if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
+        raise ValueError(f"--t-final must be a positive number of seconds, got {args.t_final!r}")
     reproduce(args.out, t_final=args.t_final, progress=lambda s: print(s, flush=True))
     return 0
