@@ -1,0 +1,149 @@
+"""Writing the robustness study: ROBUSTNESS.md, rows.csv and one figure per factor."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..._report import fmt, save_figure, write_text
+from .study import DEGRADE_FACTOR, FACTORS, HF_CUTOFF, REDUCERS, RMS_FAIL, VARIANTS, SweepConfig
+from .verdicts import _first, _range, aggregate, baseline, curves, thresholds, tolerated_range
+
+METRICS = (("rms", "RMS error [rad]"), ("peak", "peak |tau| [N m]"), ("tv", "TV of tau [N m/s]"),
+           ("hf", f"RMS of tau > {HF_CUTOFF:g} Hz [N m]"))
+CSV_FIELDS = ("factor", "series", "value", "variant", "seed", "status", "t_stop", "rms", "rms_joints",
+              "peak", "tv", "hf")
+
+
+def _fmt(v):
+    return fmt(v, 3, none="—", nan="fail", inf="fail", neg_inf="fail")
+
+
+def summarize(rows, cfg: SweepConfig, wall_time: float | None = None, command: str = "fixedtime robustness") -> str:
+    """Markdown summary (ROBUSTNESS.md) computed from ``rows``."""
+    variants = [v[0] for v in VARIANTS]
+    L = []
+    L.append("# Robustness of CTC, ANFTSMC and FTNSM on the paper's case 1\n")
+    L.append(f"Produced by `{command}`"
+             + (f" in {wall_time:.0f} s" if wall_time is not None else "") + ". "
+             f"Setup: paper Section 4 (true plant 1.2 x nominal, disturbance (26), reference (27)), "
+             f"Table 1 case {cfg.case}, RK4 dt = {cfg.dt:g} s, horizon {cfg.t_final:g} s; metrics over "
+             f"t in [{cfg.window[0]:g}, {cfg.window[1]:g}] s. Noise levels use {cfg.seeds} seeds "
+             f"(medians shown).\n")
+    L.append("Metrics (definitions: docs/paper-notes.md, `fixedtime.metrics`): **RMS** = norm over the joints "
+             "of the per-joint RMS tracking error [rad]; **peak** = max over the joints of max |tau_i| over the run "
+             "[N m]; **TV** = total variation of tau_i per second over the window, max over the joints [N m/s]; "
+             f"**HF** = RMS of tau_i above {HF_CUTOFF:g} Hz over the window (straight line removed, Hann "
+             "window), norm over the joints [N m]. Reducers over joints: "
+             + ", ".join(f"{k} {v}" for k, v in REDUCERS.items()) + ".\n")
+    L.append(f"A variant is **degraded** at a level where its RMS exceeds {DEGRADE_FACTOR:g} x its own "
+             f"baseline RMS, and **fails** where a run ends with status diverged/non-finite or its RMS "
+             f"exceeds {RMS_FAIL:g} rad. Levels are walked from the mildest to the harshest.\n")
+    L.append("## Baseline (paper setup, no perturbation)\n")
+    L.append("| variant | status | RMS [rad] | peak [N m] | TV [N m/s] | HF [N m] |")
+    L.append("|---|---|---|---|---|---|")
+    for v in variants:
+        b = baseline(rows, v)
+        L.append(f"| {v} | {b['status']} | {b['rms']:.3g} | {b['peak']:.3g} | {b['tv']:.3g} | {b['hf']:.3g} |")
+    L.append("")
+    for key in cfg.factors:
+        fac = FACTORS[key]
+        L.append(f"## {key}: {fac.label}\n")
+        if fac.note:
+            L.append(fac.note + ".\n")
+        for series in fac.series:
+            present = [r for r in rows if r["factor"] == key and r["series"] == series]
+            if not present:
+                continue
+            if series:
+                L.append(f"### {series}\n")
+            vals = sorted({r["value"] for r in present})
+            L.append("| variant | " + " | ".join(f"{v:g}" for v in vals) + " |")
+            L.append("|---|" + "---|" * len(vals))
+            for v in variants:
+                x, m = aggregate(rows, key, series, v)
+                if x.size == 0:
+                    continue
+                L.append(f"| {v} RMS | " + " | ".join(_fmt(r) for r in m["rms"]) + " |")
+            for v in variants:
+                x, m = aggregate(rows, key, series, v)
+                if x.size == 0:
+                    continue
+                L.append(f"| {v} peak/TV | " + " | ".join(f"{p:.3g}/{t:.3g}" for p, t in zip(m["peak"], m["tv"]))
+                         + " |")
+            L.append("")
+            L.extend(_verdict(rows, key, series, variants))
+            L.append("")
+    return "\n".join(L) + "\n"
+
+
+def _verdict(rows, key, series, variants):
+    fac = FACTORS[key]
+    out = []
+    if fac.harder == "both":
+        for v in variants:
+            if not any(r["factor"] == key and r["series"] == series and r["variant"] == v for r in rows):
+                continue
+            within = tolerated_range(rows, key, series, v, lambda b: DEGRADE_FACTOR * b)
+            alive = tolerated_range(rows, key, series, v, lambda b: RMS_FAIL)
+            out.append(f"- {v}: within {DEGRADE_FACTOR:g} x baseline RMS for scale in "
+                       f"{_range(within)}; not failed for scale in {_range(alive)}.")
+        return out
+    res = {}
+    for v in variants:
+        if not any(r["factor"] == key and r["series"] == series and r["variant"] == v for r in rows):
+            continue
+        res[v] = thresholds(rows, key, series, v)
+    for v, (deg, fail, why) in res.items():
+        d = "never degraded" if deg is None else f"degraded from {deg:g} {fac.unit}"
+        f = "never fails" if fail is None else f"fails from {fail:g} {fac.unit} ({why})"
+        out.append(f"- {v}: {d}; {f}.")
+    first = _first(res, fac.harder)
+    if first and len(first.split(", ")) == len(res) > 1:
+        out.append("- Degrades first: no difference, every variant degrades at the same level.")
+    elif first:
+        out.append(f"- Degrades first: **{first}**.")
+    return out
+
+
+def write_rows(path, rows):
+    """rows.csv: one line per run."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        r = dict(r)
+        r["rms_joints"] = json.dumps(r["rms_joints"])
+        w.writerow(r)
+    write_text(path, buf.getvalue())
+    return path
+
+
+def plot_factor(rows, key, path):
+    """Write the figure of one factor (:func:`fixedtime.plotting.plot_factor`) to ``path``."""
+    from ...plotting import plot_factor as _plot
+
+    base = {label: baseline(rows, label) for label, *_ in VARIANTS}
+    fig, _ = _plot(FACTORS[key], curves(rows, key), base, METRICS, RMS_FAIL)
+    return save_figure(fig, path)
+
+
+def write(data, out_dir, *, command="fixedtime robustness", progress=None):
+    """Write rows.csv, robustness_<factor>.png and ROBUSTNESS.md into ``out_dir``;
+    returns the paths written."""
+    say = progress or (lambda msg: None)
+    out = Path(out_dir)
+    rows, cfg = data.rows, data.settings
+    files = [write_rows(out / "rows.csv", rows)]
+    figs = []
+    for key in cfg.factors:
+        figs.append(plot_factor(rows, key, out / f"robustness_{key}.png"))
+        say(f"figure {figs[-1]}")
+    md = summarize(rows, cfg, wall_time=data.wall_time, command=command)
+    md += "\n## Files\n\n" + "\n".join(f"- `{Path(f).name}`" for f in figs) + "\n- `rows.csv`: one row per run\n"
+    write_text(out / "ROBUSTNESS.md", md)
+    return files + figs + [out / "ROBUSTNESS.md"]
