@@ -49,7 +49,7 @@ def _progress(done, total, label, seconds):
 
 
 def run(args):
-    from ..certify import CertifySettings, certify
+    from ..studies.certify import CertifySettings, certify
 
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")

@@ -1,0 +1,236 @@
+"""Running a certificate: settings -> chunks -> per-run arrays -> summary."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from concurrent.futures import as_completed
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..._io import ensure_writable_dir, write_text
+from .chunks import _calibrate_band, _load_chunk, _run_chunk, _save_chunk
+from .reduced import reduced_times
+from .settings import SURFACES, CertifySettings, sample_initial_errors
+from .verdicts import summarize
+
+def bound_lines(n=2):
+    """{label: seconds} of the paper's bounds with the Section 4 gains."""
+    from ... import bounds
+    from ...controllers.ftnsm import FTNSMGains
+
+    g = FTNSMGains()
+    out = {"Theorem 1 (15)": float(bounds.theorem1_bound(g, n)[1]),
+           "Remark 2 T_a": float(bounds.remark2_Ta(g, n)),
+           "Remark 2 T_b printed": float(bounds.remark2_Tb(g, n, variant="printed")),
+           "Remark 2 T_b derived": float(bounds.remark2_Tb(g, n, variant="derived"))}
+    est = getattr(bounds, "settling_time_estimate", None)
+    if est is not None:
+        e = est(g, n)
+        out["T_bar+T_sigma (reconstructed, min over l)"] = float(e["T_min"])
+        out["T_bar+T_sigma (reconstructed, max over l)"] = float(e["T_max"])
+        out["paper's T = T_bar+T_sigma claim"] = float(e.get("paper_T", 21.0))
+    return out
+
+
+@dataclass
+class Certificate:
+    """Outcome of :func:`certify`: ``data`` holds every per-run array, ``summary``
+    the numbers of CERTIFICATE.md, ``files`` what was written."""
+
+    settings: CertifySettings
+    data: dict
+    summary: dict
+    bounds: dict
+    files: list = field(default_factory=list)
+    computed_chunks: int = 0
+    reused_chunks: int = 0
+
+
+def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=False, threads=None,
+        **kwargs) -> Certificate:
+    """Run the certification and return a :class:`Certificate` (nothing but the
+    chunks is written; see :func:`~.write.write`).
+
+    ``settings``: a :class:`CertifySettings`, or give its fields as keywords
+    (``samples=``, ``seed=``, ``t_final=``, ...). ``executor``: any
+    ``concurrent.futures.Executor`` for the chunks (None: run them here, in
+    order). ``chunk_dir``: folder where each chunk is saved as it finishes
+    (None: keep them in memory only). ``resume``: reuse chunks already in
+    ``chunk_dir`` that belong to the same settings. ``progress``: called as
+    ``progress(done, total, label, seconds)`` after each chunk. ``threads``:
+    Numba threads each chunk uses (None: leave as is; a process pool of w
+    workers on c cores wants c // w).
+    """
+    if settings is None:
+        settings = CertifySettings(**kwargs)
+    elif kwargs:
+        raise TypeError(f"give either settings or keyword fields, not both (got {sorted(kwargs)})")
+    if not isinstance(settings, CertifySettings):
+        raise TypeError(f"settings must be CertifySettings, got {type(settings).__name__}")
+    if resume and chunk_dir is None:
+        raise ValueError("resume needs a folder of saved chunks (chunk_dir=...)")
+    if chunk_dir is not None:
+        chunk_dir = ensure_writable_dir(chunk_dir)
+    s = settings
+    fp = s.fingerprint()
+    e0, de0 = sample_initial_errors(s.samples, s.seed, s.low, s.high)
+    sdict = asdict(s)
+
+    # residual bands (cheap, deterministic; cached with the chunks)
+    bands = {}
+    band_file = chunk_dir / "sigma_bands.json" if chunk_dir else None
+    if resume and band_file is not None and band_file.exists():
+        cached = json.loads(band_file.read_text())
+        if cached.get("fingerprint") == fp:
+            bands = {k: float(v) for k, v in cached["bands"].items()}
+    for c in s.configs:
+        if c not in bands:
+            bands[c] = s.sigma_band if s.sigma_band is not None else _calibrate_band(c, s)
+    if band_file is not None:
+        write_text(band_file, json.dumps({"fingerprint": fp, "bands": bands}, indent=1))
+
+    B = s.closed_loop_samples
+    specs = []
+    for c in s.configs:
+        for a in range(0, B, s.chunk_size):
+            b = min(a + s.chunk_size, B)
+            specs.append(dict(kind="closed", name=c, a=a, b=b, sigma_band=bands[c] if math.isfinite(bands[c])
+                              else 1.0))
+    for surf in SURFACES:
+        for a in range(0, s.samples, s.reduced_chunk_size):
+            specs.append(dict(kind="reduced", name=surf, a=a, b=min(a + s.reduced_chunk_size, s.samples)))
+    results = {}
+    counters = {"computed": 0, "reused": 0, "done": 0}
+    t0 = time.perf_counter()
+
+    def key(sp):
+        return f"{sp['kind']}_{sp['name']}_{sp['a']:06d}_{sp['b']:06d}"
+
+    def meta(sp):
+        return {"fingerprint": fp, "kind": sp["kind"], "name": sp["name"], "a": sp["a"], "b": sp["b"]}
+
+    def run_specs(batch_specs, total):
+        pending = []
+        for sp in batch_specs:
+            k = key(sp)
+            if resume and chunk_dir is not None:
+                got = _load_chunk(chunk_dir / f"{k}.npz", meta(sp))
+                if got is not None:
+                    results[k] = got
+                    counters["reused"] += 1
+                    counters["done"] += 1
+                    continue
+            full = dict(sp, settings=sdict, threads=threads, e0=e0[sp["a"]:sp["b"]], de0=de0[sp["a"]:sp["b"]])
+            pending.append((k, sp, full))
+        if counters["reused"] and progress:
+            progress(counters["done"], total, f"reused {counters['reused']} chunks from {chunk_dir}",
+                     time.perf_counter() - t0)
+
+        def finish(k, sp, arrays):
+            if chunk_dir is not None:
+                _save_chunk(chunk_dir / f"{k}.npz", arrays, meta(sp))
+            results[k] = arrays
+            counters["computed"] += 1
+            counters["done"] += 1
+            if progress:
+                progress(counters["done"], total, f"{sp['kind']} {sp['name']} runs {sp['a']}-{sp['b'] - 1}",
+                         time.perf_counter() - t0)
+
+        if executor is None:
+            for k, sp, full in pending:
+                finish(k, sp, _run_chunk(full))
+        else:
+            futs = {executor.submit(_run_chunk, full): (k, sp) for k, sp, full in pending}
+            for f in as_completed(futs):
+                k, sp = futs[f]
+                finish(k, sp, f.result())
+
+    n_check = s.dt_check_runs if s.dt_check_runs else 0
+    total = len(specs) + (len(s.configs) if n_check else 0)
+    run_specs(specs, total)
+
+    data = {"e0": e0, "de0": de0, "closed_loop_samples": np.array(B)}
+    for c in s.configs:
+        parts = [results[key(sp)] for sp in specs if sp["kind"] == "closed" and sp["name"] == c]
+        for fld in ("status", "t_stop", "conv", "sigma_time", "peak_tau", "max_error"):
+            data[f"{c}/{fld}"] = (np.concatenate([p[fld] for p in parts]) if parts
+                                  else np.zeros((0,) + ((len(s.tolerances),) if fld == "conv" else ())))
+        if not math.isfinite(bands[c]):
+            data[f"{c}/sigma_time"] = np.full(B, np.nan)
+        data[f"{c}/sigma_band"] = np.array(bands[c])
+    for surf in SURFACES:
+        parts = [results[key(sp)] for sp in specs if sp["kind"] == "reduced" and sp["name"] == surf]
+        data[f"reduced_{surf}/time"] = np.concatenate([p["time"] for p in parts])
+        data[f"reduced_{surf}/time_zero"] = np.concatenate([p["time_zero"] for p in parts])
+
+    # re-run a few diverged runs at dt/10: numerical or real?
+    if n_check:
+        check_specs = []
+        for c in s.configs:
+            idx = np.nonzero(data[f"{c}/status"] != 0)[0][:n_check]
+            check_specs.append((c, idx))
+        chk = []
+        for c, idx in check_specs:
+            sp = dict(kind="dtcheck", name=c, a=0, b=int(idx.size), sigma_band=1.0)
+            k = key(sp)
+            got = _load_chunk(chunk_dir / f"{k}.npz", meta(sp)) if (resume and chunk_dir) else None
+            if got is None and idx.size:
+                full = dict(sp, settings=sdict, threads=threads, e0=e0[idx], de0=de0[idx])
+                got = _run_chunk(full)
+                if chunk_dir is not None:
+                    _save_chunk(chunk_dir / f"{k}.npz", got, meta(sp))
+                counters["computed"] += 1
+            elif got is not None:
+                counters["reused"] += 1
+            counters["done"] += 1
+            if progress:
+                progress(counters["done"], total, f"dt/10 re-run of {idx.size} failed {c} runs",
+                         time.perf_counter() - t0)
+            data[f"{c}/dtcheck_index"] = idx
+            data[f"{c}/dtcheck_status"] = (got["status"] if got is not None else np.zeros(0, np.int8))
+            data[f"{c}/dtcheck_max_error"] = (got["max_error"] if got is not None else np.zeros(0))
+            chk.append(c)
+
+    bl = bound_lines()
+    extremes = _extreme_starts(s)
+    summary = summarize(data, s, bl, bands, extremes)
+    return Certificate(settings=s, data=data, summary=summary, bounds=bl,
+                       computed_chunks=counters["computed"], reused_chunks=counters["reused"])
+
+
+def certify(out=None, *, settings=None, executor=None, resume=False, progress=None, threads=None,
+            figures=True, **kwargs) -> Certificate:
+    """Run the certification (:func:`run`) and, with ``out``, write the chunks
+    (``out/chunks``), ``certificate.npz``, figures and ``CERTIFICATE.md`` into
+    the folder ``out`` (:func:`~.write.write`). ``resume`` reuses the chunks
+    already in ``out/chunks`` that belong to the same settings; the other
+    arguments are those of :func:`run`."""
+    from .write import write
+
+    if resume and out is None:
+        raise ValueError("resume needs an output folder (out=...)")
+    chunk_dir = None
+    if out is not None:
+        folder = ensure_writable_dir(out)
+        chunk_dir = folder / "chunks"
+    cert = run(settings, executor=executor, progress=progress, chunk_dir=chunk_dir, resume=resume,
+               threads=threads, **kwargs)
+    if out is not None:
+        write(cert, out, figures=figures)
+    return cert
+
+
+def _extreme_starts(s):
+    """Reduced dynamics from very large starts along (1, 1)/sqrt(2): does the time saturate?"""
+    mags = np.array([1e2, 1e4, 1e6, 1e8])
+    z0 = mags[:, None] * np.array([1.0, 1.0]) / math.sqrt(2.0)
+    out = {}
+    for surf in SURFACES:
+        _, T0 = reduced_times(z0, tolerances=s.tolerances, surface=surf, theta_switch=s.theta_switch)
+        out[surf] = dict(zip(mags.tolist(), T0.tolist()))
+    return out
+
+

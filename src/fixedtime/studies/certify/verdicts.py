@@ -1,0 +1,237 @@
+"""Verdicts of a certificate: pure functions of the per-run arrays.
+
+Error measure: the max over joints (reducer "max") of |e_i| and of |z1_i|."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .settings import STATUS_NAMES, SURFACES
+
+#: the joint reducer of the settling tests (metrics.reduce_joints)
+REDUCER = "max"
+#: the bound the closed-loop verdicts test (the paper's Section 4 claim, T ~ 21 s)
+CLOSED_LOOP_BOUND = "paper's T = T_bar+T_sigma claim"
+#: which bound each surface's reduced dynamics is claimed to respect
+SURFACE_BOUND = {"ftnsm": "Theorem 1 (15)", "huang_jia": "Remark 2 T_a", "ni": "Remark 2 T_b derived"}
+
+
+def initial_magnitude(e0, de0):
+    """2-norm of the stacked (e0 [rad], de0 [rad/s]) per run."""
+    return np.sqrt((e0 ** 2).sum(axis=1) + (de0 ** 2).sum(axis=1))
+
+
+def _spearman(x, y):
+    """Spearman rank correlation (ties get average ranks); nan if undefined."""
+    if x.size < 3:
+        return float("nan")
+
+    def ranks(v):
+        order = np.argsort(v, kind="mergesort")
+        r = np.empty(v.size)
+        r[order] = np.arange(v.size, dtype=float)
+        # average the ranks of ties
+        vs = v[order]
+        i = 0
+        while i < v.size:
+            j = i
+            while j + 1 < v.size and vs[j + 1] == vs[i]:
+                j += 1
+            if j > i:
+                r[order[i:j + 1]] = 0.5 * (i + j)
+            i = j + 1
+        return r
+
+    rx, ry = ranks(x), ranks(y)
+    if rx.std() == 0 or ry.std() == 0:
+        return float("nan")
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def _decade_table(mag, times, low, high):
+    """Per decade of ``mag``: runs, fraction settled, median and max settling time."""
+    rows = []
+    for d in range(int(math.floor(math.log10(low))), int(math.ceil(math.log10(high * math.sqrt(2.0) ** 2)))):
+        m = (mag >= 10.0 ** d) & (mag < 10.0 ** (d + 1))
+        if not m.any():
+            continue
+        t = times[m]
+        fin = np.isfinite(t)
+        rows.append({"decade": d, "runs": int(m.sum()), "settled": float(fin.mean()),
+                     "median": float(np.median(t[fin])) if fin.any() else math.inf,
+                     "max": float(t[fin].max()) if fin.any() else math.inf})
+    return rows
+
+
+def _verdict(mag, times, horizon, bound_value, bound_name, low, high):
+    """A plain-language verdict on 'settling time independent of the initial state',
+    computed from (magnitude, settling time) pairs; inf = did not settle.
+
+    Fixed-time stability allows the settling time to grow with the initial error
+    as long as it stays below one bound: the test is (1) every run settles,
+    (2) no settled run exceeds the claimed bound, (3) the largest settling time
+    has stopped growing over the top decades of initial error (saturation:
+    max of the largest decade / max of the one below < 1.15, over decades that
+    hold at least 5% of the runs)."""
+    fin = np.isfinite(times)
+    n = times.size
+    if n == 0:
+        return {"code": "no-data", "text": "no runs"}
+    frac = float(fin.mean())
+    rho = _spearman(np.log10(mag[fin]), times[fin]) if fin.sum() > 2 else float("nan")
+    dec = _decade_table(mag, times, low, high)
+    tmax = float(times[fin].max()) if fin.any() else math.inf
+    full = [r for r in dec if r["runs"] >= max(5, 0.05 * n) and math.isfinite(r["max"])]
+    top = (full[-1]["max"] / full[-2]["max"]) if len(full) >= 2 and full[-2]["max"] > 0 else math.nan
+    exceed = int((times[fin] > bound_value).sum()) if bound_value is not None else 0
+    info = {"settled_fraction": frac, "spearman_log_mag": rho, "max_time": tmax, "top_decade_ratio": top,
+            "decades": dec, "exceed": exceed, "bound": bound_value, "bound_name": bound_name}
+    hz = f"the {horizon:g} s horizon" if math.isfinite(horizon) else "the integration limit"
+    if not fin.any():
+        info.update(code="never", text=f"NO: none of the {n} runs settled within {hz}.")
+        return info
+    if frac < 0.99:
+        bad = mag[~fin]
+        info.update(code="fails",
+                    text=(f"NO: {100 * (1 - frac):.1f}% of the {n} runs did not settle within {hz} (the smallest "
+                          f"initial error among them is {bad.min():.3g}; {100 * (~fin[mag >= 10]).mean():.0f}% of "
+                          f"the runs with initial error >= 10 did not settle)." if (mag >= 10).any() else
+                          f"NO: {100 * (1 - frac):.1f}% of the {n} runs did not settle within {hz}."))
+        return info
+    part = f" ({frac * 100:.2f}% settled)" if frac < 1 else ""
+    if exceed:
+        info.update(code="exceeds",
+                    text=(f"NO: {exceed} settled runs take longer than {bound_name} = {bound_value:.3g} s "
+                          f"(max {tmax:.3g} s){part}."))
+        return info
+    within = f", within {bound_name} = {bound_value:.3g} s" if bound_value is not None else ""
+    if not math.isnan(top) and top >= 1.15:
+        info.update(code="grows",
+                    text=(f"NOT SHOWN: every run settled{within} (max {tmax:.3g} s), but the largest settling time "
+                          f"still grows {top:.2f}x from the second-largest to the largest decade of initial error "
+                          f"(Spearman rho = {rho:.2f}){part}: no saturation is visible in the sampled range."))
+    else:
+        info.update(code="bounded",
+                    text=(f"YES within the sample: every run settled{within}; the largest settling time is "
+                          f"{tmax:.3g} s and it has saturated (largest decade / the one below = {top:.2f}; "
+                          f"Spearman rho over all runs = {rho:.2f}){part}."))
+    return info
+
+
+#: a closed-loop run that "settles" later than this fraction of the horizon is not
+#: counted as settled in the verdicts: the horizon left is too short to tell it
+#: from a periodic steady error that crosses the tolerance now and then
+LATE_FRACTION = 0.75
+
+
+def _confirmed(t, horizon):
+    return np.where(t > LATE_FRACTION * horizon, np.inf, t)
+
+
+def summarize(data, s, bl, bands, extremes):
+    """Numbers for CERTIFICATE.md, computed from the per-run data."""
+    e0, de0 = data["e0"], data["de0"]
+    B = int(data["closed_loop_samples"])
+    mag = initial_magnitude(e0[:B], de0[:B])
+    mag_r = np.linalg.norm(e0, axis=1)
+    T_rec = bl.get(CLOSED_LOOP_BOUND)
+    out = {"closed": {}, "reduced": {}, "extremes": extremes, "bands": bands}
+    for c in s.configs:
+        st = data[f"{c}/status"]
+        conv = data[f"{c}/conv"]
+        row = {"runs": int(st.size)}
+        for code, name in enumerate(STATUS_NAMES):
+            row[name] = float((st == code).mean()) if st.size else math.nan
+        row["peak_tau_median"] = float(np.median(data[f"{c}/peak_tau"][st == 0])) if (st == 0).any() else math.nan
+        tols = []
+        for k, tol in enumerate(s.tolerances):
+            t = conv[:, k] if conv.size else np.zeros(0)
+            fin = np.isfinite(t)
+            never = int(((st == 0) & ~fin).sum())
+            r = {"tol": tol, "settled": int(fin.sum()), "never": never, "failed": int((st != 0).sum())}
+            if fin.any():
+                i = int(np.argmax(np.where(fin, t, -1.0)))
+                r.update(max=float(t[i]), argmax=i, q50=float(np.median(t[fin])),
+                         q99=float(np.quantile(t[fin], 0.99)),
+                         late=int((t[fin] > LATE_FRACTION * s.t_final).sum()))
+            else:
+                r.update(max=math.inf, argmax=-1, q50=math.inf, q99=math.inf, late=0)
+            # runs settling after LATE_FRACTION x horizon are reported in "late", not as bound violations
+            tc = _confirmed(t, s.t_final)
+            finc = np.isfinite(tc)
+            r["exceed"] = {name: int((tc[finc] > v).sum()) for name, v in bl.items()}
+            worst = {}
+            for name, v in bl.items():
+                over = np.nonzero(finc & (tc > v))[0]
+                if over.size:
+                    j = int(over[np.argmax(t[over])])
+                    worst[name] = j
+            r["worst_over"] = worst
+            r["verdict"] = _verdict(mag, _confirmed(t, s.t_final), s.t_final, T_rec, CLOSED_LOOP_BOUND, s.low,
+                                    s.high)
+            tols.append(r)
+        row["tolerances"] = tols
+        sg = data[f"{c}/sigma_time"]
+        if np.isnan(sg).all():
+            row["sigma"] = None
+        else:
+            fin = np.isfinite(sg)
+            row["sigma"] = {"band": bands[c], "settled": int(fin.sum()),
+                            "max": float(sg[fin].max()) if fin.any() else math.inf,
+                            "argmax": int(np.argmax(np.where(fin, sg, -1.0))) if fin.any() else -1,
+                            "q50": float(np.median(sg[fin])) if fin.any() else math.inf,
+                            "verdict": _verdict(mag, _confirmed(sg, s.t_final), s.t_final, T_rec,
+                                                CLOSED_LOOP_BOUND, s.low, s.high)}
+        if f"{c}/dtcheck_status" in data:
+            ds = data[f"{c}/dtcheck_status"]
+            row["dtcheck"] = {"runs": int(ds.size), "still_failed": int((ds != 0).sum())}
+        out["closed"][c] = row
+    for surf in SURFACES:
+        T = data[f"reduced_{surf}/time"]
+        T0 = data[f"reduced_{surf}/time_zero"]
+        bname = SURFACE_BOUND[surf]
+        bval = bl[bname]
+        i0 = int(np.argmax(T0))
+        r = {"runs": int(T0.size), "max_zero": float(T0.max()), "argmax_zero": i0, "bound_name": bname,
+             "bound": bval, "exceed_zero": int((T0 > bval).sum()),
+             "exceed": {name: int((T0 > v).sum()) for name, v in bl.items()},
+             "max_tol": [float(T[:, k].max()) for k in range(T.shape[1])],
+             "verdict": _verdict(mag_r, T0, math.inf, bval, bname, s.low, s.high)}
+        out["reduced"][surf] = r
+    # Remark 2: which surface converges fastest, run by run (paired on the same starts)
+    T0s = np.stack([data[f"reduced_{x}/time_zero"] for x in SURFACES])
+    fastest = np.argmin(T0s, axis=0)
+    tie = (T0s == T0s.min(axis=0)).sum(axis=0) > 1
+    out["remark2_reduced"] = {x: float(((fastest == i) & ~tie).mean()) for i, x in enumerate(SURFACES)}
+    out["remark2_reduced"]["tie"] = float(tie.mean())
+    out["remark2_reduced_max"] = {x: float(T0s[i].max()) for i, x in enumerate(SURFACES)}
+    surf_cl = [x for x in SURFACES if x in s.configs]
+    if surf_cl and B:
+        cmp = {}
+        levels = [(f"max|e_i| <= {tol:g}", [_confirmed(data[f"{x}/conv"][:, k], s.t_final) for x in surf_cl])
+                  for k, tol in enumerate(s.tolerances)]
+        levels.append(("||sigma|| band", [_confirmed(data[f"{x}/sigma_time"], s.t_final) for x in surf_cl]))
+        for label, arrs in levels:
+            Ts = np.stack(arrs)
+            some = np.isfinite(Ts).any(axis=0)
+            row = {"starts": int(some.sum()),
+                   "settled": {x: float(np.isfinite(Ts[i]).mean()) for i, x in enumerate(surf_cl)}}
+            if some.any():
+                sub = Ts[:, some]                      # inf (not settled) loses against any finite time
+                best = sub.min(axis=0)
+                winners = sub == best
+                tie = winners.sum(axis=0) > 1
+                f = np.argmin(sub, axis=0)
+                row["fastest"] = {x: float(((f == i) & ~tie).mean()) for i, x in enumerate(surf_cl)}
+                row["fastest"]["tie"] = float(tie.mean())
+                both = np.isfinite(Ts).all(axis=0)
+                row["paired"] = int(both.sum())
+                if both.any():
+                    row["median"] = {x: float(np.median(Ts[i, both])) for i, x in enumerate(surf_cl)}
+            cmp[label] = row
+        out["remark2_closed"] = cmp
+    return out
+
+
