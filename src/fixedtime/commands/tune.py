@@ -58,7 +58,7 @@ def run(args):
 
 
 def _run(args):
-    from .. import tuning
+    from ..studies import tuning
 
     progress = None if args.quiet else tuning._print
     if args.compare is not None:
@@ -74,8 +74,11 @@ def _run(args):
     if args.study is not None and len(names) > 1:
         raise ValueError("--study names one study; with --controller all the studies are tune-<controller>")
     for name in names:
-        r = tuning.tune(name, trials=args.trials, out=args.out, storage=args.storage, study_name=args.study,
-                        sampler=args.sampler, spec=spec, progress=progress)
+        try:
+            r = tuning.tune(name, trials=args.trials, out=args.out, storage=args.storage, study_name=args.study,
+                            sampler=args.sampler, spec=spec, progress=progress)
+        except ValueError as exc:  # the library names its argument; say the flag here
+            raise ValueError(str(exc).replace("give another study_name", "pass another --study")) from exc
         state = "within limits" if r.best_feasible else "BREAKS A LIMIT"
         print(f"{name}: best worst-case RMS {r.best_value:.4g} rad ({state}) after {r.n_complete} trials; "
               f"median trial {r.trial_time:.2f} s -> {r.files['gains']}")

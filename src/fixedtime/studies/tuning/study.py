@@ -1,0 +1,182 @@
+"""Running (or continuing) one Optuna study of a controller's gains."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..._io import ensure_writable_dir, write_text
+from ..._report import save_figure
+from ...controllers.spaces import search_space
+from .gains_toml import write_gains_toml
+from .objective import PENALTY, TUNABLE, ObjectiveSpec, evaluate, objective_ensemble
+
+SAMPLERS = ("cmaes", "tpe")
+
+
+def _optuna():
+    try:
+        import optuna
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError("gain tuning needs Optuna: pip install 'fixedtime[tune]'") from exc
+    return optuna
+
+
+@dataclass
+class TuneResult:
+    controller: str
+    study_name: str
+    storage: str
+    n_complete: int
+    best_value: float
+    best_feasible: bool
+    best_gains: dict
+    files: dict
+    trial_time: float  # median wall time of the trials of this call [s]
+
+
+def _storage(optuna, url):
+    if url.startswith(("sqlite:", "postgresql", "mysql")):
+        return optuna.storages.RDBStorage(url, heartbeat_interval=5, grace_period=30)
+    return url
+
+
+def _make_sampler(optuna, name, space, seed):
+    if name not in SAMPLERS:
+        raise ValueError(f"sampler must be one of {'|'.join(SAMPLERS)}, got {name!r}")
+    if name == "cmaes":
+        try:
+            import cmaes  # noqa: F401
+        except ImportError as exc:  # pragma: no cover
+            raise ImportError("the CMA-ES sampler needs the 'cmaes' package: pip install 'fixedtime[tune]'") from exc
+        x0 = space.encode(space.gains_class())
+        return optuna.samplers.CmaEsSampler(x0=x0, seed=seed, warn_independent_sampling=False)
+    return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=10)
+
+
+def _print(msg):
+    print(msg, flush=True)
+
+
+def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | None = None,
+         study_name: str | None = None, sampler: str = "cmaes", spec: ObjectiveSpec = ObjectiveSpec(),
+         progress=_print) -> TuneResult:
+    """Run (or continue) the study of ``controller`` until it holds ``trials`` complete trials.
+
+    Writes into ``out``: ``study.db`` (default storage), ``best_gains_<controller>.toml``,
+    ``study_<controller>.json`` (objective settings and best trial) and
+    ``history_<controller>.png``. ``progress`` gets one line per trial (None: silent)."""
+    optuna = _optuna()
+    if controller not in TUNABLE:
+        raise ValueError(f"controller must be one of {'|'.join(TUNABLE)}, got {controller!r}")
+    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
+        raise ValueError(f"trials must be a positive integer, got {trials!r}")
+    if not isinstance(spec, ObjectiveSpec):
+        raise TypeError(f"spec must be an ObjectiveSpec, got {type(spec).__name__}")
+    out = ensure_writable_dir(out)
+    url = storage or f"sqlite:///{(out / 'study.db').resolve()}"
+    name = study_name or f"tune-{controller}"
+    space = search_space(controller)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    with warnings.catch_warnings():  # heartbeat is "experimental", CmaEsSampler(x0=) "deprecated": both work
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        warnings.simplefilter("ignore", FutureWarning)
+        study = optuna.create_study(study_name=name, storage=_storage(optuna, url), direction="minimize",
+                                    sampler=_make_sampler(optuna, sampler, space, spec.seed), load_if_exists=True)
+    attrs = study.user_attrs
+    want = {"controller": controller, "objective": spec.as_dict()}
+    if "objective" in attrs:
+        diff = [k for k in want["objective"] if attrs["objective"].get(k) != want["objective"][k]]
+        if attrs.get("controller") != controller:
+            raise ValueError(f"study {name!r} in {url} tunes {attrs.get('controller')}, not {controller}; "
+                             "give another study_name")
+        if diff:
+            raise ValueError(f"study {name!r} in {url} was created with other objective settings ({', '.join(diff)}: "
+                             f"{ {k: attrs['objective'].get(k) for k in diff} }); rerun with those or give another study_name")
+    else:
+        for k, v in want.items():
+            study.set_user_attr(k, v)
+    ens = objective_ensemble(spec)
+    COMPLETE = optuna.trial.TrialState.COMPLETE
+    done = len(study.get_trials(deepcopy=False, states=(COMPLETE,)))
+    if done == 0 and not study.get_trials(deepcopy=False):
+        study.enqueue_trial(space.encode(space.gains_class()), user_attrs={"start": "paper gains"})
+    times = []
+
+    def objective(trial):
+        params = space.suggest(trial)
+        t0 = time.perf_counter()
+        try:
+            gains = space.gains(params)
+            ev = evaluate(controller, gains, ens, t_final=spec.t_final, dt=spec.dt, window=spec.window,
+                          limits=spec.limits)
+        except ValueError as exc:  # an invalid gain set is penalised, not fatal
+            trial.set_user_attr("error", str(exc))
+            return 3 * PENALTY
+        times.append(time.perf_counter() - t0)
+        trial.set_user_attr("feasible", ev.feasible)
+        trial.set_user_attr("worst_rms", ev.worst_rms if math.isfinite(ev.worst_rms) else None)
+        trial.set_user_attr("peak", float(np.max(ev.peak)) if np.isfinite(ev.peak).all() else None)
+        trial.set_user_attr("tv", float(np.max(ev.tv)) if np.isfinite(ev.tv).all() else None)
+        trial.set_user_attr("violations", ev.violations(spec.limits))
+        return ev.score
+
+    def report(study_, trial):
+        if progress is None or trial.state != COMPLETE:
+            return
+        n = len(study_.get_trials(deepcopy=False, states=(COMPLETE,)))
+        ua = trial.user_attrs
+        tag = "ok" if ua.get("feasible") else ("invalid" if "error" in ua else
+                                               "penalised " + ",".join(k for k, v in ua.get("violations", {}).items() if v))
+        dt_ = f"{times[-1]:.2f} s" if times else ""
+        progress(f"[{controller}] trial {trial.number:4d} ({n}/{trials})  score {trial.value:.4g}  {tag:<22s} "
+                 f"best {study_.best_value:.4g} (trial {study_.best_trial.number})  {dt_}")
+
+    remaining = trials - done
+    if remaining > 0:
+        if progress is not None:
+            progress(f"[{controller}] study {name!r} in {url}: {done} complete trials, running {remaining} more "
+                     f"(sampler {sampler}, ensemble {spec.ensemble_size} x {spec.t_final:g} s at dt={spec.dt:g} s)")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            study.optimize(objective, n_trials=remaining, callbacks=[
+                optuna.study.MaxTrialsCallback(trials, states=(COMPLETE,)), report], gc_after_trial=False)
+    elif progress is not None:
+        progress(f"[{controller}] study {name!r} already holds {done} complete trials (>= {trials}); nothing to run")
+    return _write_study_outputs(study, controller, space, spec, out, url, times)
+
+
+def _write_study_outputs(study, controller, space, spec, out, url, times):
+    optuna = _optuna()
+    trials = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+    best = study.best_trial
+    gains = space.gain_settings(best.params)
+    feasible = bool(best.user_attrs.get("feasible", False))
+    comment = (f"best of {len(trials)} trials of study {study.study_name!r} (trial {best.number}); "
+               f"objective {best.value:.6g} = worst-case RMS error [rad]" + ("" if feasible else
+                                                                          " -- INFEASIBLE: breaks a limit") +
+               f"\nensemble {spec.ensemble_size} runs, seed {spec.seed}, {spec.t_final:g} s, window "
+               f"[{spec.transient:g}, {spec.t_final:g}] s, limits peak {spec.limits.peak_torque:g} N m, "
+               f"chattering {spec.limits.chattering:g} N m/s")
+    files = {"gains": out / f"best_gains_{controller}.toml", "study": out / f"study_{controller}.json",
+             "history": out / f"history_{controller}.png"}
+    write_gains_toml(files["gains"], controller, gains, comment)
+    meta = {"controller": controller, "study": study.study_name, "storage": url, "objective": spec.as_dict(),
+            "n_complete": len(trials), "best_trial": best.number, "best_value": best.value,
+            "best_feasible": feasible, "best_params": best.params, "best_gains": gains,
+            "median_trial_time_s": float(np.median(times)) if times else None}
+    write_text(files["study"], json.dumps(meta, indent=2) + "\n")
+    from ...plotting import plot_history
+
+    fig, _ = plot_history(trials, controller)
+    save_figure(fig, files["history"])
+    return TuneResult(controller=controller, study_name=study.study_name, storage=url, n_complete=len(trials),
+                      best_value=float(best.value), best_feasible=feasible, best_gains=gains, files=files,
+                      trial_time=float(np.median(times)) if times else float("nan"))
+
+
