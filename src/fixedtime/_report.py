@@ -20,8 +20,8 @@ __all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table"
 
 # ---- numbers -------------------------------------------------------------------------------
 def fmt(x, digits=4, *, spec="g", none="n/a", nan="n/a", inf="inf", neg_inf="-inf"):
-    """One number as the studies print it: ``digits`` significant digits in
-    format ``spec`` ("g" or "e"), with words for the special values (``none``
+    """One number as the studies print it: ``digits`` digits in format ``spec``
+    ("g": significant digits, "e": exponent notation, "f": decimals), with words for the special values (``none``
     for None, ``nan`` for NaN, ``inf`` / ``neg_inf`` for the infinities).
     Strings are passed through; other non-floats are ``str()``-ed."""
     if x is None:
@@ -35,9 +35,9 @@ def fmt(x, digits=4, *, spec="g", none="n/a", nan="n/a", inf="inf", neg_inf="-in
         return nan
     if math.isinf(x):
         return inf if x > 0 else neg_inf
-    if spec == "e":
-        return f"{x:.{digits}e}"
-    return f"{x:.{digits}g}"
+    if spec not in ("g", "e", "f"):
+        raise ValueError(f"spec must be 'g', 'e' or 'f', got {spec!r}")
+    return f"{x:.{digits}{spec}}"
 
 
 def vec(values, digits=3, **kw):

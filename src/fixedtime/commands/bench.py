@@ -24,7 +24,7 @@ def register(sub):
 
 def run(args) -> int:
     from .._io import write_text
-    from ..bench import format_report, run_benchmark
+    from ..studies.bench import format_report, run_benchmark
 
     for path in (args.json, args.markdown):
         if path is not None and path.parent and not path.parent.exists():

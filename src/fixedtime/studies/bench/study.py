@@ -1,0 +1,311 @@
+"""Measuring: every timing of the benchmark, as a plain dict."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .verdicts import evaluate_targets
+
+CONTROLLERS = ("ctc", "anftsmc", "ftnsm")
+
+_CHILD_PYTHON = r"""
+import json, sys, time
+import numpy as np
+from fixedtime.controllers.factory import make_controller
+from fixedtime.paper import paper_case
+from fixedtime.simulate import simulate
+s = paper_case(1)
+out = {}
+for name in sys.argv[2].split(","):
+    c = make_controller(name, s.model, {})
+    t = time.perf_counter()
+    r = simulate(s.plant, c, s.reference, q0=s.q0, t_final=float(sys.argv[1]), disturbance=s.disturbance)
+    out[name] = {"call_s": time.perf_counter() - t, "kernel_s": r.wall_time, "status": r.status}
+print("BENCH-JSON " + json.dumps(out))
+"""
+
+_CHILD_FIRST = r"""
+from fixedtime.controllers.factory import make_controller
+from fixedtime.paper import paper_case
+from fixedtime.simulate import simulate
+s = paper_case(1)
+r = simulate(s.plant, make_controller("ftnsm", s.model, {}), s.reference, q0=s.q0, t_final=1.0,
+             disturbance=s.disturbance)
+print("first result", r.status, float(r.q[-1, 0]))
+"""
+
+_CHILD_MEMORY = r"""
+import json, resource, sys
+import numpy as np
+from fixedtime.batch import simulate_batch
+from fixedtime.controllers.factory import make_controller
+from fixedtime.paper import paper_case
+s = paper_case(1)
+c = make_controller("ftnsm", s.model, {})
+B = int(sys.argv[1])
+# warm-up (compile or load the batch kernel) before the baseline is taken
+simulate_batch(s.plant, c, s.reference, q0=np.tile(s.q0, (2, 1)), t_final=0.01, window=(0.0, 0.01),
+               disturbance=s.disturbance)
+def rss_mib():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+def hwm_mib():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024.0
+try:  # reset the peak-RSS mark, so that compiling the kernel above does not count
+    with open("/proc/self/clear_refs", "w") as f:
+        f.write("5")
+    reset = True
+except OSError:
+    reset = False
+base = rss_mib()
+# every run starts beyond bound, so it stops after one step: all buffers are
+# allocated exactly as for the full 30 s runs (the grid, the outputs, the
+# per-run work arrays), without spending the minutes the runs would take
+q0 = np.tile(s.q0, (B, 1))
+res = simulate_batch(s.plant, c, s.reference, q0=q0, dq0=np.full((B, 2), 2e4), t_final=30.0, bound=1e4,
+                     window=(0.0, 30.0), disturbance=s.disturbance)
+peak = hwm_mib() if reset else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+print("BENCH-JSON " + json.dumps({"B": B, "baseline_rss_mib": base, "peak_rss_mib": peak, "peak_reset": reset,
+                                  "statuses": sorted(set(res.status.tolist()))}))
+"""
+
+
+def _child_env(**extra):
+    env = dict(os.environ)
+    src = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env.update(extra)
+    return env
+
+
+def _child_json(code, args, env, timeout):
+    p = subprocess.run([sys.executable, "-c", code, *map(str, args)], env=env, capture_output=True,
+                       text=True, timeout=timeout)
+    if p.returncode != 0:
+        raise RuntimeError(f"benchmark subprocess failed ({p.returncode}): {p.stderr.strip()[-2000:]}")
+    for line in p.stdout.splitlines():
+        if line.startswith("BENCH-JSON "):
+            return json.loads(line[len("BENCH-JSON "):])
+    raise RuntimeError(f"benchmark subprocess printed no result: {p.stdout[-500:]}")
+
+
+def machine() -> dict:
+    """CPU model, logical CPUs and the software versions."""
+    import numba
+
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        avail = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        avail = os.cpu_count()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return {"cpu": model, "cpus": avail, "numba_threads": numba.config.NUMBA_NUM_THREADS,
+            "python": platform.python_version(), "numba": numba.__version__, "numpy": np.__version__,
+            "platform": platform.platform(), "load_average_at_start": load}
+
+
+def bench_single(t_final=30.0, repeats=5, py_t_final=1.0, log=print) -> dict:
+    """Compiled vs plain-Python 30 s runs per controller."""
+    from .controllers.factory import make_controller
+    from .paper import MATLAB_TIMES, paper_case
+    from .simulate import simulate
+
+    s = paper_case(1)
+    out = {}
+    for name in CONTROLLERS:
+        c = make_controller(name, s.model, {})
+        run = lambda: simulate(s.plant, c, s.reference, q0=s.q0, t_final=t_final,  # noqa: E731
+                               disturbance=s.disturbance)
+        run()  # warm-up: compile or load, first touch of the memory
+        calls, kernels, cpus = [], [], []
+        for _ in range(repeats):
+            c0 = time.process_time()
+            t = time.perf_counter()
+            r = run()
+            calls.append(time.perf_counter() - t)
+            cpus.append(time.process_time() - c0)
+            kernels.append(r.wall_time)
+        out[name] = {"call_s": statistics.median(calls), "kernel_s": statistics.median(kernels),
+                     "call_cpu_s": statistics.median(cpus), "call_all_s": calls, "status": r.status, "matlab_s": MATLAB_TIMES[name]}
+        log(f"[bench] {name}: {1e3 * out[name]['call_s']:.1f} ms per {t_final:g} s run "
+            f"(kernel {1e3 * out[name]['kernel_s']:.1f} ms)")
+    log(f"[bench] plain Python (NUMBA_DISABLE_JIT=1) over {py_t_final:g} s ...")
+    py = _child_json(_CHILD_PYTHON, [py_t_final, ",".join(CONTROLLERS)], _child_env(NUMBA_DISABLE_JIT="1"),
+                     timeout=3600)
+    scale = t_final / py_t_final
+    for name in CONTROLLERS:
+        o = out[name]
+        o["python_horizon_s"] = py_t_final
+        o["python_measured_s"] = py[name]["kernel_s"]
+        o["python_scaled_s"] = py[name]["kernel_s"] * scale
+        o["speedup"] = o["python_scaled_s"] / o["kernel_s"]
+        log(f"[bench] {name}: plain Python {o['python_scaled_s']:.1f} s scaled to {t_final:g} s "
+            f"({o['speedup']:.0f}x)")
+    return {"t_final": t_final, "repeats": repeats, "controllers": out}
+
+
+def bench_batch(sizes=(100, 1000, 10000), sample_steps=1_000_000, controller="ftnsm", log=print) -> dict:
+    """ns per sample-step of simulate_batch (metrics mode) on 1 thread and on all."""
+    import numba
+
+    from .batch import simulate_batch
+    from .controllers.factory import make_controller
+    from .paper import paper_case
+
+    s = paper_case(1)
+    c = make_controller(controller, s.model, {})
+    rng = np.random.default_rng(5)
+    all_threads = numba.config.NUMBA_NUM_THREADS
+    threads = sorted({1, all_threads})
+    old = numba.get_num_threads()
+    rows = []
+    simulate_batch(s.plant, c, s.reference, q0=np.tile(s.q0, (2, 1)), t_final=0.01, window=(0.0, 0.01),
+                   disturbance=s.disturbance)  # compile or load
+    try:
+        for B in sizes:
+            steps = max(1, int(round(sample_steps / B)))
+            T = steps * 1e-3
+            q0 = s.q0 + rng.uniform(-0.2, 0.2, (B, 2))
+            for nt in threads:
+                numba.set_num_threads(nt)
+                cpu0 = time.process_time()
+                res = simulate_batch(s.plant, c, s.reference, q0=q0, t_final=T, window=(0.0, T),
+                                     disturbance=s.disturbance)
+                cpu = time.process_time() - cpu0
+                ns = res.wall_time / (B * steps) * 1e9
+                rows.append({"B": B, "steps": steps, "t_final_s": T, "threads": nt, "wall_s": res.wall_time,
+                             "cpu_s": cpu, "ns_per_sample_step": ns, "ns_per_sample_step_per_core": ns * nt,
+                             "cpu_ns_per_sample_step": cpu / (B * steps) * 1e9,
+                             "ok": int((res.status == "ok").sum())})
+                log(f"[bench] batch B={B} x {steps} steps, {nt} thread(s): {ns:.0f} ns per sample-step "
+                    f"({ns * nt:.0f} ns per core)")
+    finally:
+        numba.set_num_threads(old)
+    return {"controller": controller, "sample_steps": sample_steps, "rows": rows}
+
+
+def bench_memory(B=10000, log=print) -> dict:
+    """Peak resident memory of B runs x 30 s at 1 ms in metrics mode (subprocess)."""
+    r = _child_json(_CHILD_MEMORY, [B], _child_env(), timeout=3600)
+    log(f"[bench] memory: {B} runs x 30 s, metrics mode: peak RSS {r['peak_rss_mib']:.0f} MiB "
+        f"(process before the batch: {r['baseline_rss_mib']:.0f} MiB)")
+    return r
+
+
+def bench_realtime(calls=100_000, controller="ftnsm", log=print) -> dict:
+    """Latency of RealTimeController.step from Python, one call at a time."""
+    from .controllers.factory import make_controller
+    from .paper import paper_case
+    from .realtime import RealTimeController
+
+    s = paper_case(1)
+    c = make_controller(controller, s.model, {})
+    rt = RealTimeController(c, s.reference, 1e-3)
+    q = s.q0.copy()
+    dq = np.zeros(2)
+    step = rt.step
+    clock = time.perf_counter_ns
+    lat = np.empty(calls)
+    for k in range(min(calls, 1000)):  # warm-up
+        step(k * 1e-3, q, dq)
+    rt.reset()
+    for k in range(calls):
+        a = clock()
+        step(k * 1e-3, q, dq)
+        lat[k] = clock() - a
+    rt.reset()
+    t = time.perf_counter()
+    for k in range(calls):
+        step(k * 1e-3, q, dq)
+    loop = (time.perf_counter() - t) / calls
+    out = {"controller": controller, "calls": calls, "median_us": float(np.median(lat)) / 1e3,
+           "p99_us": float(np.percentile(lat, 99)) / 1e3, "max_us": float(lat.max()) / 1e3,
+           "mean_in_loop_us": loop * 1e6}
+    log(f"[bench] real-time step: median {out['median_us']:.2f} us, p99 {out['p99_us']:.2f} us")
+    return out
+
+
+def bench_startup(cold=True, repeats=3, log=print) -> dict:
+    """New process -> first result (1 s FTNSM run), warm cache and cold cache."""
+    def once(env):
+        t = time.perf_counter()
+        p = subprocess.run([sys.executable, "-c", _CHILD_FIRST], env=env, capture_output=True, text=True,
+                           timeout=3600)
+        dt = time.perf_counter() - t
+        if p.returncode != 0:
+            raise RuntimeError(f"startup subprocess failed: {p.stderr.strip()[-2000:]}")
+        return dt
+
+    env = _child_env()
+    once(env)  # make sure the cache is warm
+    warm = statistics.median([once(env) for _ in range(repeats)])
+    out = {"warm_s": warm, "cold_s": None}
+    log(f"[bench] new process to first result, warm cache: {warm:.2f} s")
+    if cold:
+        with tempfile.TemporaryDirectory(prefix="fixedtime-bench-cache-") as d:
+            out["cold_s"] = once(_child_env(NUMBA_CACHE_DIR=d))
+        log(f"[bench] new process to first result, cold cache: {out['cold_s']:.1f} s")
+    return out
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """``quick`` shrinks every size (a smoke test, not a measurement)."""
+
+    quick: bool = False
+
+    def __post_init__(self):
+        if not isinstance(self.quick, bool):
+            raise TypeError(f"quick must be True or False, got {self.quick!r}")
+
+
+def run(settings: BenchSettings | None = None, *, executor=None, progress=None) -> dict:
+    """Run the benchmark; returns the plain dict of :func:`run_benchmark`.
+    The measurements must not share the machine, so ``executor`` is accepted
+    for the common study shape and not used. ``progress``: one line per step."""
+    settings = BenchSettings() if settings is None else settings
+    return run_benchmark(quick=settings.quick, log=progress or (lambda msg: None))
+
+
+def run_benchmark(quick=False, log=print) -> dict:
+    """Everything above; ``quick`` shrinks every size (a smoke test, not a measurement)."""
+    t0 = time.perf_counter()
+    res = {"quick": bool(quick), "machine": machine()}
+    if quick:
+        res["single"] = bench_single(t_final=1.0, repeats=2, py_t_final=0.02, log=log)
+        res["batch"] = bench_batch(sizes=(10, 100), sample_steps=5_000, log=log)
+        res["memory"] = bench_memory(B=200, log=log)
+        res["realtime"] = bench_realtime(calls=2000, log=log)
+        res["startup"] = bench_startup(cold=False, repeats=1, log=log)
+    else:
+        res["single"] = bench_single(log=log)
+        res["batch"] = bench_batch(log=log)
+        res["memory"] = bench_memory(log=log)
+        res["realtime"] = bench_realtime(log=log)
+        res["startup"] = bench_startup(log=log)
+    res["targets"] = evaluate_targets(res)
+    res["elapsed_s"] = time.perf_counter() - t0
+    return res
+
+

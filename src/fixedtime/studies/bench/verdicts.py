@@ -1,0 +1,41 @@
+"""The benchmark's targets and their verdicts (pure functions of the measurements)."""
+
+from __future__ import annotations
+
+#: Targets of the benchmark (issue 5); "le" means the value must be <= the target.
+TARGETS = {
+    "ftnsm_run_ms": 50.0,
+    "ftnsm_speedup_vs_python": 100.0,
+    "batch_ns_per_sample_step_per_core": 1000.0,
+    "batch_stretch_ns": 500.0,
+    "realtime_median_us": 2.0,
+    "warm_start_s": 1.0,
+    "memory_10k_runs_mib": 1024.0,
+}
+
+
+def evaluate_targets(res) -> list:
+    """[(target, value, limit, met)] for the issue's targets."""
+    rows = []
+    f = res["single"]["controllers"]["ftnsm"]
+    T = res["single"]["t_final"]
+    rows.append({"target": f"FTNSM {T:g} s run, compiled (simulate call)", "value": 1e3 * f["call_s"],
+                 "unit": "ms", "limit": TARGETS["ftnsm_run_ms"] * T / 30.0, "le": True})
+    rows.append({"target": "FTNSM speed-up over plain Python (same source)", "value": f["speedup"],
+                 "unit": "x", "limit": TARGETS["ftnsm_speedup_vs_python"], "le": False})
+    one = [r for r in res["batch"]["rows"] if r["threads"] == 1]
+    best = min(r["ns_per_sample_step_per_core"] for r in one)
+    rows.append({"target": "batch FTNSM, best ns per sample-step on 1 core", "value": best, "unit": "ns",
+                 "limit": TARGETS["batch_ns_per_sample_step_per_core"], "le": True})
+    rows.append({"target": "batch FTNSM, stretch", "value": best, "unit": "ns",
+                 "limit": TARGETS["batch_stretch_ns"], "le": True})
+    rows.append({"target": "real-time step median", "value": res["realtime"]["median_us"], "unit": "us",
+                 "limit": TARGETS["realtime_median_us"], "le": True})
+    rows.append({"target": "new process to first result, warm cache", "value": res["startup"]["warm_s"],
+                 "unit": "s", "limit": TARGETS["warm_start_s"], "le": True})
+    m = res["memory"]
+    rows.append({"target": f"peak memory, {m['B']} runs x 30 s, metrics mode", "value": m["peak_rss_mib"],
+                 "unit": "MiB", "limit": TARGETS["memory_10k_runs_mib"], "le": True})
+    for r in rows:
+        r["met"] = bool(r["value"] <= r["limit"]) if r["le"] else bool(r["value"] >= r["limit"])
+    return rows

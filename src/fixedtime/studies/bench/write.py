@@ -1,0 +1,71 @@
+"""Writing the benchmark: the Markdown tables (and the JSON of every number)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from ..._report import md_table, write_text
+
+
+def _value(r):
+    return f"{r['value']:.0f}" if r["value"] >= 100 else f"{r['value']:.2f}"
+
+
+def format_report(res) -> str:
+    """Markdown tables of a :func:`run_benchmark` result."""
+    m = res["machine"]
+    s = res["single"]
+    T = s["t_final"]
+    lines = [f"Machine: {m['cpu']}, {m['cpus']} logical CPUs available (Numba threads: {m['numba_threads']}), "
+             f"load average {m['load_average_at_start']:.1f} at start; Python {m['python']}, "
+             f"Numba {m['numba']}, NumPy {m['numpy']}." + (" QUICK MODE: sizes shrunk, not a measurement."
+                                                          if res["quick"] else ""),
+             "",
+             f"One {T:g} s run at dt = 1 ms (paper case 1), median of {s['repeats']} after a warm-up:",
+             "",
+             md_table(["controller", "simulate() call", "its CPU time", "kernel only", "plain Python (scaled)",
+                       "speed-up", "MATLAB (paper)"],
+                      [[name, f"{1e3 * o['call_s']:.1f} ms", f"{1e3 * o.get('call_cpu_s', math.nan):.1f} ms",
+                        f"{1e3 * o['kernel_s']:.1f} ms",
+                        f"{o['python_scaled_s']:.1f} s ({o['python_measured_s']:.2f} s over "
+                        f"{o['python_horizon_s']:g} s x {T / o['python_horizon_s']:g})", f"{o['speedup']:.0f}x",
+                        f"{o['matlab_s']:.2f} s (30 s)"] for name, o in s["controllers"].items()])]
+    b = res["batch"]
+    lines += ["", f"Batch throughput, {b['controller']}, metrics mode (B x steps = {b['sample_steps']:,}; "
+                  "wall time of simulate_batch):", "",
+              md_table(["B", "steps", "threads", "ns per sample-step", "per core", "CPU ns per sample-step"],
+                       [[f"{r['B']:,}", f"{r['steps']:,}", r["threads"], f"{r['ns_per_sample_step']:.0f}",
+                         f"{r['ns_per_sample_step_per_core']:.0f}", f"{r['cpu_ns_per_sample_step']:.0f}"]
+                        for r in b["rows"]])]
+    mm = res["memory"]
+    rt = res["realtime"]
+    st = res["startup"]
+    cold = "skipped (--quick)" if st["cold_s"] is None else f"{st['cold_s']:.1f} s"
+    lines += ["",
+              f"Memory: {mm['B']:,} runs x 30 s at 1 ms, metrics mode: peak RSS {mm['peak_rss_mib']:.0f} MiB "
+              f"(the process held {mm['baseline_rss_mib']:.0f} MiB before the batch; runs stopped after "
+              "one step by an initial velocity beyond `bound`, all buffers allocated as for the full runs).",
+              "",
+              f"Real-time step ({rt['controller']}, `RealTimeController.step` from Python, {rt['calls']:,} calls): "
+              f"median {rt['median_us']:.2f} us, p99 {rt['p99_us']:.2f} us, max {rt['max_us']:.1f} us "
+              f"(mean in a plain loop {rt['mean_in_loop_us']:.2f} us).",
+              "",
+              f"New process to first result (1 s FTNSM run): warm cache {st['warm_s']:.2f} s, cold cache {cold}.",
+              "",
+              md_table(["target", "measured", "limit", ""],
+                       [[r["target"], f"{_value(r)} {r['unit']}", f"{'<=' if r['le'] else '>='} {r['limit']:g} {r['unit']}",
+                         "met" if r["met"] else "MISSED"] for r in res["targets"]])]
+    lines += ["", f"Benchmark took {res['elapsed_s']:.0f} s."]
+    return "\n".join(lines)
+
+
+def write(data, out_dir):
+    """Write ``bench.json`` (every number) and ``bench.md`` (the tables) into
+    ``out_dir``; returns their paths. (``fixedtime bench --json/--markdown``
+    write the same two texts to the files they name.)"""
+    out = Path(out_dir)
+    write_text(out / "bench.json", json.dumps(data, indent=2) + "\n")
+    write_text(out / "bench.md", format_report(data) + "\n")
+    return [out / "bench.json", out / "bench.md"]
