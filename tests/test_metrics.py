@@ -158,3 +158,33 @@ def test_high_frequency_rms_can_leave_out_a_band():
                                                                           rel=2e-3)
     assert M.high_frequency_rms(r, 20.0, (5.0, 30.0), M.DISTURBANCE_BANDS)[0] == pytest.approx(
         0.2 / math.sqrt(2), rel=2e-3)
+
+
+# --- reducers over joints --------------------------------------------------------------
+def test_every_metric_takes_a_named_reducer():
+    import math
+
+    from fixedtime import metrics as M
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 2.0 + 1e-12, 1e-3)
+    tau = rng.standard_normal((t.size, 2)) + np.array([3.0, -1.0])
+    err = 0.1 * rng.standard_normal((t.size, 2))
+    r = M.trace(t, tau, error=err)
+    w = (0.5, 2.0)
+    calls = [(M.rms_error, (w,)), (M.max_error, (w,)), (M.iae, ()), (M.ise, ()), (M.control_effort, ()),
+             (M.peak_torque, ()), (M.torque_rms, (w,)), (M.total_variation_rate, (w,)),
+             (M.high_frequency_rms, (20.0, w)), (M.convergence_time, (0.05,))]
+    for fn, args in calls:
+        per = fn(r, *args)
+        assert per.shape == (2,), fn.__name__
+        assert np.array_equal(fn(r, *args, reduce="joint"), per)
+        assert fn(r, *args, reduce="max") == max(per)
+        assert fn(r, *args, reduce="norm") == pytest.approx(math.hypot(*per), rel=1e-14)
+        with pytest.raises(ValueError, match="reduce must be one of"):
+            fn(r, *args, reduce="sum")
+    # independent check of two definitions on the bare arrays
+    m = (t >= 0.5 - 1e-12)
+    assert M.rms_error(r, w) == pytest.approx(np.sqrt((err[m] ** 2).mean(axis=0)), rel=1e-12)
+    tv = np.abs(np.diff(tau[m], axis=0)).sum(axis=0) / 1.5
+    assert M.total_variation_rate(r, w, reduce="max") == pytest.approx(tv.max(), rel=1e-9)

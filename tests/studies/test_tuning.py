@@ -9,7 +9,7 @@ import pytest
 
 optuna = pytest.importorskip("optuna")
 
-from fixedtime import tuning  # noqa: E402
+from fixedtime.studies import tuning  # noqa: E402
 from fixedtime.cli import main  # noqa: E402
 from fixedtime.controllers.factory import CONTROLLERS  # noqa: E402
 from fixedtime.controllers.spaces import search_space  # noqa: E402

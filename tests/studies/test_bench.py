@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from fixedtime.bench import TARGETS, evaluate_targets, format_report
+from fixedtime.studies.bench import TARGETS, evaluate_targets, format_report
 from fixedtime.cli import main
 
 

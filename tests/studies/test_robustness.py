@@ -256,7 +256,7 @@ def test_robustness_quick_writes_figures_csv_and_a_summary_with_computed_numbers
     assert main(["robustness", "--quick", "--out", str(out)]) == 0
     log = capsys.readouterr().out
     assert "[robustness]" in log and "done in" in log
-    from fixedtime.robustness import FACTORS
+    from fixedtime.studies.robustness import FACTORS
 
     for key in FACTORS:
         png = out / f"robustness_{key}.png"
@@ -281,24 +281,46 @@ def test_robustness_quick_writes_figures_csv_and_a_summary_with_computed_numbers
 
 
 def test_robustness_unwritable_output_fails_before_computing(tmp_path, monkeypatch, capsys):
-    import fixedtime.robustness as R
+    import fixedtime.studies.robustness as R
 
     def boom(*a, **k):
         raise AssertionError("computed before checking the output folder")
 
-    monkeypatch.setattr(R, "run_sweeps", boom)
+    monkeypatch.setattr(R, "run", boom)
     blocker = tmp_path / "file"
     blocker.write_text("x")
     assert main(["robustness", "--quick", "--out", str(blocker / "sub")]) == 2
     assert "cannot write to output folder" in capsys.readouterr().err
 
 
-def test_hf_rms_of_a_known_signal():
-    from fixedtime.robustness import hf_rms
+def test_robustness_hf_is_the_metrics_definition_on_a_known_signal():
+    """The sweep rows take HF from metrics.high_frequency_rms (no second definition):
+    a 2 Hz tone plus a 100 Hz tone of amplitude 0.5 gives 0.5 / sqrt(2) above 20 Hz,
+    a constant gives 0; the row value is the norm over the joints."""
+    from fixedtime import metrics as M
+    from fixedtime.studies import robustness as R
 
+    assert not hasattr(R, "hf_rms")
     t = np.arange(0, 10.0 + 1e-9, 1e-3)
     tau = np.stack([3.0 * np.sin(2 * np.pi * 2 * t) + 0.5 * np.sin(2 * np.pi * 100 * t),
                     np.full_like(t, 7.0)], axis=1)
-    hf = hf_rms(t, tau, (0.0, 10.0))
+    hf = M.high_frequency_rms(M.trace(t, tau), R.HF_CUTOFF, (0.0, 10.0))
     assert hf[0] == pytest.approx(0.5 / math.sqrt(2), rel=2e-3)
     assert hf[1] == pytest.approx(0.0, abs=1e-9)
+    assert R.REDUCERS["hf"] == "norm"
+    assert M.reduce_joints(hf, R.REDUCERS["hf"]) == pytest.approx(math.hypot(*hf))
+
+
+def test_robustness_rows_state_their_reducers(tmp_path):
+    """ROBUSTNESS.md names the reducer over joints of every column."""
+    from fixedtime.studies import robustness as R
+
+    cfg = R.SweepConfig(t_final=1.0, window=(0.5, 1.0), seeds=1, factors=("quantization",), quantization=(1e-3,))
+    data = R.run(cfg)
+    # the row numbers are the metrics' reducers applied to the batch's per-joint values
+    b = [r for r in data.rows if r["factor"] == "baseline" and r["variant"] == "FTNSM"][0]
+    assert b["rms"] == pytest.approx(math.hypot(*b["rms_joints"]), rel=1e-12)
+    files = R.write(data, tmp_path)
+    md = (tmp_path / "ROBUSTNESS.md").read_text()
+    assert "Reducers over joints: rms norm, peak max, tv max, hf norm." in md
+    assert {p.name for p in files} == {"rows.csv", "robustness_quantization.png", "ROBUSTNESS.md"}

@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import quad
 
 from fixedtime import paper, simulate
-from fixedtime.certify import CertifySettings, certify, reduced_times, sample_initial_errors
+from fixedtime.studies.certify import CertifySettings, certify, reduced_times, sample_initial_errors
 from fixedtime.cli import main
 from fixedtime.controllers import FTNSMGains
 from fixedtime.controllers.factory import make_controller

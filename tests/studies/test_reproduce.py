@@ -8,7 +8,8 @@ import re
 
 import pytest
 
-from fixedtime import cli, report
+from fixedtime import cli
+from fixedtime._report import fmt, from_json_number
 
 FIGURES = ["fig04_tracking.png", "fig05_errors.png", "fig06_control_ctc.png", "fig07_control_anftsmc.png",
            "fig08_control_ftnsm.png", "fig09_tracking_cases.png", "fig10_errors_cases.png",
@@ -67,9 +68,9 @@ def test_metrics_table_agrees_with_metrics_json(out):
             v = m[k]["0.01"] if k == "convergence_time" else m[k]
             vals.extend(v)
         vals.append(None if m["wall_time"] is None else m["wall_time"] * 1e3)
-        assert row[2:] == [report.fmt(report._f(v)) for v in vals], row[0]
+        assert row[2:] == [fmt(from_json_number(v)) for v in vals], row[0]
         for cell, v in zip(row[2:], vals):      # and the numbers themselves, independently of fmt
-            x = report._f(v)
+            x = from_json_number(v)
             if math.isfinite(x):
                 assert float(cell) == pytest.approx(x, rel=1e-3, abs=1e-300)
             else:
@@ -85,15 +86,15 @@ def test_claims_table_agrees_with_metrics_json(out):
         assert row[3] == f"**{c['default']['verdict']}**" and row[5] == f"**{c['printed']['verdict']}**"
         assert c["default"]["verdict"] in ("holds", "fails", "partly")
     # claim 1's verdict follows from the RMS numbers in metrics.json
-    rms = {k: [report._f(x) for x in data["runs"][k]["metrics"]["rms_error"]] for k in ("ctc", "anftsmc", "ftnsm")}
+    rms = {k: [from_json_number(x) for x in data["runs"][k]["metrics"]["rms_error"]] for k in ("ctc", "anftsmc", "ftnsm")}
     n_ok = sum(rms["ftnsm"][i] < rms["anftsmc"][i] for i in range(2)) + sum(
         rms["anftsmc"][i] < rms["ctc"][i] for i in range(2))
     assert data["claims"][0]["default"]["verdict"] == ("holds" if n_ok == 4 else "fails" if n_ok == 0 else "partly")
     # the bounds in the report are those of bounds.json
     bounds = json.loads((out / "bounds.json").read_text())
     _, brows = md_table(md, "bound")
-    assert brows[0][3] == report.fmt(bounds["theorem1"]["overall"])
-    assert brows[1][3] == report.fmt(bounds["remark2"]["T_a"])
+    assert brows[0][3] == fmt(bounds["theorem1"]["overall"])
+    assert brows[1][3] == fmt(bounds["remark2"]["T_a"])
 
 
 def test_csv_agrees_with_metrics_json(out):
@@ -105,7 +106,7 @@ def test_csv_agrees_with_metrics_json(out):
         m = data["runs"][r["run"]]["metrics"]
         j = int(r["joint"]) - 1
         for k in ("rms_error", "peak_tau", "effort", "hf_rms"):
-            assert report._f(m[k][j]) == pytest.approx(float(r[k]), nan_ok=True)
+            assert from_json_number(m[k][j]) == pytest.approx(float(r[k]), nan_ok=True)
     assert data["t_final"] == 2.0 and data["window"] == [1.0, 2.0]
 
 

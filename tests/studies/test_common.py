@@ -1,0 +1,120 @@
+"""The studies' floor: the shared plumbing (fixedtime._report), the shape of
+every study, the old import paths, and no study text pointing to files a user
+does not have."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import json
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from fixedtime import _report as R
+
+SRC = pathlib.Path(__file__).resolve().parents[2] / "src" / "fixedtime"
+
+
+def test_fmt_matches_python_formatting_and_names_special_values():
+    for x in (0.0, 1.0, 123456.789, -2.5e-7, 3.14159):
+        assert R.fmt(x) == format(x, ".4g")
+        assert R.fmt(x, 3, spec="e") == format(x, ".3e")
+        assert R.fmt(x, 1, spec="f") == format(x, ".1f")
+    assert R.fmt(np.float32(0.5)) == "0.5"
+    assert (R.fmt(None), R.fmt(math.nan), R.fmt(math.inf), R.fmt(-math.inf)) == ("n/a", "n/a", "inf", "-inf")
+    assert R.fmt(math.inf, inf="never") == "never"
+    assert R.fmt("text") == "text"
+    with pytest.raises(ValueError, match="spec"):
+        R.fmt(1.0, spec="x")
+
+
+def test_jsonable_is_strict_json_and_inverts_for_numbers():
+    obj = {"a": np.array([1.0, np.inf, -np.inf, np.nan]), "b": np.int64(3), "c": (np.bool_(True), 2.5)}
+    text = R.dump_json(obj)
+    back = json.loads(text)      # strict JSON: no NaN / Infinity tokens
+    assert "NaN" not in text and "Infinity" not in text
+    assert back == {"a": [1.0, "inf", "-inf", None], "b": 3, "c": [True, 2.5]}
+    vals = [R.from_json_number(v) for v in back["a"]]
+    assert vals[:3] == [1.0, math.inf, -math.inf] and math.isnan(vals[3])
+
+
+def test_md_table_escapes_cell_bars_and_has_one_separator_per_column():
+    t = R.md_table(["a", "b"], [[1, "x|y"], [2.5, ""]])
+    assert t.splitlines() == ["| a | b |", "|---|---|", "| 1 | x\\|y |", "| 2.5 |  |"]
+
+
+def test_save_figure_writes_a_png_atomically(tmp_path):
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    p = R.save_figure(fig, tmp_path / "f.png")
+    assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert [x.name for x in tmp_path.iterdir()] == ["f.png"]
+    assert not plt.fignum_exists(fig.number)
+
+
+@pytest.mark.parametrize("name", ["reproduce", "robustness", "certify", "tuning", "bench"])
+def test_every_study_has_the_same_shape(name):
+    import importlib
+
+    mod = importlib.import_module(f"fixedtime.studies.{name}")
+    assert dataclasses.is_dataclass(mod.Settings)
+    assert mod.Settings.__dataclass_params__.frozen
+    params = inspect.signature(mod.run).parameters
+    assert params["executor"].kind is inspect.Parameter.KEYWORD_ONLY
+    assert params["progress"].kind is inspect.Parameter.KEYWORD_ONLY
+    if name != "tuning":          # tuning writes its study as it goes (Optuna storage); compare writes its own
+        assert list(inspect.signature(mod.write).parameters)[:2] in (["data", "out_dir"], ["cert", "out_dir"])
+
+
+def test_old_import_paths_keep_working():
+    from fixedtime.bench import format_report, run_benchmark  # noqa: F401
+    from fixedtime.certify import CertifySettings, certify  # noqa: F401
+    from fixedtime.plotting import plot_control, plot_errors, plot_tracking, save_figure  # noqa: F401
+    from fixedtime.report import reproduce
+    from fixedtime.robustness import SweepConfig, run_sweeps  # noqa: F401
+    from fixedtime.tuning import read_gains_toml, tune, write_gains_toml  # noqa: F401
+    from fixedtime.studies.reproduce import reproduce as new
+
+    assert reproduce is new
+
+
+def _study_sources():
+    files = [SRC / "_report.py", SRC / "metrics.py", SRC / "cli.py"]
+    files += sorted((SRC / "studies").rglob("*.py")) + sorted((SRC / "plotting").rglob("*.py"))
+    files += [p for p in sorted((SRC / "commands").glob("*.py")) if p.name != "simulate.py"]
+    return files
+
+
+def test_no_study_code_points_to_developer_files():
+    for p in _study_sources():
+        text = p.read_text()
+        for name in ("NOTES.md", "DESIGN.md", "../shared"):
+            assert name not in text, f"{p.relative_to(SRC)} names {name}"
+
+
+def test_no_command_imports_another_command():
+    import ast
+
+    cmds = {p.stem for p in (SRC / "commands").glob("*.py")} - {"__init__", "_common"}
+    for p in (SRC / "commands").glob("*.py"):
+        if p.name == "simulate.py":   # its import of commands.robustness is removed by the RunOptions work
+            continue
+        tree = ast.parse(p.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module in cmds:
+                raise AssertionError(f"commands/{p.name} imports commands/{node.module}")
+
+
+def test_library_errors_do_not_name_cli_flags():
+    import re
+
+    for p in _study_sources():
+        if "commands" in p.parts or p.name == "cli.py":
+            continue
+        for m in re.finditer(r"raise \w+\((?:[^()]|\([^()]*\))*\)", p.read_text()):
+            assert not re.search(r"--[a-z]", m.group(0)), f"{p.relative_to(SRC)}: {m.group(0)[:80]}"
