@@ -48,7 +48,8 @@ def render_markdown(cert: Certificate) -> str:
     L.append("* Reduced sliding dynamics of Theorem 1 (on the surface) from all samples' e0, integrated "
              "adaptively in P = |z|^(1-T3/T4).")
     L.append("* Settling time for a tolerance: first time after which max_i |e_i| stays <= tol until the end of "
-             "the horizon (closed loop), or at which max_i |z1_i| <= tol (reduced dynamics, which is monotone). "
+             "the horizon (closed loop), or at which max_i |z1_i| <= tol (reduced dynamics, which is monotone; "
+             "joint reducer: max over the joints). "
              "`never`: did not settle in the horizon (or the run failed).")
     L.append("* ||sigma|| band per configuration: " + ", ".join(
         f"{c} {_fmt(S['bands'][c])}" for c in s.configs)

@@ -52,15 +52,9 @@ def metrics_table_rows(data):
         m = r["metrics"]
         vals = (m["rms_error"] + m["max_error"] + m["convergence_time"][tol] + m["peak_tau"] + m["tv_rate"]
                 + m["hf_rms"] + m["hf_rms_no_dist"] + m["effort"])
-        rows.append([rid, m["status"]] + [fmt(from_json_number(v)) for v in vals] + [fmt(from_json_number(m["wall_time"]) * 1e3)])
+        rows.append([rid, m["status"]] + [fmt(from_json_number(v)) for v in vals]
+                    + [fmt(from_json_number(m["wall_time"]) * 1e3)])
     return header, rows
-
-
-def md_table(header, rows):
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for r in rows:
-        lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in r) + " |")
-    return "\n".join(lines)
 
 
 def markdown(data, figures, elapsed=None):
@@ -82,7 +76,8 @@ def markdown(data, figures, elapsed=None):
     L.append(f"* Metrics (docs/paper-notes.md): RMS / max |e| over t in [{fmt(data['window'][0])}, {fmt(data['window'][1])}] s; "
              "t_c(tol): time after which |e_i| <= tol to the end; effort: integral of tau^2 over the run; TV: "
              "total variation of tau per second and HF: RMS of tau above "
-             f"{fmt(data['cutoff'])} Hz, both over the window.")
+             f"{fmt(data['cutoff'])} Hz, both over the window. Joint reducer: none, every number is per joint "
+             "(reduce=\"joint\"); the claims compare joint by joint.")
     L.append("* Gains: Section 4 of the paper for FTNSM, CTC Kp = 200, Kd = 20 (form=standard), ANFTSMC as "
              "printed with epsilon = 0.01 (sign_convention=standard).\n")
     L.append("### Errata options (docs/paper-notes.md)\n")
@@ -107,7 +102,7 @@ def markdown(data, figures, elapsed=None):
     L.append("## Computation time\n")
     w, mt = data["timing"]["wall_time"], data["timing"]["matlab"]
     L.append(md_table(["controller", f"this machine, best of {data['timing']['repeats']} [ms]",
-                     f"MATLAB (paper, 30 s) [s]", "ratio to CTC here", "ratio to CTC in MATLAB"],
+                     "MATLAB (paper, 30 s) [s]", "ratio to CTC here", "ratio to CTC in MATLAB"],
                     [[name, fmt(w[rid] * 1e3), fmt(mt[mk]), fmt(w[rid] / w["ctc"], 3), fmt(mt[mk] / mt["ctc"], 3)]
                      for name, rid, mk in (("CTC", "ctc", "ctc"), ("ANFTSMC", "anftsmc", "anftsmc"),
                                            ("FTNSM", "ftnsm", "ftnsm"), ("FTNSM printed", "ftnsm_printed", "ftnsm"))]))

@@ -7,7 +7,6 @@ import io
 import json
 from pathlib import Path
 
-import numpy as np
 
 from ..._report import fmt, save_figure, write_text
 from .study import DEGRADE_FACTOR, FACTORS, HF_CUTOFF, REDUCERS, RMS_FAIL, VARIANTS, SweepConfig

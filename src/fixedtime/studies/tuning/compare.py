@@ -13,7 +13,8 @@ from ... import paper
 from ..._io import write_text
 from ..._report import fmt, save_figure
 from .gains_toml import read_gains_toml
-from .objective import REDUCERS, TUNABLE, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble, objective_ensemble
+from .objective import (REDUCERS, TUNABLE, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble,
+                        objective_ensemble)
 from .study import _print
 
 #: Two tuned controllers whose errors differ by less than this factor are called "on par" in SUMMARY.md:
@@ -110,7 +111,9 @@ def _comparison_table(rows, found, spec, held):
                          f"{_fmt(eh.worst_rms)} | {_fmt(eh.median_rms)} | {_fmt(float(np.max(eh.peak)), '{:.1f}')} | "
                          f"{_fmt(float(np.max(eh.tv)), '{:.1f}')} | {nbad}/{eh.size} "
                          f"(fail {v['failed']}, peak {v['peak_torque']}, TV {v['chattering']}) |")
-    note = (f"\nRMS = sqrt(rms_1^2 + rms_2^2) of e = q - q_d (norm over the joints); peak |tau| and TV: max over the joints (reducers: {', '.join(f'{k} {v}' for k, v in REDUCERS.items())}). Case 1: Table 1 case 1, paper true plant, 30 s at 1 ms, "
+    reducers = ", ".join(f"{k} {v}" for k, v in REDUCERS.items())
+    note = (f"\nRMS = sqrt(rms_1^2 + rms_2^2) of e = q - q_d (norm over the joints); peak |tau| and TV: max over "
+            f"the joints (reducers: {reducers}). Case 1: Table 1 case 1, paper true plant, 30 s at 1 ms, "
             f"window [5, 30] s. Held-out: {held.size} runs drawn with seed {held.seed} (objective: "
             f"{spec.ensemble_size} runs, seed {spec.seed}), {spec.t_final:g} s at dt={spec.dt:g} s, window "
             f"[{spec.transient:g}, {spec.t_final:g}] s. Limits: peak |tau_i| <= {lim.peak_torque:g} N m, "
