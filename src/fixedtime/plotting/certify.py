@@ -181,19 +181,24 @@ def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds,
             ax.set_axis_off()
             continue
         edges = np.logspace(math.log10(mag.min()), math.log10(mag.max()) + 1e-9, 13)
+        drew = False
         for surf in surf_cl:
             y = d[f"{surf}/{fld}"]
             y = _confirmed(y[:, 0] if y.ndim == 2 else y, t_final)
             c, cur = quantile_curves(mag, np.maximum(y, _FLOOR), edges)
             for q, ls in ((0.5, "-"), (1.0, ":")):
                 ok = np.isfinite(cur[q])
+                drew = drew or bool(ok.any())
                 ax.plot(c[ok], cur[q][ok], ls, color=sc[surf], label=f"{surf} {'median' if q == 0.5 else 'max'}")
             ax.plot([], [], " ", label=f"{surf}: {100 * np.isfinite(y).mean():.1f}% settled before "
                                        f"{LATE_FRACTION * t_final:g} s")
         ax.set_xscale("log")
         ax.set_xlabel("||(e0, de0)||")
         ax.set_ylabel(ylab)
-        ax.set_yscale("log")
+        if drew:  # a log axis needs a positive value: with nothing settled there is none
+            ax.set_yscale("log")
+        else:
+            ax.text(0.5, 0.5, "no bin settled", ha="center", va="center", transform=ax.transAxes)
         ax.set_title(title + "\n(median / max per bin, drawn while half / all of the bin settled)", fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
