@@ -86,13 +86,13 @@ def dump_json(obj, indent=1) -> str:
 
 # ---- Markdown ------------------------------------------------------------------------------
 def md_table(header, rows, *, escape=True) -> str:
-    """A Markdown table; cells are ``str()``-ed and, with ``escape``, their
-    ``|`` escaped as ``\\|``."""
+    """A Markdown table; header and body cells are ``str()``-ed and, with
+    ``escape``, their ``|`` escaped as ``\\|`` (so "||sigma||" stays one cell)."""
     def cell(c):
         s = str(c)
         return s.replace("|", "\\|") if escape else s
 
-    lines = ["| " + " | ".join(str(h) for h in header) + " |", "|" + "---|" * len(header)]
+    lines = ["| " + " | ".join(cell(h) for h in header) + " |", "|" + "---|" * len(header)]
     for r in rows:
         lines.append("| " + " | ".join(cell(c) for c in r) + " |")
     return "\n".join(lines)

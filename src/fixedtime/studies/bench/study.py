@@ -127,9 +127,9 @@ def machine() -> dict:
 
 def bench_single(t_final=30.0, repeats=5, py_t_final=1.0, log=print) -> dict:
     """Compiled vs plain-Python 30 s runs per controller."""
-    from .controllers.factory import make_controller
-    from .paper import MATLAB_TIMES, paper_case
-    from .simulate import simulate
+    from ...controllers.factory import make_controller
+    from ...paper import MATLAB_TIMES, paper_case
+    from ...simulate import simulate
 
     s = paper_case(1)
     out = {}
@@ -169,9 +169,9 @@ def bench_batch(sizes=(100, 1000, 10000), sample_steps=1_000_000, controller="ft
     """ns per sample-step of simulate_batch (metrics mode) on 1 thread and on all."""
     import numba
 
-    from .batch import simulate_batch
-    from .controllers.factory import make_controller
-    from .paper import paper_case
+    from ...batch import simulate_batch
+    from ...controllers.factory import make_controller
+    from ...paper import paper_case
 
     s = paper_case(1)
     c = make_controller(controller, s.model, {})
@@ -215,9 +215,9 @@ def bench_memory(B=10000, log=print) -> dict:
 
 def bench_realtime(calls=100_000, controller="ftnsm", log=print) -> dict:
     """Latency of RealTimeController.step from Python, one call at a time."""
-    from .controllers.factory import make_controller
-    from .paper import paper_case
-    from .realtime import RealTimeController
+    from ...controllers.factory import make_controller
+    from ...paper import paper_case
+    from ...realtime import RealTimeController
 
     s = paper_case(1)
     c = make_controller(controller, s.model, {})

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..._report import atomic_path, fmt, save_figure, write_text
+from ..._report import atomic_path, fmt, md_table, save_figure, write_text
 from .settings import SURFACES
 from .verdicts import CLOSED_LOOP_BOUND, LATE_FRACTION, SURFACE_BOUND, initial_magnitude
 
@@ -56,57 +56,54 @@ def render_markdown(cert: Certificate) -> str:
         + (" (given)" if s.sigma_band is not None else
            " (1.5 x the largest ||sigma|| over the second half of the Table 1 case 1 run; CTC has no sigma)") + ".")
     L.append("\nBounds [s] (fixedtime.bounds, Section 4 gains):\n")
-    L.append("| bound | value |\n| --- | --- |")
-    for k, v in bl.items():
-        L.append(f"| {k} | {v:.4g} |")
+    L.append(md_table(["bound", "value"], [[k, f"{v:.4g}"] for k, v in bl.items()]))
     L.append("")
     L.append("## Reduced sliding dynamics (Theorem 1)\n")
-    L.append("| surface | runs | max time to tol " + " | ".join(f"{t:g}" for t in s.tolerances)
-             + " | max time to z1 = 0 | claimed bound | runs over it | verdict |")
-    L.append("| --- " * (6 + len(s.tolerances)) + "|")
+    rows = []
     for surf in SURFACES:
         r = S["reduced"][surf]
-        L.append(f"| {surf} | {r['runs']} | " + " | ".join(_fmt(x, 4) for x in r["max_tol"])
-                 + f" | {r['max_zero']:.4g} | {r['bound_name']} = {r['bound']:.4g} | {r['exceed_zero']} | "
-                 + r["verdict"]["code"] + " |")
+        rows.append([surf, r["runs"]] + [_fmt(x, 4) for x in r["max_tol"]]
+                    + [f"{r['max_zero']:.4g}", f"{r['bound_name']} = {r['bound']:.4g}", r["exceed_zero"],
+                       r["verdict"]["code"]])
+    L.append(md_table(["surface", "runs", f"max time to tol {s.tolerances[0]:g}"] + [f"{t:g}" for t in s.tolerances[1:]]
+                      + ["max time to z1 = 0", "claimed bound", "runs over it", "verdict"], rows))
     L.append("")
     for surf in SURFACES:
         r = S["reduced"][surf]
         L.append(f"* **{surf}**: {r['verdict']['text']} Slowest start: {_state(d, r['argmax_zero'])}.")
     L.append("\nTime to z1 = 0 from very large starts along (1, 1) (does it saturate?):\n")
-    L.append("| surface | " + " | ".join(f"|z0| = {m:g}" for m in next(iter(S["extremes"].values())))
-             + " |\n| --- " + "| --- " * len(next(iter(S["extremes"].values()))) + "|")
-    for surf, row in S["extremes"].items():
-        L.append(f"| {surf} | " + " | ".join(f"{v:.4g}" for v in row.values()) + " |")
+    mags = next(iter(S["extremes"].values()))
+    L.append(md_table(["surface"] + [f"|z0| = {m:g}" for m in mags],
+                      [[surf] + [f"{v:.4g}" for v in row.values()] for surf, row in S["extremes"].items()]))
     L.append("\nRemark 2 on the reduced dynamics (same starts): fraction of starts where each surface reaches "
              "z1 = 0 first: " + ", ".join(f"{k} {100 * v:.1f}%" for k, v in S["remark2_reduced"].items())
              + "; largest time to 0: " + ", ".join(f"{k} {v:.3g} s" for k, v in S["remark2_reduced_max"].items())
              + ".\n")
     L.append("## Closed loop\n")
-    L.append("| configuration | runs | ok | diverged | non-finite | failed runs still failing at dt/10 | "
-             "median peak torque of ok runs [N m] |")
-    L.append("| --- | --- | --- | --- | --- | --- | --- |")
+    rows = []
     for c in s.configs:
         r = S["closed"][c]
         dc = r.get("dtcheck")
         dtxt = f"{dc['still_failed']} of {dc['runs']}" if dc and dc["runs"] else "-"
-        L.append(f"| {c} | {r['runs']} | {100 * r['ok']:.1f}% | {100 * r['diverged']:.1f}% | "
-                 f"{100 * r['non-finite']:.1f}% | {dtxt} | {_fmt(r['peak_tau_median'])} |")
+        rows.append([c, r["runs"], f"{100 * r['ok']:.1f}%", f"{100 * r['diverged']:.1f}%",
+                     f"{100 * r['non-finite']:.1f}%", dtxt, _fmt(r["peak_tau_median"])])
+    L.append(md_table(["configuration", "runs", "ok", "diverged", "non-finite", "failed runs still failing at dt/10",
+                       "median peak torque of ok runs [N m]"], rows))
     L.append("\n(dt/10 check: up to %d failed runs per configuration re-run at dt = %g s over %g s; a run that no "
              "longer fails there failed because of the 1 ms step, not the control law.)\n"
              % (s.dt_check_runs, s.dt / 10, min(s.t_final, 2.0)))
-    L.append("| configuration | tol [rad] | settled | never (ok run) | failed run | median [s] | 99% [s] | max [s] | "
-             "settled after 0.75 horizon | runs over the paper's T | verdict |")
-    L.append("| --- " * 11 + "|")
+    rows = []
     for c in s.configs:
         for r in S["closed"][c]["tolerances"]:
             over = r["exceed"].get(CLOSED_LOOP_BOUND, "-")
-            L.append(f"| {c} | {r['tol']:g} | {r['settled']} | {r['never']} | {r['failed']} | {_fmt(r['q50'])} | "
-                     f"{_fmt(r['q99'])} | {_fmt(r['max'])} | {r['late']} | {over} | {r['verdict']['code']} |")
+            rows.append([c, f"{r['tol']:g}", r["settled"], r["never"], r["failed"], _fmt(r["q50"]), _fmt(r["q99"]),
+                         _fmt(r["max"]), r["late"], over, r["verdict"]["code"]])
         sg = S["closed"][c]["sigma"]
         if sg:
-            L.append(f"| {c} | ||sigma|| <= {sg['band']:.3g} | {sg['settled']} | | | {_fmt(sg['q50'])} | | "
-                     f"{_fmt(sg['max'])} | | | {sg['verdict']['code']} |")
+            rows.append([c, f"||sigma|| <= {sg['band']:.3g}", sg["settled"], "", "", _fmt(sg["q50"]), "",
+                         _fmt(sg["max"]), "", "", sg["verdict"]["code"]])
+    L.append(md_table(["configuration", "tol [rad]", "settled", "never (ok run)", "failed run", "median [s]",
+                       "99% [s]", "max [s]", "settled after 0.75 horizon", "runs over the paper's T", "verdict"], rows))
     L.append("")
     L.append("### Bounds exceeded (closed loop; settled runs only, 'never' runs counted above)\n")
     any_over = False
@@ -158,12 +155,10 @@ def render_markdown(cert: Certificate) -> str:
                         ", ".join(f"{k} {x:.3g} s" for k, x in v["median"].items())
             L.append(f"* Closed loop, {label}: {txt}.")
     L.append("\n## Decades (closed loop, first tolerance)\n")
-    L.append("| configuration | decade of ||(e0, de0)|| | runs | settled | median [s] | max [s] |")
-    L.append("| --- | --- | --- | --- | --- | --- |")
-    for c in s.configs:
-        for row in S["closed"][c]["tolerances"][0]["verdict"].get("decades", []):
-            L.append(f"| {c} | [1e{row['decade']}, 1e{row['decade'] + 1}) | {row['runs']} | "
-                     f"{100 * row['settled']:.1f}% | {_fmt(row['median'])} | {_fmt(row['max'])} |")
+    L.append(md_table(["configuration", "decade of ||(e0, de0)||", "runs", "settled", "median [s]", "max [s]"],
+                      [[c, f"[1e{row['decade']}, 1e{row['decade'] + 1})", row["runs"], f"{100 * row['settled']:.1f}%",
+                        _fmt(row["median"]), _fmt(row["max"])]
+                       for c in s.configs for row in S["closed"][c]["tolerances"][0]["verdict"].get("decades", [])]))
     L.append("")
     if cert.files:
         L.append("Figures: " + ", ".join(f"`{Path(f).name}`" for f in cert.files if str(f).endswith(".png")) + ".\n")

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 
-from ..._report import fmt, save_figure, write_text
+from ..._report import fmt, md_table, save_figure, write_text
 from .study import DEGRADE_FACTOR, FACTORS, HF_CUTOFF, REDUCERS, RMS_FAIL, VARIANTS, SweepConfig
 from .verdicts import _first, _range, aggregate, baseline, curves, thresholds, tolerated_range
 
@@ -43,11 +43,10 @@ def summarize(rows, cfg: SweepConfig, wall_time: float | None = None, command: s
              f"baseline RMS, and **fails** where a run ends with status diverged/non-finite or its RMS "
              f"exceeds {RMS_FAIL:g} rad. Levels are walked from the mildest to the harshest.\n")
     L.append("## Baseline (paper setup, no perturbation)\n")
-    L.append("| variant | status | RMS [rad] | peak [N m] | TV [N m/s] | HF [N m] |")
-    L.append("|---|---|---|---|---|---|")
-    for v in variants:
-        b = baseline(rows, v)
-        L.append(f"| {v} | {b['status']} | {b['rms']:.3g} | {b['peak']:.3g} | {b['tv']:.3g} | {b['hf']:.3g} |")
+    base = [baseline(rows, v) for v in variants]
+    L.append(md_table(["variant", "status", "RMS [rad]", "peak [N m]", "TV [N m/s]", "HF [N m]"],
+                      [[v, b["status"], f"{b['rms']:.3g}", f"{b['peak']:.3g}", f"{b['tv']:.3g}", f"{b['hf']:.3g}"]
+                       for v, b in zip(variants, base)]))
     L.append("")
     for key in cfg.factors:
         fac = FACTORS[key]
@@ -61,19 +60,11 @@ def summarize(rows, cfg: SweepConfig, wall_time: float | None = None, command: s
             if series:
                 L.append(f"### {series}\n")
             vals = sorted({r["value"] for r in present})
-            L.append("| variant | " + " | ".join(f"{v:g}" for v in vals) + " |")
-            L.append("|---|" + "---|" * len(vals))
-            for v in variants:
-                x, m = aggregate(rows, key, series, v)
-                if x.size == 0:
-                    continue
-                L.append(f"| {v} RMS | " + " | ".join(_fmt(r) for r in m["rms"]) + " |")
-            for v in variants:
-                x, m = aggregate(rows, key, series, v)
-                if x.size == 0:
-                    continue
-                L.append(f"| {v} peak/TV | " + " | ".join(f"{p:.3g}/{t:.3g}" for p, t in zip(m["peak"], m["tv"]))
-                         + " |")
+            agg = [(v, *aggregate(rows, key, series, v)) for v in variants]
+            agg = [(v, x, m) for v, x, m in agg if x.size]
+            table = [[f"{v} RMS"] + [_fmt(r) for r in m["rms"]] for v, x, m in agg]
+            table += [[f"{v} peak/TV"] + [f"{p:.3g}/{t:.3g}" for p, t in zip(m["peak"], m["tv"])] for v, x, m in agg]
+            L.append(md_table(["variant"] + [f"{v:g}" for v in vals], table))
             L.append("")
             L.extend(_verdict(rows, key, series, variants))
             L.append("")
