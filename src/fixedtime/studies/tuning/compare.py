@@ -11,7 +11,7 @@ import numpy as np
 
 from ... import paper
 from ..._io import write_text
-from ..._report import fmt, save_figure
+from ..._report import fmt, md_table, save_figure
 from .gains_toml import read_gains_toml
 from .objective import (REDUCERS, TUNABLE, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble,
                         objective_ensemble)
@@ -96,21 +96,21 @@ def _fmt(x, f="{:.3e}"):
 
 def _comparison_table(rows, found, spec, held):
     lim = spec.limits
-    head = ("| controller | gains | case 1 RMS [rad] | case 1 peak tau [N m] | case 1 TV [N m/s] | case 1 within limits "
-            "| held-out worst RMS [rad] | held-out median RMS [rad] | held-out max peak [N m] | held-out max TV [N m/s] "
-            "| held-out runs breaking limits/failing |\n|" + "---|" * 11 + "\n")
-    lines = []
+    header = ["controller", "gains", "case 1 RMS [rad]", "case 1 peak tau [N m]", "case 1 TV [N m/s]",
+              "case 1 within limits", "held-out worst RMS [rad]", "held-out median RMS [rad]",
+              "held-out max peak [N m]", "held-out max TV [N m/s]", "held-out runs breaking limits/failing"]
+    table = []
     for c in found:
         for label in ("paper", "tuned"):
             r = rows[(c, label)]
             e1, eh = r["case1"], r["heldout"]
             v = eh.violations(lim)
             nbad = int(np.sum((eh.status != "ok") | (eh.peak > lim.peak_torque) | (eh.tv > lim.chattering)))
-            lines.append(f"| {c} | {label} | {_fmt(e1.worst_rms)} | {_fmt(float(e1.peak[0]), '{:.1f}')} | "
-                         f"{_fmt(float(e1.tv[0]), '{:.1f}')} | {'yes' if e1.feasible else 'no'} | "
-                         f"{_fmt(eh.worst_rms)} | {_fmt(eh.median_rms)} | {_fmt(float(np.max(eh.peak)), '{:.1f}')} | "
-                         f"{_fmt(float(np.max(eh.tv)), '{:.1f}')} | {nbad}/{eh.size} "
-                         f"(fail {v['failed']}, peak {v['peak_torque']}, TV {v['chattering']}) |")
+            table.append([c, label, _fmt(e1.worst_rms), _fmt(float(e1.peak[0]), "{:.1f}"),
+                          _fmt(float(e1.tv[0]), "{:.1f}"), "yes" if e1.feasible else "no", _fmt(eh.worst_rms),
+                          _fmt(eh.median_rms), _fmt(float(np.max(eh.peak)), "{:.1f}"),
+                          _fmt(float(np.max(eh.tv)), "{:.1f}"),
+                          f"{nbad}/{eh.size} (fail {v['failed']}, peak {v['peak_torque']}, TV {v['chattering']})"])
     reducers = ", ".join(f"{k} {v}" for k, v in REDUCERS.items())
     note = (f"\nRMS = sqrt(rms_1^2 + rms_2^2) of e = q - q_d (norm over the joints); peak |tau| and TV: max over "
             f"the joints (reducers: {reducers}). Case 1: Table 1 case 1, paper true plant, 30 s at 1 ms, "
@@ -118,7 +118,7 @@ def _comparison_table(rows, found, spec, held):
             f"{spec.ensemble_size} runs, seed {spec.seed}), {spec.t_final:g} s at dt={spec.dt:g} s, window "
             f"[{spec.transient:g}, {spec.t_final:g}] s. Limits: peak |tau_i| <= {lim.peak_torque:g} N m, "
             f"TV(tau_i)/s <= {lim.chattering:g} N m/s.\n")
-    return head + "\n".join(lines) + "\n" + note
+    return md_table(header, table) + "\n" + note
 
 
 def _summary(rows, found, spec, held, metas, table):
