@@ -84,6 +84,13 @@ class BatchResult:
                       sigma_norm=self.sigma_norm[b, :keep],
                       t_stop=float(self.t_stop[b]), settings=self.settings)
 
+    def to_pandas(self, **per_run):
+        """One row per run (status, metrics, the batch's settings; ``per_run``
+        arrays add columns); see :func:`fixedtime.interop.batch_to_pandas`."""
+        from .interop import batch_to_pandas
+
+        return batch_to_pandas(self, **per_run)
+
 
 def _stack(name, items, getter):
     rows = [np.asarray(getter(x), dtype=np.float64) for x in items]

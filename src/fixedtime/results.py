@@ -101,6 +101,22 @@ class Result:
                    t_stop=meta.get("t_stop", float(arrays["t"][-1]) if arrays["t"].size else 0.0),
                    settings=meta.get("settings", {}), wall_time=meta.get("wall_time", float("nan")))
 
+    # ---- interop (fixedtime.interop; optional pandas / python-control) -------------
+    def to_pandas(self):
+        """This run as a wide ``pandas.DataFrame`` indexed by t (columns q1.., dq1..,
+        q_ref1.., dq_ref1.., e1.., tau1.., controller state, sigma_norm); see
+        :func:`fixedtime.interop.result_to_pandas`."""
+        from .interop import result_to_pandas
+
+        return result_to_pandas(self)
+
+    def to_timeresponse(self):
+        """This run as a python-control ``TimeResponseData`` (inputs tau, outputs q);
+        see :func:`fixedtime.interop.result_to_timeresponse`."""
+        from .interop import result_to_timeresponse
+
+        return result_to_timeresponse(self)
+
 
 def _json_default(o):
     if isinstance(o, np.ndarray):
