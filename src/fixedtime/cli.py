@@ -11,7 +11,7 @@ import importlib
 import sys
 
 #: Commands in the order ``fixedtime --help`` lists them.
-COMMANDS = ["simulate", "reproduce", "robustness", "certify", "tune", "bench"]
+COMMANDS = ["simulate", "reproduce", "robustness", "certify", "tune", "bench", "explore"]
 
 
 def build_parser() -> argparse.ArgumentParser:

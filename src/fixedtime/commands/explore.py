@@ -1,0 +1,34 @@
+"""``fixedtime explore``: the gain explorer in the browser."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub):
+    p = sub.add_parser(
+        "explore", help="open a local web page to move gains and watch the closed loop rerun",
+        description="Start a local web app (Bokeh server) that reruns the compiled simulation of the paper's "
+                    "two-link arm on every change of the controller, its errata options, its gains, the initial "
+                    "state, disturbance scale, torque limit, noise and control period, and plots the tracking "
+                    "error, torque, sliding variable and adaptive gains. Needs the explore extra: "
+                    "pip install 'fixedtime[explore]'. Every asset is served locally (works offline).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--port", type=int, default=5006, help="port to listen on")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind; keep 127.0.0.1 unless you mean to expose the page to other machines")
+    p.add_argument("--no-browser", action="store_true", help="do not open a browser window")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args):
+    if not 0 <= args.port <= 65535:
+        raise ValueError(f"--port must be in 0..65535, got {args.port}")
+    try:
+        import bokeh  # noqa: F401
+    except ImportError:
+        raise ValueError("needs Bokeh: pip install 'fixedtime[explore]'") from None
+    from ..explore import serve
+
+    return serve(port=args.port, host=args.host, open_browser=not args.no_browser)

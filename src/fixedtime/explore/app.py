@@ -1,0 +1,413 @@
+"""The explorer's page: Bokeh widgets and plots around :mod:`.config`.
+
+Every input change reruns :func:`fixedtime.simulate` on the server and
+replaces the plotted data. A gain that breaks a rule of its gains dataclass
+clears every plot and the metrics and shows the dataclass's message.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import time
+
+import numpy as np
+
+from .. import metrics
+from ..bounds import theorem1_bound
+from ..controllers.factory import CONTROLLERS, controller_names
+from ..interop import state_labels
+from .config import CONTROL_PERIODS, N_DOF, ExploreConfig, default_gains, gain_specs, gains_toml, run_config, \
+    to_command
+
+#: columns of the plotted-data source (main run and comparison)
+N_STATE_LINES = 6
+COLUMNS = (["t"] + [f"e{i + 1}" for i in range(N_DOF)] + [f"abs_e{i + 1}" for i in range(N_DOF)]
+           + [f"tau{i + 1}" for i in range(N_DOF)] + ["sigma"] + [f"x{j}" for j in range(N_STATE_LINES)])
+JOINT_COLORS = ("#1f77b4", "#d62728")
+STATE_COLORS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22")
+CMP_COLORS = ("#17becf", "#ff7f0e")
+#: rows of the metrics table: (label, key of metrics.summarize or a convergence tolerance)
+METRIC_ROWS = (("RMS error, 5-30 s [rad]", "rms_error"), ("max |e|, 5-30 s [rad]", "max_error"),
+               ("settles within 0.01 rad [s]", 0.01), ("settles within 0.001 rad [s]", 0.001),
+               ("peak |tau| [N m]", "peak_tau"), ("effort, integral tau^2 [N^2 m^2 s]", "effort"),
+               ("TV of tau, 5-30 s [N m/s]", "tv_rate"), ("RMS of tau above 20 Hz [N m]", "hf_rms"))
+CASE_LABELS = {"1": "case 1: q0 = (0.5, 0.2)", "2": "case 2: q0 = (1.0, -0.5)", "3": "case 3: q0 = (-0.2, 0.6)",
+               "custom": "custom initial state"}
+COMPARE_CHOICES = [("none", "nothing"), ("ctc", "CTC, default gains"), ("anftsmc", "ANFTSMC, default gains"),
+                   ("ftnsm", "FTNSM, default gains"), ("pinned", "the pinned configuration")]
+
+
+def empty_data():
+    return {c: np.zeros(0) for c in COLUMNS}
+
+
+def plot_data(res) -> dict:
+    """The plotted columns of one run (full resolution)."""
+    e = np.asarray(res.error)
+    d = {"t": np.asarray(res.t, dtype=float)}
+    for i in range(N_DOF):
+        d[f"e{i + 1}"] = e[:, i].copy()
+        d[f"abs_e{i + 1}"] = np.abs(e[:, i])
+        d[f"tau{i + 1}"] = np.asarray(res.tau[:, i], dtype=float)
+    sig = np.asarray(res.sigma_norm, dtype=float) if res.sigma_norm is not None else np.full(res.t.size, -1.0)
+    d["sigma"] = np.where(sig > 0, sig, np.nan)
+    xc = np.asarray(res.controller_state, dtype=float)
+    for j in range(N_STATE_LINES):
+        d[f"x{j}"] = xc[:, j].copy() if j < xc.shape[1] else np.full(res.t.size, np.nan)
+    return d
+
+
+def metric_values(res) -> list:
+    """Per METRIC_ROWS row: [joint 1, joint 2], from fixedtime.metrics.summarize."""
+    s = metrics.summarize(res)
+    out = []
+    for _, key in METRIC_ROWS:
+        vals = s["convergence_time"][repr(float(key))] if isinstance(key, float) else s[key]
+        out.append([float(v) for v in vals])
+    return out
+
+
+def _fmt_num(v):
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    if isinstance(v, float) and math.isinf(v):
+        return "never" if v > 0 else "-inf"
+    return f"{v:.4g}"
+
+
+def make_document(doc):
+    from bokeh.layouts import column, row
+    from bokeh.models import (Button, ColumnDataSource, CustomJS, DataTable, Div, LegendItem, NumericInput,
+                              Select, Slider, Spinner, StringFormatter, TableColumn, TextAreaInput, Toggle)
+    from bokeh.plotting import figure
+
+    state = {"cfg": ExploreConfig(), "gains": {c: default_gains(c) for c in controller_names()},
+             "options": {c: {} for c in controller_names()}, "pinned": None, "pending": False, "runs": 0}
+
+    src = ColumnDataSource(empty_data(), name="main_data")
+    cmp_src = ColumnDataSource(empty_data(), name="compare_data")
+    msrc = ColumnDataSource({"metric": [r[0] for r in METRIC_ROWS], "j1": [""] * len(METRIC_ROWS),
+                             "j2": [""] * len(METRIC_ROWS), "c1": [""] * len(METRIC_ROWS),
+                             "c2": [""] * len(METRIC_ROWS)}, name="metrics_table")
+    mraw = ColumnDataSource({"j1": [], "j2": [], "c1": [], "c2": []}, name="metrics_values")
+    toml_src = ColumnDataSource({"text": [""], "name": ["gains_ftnsm.toml"]}, name="gains_toml")
+
+    # ---- plots ---------------------------------------------------------------------------------
+    tools = "pan,wheel_zoom,box_zoom,reset,save"
+    W, H = 560, 250
+    f_err = figure(width=W, height=H, title="tracking error e = q - q_d", x_axis_label="t [s]",
+                   y_axis_label="e [rad]", tools=tools, name="plot_error")
+    f_log = figure(width=W, height=H, title="tracking error |e| (log scale)", x_axis_label="t [s]",
+                   y_axis_label="|e| [rad]", y_axis_type="log", tools=tools, x_range=f_err.x_range,
+                   visible=False, name="plot_error_log")
+    f_tau = figure(width=W, height=H, title="torque reaching the plant", x_axis_label="t [s]",
+                   y_axis_label="tau [N m]", tools=tools, x_range=f_err.x_range, name="plot_torque")
+    f_sig = figure(width=W, height=H, title="sliding variable ||sigma||", x_axis_label="t [s]",
+                   y_axis_label="||sigma||", y_axis_type="log", tools=tools, x_range=f_err.x_range,
+                   name="plot_sigma")
+    f_ad = figure(width=W, height=H, title="adaptive gains", x_axis_label="t [s]", y_axis_label="estimate",
+                  tools=tools, x_range=f_err.x_range, name="plot_adaptive")
+    for i in range(N_DOF):
+        f_err.line("t", f"e{i + 1}", source=src, color=JOINT_COLORS[i], legend_label=f"joint {i + 1}")
+        f_log.line("t", f"abs_e{i + 1}", source=src, color=JOINT_COLORS[i], legend_label=f"joint {i + 1}")
+        f_tau.line("t", f"tau{i + 1}", source=src, color=JOINT_COLORS[i], legend_label=f"tau{i + 1}")
+    cmp_renderers = []
+    for i in range(N_DOF):
+        for fig, col in ((f_err, f"e{i + 1}"), (f_log, f"abs_e{i + 1}"), (f_tau, f"tau{i + 1}")):
+            cmp_renderers.append(fig.line("t", col, source=cmp_src, color=CMP_COLORS[i], line_dash="dashed",
+                                          line_width=1.5, legend_label=f"compare {i + 1}"))
+    f_sig.line("t", "sigma", source=src, color="#2ca02c", legend_label="this run")
+    cmp_renderers.append(f_sig.line("t", "sigma", source=cmp_src, color=CMP_COLORS[1], line_dash="dashed",
+                                    legend_label="compare"))
+    state_lines = [f_ad.line("t", f"x{j}", source=src, color=STATE_COLORS[j], line_width=1.5)
+                   for j in range(N_STATE_LINES)]
+    from bokeh.models import Legend
+
+    ad_legend = Legend(items=[LegendItem(label=f"x{j}", renderers=[state_lines[j]]) for j in range(N_STATE_LINES)],
+                       location="top_left")
+    f_ad.add_layout(ad_legend)
+    for fig in (f_err, f_log, f_tau, f_sig, f_ad):
+        fig.legend.click_policy = "hide"
+        fig.legend.label_text_font_size = "8pt"
+        fig.legend.background_fill_alpha = 0.6
+        fig.toolbar.logo = None
+    for r in cmp_renderers:
+        r.visible = False
+    cmp_items = [it for fig in (f_err, f_log, f_tau, f_sig) for it in fig.legend.items
+                 if any(r in cmp_renderers for r in it.renderers)]
+    for it in cmp_items:
+        it.visible = False
+
+    # ---- inputs --------------------------------------------------------------------------------
+    def header(text):
+        return Div(text=f"<div style='font-weight:600;margin:6px 0 0 0;color:#334'>{text}</div>", width=300)
+
+    ctrl_sel = Select(title="controller", value="ftnsm", name="controller", width=300,
+                      options=[("ftnsm", "ftnsm: adaptive FTNSM (19)-(24)"), ("anftsmc", "anftsmc: ANFTSMC (28)-(30)"),
+                               ("ctc", "ctc: computed torque")])
+    opts_col = column(width=300, name="options_box")
+    gains_col = column(width=305, name="gains_box", height=330, styles={"overflow-y": "auto", "overflow-x": "hidden"})
+    case_sel = Select(title="initial state", value="1", options=list(CASE_LABELS.items()), name="case", width=300)
+    q0_in = [NumericInput(title=f"q0 joint {i + 1} [rad]", value=v, mode="float", name=f"q0_{i + 1}", width=145,
+                          disabled=True) for i, v in enumerate((0.5, 0.2))]
+    dist_in = Spinner(title="disturbance (26) scale", value=1.0, step=0.25, low=0.0, name="disturbance_scale",
+                      width=145)
+    lim_in = NumericInput(title="torque limit [N m] (empty: none)", value=None, mode="float", name="torque_limit",
+                          width=145, placeholder="none")
+    noise_in = Spinner(title="noise on q, std [rad]", value=0.0, step=1e-4, low=0.0, format="0.[00000]",
+                       name="noise_q", width=145)
+    period_sel = Select(title="control period", value="continuous", name="control_period", width=145,
+                        options=["continuous"] + [f"{p * 1e3:g} ms" for p in CONTROL_PERIODS if p])
+    log_toggle = Toggle(label="log scale |e|", active=False, name="log_scale", width=120)
+    cmp_sel = Select(title="compare with", value="none", options=COMPARE_CHOICES, name="compare", width=190)
+    pin_btn = Button(label="pin this configuration", name="pin", width=190)
+    cmd_box = TextAreaInput(title="equivalent command", value="", rows=3, name="command", width=560)
+    copy_btn = Button(label="Copy as command", button_type="primary", name="copy_command", width=150)
+    dl_btn = Button(label="Download gains (.toml)", button_type="success", name="download_gains", width=170)
+    status = Div(text="", name="status", width=1140)
+    error = Div(text="", name="error", width=1140)
+    bound = Div(text="", name="bound", width=540)
+    cmd_note = Div(text="", name="command_note", width=560)
+    timing = Div(text="", name="timing", width=540)
+
+    table = DataTable(source=msrc, name="metrics", width=540, height=250, index_position=None, sortable=False,
+                      columns=[TableColumn(field="metric", title="metric", width=210),
+                               TableColumn(field="j1", title="joint 1", formatter=StringFormatter(), width=80),
+                               TableColumn(field="j2", title="joint 2", width=80),
+                               TableColumn(field="c1", title="compare 1", width=80),
+                               TableColumn(field="c2", title="compare 2", width=80)])
+
+    copy_btn.js_on_click(CustomJS(args=dict(box=cmd_box), code="""
+        const text = box.value;
+        if (navigator.clipboard && window.isSecureContext) { navigator.clipboard.writeText(text).catch(() => {}); }
+        window.__fixedtime_copied = text;
+    """))
+    dl_btn.js_on_click(CustomJS(args=dict(src=toml_src), code="""
+        const text = src.data.text[0];
+        if (!text) { alert('The gains break a rule (see the message above): nothing to download.'); return; }
+        const blob = new Blob([text], {type: 'application/toml'});
+        const a = document.createElement('a');
+        a.href = URL.createObjectURL(blob);
+        a.download = src.data.name[0];
+        document.body.appendChild(a); a.click(); a.remove();
+        window.__fixedtime_downloaded = text;
+    """))
+
+    # ---- dynamic controller inputs -------------------------------------------------------------
+    def gain_widget(spec, value):
+        if spec.odd:
+            w = Slider(title=f"{spec.key} (odd)", start=1, end=max(31, int(spec.default) * 3), step=2, value=value,
+                       name=f"gain_{spec.key}", width=270)
+        else:
+            step = 10 ** math.floor(math.log10(abs(spec.default))) / 10 if spec.default else 0.1
+            w = Spinner(title=spec.key, value=value, step=step, name=f"gain_{spec.key}", width=140,
+                        format="0.[000000]")
+        w.on_change("value", lambda attr, old, new, key=spec.key: on_gain(key, new))
+        return w
+
+    def option_widget(opt, allowed, value):
+        w = Select(title=opt, value=value, options=list(allowed), name=f"option_{opt}", width=145)
+        w.on_change("value", lambda attr, old, new, opt=opt: on_option(opt, new))
+        return w
+
+    def build_controller_inputs(name):
+        cls, _ = CONTROLLERS[name]
+        opts = state["options"][name]
+        opts_col.children = [row(*ws) for ws in _pairs([option_widget(o, a, opts.get(o, a[0]))
+                                                        for o, a in cls.OPTIONS.items()])]
+        vals = state["gains"][name]
+        widgets = [gain_widget(s, vals[s.key]) for s in gain_specs(name)]
+        sliders = [w for w in widgets if isinstance(w, Slider)]
+        spins = [w for w in widgets if not isinstance(w, Slider)]
+        gains_col.children = sliders + [row(*ws) for ws in _pairs(spins)]
+
+    # ---- state -> run ----------------------------------------------------------------------------
+    def scenario_kw():
+        q0 = None
+        if case_sel.value == "custom":
+            q0 = tuple(float(w.value) if w.value is not None else float("nan") for w in q0_in)
+        period = None if period_sel.value == "continuous" else float(period_sel.value.split()[0]) * 1e-3
+        return dict(case=1 if case_sel.value == "custom" else int(case_sel.value), q0=q0,
+                    disturbance_scale=float(dist_in.value if dist_in.value is not None else 1.0),
+                    torque_limit=None if lim_in.value is None else float(lim_in.value),
+                    noise_q=float(noise_in.value or 0.0), control_period=period)
+
+    def current_cfg():
+        name = ctrl_sel.value
+        return ExploreConfig(controller=name, options=dict(state["options"][name]),
+                             gains=dict(state["gains"][name]), **scenario_kw())
+
+    def compare_cfg(cfg):
+        which = cmp_sel.value
+        if which == "none":
+            return None
+        if which == "pinned":
+            p = state["pinned"]
+            return None if p is None else p.with_(**scenario_kw())
+        return ExploreConfig(controller=which, **scenario_kw())
+
+    def clear(msg):
+        src.data = empty_data()
+        cmp_src.data = empty_data()
+        msrc.data = {**msrc.data, "j1": [""] * len(METRIC_ROWS), "j2": [""] * len(METRIC_ROWS),
+                     "c1": [""] * len(METRIC_ROWS), "c2": [""] * len(METRIC_ROWS)}
+        mraw.data = {"j1": [], "j2": [], "c1": [], "c2": []}
+        toml_src.data = {"text": [""], "name": toml_src.data["name"]}
+        bound.text = ""
+        cmd_box.value = ""
+        cmd_note.text = ""
+        error.text = (f"<div style='background:#fde8e8;border-left:5px solid #c62828;padding:8px 12px;"
+                      f"color:#8a1c1c'><b>invalid input - plots and metrics cleared:</b> {html.escape(msg)}</div>")
+
+    def update():
+        state["pending"] = False
+        t_start = time.perf_counter()
+        state["runs"] += 1
+        k = state["runs"]
+        try:
+            cfg = current_cfg()
+            res, ctrl = run_config(cfg)
+        except (ValueError, TypeError) as exc:
+            clear(str(exc))
+            status.text = _banner("error", f"run #{k}: not simulated", k)
+            return
+        t_sim = time.perf_counter() - t_start
+        ccfg = compare_cfg(cfg)
+        cres = None
+        cmsg = ""
+        if ccfg is not None:
+            try:
+                cres, _ = run_config(ccfg)
+            except (ValueError, TypeError) as exc:
+                cmsg = f"comparison not run: {exc}"
+        t_both = time.perf_counter() - t_start
+        error.text = ""
+        src.data = plot_data(res)
+        cmp_src.data = plot_data(cres) if cres is not None else empty_data()
+        for r in cmp_renderers:
+            r.visible = cres is not None
+        for item in cmp_items:
+            item.visible = cres is not None
+        labels = state_labels(cfg.controller, N_DOF, ctrl.n_state)
+        for j, item in enumerate(ad_legend.items):
+            on = j < len(labels)
+            state_lines[j].visible = on
+            item.label = {"value": labels[j] if on else ""}
+            item.visible = on
+        f_ad.title.text = "adaptive gains" if ctrl.n_state else "adaptive gains (ctc has none)"
+        vals = metric_values(res)
+        cvals = metric_values(cres) if cres is not None else [[float("nan")] * N_DOF for _ in METRIC_ROWS]
+        msrc.data = {"metric": [r[0] for r in METRIC_ROWS], "j1": [_fmt_num(v[0]) for v in vals],
+                     "j2": [_fmt_num(v[1]) for v in vals], "c1": [_fmt_num(v[0]) for v in cvals],
+                     "c2": [_fmt_num(v[1]) for v in cvals]}
+        mraw.data = {"j1": [v[0] for v in vals], "j2": [v[1] for v in vals], "c1": [v[0] for v in cvals],
+                     "c2": [v[1] for v in cvals]}
+        if cfg.controller == "ftnsm":
+            per, total = theorem1_bound(ctrl.gains, N_DOF)
+            bound.text = (f"<b>Theorem 1 (15)</b>: on the sliding surface the error settles within "
+                          f"<b>{total:.3f} s</b> (joint 1 {per[0]:.3f} s, joint 2 {per[1]:.3f} s)")
+        else:
+            bound.text = "<b>Theorem 1 (15)</b>: for the FTNSM only"
+        command, notes = to_command(cfg)
+        cmd_box.value = command
+        cmd_note.text = ("" if not notes else "<span style='color:#a35c00'>not on the command line: "
+                         + html.escape("; ".join(notes)) + "</span>")
+        toml_src.data = {"text": [gains_toml(cfg)], "name": [f"gains_{cfg.controller}.toml"]}
+        if res.ok:
+            msg = f"run #{k}: ok"
+            kind = "ok"
+        else:
+            msg = f"run #{k}: {res.status} - {res.message}"
+            kind = "warn"
+        if cres is not None and not cres.ok:
+            msg += f" | comparison {cres.status}: {cres.message}"
+        if cmsg:
+            msg += " | " + cmsg
+        status.text = _banner(kind, msg, k)
+        timing.text = (f"simulate {res.wall_time * 1e3:.0f} ms (kernel) / {t_sim * 1e3:.0f} ms (build + run)"
+                       + (f", with comparison {t_both * 1e3:.0f} ms" if ccfg is not None else "")
+                       + f"; server update {(time.perf_counter() - t_start) * 1e3:.0f} ms")
+
+    def schedule():
+        if not state["pending"]:
+            state["pending"] = True
+            doc.add_next_tick_callback(update)
+
+    def on_gain(key, value):
+        state["gains"][ctrl_sel.value][key] = value
+        schedule()
+
+    def on_option(opt, value):
+        state["options"][ctrl_sel.value][opt] = value
+        schedule()
+
+    def on_controller(attr, old, new):
+        build_controller_inputs(new)
+        schedule()
+
+    def on_case(attr, old, new):
+        custom = new == "custom"
+        for w in q0_in:
+            w.disabled = not custom
+        if not custom:
+            from .. import paper
+
+            for w, v in zip(q0_in, paper.CASES[int(new)]):
+                w.value = v
+        schedule()
+
+    def on_log(attr, old, new):
+        f_err.visible = not new
+        f_log.visible = bool(new)
+
+    def on_pin():
+        cfg = current_cfg()
+        try:
+            run_config(cfg.with_(t_final=0.001))
+        except (ValueError, TypeError) as exc:
+            error.text = _banner("error", f"cannot pin: {exc}", state["runs"])
+            return
+        state["pinned"] = cfg
+        pin_btn.label = f"pinned: {cfg.controller} (re-pin)"
+        cmp_sel.value = "pinned"
+        schedule()
+
+    ctrl_sel.on_change("value", on_controller)
+    case_sel.on_change("value", on_case)
+    def on_input(attr, old, new):
+        schedule()
+
+    for w in (*q0_in, dist_in, lim_in, noise_in, period_sel, cmp_sel):
+        w.on_change("value", on_input)
+    log_toggle.on_change("active", on_log)
+    pin_btn.on_click(on_pin)
+
+    build_controller_inputs("ftnsm")
+
+    title = Div(text="<div style='font-size:20px;font-weight:700;color:#1a2a44'>fixedtime explore</div>"
+                     "<div style='color:#556;font-size:12px'>the paper's two-link arm, reference (27), "
+                     "disturbance (26); 30 s, RK4 at 1 ms, rerun on every change</div>", width=300)
+    left = column(title, header("controller"), ctrl_sel, opts_col, header("gains"), gains_col,
+                  header("scenario"), case_sel, row(*q0_in), row(dist_in, lim_in), row(noise_in, period_sel),
+                  width=310)
+    actions = row(cmp_sel, column(Div(text="&nbsp;", height=14), pin_btn),
+                  column(Div(text="&nbsp;", height=14), log_toggle))
+    right = column(status, error,
+                   row(column(table, timing), column(bound, actions, cmd_box, cmd_note, row(copy_btn, dl_btn)),
+                       ),
+                   row(column(f_err, f_log), f_tau), row(f_sig, f_ad))
+    doc.add_root(row(left, right, name="root"))
+    doc.title = "fixedtime explore"
+    update()
+
+
+def _pairs(items):
+    return [items[i:i + 2] for i in range(0, len(items), 2)]
+
+
+def _banner(kind, text, k):
+    color = {"ok": ("#e8f5e9", "#2e7d32", "#1b5e20"), "warn": ("#fff4e5", "#ef6c00", "#8a4b00"),
+             "error": ("#fde8e8", "#c62828", "#8a1c1c")}[kind]
+    return (f"<div data-run='{k}' data-kind='{kind}' style='background:{color[0]};border-left:5px solid "
+            f"{color[1]};padding:6px 12px;color:{color[2]}'>{html.escape(text)}</div>")

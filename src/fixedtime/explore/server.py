@@ -1,0 +1,56 @@
+"""The Bokeh server that hosts the explorer page (bound to 127.0.0.1 by default)."""
+
+from __future__ import annotations
+
+import sys
+
+
+def _bokeh():
+    try:
+        from bokeh.application import Application
+        from bokeh.application.handlers.function import FunctionHandler
+        from bokeh.server.server import Server
+    except ImportError as exc:
+        raise ImportError("fixedtime explore needs Bokeh: pip install 'fixedtime[explore]'") from exc
+    return Application, FunctionHandler, Server
+
+
+def make_server(port: int = 5006, host: str = "127.0.0.1"):
+    """A started-but-not-running Bokeh server for the explorer at ``http://host:port/``."""
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise ValueError(f"port must be an integer in 0..65535, got {port!r}")
+    if not isinstance(host, str) or not host:
+        raise ValueError(f"host must be an address such as 127.0.0.1, got {host!r}")
+    Application, FunctionHandler, Server = _bokeh()
+    from .app import make_document
+
+    origins = [f"{host}:{port}", f"localhost:{port}", f"127.0.0.1:{port}"]
+    # resources="server": BokehJS and its CSS come from this server's /static (the installed package), no CDN
+    return Server({"/": Application(FunctionHandler(make_document))}, port=port, address=host,
+                  allow_websocket_origin=origins, num_procs=1)
+
+
+def warm_up():
+    """Compile (or load from the cache) the closed loop before the first page asks for it."""
+    from .config import ExploreConfig, run_config
+
+    run_config(ExploreConfig(t_final=0.01))
+
+
+def serve(port: int = 5006, host: str = "127.0.0.1", open_browser: bool = True, ready=None):
+    warm_up()
+    server = make_server(port, host)
+    server.start()
+    url = f"http://{host}:{server.port}/"
+    print(f"fixedtime explore: serving {url} (Ctrl+C to stop)", flush=True)
+    if ready is not None:
+        ready(url)
+    if open_browser:
+        server.io_loop.add_callback(server.show, "/")
+    try:
+        server.io_loop.start()
+    except KeyboardInterrupt:
+        print("fixedtime explore: stopped", file=sys.stderr)
+    finally:
+        server.stop()
+    return 0

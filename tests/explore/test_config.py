@@ -1,0 +1,143 @@
+"""The explorer's configurations, command line and gains file, without a browser."""
+
+import shlex
+from dataclasses import fields
+
+import numpy as np
+import pytest
+
+from fixedtime import cli, paper
+from fixedtime.controllers.anftsmc import ANFTSMCGains
+from fixedtime.controllers.ctc import CTCGains
+from fixedtime.controllers.factory import make_controller
+from fixedtime.controllers.ftnsm import FTNSMGains
+from fixedtime.disturbances import ScaledDisturbance
+from fixedtime.explore.config import ExploreConfig, gain_specs, gains_toml, run_config, to_command
+from fixedtime.results import ARRAY_NAMES, Result
+from fixedtime.simulate import simulate
+from fixedtime.tuning import read_gains_toml
+
+T = 1.0  # short horizon: the tests compare runs, not their length
+
+
+@pytest.mark.parametrize("name,gcls", [("ftnsm", FTNSMGains), ("anftsmc", ANFTSMCGains), ("ctc", CTCGains)])
+def test_gain_inputs_cover_every_dataclass_field(name, gcls):
+    specs = gain_specs(name)
+    assert {s.gain for s in specs} == {f.name for f in fields(gcls)}
+    assert {s.gain for s in specs if s.odd} == set(getattr(gcls, "ODD", ()))
+    # the defaults shown are the dataclass's own (per joint where it has per-joint defaults)
+    g0 = gcls()
+    for s in specs:
+        v = getattr(g0, s.gain)
+        if s.joint is None:
+            assert s.default == v
+        else:
+            expect = g0.per_joint(s.gain, 2)[s.joint] if v is None else v[s.joint]
+            assert s.default == expect
+
+
+@pytest.mark.parametrize("gains", [{"Theta1": 5}, {"Theta1": 8}, {"varphi": 1.2}, {"a1[1]": -1.0},
+                                   {"Lambda_c": 0.5}, {"Theta4": 9}])
+def test_bad_gain_raises_the_dataclass_message(gains):
+    cfg = ExploreConfig(gains=gains)
+    direct = {k.split("[")[0]: v for k, v in gains.items()}
+    if "a1" in direct:
+        direct["a1"] = (1.6, direct["a1"])
+    with pytest.raises(ValueError) as ref:
+        FTNSMGains(**direct)
+    with pytest.raises(ValueError) as got:
+        run_config(cfg)
+    assert str(got.value) == str(ref.value)
+    with pytest.raises(ValueError):
+        gains_toml(cfg)
+
+
+def test_anftsmc_rule_comes_from_its_dataclass():
+    with pytest.raises(ValueError) as ref:
+        ANFTSMCGains(alpha=1.5)
+    with pytest.raises(ValueError) as got:
+        run_config(ExploreConfig(controller="anftsmc", gains={"alpha": 1.5}))
+    assert str(got.value) == str(ref.value)
+
+
+def _independent(controller, settings, case=1, q0=None, scale=1.0, **kw):
+    """The same run built directly from the library, not through the explorer."""
+    s = paper.paper_case(case)
+    ctrl = make_controller(controller, s.model, settings)
+    dist = s.disturbance if scale == 1.0 else ScaledDisturbance(s.disturbance, scale)
+    return simulate(s.plant, ctrl, s.reference, q0=s.q0 if q0 is None else q0, dq0=s.dq0, t_final=T, dt=1e-3,
+                    disturbance=dist, **kw)
+
+
+def test_run_config_equals_a_direct_simulate():
+    cfg = ExploreConfig(gains={"alpha3": 1.3, "a2[0]": 0.9}, options={"uv": "printed"}, case=2, t_final=T,
+                        disturbance_scale=2.0, torque_limit=30.0, noise_q=1e-4, control_period=0.002)
+    res, _ = run_config(cfg)
+    ref = _independent("ftnsm", {"alpha3": 1.3, "a2": (0.9, 1.3), "uv": "printed"}, case=2, scale=2.0,
+                       torque_limit=30.0, noise_q=1e-4, control_period=0.002)
+    for name in ARRAY_NAMES:
+        np.testing.assert_array_equal(getattr(res, name), getattr(ref, name), err_msg=name)
+
+
+CONFIGS = [
+    ExploreConfig(t_final=T),
+    ExploreConfig(gains={"Theta1": 11, "alpha3": 1.25, "a1[1]": 1.9, "Gamma": 0.02},
+                  options={"j_coeff": "printed", "surface": "ni"}, case=3, t_final=T, torque_limit=35.5,
+                  noise_q=2e-4, seed=0, control_period=0.005),
+    ExploreConfig(controller="anftsmc", gains={"epsilon": 0.05, "k": 30.0}, options={"sign_convention": "outside"},
+                  case=2, t_final=T, control_period=0.001),
+    ExploreConfig(controller="ctc", gains={"Kp": 150.0}, options={"form": "torque_pd"}, t_final=T,
+                  torque_limit=25.0),
+]
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=["defaults", "ftnsm", "anftsmc", "ctc"])
+def test_copied_command_reproduces_the_run(cfg, tmp_path, capsys):
+    line, notes = to_command(cfg)
+    assert notes == []
+    argv = shlex.split(line)
+    assert argv[:2] == ["fixedtime", "simulate"]
+    out = tmp_path / "run.npz"
+    rc = cli.main(argv[1:] + ["--out", str(out)])
+    assert rc == 0, capsys.readouterr()
+    got = Result.load(out)
+    res, _ = run_config(cfg)
+    for name in ARRAY_NAMES:
+        np.testing.assert_array_equal(getattr(got, name), getattr(res, name), err_msg=name)
+
+
+def test_command_names_only_changed_settings_and_says_what_it_cannot_express():
+    line, notes = to_command(ExploreConfig())
+    assert line == "fixedtime simulate --controller ftnsm --case 1"
+    line, notes = to_command(ExploreConfig(q0=(0.3, 0.1), disturbance_scale=2.0))
+    assert "--set" not in line
+    assert len(notes) == 2 and "q0" in notes[0] and "disturbance scale 2" in notes[1]
+
+
+@pytest.mark.parametrize("cfg", CONFIGS[1:], ids=["ftnsm", "anftsmc", "ctc"])
+def test_gains_file_round_trips_through_simulate_gains(cfg, tmp_path, capsys):
+    path = tmp_path / "gains.toml"
+    path.write_text(gains_toml(cfg))
+    name, table = read_gains_toml(path, cfg.controller)
+    assert name == cfg.controller
+    expect = cfg.settings()
+    assert set(table) == set(expect)
+    for k, v in expect.items():
+        assert table[k] == v, k
+    # the file drives the CLI to the same run (scenario flags given separately)
+    line, _ = to_command(ExploreConfig(controller=cfg.controller, case=cfg.case, t_final=T,
+                                       torque_limit=cfg.torque_limit, noise_q=cfg.noise_q,
+                                       control_period=cfg.control_period))
+    out = tmp_path / "run.npz"
+    assert cli.main(shlex.split(line)[1:] + ["--gains", str(path), "--out", str(out)]) == 0, capsys.readouterr()
+    res, _ = run_config(cfg)
+    np.testing.assert_array_equal(Result.load(out).q, res.q)
+
+
+def test_explore_command_is_listed_and_rejects_a_bad_port(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["--help"])
+    assert "explore" in capsys.readouterr().out
+    assert cli.main(["explore", "--port", "70000", "--no-browser"]) == 2
+    err = capsys.readouterr().err
+    assert "--port must be in 0..65535" in err and "Traceback" not in err
