@@ -38,23 +38,54 @@ COMPARE_CHOICES = [("none", "nothing"), ("ctc", "CTC, default gains"), ("anftsmc
                    ("ftnsm", "FTNSM, default gains"), ("pinned", "the pinned configuration")]
 
 
+#: the plots show at most about this many buckets per run (min/max envelope per bucket)
+PLOT_BUCKETS = 600
+
+
 def empty_data():
-    return {c: np.zeros(0) for c in COLUMNS}
+    return {c: np.zeros(0) for c in ["k"] + COLUMNS}
+
+
+def envelope_indices(series, buckets=PLOT_BUCKETS) -> np.ndarray:
+    """Sample indices that keep, in each of ``buckets`` equal stretches of the run, the first
+    sample and the minimum and maximum of every array in ``series`` (plus the last sample):
+    the drawn line has the same envelope as the full one, with a few thousand points instead
+    of 30,001."""
+    N = series[0].size
+    if N <= 4 * buckets:
+        return np.arange(N)
+    b = -(-N // buckets)
+    M = (N // b) * b
+    picks = [np.arange(0, N, b), np.array([N - 1])]
+    base = np.arange(0, M, b)
+    for y in series:
+        y = np.nan_to_num(np.asarray(y, dtype=float), nan=0.0)
+        blocks = y[:M].reshape(-1, b)
+        picks += [base + blocks.argmin(axis=1), base + blocks.argmax(axis=1)]
+        if M < N:
+            tail = y[M:]
+            picks += [np.array([M + tail.argmin(), M + tail.argmax()])]
+    return np.unique(np.concatenate(picks))
 
 
 def plot_data(res) -> dict:
-    """The plotted columns of one run (full resolution)."""
+    """The plotted columns of one run: every column at the samples ``k`` of the min/max envelope
+    of the errors (and their magnitudes), torques, ||sigma|| and the controller state."""
     e = np.asarray(res.error)
-    d = {"t": np.asarray(res.t, dtype=float)}
+    full = {"t": np.asarray(res.t, dtype=float)}
     for i in range(N_DOF):
-        d[f"e{i + 1}"] = e[:, i].copy()
-        d[f"abs_e{i + 1}"] = np.abs(e[:, i])
-        d[f"tau{i + 1}"] = np.asarray(res.tau[:, i], dtype=float)
+        full[f"e{i + 1}"] = e[:, i]
+        full[f"abs_e{i + 1}"] = np.abs(e[:, i])
+        full[f"tau{i + 1}"] = np.asarray(res.tau[:, i], dtype=float)
     sig = np.asarray(res.sigma_norm, dtype=float) if res.sigma_norm is not None else np.full(res.t.size, -1.0)
-    d["sigma"] = np.where(sig > 0, sig, np.nan)
+    full["sigma"] = np.where(sig > 0, sig, np.nan)
     xc = np.asarray(res.controller_state, dtype=float)
     for j in range(N_STATE_LINES):
-        d[f"x{j}"] = xc[:, j].copy() if j < xc.shape[1] else np.full(res.t.size, np.nan)
+        full[f"x{j}"] = xc[:, j] if j < xc.shape[1] else np.full(res.t.size, np.nan)
+    keyed = [full[c] for c in COLUMNS[1:] if not np.isnan(full[c]).all()]
+    k = envelope_indices(keyed)
+    d = {"k": k}
+    d.update({c: np.ascontiguousarray(full[c][k]) for c in COLUMNS})
     return d
 
 
@@ -78,8 +109,8 @@ def _fmt_num(v):
 
 def make_document(doc):
     from bokeh.layouts import column, row
-    from bokeh.models import (Button, ColumnDataSource, CustomJS, DataTable, Div, LegendItem, NumericInput,
-                              Select, Slider, Spinner, StringFormatter, TableColumn, TextAreaInput, Toggle)
+    from bokeh.models import (Button, ColumnDataSource, CustomJS, Div, LegendItem, NumericInput, Select, Slider,
+                              Spinner, TextAreaInput, Toggle)
     from bokeh.plotting import figure
 
     state = {"cfg": ExploreConfig(), "gains": {c: default_gains(c) for c in controller_names()},
@@ -113,10 +144,12 @@ def make_document(doc):
         f_log.line("t", f"abs_e{i + 1}", source=src, color=JOINT_COLORS[i], legend_label=f"joint {i + 1}")
         f_tau.line("t", f"tau{i + 1}", source=src, color=JOINT_COLORS[i], legend_label=f"tau{i + 1}")
     cmp_renderers = []
+    cmp_joint = {}
     for i in range(N_DOF):
         for fig, col in ((f_err, f"e{i + 1}"), (f_log, f"abs_e{i + 1}"), (f_tau, f"tau{i + 1}")):
+            cmp_joint[len(cmp_renderers)] = i + 1
             cmp_renderers.append(fig.line("t", col, source=cmp_src, color=CMP_COLORS[i], line_dash="dashed",
-                                          line_width=1.5, legend_label=f"compare {i + 1}"))
+                                          line_width=1.5, legend_label=f"compare, joint {i + 1}"))
     f_sig.line("t", "sigma", source=src, color="#2ca02c", legend_label="this run")
     cmp_renderers.append(f_sig.line("t", "sigma", source=cmp_src, color=CMP_COLORS[1], line_dash="dashed",
                                     legend_label="compare"))
@@ -134,9 +167,10 @@ def make_document(doc):
         fig.toolbar.logo = None
     for r in cmp_renderers:
         r.visible = False
-    cmp_items = [it for fig in (f_err, f_log, f_tau, f_sig) for it in fig.legend.items
-                 if any(r in cmp_renderers for r in it.renderers)]
-    for it in cmp_items:
+    cmp_items = [(it, cmp_joint.get(cmp_renderers.index(it.renderers[0])))
+                 for fig in (f_err, f_log, f_tau, f_sig) for it in fig.legend.items
+                 if it.renderers and it.renderers[0] in cmp_renderers]
+    for it, _ in cmp_items:
         it.visible = False
 
     # ---- inputs --------------------------------------------------------------------------------
@@ -171,12 +205,7 @@ def make_document(doc):
     cmd_note = Div(text="", name="command_note", width=560)
     timing = Div(text="", name="timing", width=540)
 
-    table = DataTable(source=msrc, name="metrics", width=540, height=250, index_position=None, sortable=False,
-                      columns=[TableColumn(field="metric", title="metric", width=210),
-                               TableColumn(field="j1", title="joint 1", formatter=StringFormatter(), width=80),
-                               TableColumn(field="j2", title="joint 2", width=80),
-                               TableColumn(field="c1", title="compare 1", width=80),
-                               TableColumn(field="c2", title="compare 2", width=80)])
+    table = Div(text="", name="metrics", width=540)
 
     copy_btn.js_on_click(CustomJS(args=dict(box=cmd_box), code="""
         const text = box.value;
@@ -211,16 +240,22 @@ def make_document(doc):
         w.on_change("value", lambda attr, old, new, opt=opt: on_option(opt, new))
         return w
 
+    built = {}
+
     def build_controller_inputs(name):
-        cls, _ = CONTROLLERS[name]
-        opts = state["options"][name]
-        opts_col.children = [row(*ws) for ws in _pairs([option_widget(o, a, opts.get(o, a[0]))
-                                                        for o, a in cls.OPTIONS.items()])]
-        vals = state["gains"][name]
-        widgets = [gain_widget(s, vals[s.key]) for s in gain_specs(name)]
-        sliders = [w for w in widgets if isinstance(w, Slider)]
-        spins = [w for w in widgets if not isinstance(w, Slider)]
-        gains_col.children = sliders + [row(*ws) for ws in _pairs(spins)]
+        """Show the option and gain inputs of ``name`` (made once per controller and kept, so that
+        switching back shows the values left there)."""
+        if name not in built:
+            cls, _ = CONTROLLERS[name]
+            opts = state["options"][name]
+            opt_rows = [row(*ws) for ws in _pairs([option_widget(o, a, opts.get(o, a[0]))
+                                                   for o, a in cls.OPTIONS.items()])]
+            vals = state["gains"][name]
+            widgets = [gain_widget(s, vals[s.key]) for s in gain_specs(name)]
+            sliders = [w for w in widgets if isinstance(w, Slider)]
+            spins = [w for w in widgets if not isinstance(w, Slider)]
+            built[name] = (opt_rows, sliders + [row(*ws) for ws in _pairs(spins)])
+        opts_col.children, gains_col.children = built[name]
 
     # ---- state -> run ----------------------------------------------------------------------------
     def scenario_kw():
@@ -252,7 +287,8 @@ def make_document(doc):
         cmp_src.data = empty_data()
         msrc.data = {**msrc.data, "j1": [""] * len(METRIC_ROWS), "j2": [""] * len(METRIC_ROWS),
                      "c1": [""] * len(METRIC_ROWS), "c2": [""] * len(METRIC_ROWS)}
-        mraw.data = {"j1": [], "j2": [], "c1": [], "c2": []}
+        mraw.data = {"j1": np.zeros(0), "j2": np.zeros(0), "c1": np.zeros(0), "c2": np.zeros(0)}
+        table.text = _metrics_html(msrc.data, False)
         toml_src.data = {"text": [""], "name": toml_src.data["name"]}
         bound.text = ""
         cmd_box.value = ""
@@ -287,8 +323,11 @@ def make_document(doc):
         cmp_src.data = plot_data(cres) if cres is not None else empty_data()
         for r in cmp_renderers:
             r.visible = cres is not None
-        for item in cmp_items:
+        for item, joint in cmp_items:
             item.visible = cres is not None
+            if cres is not None:
+                who = _compare_name(cmp_sel.value, ccfg)
+                item.label = {"value": f"{who}, joint {joint}" if joint else who}
         labels = state_labels(cfg.controller, N_DOF, ctrl.n_state)
         for j, item in enumerate(ad_legend.items):
             on = j < len(labels)
@@ -301,8 +340,9 @@ def make_document(doc):
         msrc.data = {"metric": [r[0] for r in METRIC_ROWS], "j1": [_fmt_num(v[0]) for v in vals],
                      "j2": [_fmt_num(v[1]) for v in vals], "c1": [_fmt_num(v[0]) for v in cvals],
                      "c2": [_fmt_num(v[1]) for v in cvals]}
-        mraw.data = {"j1": [v[0] for v in vals], "j2": [v[1] for v in vals], "c1": [v[0] for v in cvals],
-                     "c2": [v[1] for v in cvals]}
+        table.text = _metrics_html(msrc.data, cres is not None)
+        mraw.data = {"j1": np.array([v[0] for v in vals]), "j2": np.array([v[1] for v in vals]),
+                     "c1": np.array([v[0] for v in cvals]), "c2": np.array([v[1] for v in cvals])}
         if cfg.controller == "ftnsm":
             per, total = theorem1_bound(ctrl.gains, N_DOF)
             bound.text = (f"<b>Theorem 1 (15)</b>: on the sliding surface the error settles within "
@@ -398,8 +438,31 @@ def make_document(doc):
                        ),
                    row(column(f_err, f_log), f_tau), row(f_sig, f_ad))
     doc.add_root(row(left, right, name="root"))
+    doc.add_root(mraw)  # the metrics as numbers, for scripts and tests (not drawn)
+    doc.add_root(msrc)  # the same as shown (strings)
     doc.title = "fixedtime explore"
     update()
+
+
+def _compare_name(which, cfg):
+    if which == "pinned":
+        return f"pinned {cfg.controller}"
+    return which
+
+
+def _metrics_html(data, compare):
+    head = "<th style='text-align:left'>metric</th><th>joint 1</th><th>joint 2</th>"
+    if compare:
+        head += "<th style='color:#0e7c86'>compare 1</th><th style='color:#0e7c86'>compare 2</th>"
+    rows = []
+    for r, label in enumerate(data["metric"]):
+        cells = [data["j1"][r], data["j2"][r]] + ([data["c1"][r], data["c2"][r]] if compare else [])
+        bg = "#f4f6fa" if r % 2 else "#ffffff"
+        rows.append(f"<tr style='background:{bg}'><td style='padding:3px 8px'>{html.escape(label)}</td>"
+                    + "".join(f"<td style='padding:3px 8px;text-align:right;font-variant-numeric:tabular-nums'>"
+                              f"{html.escape(c)}</td>" for c in cells) + "</tr>")
+    return ("<table style='border-collapse:collapse;font-size:13px;width:100%;border:1px solid #dde'>"
+            f"<thead style='background:#e8ecf4'><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>")
 
 
 def _pairs(items):

@@ -1,0 +1,289 @@
+"""The explorer in a real headless Chromium (Selenium).
+
+Needs the explore extra (bokeh, selenium) and Debian's ``chromium`` and
+``chromium-driver``; skipped where they are missing. It starts
+``fixedtime explore`` on a free port, moves gains, and checks the page's
+plotted data and metrics against ``fixedtime.simulate`` run here for the
+same settings. Set FIXEDTIME_EXPLORE_SCREENSHOT=docs/img/explore.png to
+refresh the documentation's screenshot.
+"""
+
+import html
+import json
+import os
+import shlex
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("bokeh")
+webdriver = pytest.importorskip("selenium.webdriver")
+
+from fixedtime import cli, metrics, paper
+from fixedtime.bounds import theorem1_bound
+from fixedtime.controllers.factory import make_controller
+from fixedtime.controllers.ftnsm import FTNSMGains
+from fixedtime.results import Result
+from fixedtime.simulate import simulate
+from fixedtime.tuning import read_gains_toml
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+DRIVER = shutil.which("chromedriver")
+pytestmark = pytest.mark.skipif(not (CHROMIUM and DRIVER),
+                                reason="needs Debian's chromium and chromium-driver (apt-get install)")
+
+SRC = str(Path(__file__).resolve().parents[2] / "src")
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server():
+    port = _free_port()
+    env = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen([sys.executable, "-m", "fixedtime", "explore", "--port", str(port), "--no-browser"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    url = f"http://127.0.0.1:{port}/"
+    try:
+        deadline = time.time() + 240
+        page = None
+        while time.time() < deadline and proc.poll() is None:
+            try:
+                page = urllib.request.urlopen(url, timeout=30).read().decode()
+                break
+            except OSError:
+                time.sleep(0.5)
+        assert page is not None, f"the explorer did not start: {proc.stdout.read() if proc.poll() is not None else ''}"
+        yield url, page
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture(scope="module")
+def browser(server):
+    from selenium.webdriver.chrome.options import Options
+    from selenium.webdriver.chrome.service import Service
+
+    opts = Options()
+    opts.binary_location = CHROMIUM
+    for a in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1480,1160",
+              "--force-device-scale-factor=1", "--disable-gpu"):
+        opts.add_argument(a)
+    drv = webdriver.Chrome(service=Service(DRIVER), options=opts)
+    drv.set_script_timeout(120)
+    try:
+        drv.get(server[0])
+        _wait_run(drv, 0)
+        yield drv
+    finally:
+        drv.quit()
+
+
+# ---- page access ----------------------------------------------------------------------------------
+def _model(name):
+    return f"Bokeh.documents[0].get_model_by_name({json.dumps(name)})"
+
+
+def _run_number(drv):
+    return drv.execute_script(f"""
+        if (!(window.Bokeh && Bokeh.documents.length)) return -1;
+        const s = {_model('status')};
+        if (!s) return -1;
+        const m = s.text.match(/data-run='(\\d+)'/);
+        return m ? parseInt(m[1]) : -1;""")
+
+
+def _wait_run(drv, after, timeout=120):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        k = _run_number(drv)
+        if k > after:
+            return k
+        time.sleep(0.05)
+    raise AssertionError(f"no new run after #{after} within {timeout} s")
+
+
+def _set(drv, name, value):
+    """Set a widget's value in the page (as a user's input does) and wait for the rerun; returns
+    (run number, milliseconds from the input to the first animation frame after the new data)."""
+    before = _run_number(drv)
+    ms = drv.execute_async_script(f"""
+        const done = arguments[arguments.length - 1];
+        const status = {_model('status')};
+        const t0 = performance.now();
+        {_model(name)}.value = {json.dumps(value)};
+        function poll() {{
+            const m = status.text.match(/data-run='(\\d+)'/);
+            if (m && parseInt(m[1]) > {before}) {{ requestAnimationFrame(() => done(performance.now() - t0)); }}
+            else {{ setTimeout(poll, 2); }}
+        }}
+        poll();""")
+    return _run_number(drv), ms
+
+
+def _column(drv, source, col):
+    """A column of a page's data source, exactly (JS numbers as their shortest round-trip strings,
+    so that inf and nan survive the trip)."""
+    vals = drv.execute_script(f"return Array.from({_model(source)}.data[{json.dumps(col)}]).map(String)")
+    return np.array([float(v) for v in vals], dtype=float)
+
+
+def _text(drv, name, attr="text"):
+    return drv.execute_script(f"return {_model(name)}.{attr}")
+
+
+def _paper_run(settings, case=1):
+    s = paper.paper_case(case)
+    ctrl = make_controller("ftnsm", s.model, settings)
+    return simulate(s.plant, ctrl, s.reference, q0=s.q0, dq0=s.dq0, t_final=paper.T_FINAL, dt=paper.DT,
+                    disturbance=s.disturbance), ctrl
+
+
+# ---- tests ------------------------------------------------------------------------------------------
+def test_every_asset_is_served_locally(server, browser):
+    url, page = server
+    assert "cdn.bokeh.org" not in page and "cdn." not in page
+    resources = browser.execute_script("return performance.getEntriesByType('resource').map(r => r.name)")
+    assert resources, "the page loaded no resource"
+    assert all(r.startswith(url) or r.startswith(url.replace("http", "ws")) for r in resources), resources
+    scripts = browser.execute_script("return Array.from(document.scripts).map(s => s.src).filter(s => s)")
+    assert scripts and all(s.startswith(url) for s in scripts), scripts
+
+
+def test_odd_gains_cannot_be_even(browser):
+    for name in FTNSMGains.ODD:
+        start, step = browser.execute_script(f"const m = {_model('gain_' + name)}; return [m.start, m.step]")
+        assert start % 2 == 1 and step == 2, name  # every position of the slider is an odd integer
+
+
+def test_moving_gains_reruns_and_shows_what_simulate_gives(browser, tmp_path, capsys):
+    k1, ms1 = _set(browser, "gain_Theta1", 11)
+    k2, ms2 = _set(browser, "gain_alpha3", 1.3)
+    assert k2 > k1
+    print(f"input -> redraw: {ms1:.0f} ms (Theta1 slider), {ms2:.0f} ms (alpha3 field); "
+          f"server: {_text(browser, 'timing')}")
+    res, ctrl = _paper_run({"Theta1": 11, "alpha3": 1.3})
+    # the plots draw the samples k of a min/max envelope: each drawn value is simulate's at k ...
+    k = _column(browser, "main_data", "k").astype(int)
+    assert k[0] == 0 and k[-1] == res.t.size - 1 and (np.diff(k) > 0).all()
+    np.testing.assert_array_equal(_column(browser, "main_data", "t"), res.t[k])
+    for i in range(2):
+        e = _column(browser, "main_data", f"e{i + 1}")
+        tau = _column(browser, "main_data", f"tau{i + 1}")
+        np.testing.assert_array_equal(e, res.error[k, i])
+        np.testing.assert_array_equal(tau, res.tau[k, i])
+        np.testing.assert_array_equal(_column(browser, "main_data", f"x{i}"), res.controller_state[k, i])
+        # ... the drawn line keeps the run's extremes, and no gap between drawn samples exceeds 60 ms
+        for full, drawn in ((res.error[:, i], e), (res.tau[:, i], tau)):
+            assert drawn.max() == full.max() and drawn.min() == full.min()
+    assert np.diff(res.t[k]).max() <= 0.06 + 1e-9
+    np.testing.assert_array_equal(_column(browser, "main_data", "sigma"), res.sigma_norm[k])
+    # the metrics shown are fixedtime.metrics' for this run
+    shown = [_column(browser, "metrics_values", c).tolist() for c in ("j1", "j2")]
+    table = browser.execute_script(f"return {_model('metrics_table')}.data")
+    conv = metrics.convergence_time(res, [0.01, 0.001])
+    expect = [metrics.rms_error(res), metrics.max_error(res), conv[0], conv[1], metrics.peak_torque(res),
+              metrics.control_effort(res), metrics.total_variation_rate(res), metrics.high_frequency_rms(res)]
+    for r, e in enumerate(expect):
+        for j in range(2):
+            assert shown[j][r] == pytest.approx(float(e[j]), rel=1e-12, abs=0), (table["metric"][r], j)
+            shown_text = f"{float(e[j]):.4g}" if np.isfinite(e[j]) else "never"
+            assert table[f"j{j + 1}"][r] == shown_text
+    page_table = _text(browser, "metrics")
+    assert all(f">{c}<" in page_table for c in table["j1"] + table["j2"])
+    _, total = theorem1_bound(ctrl.gains, 2)
+    assert f"{total:.3f} s" in _text(browser, "bound")
+    # "Copy as command": the line shown, run through the CLI, gives the same run
+    _click(browser, "copy_command")
+    line = browser.execute_script("return window.__fixedtime_copied || null")
+    assert line == _text(browser, "command", "value")
+    assert "--set Theta1=11" in line and "--set alpha3=1.3" in line
+    out = tmp_path / "run.npz"
+    assert cli.main(shlex.split(line)[1:] + ["--out", str(out)]) == 0, capsys.readouterr()
+    np.testing.assert_array_equal(Result.load(out).q, res.q)
+    # "Download gains": the file the button saves is what simulate --gains reads
+    _click(browser, "download_gains")
+    text = browser.execute_script("return window.__fixedtime_downloaded || null")
+    assert text, "the download button produced no file"
+    path = tmp_path / "gains.toml"
+    path.write_text(text)
+    name, table = read_gains_toml(path, "ftnsm")
+    assert table["Theta1"] == 11 and table["alpha3"] == 1.3
+    np.testing.assert_array_equal(make_controller("ftnsm", None, table).gains.as_array(2), ctrl.gains.as_array(2))
+
+
+def _click(drv, name):
+    """Click a Bokeh button by its model name: a real click on its <button> inside Bokeh's shadow DOM."""
+    drv.execute_script(f"""
+        const m = {_model(name)};
+        const v = Bokeh.index.find_one(m);
+        v.shadow_el.querySelector('button').click();""")
+
+
+def test_rule_violation_shows_the_error_and_no_stale_plot(browser):
+    _set(browser, "gain_Theta1", 5)  # Theta1 must exceed Theta2 = 7
+    with pytest.raises(ValueError) as ref:
+        FTNSMGains(Theta1=5, alpha3=1.3)
+    err = _text(browser, "error")
+    assert html.escape(str(ref.value)) in err
+    assert "plots and metrics cleared" in err
+    assert "data-kind='error'" in _text(browser, "status")
+    for col in ("t", "e1", "tau1", "sigma", "x0"):
+        assert _column(browser, "main_data", col).size == 0, col
+    assert all(v == "" for v in browser.execute_script(f"return {_model('metrics_table')}.data.j1"))
+    assert _text(browser, "command", "value") == ""
+    # back to a valid gain: plots return
+    _set(browser, "gain_Theta1", 11)
+    assert _column(browser, "main_data", "k")[-1] == paper.T_FINAL / paper.DT
+    assert _text(browser, "error") == ""
+
+
+def test_divergence_is_reported(browser):
+    _set(browser, "controller", "anftsmc")
+    _set(browser, "option_sign_convention", "printed")  # the printed parentheses: positive feedback
+    status = _text(browser, "status")
+    assert "data-kind='warn'" in status and "diverged" in status
+    _set(browser, "option_sign_convention", "standard")
+    assert "data-kind='ok'" in _text(browser, "status")
+    _set(browser, "controller", "ftnsm")
+
+
+def test_compare_overlay_and_screenshot(browser, tmp_path):
+    _set(browser, "gain_Theta1", 9)
+    _set(browser, "gain_alpha3", 0.9)
+    _, ms = _set(browser, "compare", "ctc")
+    s = paper.paper_case(1)
+    ref = simulate(s.plant, make_controller("ctc", s.model, {}), s.reference, q0=s.q0, t_final=paper.T_FINAL,
+                   dt=paper.DT, disturbance=s.disturbance)
+    kc = _column(browser, "compare_data", "k").astype(int)
+    np.testing.assert_array_equal(_column(browser, "compare_data", "e1"), ref.error[kc, 0])
+    got = _column(browser, "metrics_values", "c1").tolist()
+    assert got[0] == pytest.approx(float(metrics.rms_error(ref)[0]), rel=1e-12)
+    shown = _text(browser, "metrics")
+    assert "compare 1" in shown and f">{float(metrics.rms_error(ref)[0]):.4g}<" in shown
+    print(f"input -> redraw with a comparison: {ms:.0f} ms")
+    browser.execute_script(f"{_model('log_scale')}.active = true")
+    time.sleep(1.0)
+    shot = tmp_path / "explore.png"
+    browser.set_window_size(1480, 1160)
+    browser.save_screenshot(str(shot))
+    assert shot.stat().st_size > 20_000
+    dest = os.environ.get("FIXEDTIME_EXPLORE_SCREENSHOT")
+    if dest:
+        shutil.copyfile(shot, dest)
