@@ -149,3 +149,25 @@ def test_timeresponse_of_diverged_run_reports_failure():
     tr = res.to_timeresponse()
     assert tr.success is False and "diverged" in tr.message
     assert tr.outputs.shape == (2, res.t.size) and math.isfinite(tr.time[-1])
+
+
+def test_docs_snippet_runs():
+    """The pandas / python-control example of docs/explore.md runs as written."""
+    pytest.importorskip("control")
+    import re
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "explore.md").read_text()
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "to_timeresponse" in b]
+    assert len(blocks) == 1
+    ns = {}
+    exec(compile(blocks[0], "docs/explore.md", "exec"), ns)
+    assert ns["tr"].outputs.shape == (2, 5001)
+    assert list(ns["runs"]["q01"]) == [v[0] for v in paper.CASES.values()]
+    assert (ns["runs"]["status"] == "ok").all()
+    plt.close("all")
