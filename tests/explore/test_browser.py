@@ -56,7 +56,7 @@ def server():
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     url = f"http://127.0.0.1:{port}/"
     try:
-        deadline = time.time() + 240
+        deadline = time.time() + 900  # a cold Numba cache compiles the loop first (minutes on a busy machine)
         page = None
         while time.time() < deadline and proc.poll() is None:
             try:

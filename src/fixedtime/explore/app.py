@@ -113,7 +113,7 @@ def make_document(doc):
                               Spinner, TextAreaInput, Toggle)
     from bokeh.plotting import figure
 
-    state = {"cfg": ExploreConfig(), "gains": {c: default_gains(c) for c in controller_names()},
+    state = {"gains": {c: default_gains(c) for c in controller_names()},
              "options": {c: {} for c in controller_names()}, "pinned": None, "pending": False, "runs": 0}
 
     src = ColumnDataSource(empty_data(), name="main_data")

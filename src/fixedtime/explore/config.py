@@ -11,7 +11,6 @@ the gains dataclass's own, and runs the compiled :func:`fixedtime.simulate`.
 
 from __future__ import annotations
 
-import math
 import shlex
 import tempfile
 from dataclasses import dataclass, field, fields, replace
@@ -188,7 +187,3 @@ def gains_toml(cfg: ExploreConfig) -> str:
                          comment=f"{cfg.controller} gains from 'fixedtime explore'\n"
                                  f"use: fixedtime simulate --controller {cfg.controller} --gains {path.name}")
         return path.read_text()
-
-
-def is_finite_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
