@@ -100,10 +100,9 @@ def test_no_study_code_points_to_developer_files():
 def test_no_command_imports_another_command():
     import ast
 
-    cmds = {p.stem for p in (SRC / "commands").glob("*.py")} - {"__init__", "_common"}
+    # the shared argument helpers (commands/_*.py) are one floor down, not commands
+    cmds = {p.stem for p in (SRC / "commands").glob("*.py") if not p.stem.startswith("_")}
     for p in (SRC / "commands").glob("*.py"):
-        if p.name == "simulate.py":   # its import of commands.robustness is removed by the RunOptions work
-            continue
         tree = ast.parse(p.read_text())
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module in cmds:

@@ -224,7 +224,7 @@ def test_control_period_holds_the_torque_and_delay_shifts_it_by_one_period(case1
 # ---------------------------------------------------------------------------
 
 def test_scaled_plant_and_cli_scale_set_true_parameters_against_the_nominal():
-    from fixedtime.commands.robustness import scaled_true_plant
+    from fixedtime.commands._run_options import scaled_true_plant
 
     nom = TwoLinkArm.paper_nominal()
     s = nom.scaled(m1=2.0, J2=0.5)

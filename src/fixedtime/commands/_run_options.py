@@ -12,6 +12,7 @@ import math
 import re
 
 from ..options import ANTI_WINDUP, HOLDS, RunOptions
+from ..controllers.factory import settable_names
 
 GROUP_TITLE = "run options (time grid, sampling, actuator and sensor imperfections)"
 #: the argparse dest names of the flags, which are the RunOptions field names
@@ -123,6 +124,18 @@ def add_scale_argument(parser):
                              "(m1, m2, l1, l2, J1, J2, g; repeatable; paper arm only)")
 
 
+def parse_sets(items, controller):
+    """['NAME=VALUE', ...] -> dict; a malformed item is an error naming it."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"--set expects NAME=VALUE, got {item!r}; settable for {controller}: "
+                             + ", ".join(settable_names(controller)))
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
 def parse_scale(items) -> dict:
     """['m2=1.5', ...] -> {'m2': 1.5}; a malformed item is an error naming the flag."""
     out = {}
@@ -153,4 +166,4 @@ def scaled_true_plant(plant, model, items):
 
 
 __all__ = ["add_run_option_arguments", "run_options_from_args", "given_run_option_flags", "flag",
-           "to_flags", "numbers", "add_scale_argument", "parse_scale", "scaled_true_plant"]
+           "to_flags", "numbers", "add_scale_argument", "parse_sets", "parse_scale", "scaled_true_plant"]

@@ -42,13 +42,13 @@ def run(args):
     from ..controllers.factory import make_controller
     from ..export_c import export_c
     from ..plants import TwoLinkArm
-    from .simulate import parse_sets
+    from ._run_options import parse_sets
 
     sets = parse_sets(args.set, args.controller)  # its message names --set
     file_gains = {}
     source = ""
     if args.gains is not None:
-        from ..tuning import read_gains_toml
+        from ..controllers.gains_file import read_gains_toml
 
         try:
             file_gains = read_gains_toml(args.gains, args.controller)[1]

@@ -9,9 +9,6 @@ from pathlib import Path
 
 from .._io import ensure_writable_dir
 from ..studies import robustness as R
-# the simulate flags moved to commands/_common.py; re-exported until commands/simulate.py imports them there
-from ._common import (add_simulation_options, parse_scale, reject_with_scenario,  # noqa: F401
-                      scaled_true_plant, simulation_options)
 
 
 def register(sub):

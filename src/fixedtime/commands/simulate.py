@@ -9,20 +9,8 @@ from .. import paper
 from .._io import ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller, settable_names
 from ..simulate import simulate
-from ._run_options import (add_run_option_arguments, add_scale_argument, given_run_option_flags,
+from ._run_options import (add_run_option_arguments, add_scale_argument, given_run_option_flags, parse_sets,
                            run_options_from_args, scaled_true_plant, to_flags)
-
-
-def parse_sets(items, controller):
-    """['NAME=VALUE', ...] -> dict; a malformed item is an error naming it."""
-    out = {}
-    for item in items or []:
-        if "=" not in item:
-            raise ValueError(f"--set expects NAME=VALUE, got {item!r}; settable for {controller}: "
-                             + ", ".join(settable_names(controller)))
-        k, v = item.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
 
 
 def register(sub):

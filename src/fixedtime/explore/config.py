@@ -177,8 +177,8 @@ def to_command(cfg: ExploreConfig) -> tuple:
 def gains_toml(cfg: ExploreConfig) -> str:
     """The text of the gains file ``fixedtime simulate --gains FILE`` reads:
     every gain and option of ``cfg``'s controller, written by
-    :func:`fixedtime.tuning.write_gains_toml`."""
-    from ..tuning import write_gains_toml
+    :func:`fixedtime.controllers.gains_file.write_gains_toml`."""
+    from ..controllers.gains_file import write_gains_toml
 
     make_controller(cfg.controller, None, cfg.settings())  # a bad gain raises here, not in the file
     with tempfile.TemporaryDirectory() as tmp:

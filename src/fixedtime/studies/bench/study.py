@@ -288,6 +288,21 @@ def run(settings: BenchSettings | None = None, *, executor=None, progress=None) 
     return run_benchmark(quick=settings.quick, log=progress or (lambda msg: None))
 
 
+def bench_c_step(reps=301, log=print) -> dict:
+    """The exported C step of the paper's FTNSM, timed by its C timing loop
+    (:func:`fixedtime.export_c.bench_c`); without a C compiler the entry says so."""
+    from ...export_c import bench_c, find_compiler
+
+    try:
+        find_compiler()
+    except FileNotFoundError as exc:
+        log(f"C step: skipped ({exc})")
+        return {"median_ns": None, "skipped": str(exc)}
+    r = bench_c(reps=reps)
+    log(f"C step (FTNSM, C timing loop): median {r['median_ns']:.0f} ns, min {r['min_ns']:.0f} ns")
+    return r
+
+
 def run_benchmark(quick=False, log=print) -> dict:
     """Everything above; ``quick`` shrinks every size (a smoke test, not a measurement)."""
     t0 = time.perf_counter()
@@ -304,6 +319,7 @@ def run_benchmark(quick=False, log=print) -> dict:
         res["memory"] = bench_memory(log=log)
         res["realtime"] = bench_realtime(log=log)
         res["startup"] = bench_startup(log=log)
+    res["c_step"] = bench_c_step(reps=31 if quick else 301, log=log)
     res["targets"] = evaluate_targets(res)
     res["elapsed_s"] = time.perf_counter() - t0
     return res

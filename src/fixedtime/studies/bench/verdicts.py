@@ -11,6 +11,7 @@ TARGETS = {
     "realtime_median_us": 2.0,
     "warm_start_s": 1.0,
     "memory_10k_runs_mib": 1024.0,
+    "c_step_median_us": 0.3,
 }
 
 
@@ -36,6 +37,10 @@ def evaluate_targets(res) -> list:
     m = res["memory"]
     rows.append({"target": f"peak memory, {m['B']} runs x 30 s, metrics mode", "value": m["peak_rss_mib"],
                  "unit": "MiB", "limit": TARGETS["memory_10k_runs_mib"], "le": True})
+    c = res.get("c_step")
+    if c and c.get("median_ns") is not None:
+        rows.append({"target": "C step median, FTNSM (C timing loop)", "value": c["median_ns"] / 1e3,
+                     "unit": "us", "limit": TARGETS["c_step_median_us"], "le": True})
     for r in rows:
         r["met"] = bool(r["value"] <= r["limit"]) if r["le"] else bool(r["value"] >= r["limit"])
     return rows

@@ -9,6 +9,15 @@ from pathlib import Path
 from ..._report import md_table, write_text
 
 
+def _c_line(c):
+    if not c:
+        return "C step: not measured."
+    if c.get("median_ns") is None:
+        return f"C step: skipped ({c.get('skipped', 'no C compiler')})."
+    return (f"C step (FTNSM exported by `fixedtime export-c`, C timing loop, {c.get('flags', '')}): "
+            f"median {c['median_ns']:.0f} ns, min {c['min_ns']:.0f} ns.")
+
+
 def _value(r):
     return f"{r['value']:.0f}" if r["value"] >= 100 else f"{r['value']:.2f}"
 
@@ -53,6 +62,8 @@ def format_report(res) -> str:
               f"(mean in a plain loop {rt['mean_in_loop_us']:.2f} us).",
               "",
               f"New process to first result (1 s FTNSM run): warm cache {st['warm_s']:.2f} s, cold cache {cold}.",
+              "",
+              _c_line(res.get("c_step")),
               "",
               md_table(["target", "measured", "limit", ""],
                        [[r["target"], f"{_value(r)} {r['unit']}", f"{'<=' if r['le'] else '>='} {r['limit']:g} {r['unit']}",

@@ -9,6 +9,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ...status import STATUS_VALUES, Status
+
 SURFACES = ("ftnsm", "huang_jia", "ni")
 
 #: closed-loop configurations: name -> (controller, settings for make_controller)
@@ -20,8 +22,9 @@ CLOSED_LOOP_CONFIGS = {
     "anftsmc": ("anftsmc", {}),
 }
 
-STATUS_CODES = {"ok": 0, "diverged": 1, "non-finite": 2}
-STATUS_NAMES = ("ok", "diverged", "non-finite")
+#: The status codes stored in the chunks: the kernels' own codes of :class:`fixedtime.Status`.
+STATUS_CODES = {s.value: s.code for s in Status}
+STATUS_NAMES = STATUS_VALUES
 
 
 @dataclass(frozen=True)

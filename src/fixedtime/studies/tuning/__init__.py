@@ -32,13 +32,13 @@ Optuna is an optional dependency: ``pip install 'fixedtime[tune]'``.
 Shape: :class:`ObjectiveSpec` (the frozen settings of a study, :mod:`.objective`),
 :func:`run` / :func:`tune` (one Optuna study, :mod:`.study`), :func:`compare`
 (paper vs tuned data and verdicts, :mod:`.compare`) and the gains files
-(:mod:`.gains_toml`). Joint reducers: RMS norm, peak max, TV max.
+(:mod:`fixedtime.controllers.gains_file`). Joint reducers: RMS norm, peak max, TV max.
 """
 
 from __future__ import annotations
 
 from .compare import ON_PAR, compare
-from .gains_toml import read_gains_toml, write_gains_toml
+from ...controllers.gains_file import read_gains_toml, write_gains_toml
 from .objective import (PENALTY, REDUCERS, TUNABLE, Ensemble, Evaluation, Limits, ObjectiveSpec, build_controller,
                         evaluate, heldout_ensemble, heldout_seed, make_ensemble, objective_ensemble, score_runs)
 from .study import SAMPLERS, TuneResult, _print, tune

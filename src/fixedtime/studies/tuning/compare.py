@@ -12,7 +12,7 @@ import numpy as np
 from ... import paper
 from ..._io import write_text
 from ..._report import fmt, md_table, save_figure
-from .gains_toml import read_gains_toml
+from ...controllers.gains_file import read_gains_toml
 from .objective import (REDUCERS, TUNABLE, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble,
                         objective_ensemble)
 from .study import _print

@@ -13,7 +13,7 @@ import numpy as np
 from ..._io import ensure_writable_dir, write_text
 from ..._report import save_figure
 from ...controllers.spaces import search_space
-from .gains_toml import write_gains_toml
+from ...controllers.gains_file import write_gains_toml
 from .objective import PENALTY, TUNABLE, ObjectiveSpec, evaluate, objective_ensemble
 
 SAMPLERS = ("cmaes", "tpe")
