@@ -17,12 +17,14 @@ import re
 from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
-_DECORATOR = re.compile(rb"^[ \t]*@(numba\.)?n?jit\b", re.MULTILINE)
+# "@njit", "@numba.jit", "@cached_njit" decorators, and "njit(...)(func)" calls
+_DECORATOR = re.compile(rb"^[ \t]*@[\w.]*jit\b|\bn?jit\([^)]*\)\(", re.MULTILINE)
 
 
 def source_hash() -> str:
-    """Hash of every module that defines compiled code (has an ``@njit``
-    decorator); a module that only mentions Numba in prose does not count."""
+    """Hash of every module that defines compiled code (has an ``@njit`` or
+    ``@cached_njit`` decorator, or compiles with ``njit(...)(func)``); a module
+    that only mentions Numba in prose does not count."""
     h = hashlib.sha256()
     for path in sorted(_PKG.rglob("*.py")):
         data = path.read_bytes()
@@ -61,3 +63,27 @@ class kernel_cache:
     def __exit__(self, *exc):
         self._config.CACHE_DIR = self._old
         return False
+
+
+def cached_njit(func=None, **options):
+    """``numba.njit(cache=True, **options)`` with the cache in :func:`cache_dir`.
+
+    Numba picks a function's cache folder when it is decorated, so kernels of a
+    module imported later (after ``import fixedtime``, outside the package's
+    ``kernel_cache`` block) need this decorator to share the source-hash cache;
+    the module must also carry it literally (``@cached_njit``) so that
+    :func:`source_hash` sees it. Usable bare or with options::
+
+        @cached_njit
+        def f(x): ...
+
+        @cached_njit(inline="always")
+        def g(x): ...
+    """
+    from numba import njit
+
+    def wrap(f):
+        with kernel_cache():
+            return njit(cache=True, **options)(f)
+
+    return wrap if func is None else wrap(func)

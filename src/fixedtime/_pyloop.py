@@ -20,8 +20,11 @@ loop is a line-by-line transcription of :func:`fixedtime._kernels.loop.simulate_
 * status 0 ok, 1 diverged, 2 non-finite, stopping at the first event and keeping
   every sample before it.
 
-Measurement (noise, quantisation) and saturation call the compiled loop's own
-``_measure`` and ``_saturate``, so those semantics have one definition. The
+The step has one definition: the stage states (``_stage``), measurement
+(``_measure``), command application with delay, saturation and anti-windup
+(``_apply``) and the RK4 / forward-Euler update (``_advance``) are the compiled
+loop's own helpers, called here from Python; only the dynamics differ (Python
+methods instead of the compiled plant). The
 control law is the compiled :func:`fixedtime.controllers._compiled.control_law`,
 fed with M0 and b0 = C0 dq + G0 from the nominal model's Python methods; the plant
 acceleration comes from the plant's ``forward_dynamics``. One difference remains:
@@ -48,9 +51,12 @@ def _finite(v) -> bool:
 def simulate_python(plant, controller, setup, q0, dq0, xc0):
     """Run one closed loop of ``plant`` under ``controller`` with the validated
     ``setup`` (from :func:`fixedtime.simulate.prepare`); returns a Result."""
-    from ._kernels.loop import _measure, _saturate
+    from ._kernels.loop import _advance, _apply, _measure, _stage
     from .controllers._compiled import control_law
-    from .simulate import make_result
+    try:  # the result builder moves to fixedtime.results; either place works
+        from .results import make_result
+    except ImportError:
+        from .simulate import make_result
 
     n, N, dt, t0 = setup.n, setup.N, setup.dt, setup.t0
     hold, every, delay = setup.hold, setup.every, setup.delay
@@ -84,6 +90,8 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     kq = np.empty((4, n))
     kdq = np.empty((4, n))
     kxc = np.zeros((4, nxb))
+    qs = np.empty(n)
+    dqs = np.empty(n)
 
     qm = np.empty(n)
     dqm = np.empty(n)
@@ -109,40 +117,23 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     status = STATUS_OK
     klast = -1
     signorm = -1.0
+    period = every * dt
     t_start = time.perf_counter()
     for k in range(N + 1):
         t = t0 + k * dt
         gi = 2 * k
         for st in range(4):
-            # ---- stage state and time -----------------------------------------
-            if st == 0:
-                h = 0.0
-                gs = gi
-                qs = q.copy()
-                dqs = dq.copy()
-                xcs[:nx] = xc[:nx]
-            else:
-                h = dt if st == 3 else 0.5 * dt
-                gs = gi + 2 if st == 3 else gi + 1
-                qs = q + h * kq[st - 1]
-                dqs = dq + h * kdq[st - 1]
-                if hold == 0:
-                    xcs[:nx] = xc[:nx] + h * kxc[st - 1, :nx]
+            # ---- stage state and time (the compiled loop's own helper) ----------
+            h, gs = _stage(st, n, nx, hold, dt, gi, q, dq, xc, kq, kdq, kxc, qs, dqs, xcs)
             # ---- controller --------------------------------------------------
             if hold == 0 or (st == 0 and k % every == 0):
-                # the compiled loop's own measurement and saturation helpers (one definition)
                 _measure(n, k, qs, dqs, std_q, std_dq, quant, seed, noisy, qm, dqm)
                 sn = law(t + h, qm, dqm, gs)
                 if st == 0:
                     signorm = sn
-                src = prev_cmd if (hold == 1 and delay == 1) else cmd
-                sat = _saturate(n, src, lim, app)
-                if hold == 1 and delay == 1:
-                    prev_cmd[:] = cmd
-                if sat and aw == 1:
-                    dxc[:nx] = 0.0
+                ok = _apply(n, nx, hold == 1 and delay == 1, lim, aw, cmd, prev_cmd, dxc, app, st == 0)
                 kxc[st, :nx] = dxc[:nx]
-                if st == 0 and not (_finite(app) and _finite(cmd) and _finite(dxc[:nx])):
+                if not ok:
                     status = STATUS_NONFINITE
                     break
             if st == 0:
@@ -169,13 +160,7 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
             kdq[st] = acc
         if status != STATUS_OK or k == N:
             break
-        q = q + dt / 6.0 * (kq[0] + 2.0 * kq[1] + 2.0 * kq[2] + kq[3])
-        dq = dq + dt / 6.0 * (kdq[0] + 2.0 * kdq[1] + 2.0 * kdq[2] + kdq[3])
-        if hold == 0:
-            xc[:nx] = xc[:nx] + dt / 6.0 * (kxc[0, :nx] + 2.0 * kxc[1, :nx] + 2.0 * kxc[2, :nx] + kxc[3, :nx])
-        elif (k % every) == 0:
-            xc[:nx] = xc[:nx] + every * dt * dxc_tick[:nx]
-        if not (_finite(q) and _finite(dq) and _finite(xc[:nx])):
+        if not _advance(n, nx, hold, k % every == 0, period, dt, q, dq, xc, kq, kdq, kxc, dxc_tick):
             status = STATUS_NONFINITE
             break
         if (np.abs(q) > bound).any() or (np.abs(dq) > bound).any():

@@ -25,9 +25,10 @@ import numpy as np
 from numba import njit
 
 from ..controllers._compiled import control_law
-from ..plants._compiled import plant_mcg
+from ..plants._compiled import PLANT_TREE, plant_mcg
 from .linalg import spd_solve
 from .rng import gaussian
+from .tree import tree_mb, tree_work_size
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -42,7 +43,12 @@ def metric_size(n, K):
 
 
 @njit(cache=True, inline="always")
-def _accel(pcode, pp, n, q, dq, tau, dist, gs, M, C, G, rhs, out, work):
+def _accel(pcode, pp, n, q, dq, tau, dist, gs, M, C, G, rhs, out, work, tw):
+    if pcode == PLANT_TREE:
+        tree_mb(pp, q, dq, M, rhs, tw)
+        for i in range(n):
+            rhs[i] = tau[i] + dist[gs, i] - rhs[i]
+        return spd_solve(M, rhs, out, work)
     plant_mcg(pcode, pp, q, dq, M, C, G)
     for i in range(n):
         s = tau[i] + dist[gs, i] - G[i]
@@ -54,13 +60,16 @@ def _accel(pcode, pp, n, q, dq, tau, dist, gs, M, C, G, rhs, out, work):
 
 @njit(cache=True, inline="always")
 def _control(mcode, mp, ccode, cg, co, n, t, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, C0, G0, b0,
-             cmd, dxc, W):
-    plant_mcg(mcode, mp, qm, dqm, M0, C0, G0)
-    for i in range(n):
-        s = G0[i]
-        for j in range(n):
-            s += C0[i, j] * dqm[j]
-        b0[i] = s
+             cmd, dxc, W, tw):
+    if mcode == PLANT_TREE:
+        tree_mb(mp, qm, dqm, M0, b0, tw)
+    else:
+        plant_mcg(mcode, mp, qm, dqm, M0, C0, G0)
+        for i in range(n):
+            s = G0[i]
+            for j in range(n):
+                s += C0[i, j] * dqm[j]
+            b0[i] = s
     return control_law(ccode, cg, co, n, t, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, b0, cmd, dxc, W)
 
 
@@ -104,6 +113,77 @@ def _finite(v, m):
     return True
 
 
+# ---- the pieces of one step, shared by the compiled loop, the real-time tick and
+# the Python-object loop (fixedtime._pyloop calls them compiled, from Python) -------
+
+@njit(cache=True, inline="always")
+def _stage(st, n, nx, hold, dt, gi, q, dq, xc, kq, kdq, kxc, qs, dqs, xcs):
+    """State of RK stage ``st`` (0..3) of the step from (q, dq, xc) into
+    (qs, dqs, xcs); returns (time offset h, grid index). Under a sampled
+    controller (hold 1) xcs keeps the tick's state over the stages."""
+    if st == 0:
+        for i in range(n):
+            qs[i] = q[i]
+            dqs[i] = dq[i]
+        for i in range(nx):
+            xcs[i] = xc[i]
+        return 0.0, gi
+    h = dt if st == 3 else 0.5 * dt
+    gs = gi + 2 if st == 3 else gi + 1
+    for i in range(n):
+        qs[i] = q[i] + h * kq[st - 1, i]
+        dqs[i] = dq[i] + h * kdq[st - 1, i]
+    if hold == 0:
+        for i in range(nx):
+            xcs[i] = xc[i] + h * kxc[st - 1, i]
+    return h, gs
+
+
+@njit(cache=True, inline="always")
+def _apply(n, nx, delayed, lim, anti_windup, cmd, prev_cmd, dxc, app, check):
+    """The command as the plant receives it: with ``delayed`` the previous
+    tick's command (and ``cmd`` is kept for the next), saturated to ``lim`` into
+    ``app``; anti-windup 1 ("freeze") zeroes dxc while any joint saturates.
+    With ``check``, returns whether app, cmd and dxc are all finite (else True)."""
+    if delayed:
+        sat = _saturate(n, prev_cmd, lim, app)
+        for i in range(n):
+            prev_cmd[i] = cmd[i]
+    else:
+        sat = _saturate(n, cmd, lim, app)
+    if sat and anti_windup == 1:
+        for i in range(nx):
+            dxc[i] = 0.0
+    if not check:
+        return True
+    return _finite(app, n) and _finite(cmd, n) and _finite(dxc, nx)
+
+
+@njit(cache=True, inline="always")
+def _euler(nx, xc, period, dxc):
+    """A sampled controller's state update over one control period."""
+    for i in range(nx):
+        xc[i] += period * dxc[i]
+
+
+@njit(cache=True, inline="always")
+def _advance(n, nx, hold, tick, period, dt, q, dq, xc, kq, kdq, kxc, dxc_tick):
+    """Close the step: RK4 combination of the stage slopes for (q, dq) and, for
+    a stage controller (hold 0), for xc; a sampled controller (hold 1) whose
+    tick this step was (``tick``) moves xc by forward Euler over ``period``.
+    Returns True when the new state is finite."""
+    w = dt / 6.0
+    for i in range(n):
+        q[i] += w * (kq[0, i] + 2.0 * kq[1, i] + 2.0 * kq[2, i] + kq[3, i])
+        dq[i] += w * (kdq[0, i] + 2.0 * kdq[1, i] + 2.0 * kdq[2, i] + kdq[3, i])
+    if hold == 0:
+        for i in range(nx):
+            xc[i] += w * (kxc[0, i] + 2.0 * kxc[1, i] + 2.0 * kxc[2, i] + kxc[3, i])
+    elif tick:
+        _euler(nx, xc, period, dxc_tick)
+    return _finite(q, n) and _finite(dq, n) and _finite(xc, nx)
+
+
 @njit(cache=True, _nrt=False)
 def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
          ref_q, ref_dq, ref_ddq, dist, t0, dt, N,
@@ -113,7 +193,7 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
          do_metrics, w0, w1, tols, sig_band, out_m,
          q, dq, xc, M, C, G, M0, C0, G0, b0, rhs, work, W, qm, dqm, cmd, app, prev_cmd,
          dxc, dxc_tick, qs, dqs, xcs, kq, kdq, kxc, acc,
-         sumsq, maxe, lastbad, effort, peak, tv, prev_tau):
+         sumsq, maxe, lastbad, effort, peak, tv, prev_tau, tw):
     """The loop of :func:`simulate_one` on caller-provided buffers (q, dq, xc
     hold the initial state and are advanced in place).
 
@@ -139,43 +219,20 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
         gi = 2 * k
         for st in range(4):
             # ---- stage state and time -----------------------------------------
-            if st == 0:
-                h = 0.0
-                gs = gi
-                for i in range(n):
-                    qs[i] = q[i]
-                    dqs[i] = dq[i]
-                for i in range(nx):
-                    xcs[i] = xc[i]
-            else:
-                h = dt if st == 3 else 0.5 * dt
-                gs = gi + 2 if st == 3 else gi + 1
-                for i in range(n):
-                    qs[i] = q[i] + h * kq[st - 1, i]
-                    dqs[i] = dq[i] + h * kdq[st - 1, i]
-                if hold == 0:
-                    for i in range(nx):
-                        xcs[i] = xc[i] + h * kxc[st - 1, i]
+            h, gs = _stage(st, n, nx, hold, dt, gi, q, dq, xc, kq, kdq, kxc, qs, dqs, xcs)
             # ---- controller (the single call site, so inlining stays cheap) -----
             if hold == 0 or (st == 0 and k % every == 0):
                 # noise of step k is held over its RK stages
                 _measure(n, k, qs, dqs, std_q, std_dq, quant, seed, noisy, qm, dqm)
                 sn = _control(mcode, mp, ccode, cg, co, n, t + h, qm, dqm, ref_q, ref_dq, ref_ddq, gs,
-                              xcs, M0, C0, G0, b0, cmd, dxc, W)
+                              xcs, M0, C0, G0, b0, cmd, dxc, W, tw)
                 if st == 0:
                     signorm = sn
-                if hold == 1 and delay == 1:
-                    sat = _saturate(n, prev_cmd, tau_lim, app)
-                    for i in range(n):
-                        prev_cmd[i] = cmd[i]
-                else:
-                    sat = _saturate(n, cmd, tau_lim, app)
-                if sat and anti_windup == 1:
-                    for i in range(nx):
-                        dxc[i] = 0.0
+                ok = _apply(n, nx, hold == 1 and delay == 1, tau_lim, anti_windup,
+                            cmd, prev_cmd, dxc, app, st == 0)
                 for i in range(nx):
                     kxc[st, i] = dxc[i]
-                if st == 0 and not (_finite(app, n) and _finite(cmd, n) and _finite(dxc, nx)):
+                if st == 0 and not ok:
                     status = STATUS_NONFINITE
                     break
             if st == 0:
@@ -225,7 +282,7 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                     for i in range(nx):
                         dxc_tick[i] = dxc[i]
             # ---- plant acceleration -----------------------------------------------
-            if not _accel(pcode, pp, n, qs, dqs, app, dist, gs, M, C, G, rhs, acc, work):
+            if not _accel(pcode, pp, n, qs, dqs, app, dist, gs, M, C, G, rhs, acc, work, tw):
                 status = STATUS_NONFINITE
                 break
             for i in range(n):
@@ -233,16 +290,7 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                 kdq[st, i] = acc[i]
         if status != STATUS_OK or k == N:
             break
-        for i in range(n):
-            q[i] += dt / 6.0 * (kq[0, i] + 2.0 * kq[1, i] + 2.0 * kq[2, i] + kq[3, i])
-            dq[i] += dt / 6.0 * (kdq[0, i] + 2.0 * kdq[1, i] + 2.0 * kdq[2, i] + kdq[3, i])
-        if hold == 0:
-            for i in range(nx):
-                xc[i] += dt / 6.0 * (kxc[0, i] + 2.0 * kxc[1, i] + 2.0 * kxc[2, i] + kxc[3, i])
-        elif (k % every) == 0:
-            for i in range(nx):
-                xc[i] += every * dt * dxc_tick[i]
-        if not (_finite(q, n) and _finite(dq, n) and _finite(xc, nx)):
+        if not _advance(n, nx, hold, k % every == 0, every * dt, dt, q, dq, xc, kq, kdq, kxc, dxc_tick):
             status = STATUS_NONFINITE
             break
         for i in range(n):
@@ -335,6 +383,7 @@ def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
     peak = np.zeros(n)
     tv = np.zeros(n)
     prev_tau = np.zeros(n)
+    tw = np.zeros(max(tree_work_size(n), 1))  # scratch of the tree plant family
 
     return _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                 ref_q, ref_dq, ref_ddq, dist, t0, dt, N,
@@ -344,7 +393,7 @@ def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                 do_metrics, w0, w1, tols, sig_band, out_m,
                 q, dq, xc, M, C, G, M0, C0, G0, b0, rhs, work, W, qm, dqm, cmd, app, prev_cmd,
                 dxc, dxc_tick, qs, dqs, xcs, kq, kdq, kxc, acc,
-                sumsq, maxe, lastbad, effort, peak, tv, prev_tau)
+                sumsq, maxe, lastbad, effort, peak, tv, prev_tau, tw)
 
 
 # ---- the real-time stepper (fixedtime.realtime) ---------------------------------
@@ -355,7 +404,7 @@ def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
 #   I (int64): [mcode, ccode, n, nx, anti_windup, P, G, k_lo, O, options (O)]
 #   F (float64): [t0, period, ||sigma||, lim (n), model params (P), gains (G),
 #                 xc, dxc (max(nx, 1) each), M0, C0 (n*n each), G0, b0, cmd,
-#                 tau (n each), W (8 n)]
+#                 tau (n each), W (8 n), tree scratch (tree_work_size(n))]
 # and R (3, K, n) holds q_d, dq_d, ddq_d at the ticks k_lo .. k_lo + K - 1.
 RT_OK = 0
 RT_NEED_REFERENCE = 1  # tick outside the reference block: refill and call again
@@ -367,7 +416,7 @@ RT_BAD_SIZE = 4        # q or dq has the wrong length
 @njit(cache=True, inline="always")
 def rt_offsets(n, nx, P, G):
     """Offsets of (lim, mp, cg, xc, dxc, M0, C0, G0, b0, cmd, tau, W) in the
-    real-time float workspace, and its size."""
+    real-time float workspace, and its size (the tree scratch follows W)."""
     nxx = max(nx, 1)
     o_lim = 3
     o_mp = o_lim + n
@@ -381,7 +430,8 @@ def rt_offsets(n, nx, P, G):
     o_cmd = o_b0 + n
     o_tau = o_cmd + n
     o_W = o_tau + n
-    return o_lim, o_mp, o_cg, o_xc, o_dxc, o_M0, o_C0, o_G0, o_b0, o_cmd, o_tau, o_W, o_W + 8 * n
+    size = o_W + 8 * n + tree_work_size(n)
+    return o_lim, o_mp, o_cg, o_xc, o_dxc, o_M0, o_C0, o_G0, o_b0, o_cmd, o_tau, o_W, size
 
 
 @njit(cache=True, _nrt=False)
@@ -425,15 +475,12 @@ def control_tick(t, q, dq, gi, R, F, I):
     cmd = F[o_cmd:o_cmd + n]
     app = F[o_tau:o_tau + n]
     W = F[o_W:o_W + 8 * n].reshape((8, n))
+    tw = F[o_W + 8 * n:size]
     sn = _control(mcode, mp, ccode, cg, co, n, t, q, dq, R[0], R[1], R[2], gi,
-                  xc, M0, C0, G0, b0, cmd, dxc, W)
-    sat = _saturate(n, cmd, lim, app)
-    if sat and aw == 1:
-        for i in range(nx):
-            dxc[i] = 0.0
-    if not (_finite(app, n) and _finite(cmd, n) and _finite(dxc, nx)):
+                  xc, M0, C0, G0, b0, cmd, dxc, W, tw)
+    # the loop's own command application (no delay here) and Euler update
+    if not _apply(n, nx, False, lim, aw, cmd, cmd, dxc, app, True):
         return RT_NONFINITE
     F[2] = sn
-    for i in range(nx):
-        xc[i] += period * dxc[i]
+    _euler(nx, xc, period, dxc)
     return RT_OK

@@ -7,6 +7,10 @@ compiled closed loop serves every plant family and every parameter value.
 Codes:
     0  two-link planar arm (:class:`~fixedtime.plants.TwoLinkArm`)
     1  n-link planar arm with point masses (:class:`~fixedtime.plants.NLinkPlanarArm`)
+    2  fixed-base kinematic tree of revolute/prismatic joints
+       (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`; layout in
+       :mod:`fixedtime._kernels.tree`), which yields M and the bias C dq + G
+       directly instead of the C matrix (the loop branches on the code)
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from numba import njit
 
 PLANT_TWOLINK = 0
 PLANT_NLINK = 1
+PLANT_TREE = 2
 
 
 @njit(cache=True, inline="always")
@@ -122,3 +127,4 @@ def plant_mcg(code, p, q, dq, M, C, G):
         twolink_mcg(p, q, dq, M, C, G)
     else:
         nlink_mcg(p, q, dq, M, C, G)
+
