@@ -5,8 +5,9 @@ is a plant like :class:`~fixedtime.plants.TwoLinkArm`: it exposes ``mass_matrix`
 (``pin.crba``), ``coriolis`` (``pin.computeCoriolisMatrix``, the Christoffel-consistent
 matrix, so dM/dt - 2C is skew-symmetric), ``gravity`` (``pin.computeGeneralizedGravity``),
 ``bias`` (``pin.rnea`` at zero acceleration) and ``forward_dynamics`` (``pin.aba``).
-It has no ``kernel_spec``, so :func:`fixedtime.simulate` runs it in the Python-level
-loop (:mod:`fixedtime._pyloop`).
+Its ``kernel_spec`` is the compiled kinematic-tree family (:mod:`fixedtime.plants.tree`,
+parameters from :meth:`PinocchioRobot.tree_params`), so :func:`fixedtime.simulate` runs
+it in the compiled loop; Pinocchio stays the reference the tree is tested against.
 
 The paper's split between the simulated ("true") plant and the controller's nominal
 model carries over through :meth:`PinocchioRobot.nominal`, which scales every link mass,
@@ -278,6 +279,21 @@ class PinocchioRobot(PlantBase):
 
     def __hash__(self):
         return hash((self._robot, self._locked, self._gravity, self._armature, self._ms, self._js))
+
+    # --- the compiled tree ---------------------------------------------------
+    def tree_params(self) -> np.ndarray:
+        """This robot as the compiled kinematic-tree plant's parameter array
+        (:func:`fixedtime.plants.tree.tree_params`); a fresh copy."""
+        if getattr(self, "_tree", None) is None:
+            from .tree import tree_params
+
+            self._tree = tree_params(self._model)
+        return self._tree.copy()
+
+    def kernel_spec(self):
+        from ._compiled import PLANT_TREE
+
+        return PLANT_TREE, self.tree_params()
 
     # --- the three pieces and the fast paths -------------------------------
     def mass_matrix(self, q) -> np.ndarray:

@@ -1,0 +1,194 @@
+"""The compiled kinematic-tree plant family against Pinocchio and the closed form.
+
+Pinocchio is the independent reference: at random states the compiled CRBA mass
+matrix, the RNEA bias C dq + G (and its parts) and the Cholesky forward dynamics
+must equal pin.crba, pin.rnea, pin.computeGeneralizedGravity and pin.aba. The
+paper's two-link arm written as a URDF must equal TwoLinkArm's closed form, and
+the compiled closed loop of a robot must equal the Python-object loop, which
+runs the same robot through Pinocchio.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio", reason="needs the robots extra: pip install 'fixedtime[robots]'")
+
+from fixedtime import PaperReference, TwoLinkArm, TwoLinkParams, simulate  # noqa: E402
+from fixedtime.controllers.factory import make_controller  # noqa: E402
+from fixedtime.disturbances import PaperDisturbance  # noqa: E402
+from fixedtime.plants import PinocchioRobot  # noqa: E402
+from fixedtime.plants._compiled import PLANT_TREE  # noqa: E402
+from fixedtime.plants.pinocchio import robot_case  # noqa: E402
+from fixedtime.plants.tree import TreeDynamics, tree_params  # noqa: E402
+
+TWO_LINK_URDF = """<?xml version="1.0"?>
+<robot name="paper_two_link">
+  <link name="base"/>
+  <link name="link1">
+    <inertial><origin xyz="{l1} 0 0"/><mass value="{m1}"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+  </link>
+  <link name="link2">
+    <inertial><origin xyz="{l2} 0 0"/><mass value="{m2}"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+  </link>
+  <joint name="q1" type="revolute"><parent link="base"/><child link="link1"/>
+    <origin xyz="0 0 0"/><axis xyz="0 0 1"/><limit lower="-10" upper="10" effort="100" velocity="10"/></joint>
+  <joint name="q2" type="revolute"><parent link="link1"/><child link="link2"/>
+    <origin xyz="{l1} 0 0"/><axis xyz="0 0 1"/><limit lower="-10" upper="10" effort="100" velocity="10"/></joint>
+</robot>
+"""
+
+# a branching tree with a prismatic joint and tilted axes: what the arms do not exercise
+BRANCHED_URDF = """<?xml version="1.0"?>
+<robot name="branched">
+  <link name="base"/>
+  <link name="a"><inertial><origin xyz="0.1 0.02 0.3" rpy="0.1 0.2 0.3"/><mass value="2.0"/>
+    <inertia ixx="0.05" ixy="0.001" ixz="0.002" iyy="0.04" iyz="0.003" izz="0.03"/></inertial></link>
+  <link name="b"><inertial><origin xyz="0.0 0.2 0.05"/><mass value="1.2"/>
+    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.015"/></inertial></link>
+  <link name="c"><inertial><origin xyz="0.05 0.0 0.1" rpy="0.3 0 0.2"/><mass value="0.7"/>
+    <inertia ixx="0.004" ixy="0.0002" ixz="0" iyy="0.005" iyz="0" izz="0.003"/></inertial></link>
+  <link name="d"><inertial><origin xyz="0.0 0.0 0.08"/><mass value="0.5"/>
+    <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.001"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/>
+    <origin xyz="0 0 0.1" rpy="0 0 0.4"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+  <joint name="j2" type="prismatic"><parent link="a"/><child link="b"/>
+    <origin xyz="0.2 0 0.3" rpy="0.2 -0.1 0"/><axis xyz="0.6 0 0.8"/><limit lower="-1" upper="1" effort="50" velocity="5"/></joint>
+  <joint name="j3" type="revolute"><parent link="a"/><child link="c"/>
+    <origin xyz="-0.1 0.1 0.3" rpy="0 0.5 0"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+  <joint name="j4" type="revolute"><parent link="c"/><child link="d"/>
+    <origin xyz="0 0 0.2"/><axis xyz="0.48 0.6 0.64"/><limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+</robot>
+"""
+
+
+def _robot(spec, tmp_path_factory):
+    if spec == "branched":
+        path = tmp_path_factory.mktemp("urdf") / "branched.urdf"
+        path.write_text(BRANCHED_URDF)
+        return PinocchioRobot(path, armature=(0.1, 0.2, 0.0, 0.05))
+    return PinocchioRobot(spec, armature=0.1)
+
+
+def _max_rel(a, b):
+    """Largest deviation, relative to the reference's largest entry (at least 1)."""
+    return float(np.abs(a - b).max() / max(1.0, np.abs(b).max()))
+
+
+@pytest.mark.parametrize("spec", ["panda", "ur5", "branched"])
+def test_tree_equals_pinocchio_at_1000_states(spec, tmp_path_factory):
+    robot = _robot(spec, tmp_path_factory)
+    model = robot.model
+    data = model.createData()
+    T = TreeDynamics(robot.tree_params())
+    n = robot.n_dof
+    rng = np.random.default_rng(12)
+    worst = dict(M=0.0, Cdq=0.0, G=0.0, qdd=0.0)
+    for _ in range(1000):
+        q = rng.uniform(-np.pi, np.pi, n)
+        dq = rng.uniform(-3.0, 3.0, n)
+        tau = rng.uniform(-30.0, 30.0, n)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        G = pin.computeGeneralizedGravity(model, data, q).copy()
+        Cdq = pin.rnea(model, data, q, dq, np.zeros(n)) - G
+        qdd = pin.aba(model, data, q, dq, tau)
+        G_t = T.gravity(q)
+        worst["M"] = max(worst["M"], _max_rel(T.mass_matrix(q), M))
+        worst["G"] = max(worst["G"], _max_rel(G_t, G))
+        worst["Cdq"] = max(worst["Cdq"], _max_rel(T.bias(q, dq) - G_t, Cdq))
+        worst["qdd"] = max(worst["qdd"], _max_rel(T.forward_dynamics(q, dq, tau), qdd))
+    assert max(worst.values()) < 1e-12, worst
+
+
+def test_tree_params_layout_and_scaling():
+    robot = PinocchioRobot("panda")
+    p = robot.tree_params()
+    code, p2 = robot.kernel_spec()
+    assert code == PLANT_TREE and np.array_equal(p, p2) and p[0] == 7
+    np.testing.assert_array_equal(p[1:4], [0.0, 0.0, -9.81])
+    # a chain: joint i hangs from joint i - 1; all revolute
+    assert [p[4 + 28 * i] for i in range(7)] == [-1, 0, 1, 2, 3, 4, 5]
+    assert all(p[5 + 28 * i] == 0.0 for i in range(7))
+    # the nominal model is the same family with scaled masses: M scales with the mass factor
+    nom = robot.nominal(0.8, inertia_scale=0.8, armature_scale=0.8)
+    q = robot.home()
+    np.testing.assert_allclose(TreeDynamics(nom.tree_params()).mass_matrix(q),
+                               0.8 * TreeDynamics(p).mass_matrix(q), rtol=1e-13, atol=1e-15)
+    with pytest.raises(ValueError, match="params"):
+        TreeDynamics(p[:-1])
+
+
+def _two_link_robot(tmp_path_factory, p):
+    path = tmp_path_factory.mktemp("urdf") / "two_link.urdf"
+    path.write_text(TWO_LINK_URDF.format(m1=p.m1, m2=p.m2, l1=p.l1, l2=p.l2))
+    return PinocchioRobot(path, gravity=(0.0, -p.g, 0.0), armature=(p.J1, p.J2))
+
+
+def test_two_link_urdf_tree_equals_twolinkarm(tmp_path_factory):
+    p = TwoLinkParams()
+    arm = TwoLinkArm(p)
+    T = TreeDynamics(_two_link_robot(tmp_path_factory, p).tree_params())
+    rng = np.random.default_rng(3)
+    for _ in range(1000):
+        q = rng.uniform(-np.pi, np.pi, 2)
+        dq = rng.uniform(-3.0, 3.0, 2)
+        tau = rng.uniform(-50.0, 50.0, 2)
+        np.testing.assert_allclose(T.mass_matrix(q), arm.mass_matrix(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(T.gravity(q), arm.gravity(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(T.bias(q, dq), arm.bias(q, dq), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(T.forward_dynamics(q, dq, tau), arm.forward_dynamics(q, dq, tau),
+                                   rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("ctrl", ["ftnsm", "ctc"])
+def test_two_link_urdf_compiled_tree_loop_equals_paper_loop(ctrl, tmp_path_factory):
+    p = TwoLinkParams()
+    robot = _two_link_robot(tmp_path_factory, p)
+    kw = dict(q0=[0.5, 0.2], t_final=2.0, disturbance=PaperDisturbance())
+    a = simulate(TwoLinkArm.paper_true(), make_controller(ctrl, TwoLinkArm.paper_nominal()),
+                 PaperReference(), **kw)
+    b = simulate(robot, make_controller(ctrl, robot.nominal(5.0 / 6.0)), PaperReference(), **kw)
+    assert a.ok and b.ok
+    np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=1e-8)
+
+
+@pytest.fixture(scope="module")
+def panda_case():
+    return robot_case("panda", mass_error=0.1, disturbance_scale=1.0)
+
+
+@pytest.mark.parametrize("hold", ["stage", "zoh"])
+@pytest.mark.parametrize("ctrl", ["ftnsm", "anftsmc", "ctc"])
+def test_panda_compiled_loop_equals_python_loop(panda_case, ctrl, hold):
+    from fixedtime._pyloop import simulate_python
+    from fixedtime.simulate import prepare
+
+    c = panda_case
+    controller = make_controller(ctrl, c.model)
+    kw = dict(t_final=2.0, disturbance=c.disturbance, hold=hold)
+    a = simulate(c.plant, controller, c.reference, q0=c.q0, dq0=c.dq0, **kw)
+    setup = prepare(c.plant, controller, c.reference, **kw)
+    b = simulate_python(c.plant, controller, setup, np.asarray(c.q0, float), np.asarray(c.dq0, float),
+                        controller.initial_state())
+    assert a.status == b.status
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(a.dq, b.dq, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a.controller_state, b.controller_state, rtol=0, atol=1e-9)
+
+
+def test_panda_realtime_tick_equals_compiled_zoh(panda_case):
+    from fixedtime import RealTimeController
+
+    c = panda_case
+    controller = make_controller("ftnsm", c.model)
+    dt = 1e-3
+    res = simulate(c.plant, controller, c.reference, q0=c.q0, dq0=c.dq0, t_final=0.2, dt=dt, hold="zoh")
+    rt = RealTimeController(controller, c.reference, dt)
+    for k in range(res.t.size - 1):
+        tau = rt.step(res.t[k], res.q[k], res.dq[k])
+        np.testing.assert_allclose(tau, res.tau[k], rtol=0, atol=1e-9)
