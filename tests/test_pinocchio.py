@@ -88,7 +88,7 @@ def test_two_link_urdf_nominal_is_the_paper_nominal(two_link_urdf):
 
 
 def test_two_link_urdf_closed_loop_matches_compiled(two_link_urdf):
-    # the whole chain: URDF -> Pinocchio -> Python loop, against the compiled paper loop
+    # the whole chain: URDF -> Pinocchio model -> compiled tree loop, against the compiled paper loop
     p = TwoLinkParams()
     robot = PinocchioRobot(two_link_urdf, gravity=(0.0, -p.g, 0.0), armature=(p.J1, p.J2))
     from fixedtime import PaperReference
