@@ -109,7 +109,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
                    anti_windup="none", noise_q=0.0, noise_dq=0.0, quantization=0.0, seed=0, bound=1e4,
                    plant_params=None, model_params=None, gains=None, options=None, xc0=None,
                    window=(5.0, 30.0), tolerances=DEFAULT_TOLERANCES, sigma_band=0.01, save_every=0,
-                   executor=None, chunk_size=32, check_gains=True) -> BatchResult:
+                   executor=None, chunk_size=None, check_gains=True) -> BatchResult:
     """Run B closed loops at once; B is the number of rows of ``q0``.
 
     ``plant`` and ``controller`` are templates (their compiled family and
@@ -126,7 +126,9 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
     dataclass rules (odd integers, orderings, positivity) unless
     ``check_gains=False``, which hands any finite values to the kernel (e.g. to
     study a deliberately unstable loop). ``executor``: any ``concurrent.futures.Executor``;
-    the batch is split into chunks of ``chunk_size`` runs.
+    the batch is split into chunks of ``chunk_size`` runs (None: sized from the
+    cost of one run, :func:`fixedtime.executors.chunk_size_for`), a chunk whose
+    worker died is resubmitted (:func:`fixedtime.executors.map_chunks`).
     """
     plants = list(plant) if isinstance(plant, (list, tuple)) else None
     ctrls = list(controller) if isinstance(controller, (list, tuple)) else None
@@ -203,8 +205,10 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
         raise ValueError(f"window {tuple(window)} holds no sample of a run ending at t={t_end:g} s")
     if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) or save_every < 0:
         raise ValueError(f"save_every must be a non-negative integer, got {save_every!r}")
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer))
+                                   or chunk_size < 1):
+        raise ValueError(f"chunk_size must be a positive integer or None (sized by the cost of a run), "
+                         f"got {chunk_size!r}")
     seeds = setup.seed + np.arange(B, dtype=np.int64)
     job = dict(pcode=pcode, mcode=mcode, ccode=ccode, n=n, nx=nx, setup=setup, tols=tols,
                w0=w0, w1=w1, sigma_band=sigma_band, save_every=int(save_every))
@@ -213,11 +217,12 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, t_final, dt=1e
     if executor is None:
         out = _run_chunk(job, arrays)
     else:
-        bounds = [(a, min(a + chunk_size, B)) for a in range(0, B, chunk_size)]
+        from .executors import auto_chunk_size, map_chunks
+
+        size = int(chunk_size) if chunk_size is not None else auto_chunk_size(executor, B, N, n)
+        bounds = [(a, min(a + size, B)) for a in range(0, B, size)]
         job = dict(job, serial=True)
-        futures = [executor.submit(_run_chunk, job, {k: v[a:b] for k, v in arrays.items()})
-                   for a, b in bounds]
-        parts = [f.result() for f in futures]
+        parts = map_chunks(executor, _run_chunk, [(job, {k: v[a:b] for k, v in arrays.items()}) for a, b in bounds])
         out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     wall = time.perf_counter() - t_start
     return _assemble(out, setup, tols, (w0, w1), sigma_band, wall, int(save_every), n)
