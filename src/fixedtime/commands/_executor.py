@@ -1,0 +1,59 @@
+"""The executor flags shared by the commands that run batches.
+
+``add_executor_arguments(parser)`` adds ``--executor process|none|dask|ray``,
+``--workers N``, ``--scheduler ADDRESS`` (Dask) and ``--address ADDRESS`` (Ray);
+``executor_from_args(args)`` checks them and returns a context manager that
+yields the executor (``None`` for ``none``) and shuts down what it started::
+
+    with executor_from_args(args) as ex:
+        cert = certify(args.out, settings=settings, executor=ex, threads=chunk_threads(args))
+"""
+
+from __future__ import annotations
+
+from ..executors import EXECUTORS, open_executor
+
+
+def add_executor_arguments(parser, *, default: str = "process", workers_default: int | None = None):
+    """Add the executor flags to ``parser`` (an argparse parser) in their own group."""
+    g = parser.add_argument_group(
+        "where the runs go",
+        "process: a pool of --workers processes on this machine; none: in this process; dask: a Dask "
+        "cluster (--scheduler tcp://HOST:8786, or without it a local cluster of --workers processes); "
+        "ray: a Ray cluster (--address ray://HOST:10001 or auto, or without it a local Ray instance of "
+        "--workers CPUs)")
+    g.add_argument("--executor", choices=EXECUTORS, default=default, help="what runs the chunks")
+    g.add_argument("--workers", type=int, default=workers_default,
+                   help="processes of a local pool or cluster (default: the CPU count)")
+    g.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (--executor dask)")
+    g.add_argument("--address", default=None, metavar="ADDRESS", help="Ray cluster address (--executor ray)")
+    return g
+
+
+def executor_from_args(args):
+    """Check the executor flags of ``args``; return ``open_executor(...)`` for them.
+
+    Raises ValueError (the CLI turns it into exit code 2 and one line) for a
+    --scheduler without dask, an --address without ray, or --workers below 1."""
+    name = args.executor
+    if name not in EXECUTORS:
+        raise ValueError(f"--executor must be one of {'|'.join(EXECUTORS)}, got {name!r}")
+    workers = getattr(args, "workers", None)
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {workers}")
+    scheduler, address = getattr(args, "scheduler", None), getattr(args, "address", None)
+    if scheduler is not None and name != "dask":
+        raise ValueError(f"--scheduler is the Dask scheduler's address: use it with --executor dask, not {name}")
+    if address is not None and name != "ray":
+        raise ValueError(f"--address is the Ray cluster's address: use it with --executor ray, not {name}")
+    if scheduler is not None and address is not None:  # pragma: no cover - excluded above
+        raise ValueError("give --scheduler or --address, not both")
+    if name in ("dask", "ray") and (scheduler or address) and workers is not None:
+        raise ValueError("--workers sizes a local cluster; a cluster at --scheduler/--address has its own workers")
+    return open_executor(name, workers=workers, address=scheduler if name == "dask" else address)
+
+
+def chunk_threads(args):
+    """Numba threads per chunk: 1 when workers run the chunks side by side (their
+    processes already use the cores), None (leave as is) in this process."""
+    return None if args.executor == "none" else 1
