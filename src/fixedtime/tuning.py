@@ -414,7 +414,11 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
         trial.set_user_attr("violations", ev.violations(spec.limits))
         return ev.score
 
+    mine = []  # trials this process completed (other workers may share the study)
+
     def report(study_, trial):
+        if trial.state == COMPLETE:
+            mine.append(trial.number)
         if progress is None or trial.state != COMPLETE:
             return
         n = len(study_.get_trials(deepcopy=False, states=(COMPLETE,)))
@@ -422,7 +426,8 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
         tag = "ok" if ua.get("feasible") else ("invalid" if "error" in ua else
                                                "penalised " + ",".join(k for k, v in ua.get("violations", {}).items() if v))
         dt_ = f"{times[-1]:.2f} s" if times else ""
-        progress(f"[{controller}] trial {trial.number:4d} ({n}/{trials})  score {trial.value:.4g}  {tag:<22s} "
+        progress(f"[{controller}] trial {trial.number:4d} (this worker {len(mine)}, study {n}/{trials})  "
+                 f"score {trial.value:.4g}  {tag:<22s} "
                  f"best {study_.best_value:.4g} (trial {study_.best_trial.number})  {dt_}")
 
     remaining = trials - done
