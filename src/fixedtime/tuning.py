@@ -328,9 +328,20 @@ class TuneResult:
     trial_time: float  # median wall time of the trials of this call [s]
 
 
-def _storage(optuna, url):
+def _storage(optuna, url, attempts=5):
     if url.startswith(("sqlite:", "postgresql", "mysql")):
-        return optuna.storages.RDBStorage(url, heartbeat_interval=5, grace_period=30)
+        from sqlalchemy.exc import DBAPIError
+
+        for k in range(attempts):
+            try:
+                return optuna.storages.RDBStorage(url, heartbeat_interval=5, grace_period=30)
+            except DBAPIError as exc:
+                # workers started together on a fresh database race to create its tables; the
+                # loser sees "already exists" / a duplicate key and finds the schema on a retry
+                msg = str(exc).lower()
+                if k == attempts - 1 or not ("already exists" in msg or "duplicate" in msg):
+                    raise
+                time.sleep(0.5 * (k + 1))
     return url
 
 
@@ -393,7 +404,9 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
     COMPLETE = optuna.trial.TrialState.COMPLETE
     done = len(study.get_trials(deepcopy=False, states=(COMPLETE,)))
     if done == 0 and not study.get_trials(deepcopy=False):
-        study.enqueue_trial(space.encode(space.gains_class()), user_attrs={"start": "paper gains"})
+        # skip_if_exists: a worker starting at the same moment may have enqueued them already
+        study.enqueue_trial(space.encode(space.gains_class()), user_attrs={"start": "paper gains"},
+                            skip_if_exists=True)
     times = []
 
     def objective(trial):
