@@ -23,6 +23,8 @@ numbers wherever it runs.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 import os
 import threading
@@ -281,9 +283,35 @@ class ProcessPool(Executor):
         pool.shutdown(wait=wait, cancel_futures=cancel_futures)
 
 
+def _writable(obj):
+    """``obj`` with read-only numpy arrays (inside dicts, lists, tuples and
+    dataclasses) replaced by writable copies; everything else as it is."""
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return obj if obj.flags.writeable else obj.copy()
+    if type(obj) is dict:
+        return {k: _writable(v) for k, v in obj.items()}
+    if type(obj) in (list, tuple):
+        return type(obj)(_writable(v) for v in obj)
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        new = None
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            w = _writable(v)
+            if w is not v:
+                new = copy.copy(obj) if new is None else new
+                object.__setattr__(new, f.name, w)
+        return obj if new is None else new
+    return obj
+
+
 def _ray_call(fn, args, kwargs):
-    """Body of every Ray task of a :class:`RayExecutor`."""
-    return fn(*args, **kwargs)
+    """Body of every Ray task of a :class:`RayExecutor`. Ray hands numpy arguments
+    over as read-only views of its object store; Numba compiles a separate
+    (uncached, minutes-long) specialisation for read-only arrays, so they are
+    copied to writable ones first (cheap next to a chunk's work)."""
+    return fn(*_writable(args), **_writable(kwargs))
 
 
 class RayExecutor(Executor):

@@ -163,3 +163,26 @@ def test_open_process_executor_runs_a_batch_like_in_process():
         assert executors.worker_count(ex) == 2
         got = run(executor=ex)
     assert_same_batch(run(), got)
+
+
+def test_read_only_arrays_reach_a_ray_task_writable_and_unchanged():
+    # what Ray's object store hands a task: read-only views, here inside a dict and a frozen dataclass
+    import dataclasses
+
+    import numpy as np
+
+    @dataclasses.dataclass(frozen=True)
+    class Box:
+        a: np.ndarray
+        k: int
+
+    ro = np.arange(6.0).reshape(2, 3)
+    ro.flags.writeable = False
+    args = ({"x": ro, "box": Box(ro, 3), "n": [ro, 1]},)
+    got = executors._writable(args)
+    x, box, lst = got[0]["x"], got[0]["box"], got[0]["n"]
+    for arr in (x, box.a, lst[0]):
+        assert arr.flags.writeable and np.array_equal(arr, ro)
+    assert box.k == 3 and not ro.flags.writeable
+    rw = np.ones(3)
+    assert executors._writable((rw,))[0] is rw  # writable arrays are not copied
