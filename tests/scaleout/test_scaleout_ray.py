@@ -33,3 +33,12 @@ def test_ray_executor_errors_of_a_chunk_reach_the_caller(ray_session):
 
     with pytest.raises(ValueError, match="bad chunk 1"):
         executors.map_chunks(executors.RayExecutor(), boom, [(1,)])
+
+
+def test_open_executor_ray_uses_the_running_instance_and_leaves_it_open(ray_session):
+    run = batch_case(runs=4)
+    with executors.open_executor("ray") as ex:
+        assert isinstance(ex, executors.RayExecutor)
+        got = run(executor=ex, chunk_size=2)
+    assert ray_session.is_initialized()
+    assert_same_batch(run(), got)
