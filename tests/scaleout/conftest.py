@@ -1,5 +1,6 @@
 """Fixtures of the scale-out tests: a local Dask cluster, a local Ray instance and a
-throwaway PostgreSQL server, each started once and torn down at the end.
+throwaway PostgreSQL server, each started once for the module that uses it and torn
+down after it (so nothing of them stays up during the rest of the suite).
 
 The extras (``dask``, ``ray``, ``postgres``) and the PostgreSQL binaries are
 needed; outside CI a missing one skips its tests with the install command, in CI
@@ -39,7 +40,7 @@ def need(module: str, extra: str):
         pytest.skip(msg)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def dask_executor():
     need("distributed", "dask")
     from fixedtime.executors import open_executor
@@ -48,7 +49,7 @@ def dask_executor():
         yield ex
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def ray_session():
     ray = need("ray", "ray")
     if ray.is_initialized():
@@ -77,7 +78,7 @@ def _free_port():
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def postgres_url():
     """URL of a fresh PostgreSQL server on 127.0.0.1 (trust auth, user ``fixedtime``,
     database ``postgres``), in a temporary folder, stopped and deleted at the end."""
