@@ -37,3 +37,17 @@ def test_certify_through_dask_equals_in_process(dask_executor):
     assert set(there.data) == set(here.data)
     for k, v in here.data.items():
         np.testing.assert_array_equal(there.data[k], v, err_msg=k)
+
+
+def test_robustness_sweep_through_dask_equals_in_process(dask_executor):
+    from fixedtime.studies.robustness import SweepConfig, run_sweeps
+
+    cfg = SweepConfig(t_final=1.0, window=(0.5, 1.0), seeds=2, torque_limits=(20.0,), noise_q=(1e-3,),
+                      factors=("torque_limit", "noise_q"))
+    here = run_sweeps(cfg)
+    there = run_sweeps(cfg, executor=dask_executor)
+    assert len(here) == len(there) > 0
+    for a, b in zip(here, there):
+        assert set(a) == set(b)
+        for k in a:
+            np.testing.assert_array_equal(np.asarray(a[k]), np.asarray(b[k]), err_msg=k)

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from .._io import ensure_writable_dir
+from ._executor import add_executor_arguments, chunk_threads, executor_from_args
 
 
 def register(sub):
@@ -33,9 +34,7 @@ def register(sub):
     p.add_argument("--theta-switch", choices=("norm", "element"), default="norm",
                    help="Theta switching of the ftnsm surface")
     p.add_argument("--chunk-size", type=int, default=250, help="closed-loop runs per chunk")
-    p.add_argument("--executor", choices=("process", "none"), default="process",
-                   help="process: a pool of --workers processes (1 Numba thread each); none: in this process")
-    p.add_argument("--workers", type=int, default=2, help="processes of the pool")
+    add_executor_arguments(p, default="process", workers_default=2)
     p.add_argument("--resume", action="store_true", help="reuse the chunks already in OUT/chunks")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.set_defaults(func=run)
@@ -51,25 +50,16 @@ def _progress(done, total, label, seconds):
 def run(args):
     from ..studies.certify import CertifySettings, certify
 
-    if args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
     ensure_writable_dir(args.out)
     configs = tuple(c.strip() for c in args.configs.split(",") if c.strip())
     settings = CertifySettings(samples=args.samples, closed_loop_samples=args.closed_loop_samples,
                                seed=args.seed, t_final=args.t_final, dt=args.dt, sigma_band=args.sigma_band,
                                configs=configs, theta_switch=args.theta_switch, chunk_size=args.chunk_size)
     t0 = time.perf_counter()
-    if args.executor == "process":
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
-        # one Numba thread per worker: the pool already uses the cores, nested threads would oversubscribe
-        with ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn")) as ex:
-            cert = certify(args.out, settings=settings, executor=ex, resume=args.resume, progress=_progress,
-                           threads=1, figures=not args.no_figures)
-    else:
-        cert = certify(args.out, settings=settings, executor=None, resume=args.resume, progress=_progress,
-                       figures=not args.no_figures)
+    # workers of a pool or cluster run one Numba thread each: the pool already uses the cores
+    with executor_from_args(args) as ex:
+        cert = certify(args.out, settings=settings, executor=ex, resume=args.resume, progress=_progress,
+                       threads=chunk_threads(args), figures=not args.no_figures)
     S = cert.summary
     print(f"certify: {cert.computed_chunks} chunks computed, {cert.reused_chunks} reused, "
           f"{time.perf_counter() - t0:.1f} s -> {args.out / 'CERTIFICATE.md'}")

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from .._io import ensure_writable_dir
 from ..studies import robustness as R
+from ._executor import add_executor_arguments, executor_from_args
 
 
 def register(sub):
@@ -25,6 +26,7 @@ def register(sub):
     p.add_argument("--factor", action="append", choices=tuple(R.FACTORS), default=None,
                    help="run only this factor (repeatable); default: all")
     p.add_argument("--seeds", type=int, default=None, help="noise seeds per level (default 3, quick 2)")
+    add_executor_arguments(p, default="none")
     p.set_defaults(func=run)
     return p
 
@@ -47,7 +49,8 @@ def run(args):
         cfg = replace(cfg, **changes)
     _say(f"writing to {out}; horizon {cfg.t_final:g} s, factors: {', '.join(cfg.factors)}")
     t0 = time.perf_counter()
-    data = R.run(cfg, progress=lambda m: _say(f"{time.perf_counter() - t0:6.1f} s  {m}"))
+    with executor_from_args(args) as ex:
+        data = R.run(cfg, executor=ex, progress=lambda m: _say(f"{time.perf_counter() - t0:6.1f} s  {m}"))
     cmd = "fixedtime robustness" + (" --quick" if args.quick else "") \
         + "".join(f" --factor {f}" for f in (args.factor or [])) \
         + (f" --seeds {args.seeds}" if args.seeds is not None else "")

@@ -5,11 +5,11 @@ from __future__ import annotations
 import json
 import math
 import time
-from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ...executors import map_chunks
 from ..._io import ensure_writable_dir, write_text
 from .chunks import _calibrate_band, _load_chunk, _run_chunk, _save_chunk
 from .reduced import reduced_times
@@ -139,14 +139,9 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
                 progress(counters["done"], total, f"{sp['kind']} {sp['name']} runs {sp['a']}-{sp['b'] - 1}",
                          time.perf_counter() - t0)
 
-        if executor is None:
-            for k, sp, full in pending:
-                finish(k, sp, _run_chunk(full))
-        else:
-            futs = {executor.submit(_run_chunk, full): (k, sp) for k, sp, full in pending}
-            for f in as_completed(futs):
-                k, sp = futs[f]
-                finish(k, sp, f.result())
+        # in this process or on any executor; a chunk whose worker died is resubmitted
+        map_chunks(executor, _run_chunk, [(full,) for _, _, full in pending],
+                   on_result=lambda i, arrays: finish(pending[i][0], pending[i][1], arrays))
 
     n_check = s.dt_check_runs if s.dt_check_runs else 0
     total = len(specs) + (len(s.configs) if n_check else 0)

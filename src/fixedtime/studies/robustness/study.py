@@ -156,23 +156,21 @@ def _grid(cfg, key):
     return out
 
 
-def run_sweeps(cfg: SweepConfig | None = None, progress=None) -> list:
-    """Run the baseline and every factor of ``cfg`` for every variant; return rows."""
-    cfg = SweepConfig() if cfg is None else cfg
-    if not isinstance(cfg, SweepConfig):
-        raise TypeError(f"cfg must be a SweepConfig, got {type(cfg).__name__}")
-    say = progress or (lambda msg: None)
+def _job(cfg, variant, plants, seed, B, opts):
+    """One batch of the sweep (a picklable unit of work for an executor)."""
     setup = paper.paper_case(cfg.case)
-    rows = []
-    nv = len(VARIANTS)
-    for i, var in enumerate(VARIANTS):
-        br = _batch(cfg, setup, var)
-        rows += _rows_from_batch(br, cfg, [dict(factor="baseline", series="", value=math.nan,
-                                                variant=var[0], seed=0)])
-    say(f"baseline: {nv} runs")
+    return _batch(cfg, setup, variant, plants=plants, seed=seed, B=B, **opts)
+
+
+def sweep_jobs(cfg: SweepConfig) -> list:
+    """Every batch of the sweep as ``((cfg, variant, plants, seed, B, opts), meta rows, label)``."""
+    setup = paper.paper_case(cfg.case)
+    jobs = []
+    for var in VARIANTS:
+        jobs.append(((cfg, var, None, 0, 1, {}),
+                     [dict(factor="baseline", series="", value=math.nan, variant=var[0], seed=0)], "baseline"))
     for key in cfg.factors:
         fac = FACTORS[key]
-        n0 = len(rows)
         if key == "param_scale":
             for var in VARIANTS:
                 plants, meta = [], []
@@ -180,21 +178,46 @@ def run_sweeps(cfg: SweepConfig | None = None, progress=None) -> list:
                     for s in cfg.param_scales:
                         plants.append(setup.model.scaled(**{p: s for p in names}))
                         meta.append(dict(factor=key, series=grp, value=float(s), variant=var[0], seed=0))
-                rows += _rows_from_batch(_batch(cfg, setup, var, plants=plants), cfg, meta)
-                say(f"{key}: {var[0]} done ({len(plants)} runs)")
+                jobs.append(((cfg, var, plants, 0, 1, {}), meta, f"{key}: {var[0]} ({len(plants)} runs)"))
         else:
             grid = _grid(cfg, key)
-            noisy = key in ("noise_q", "noise_dq")
-            B = cfg.seeds if noisy else 1
+            B = cfg.seeds if key in ("noise_q", "noise_dq") else 1
             for j, (series, value, opts) in enumerate(grid):
                 for var in VARIANTS:
                     if series == "anti_windup=freeze" and var[1] == "ctc":
                         continue  # CTC has no state: freeze changes nothing
-                    br = _batch(cfg, setup, var, B=B, seed=0, **opts)
-                    rows += _rows_from_batch(br, cfg, [dict(factor=key, series=series, value=float(value),
-                                                            variant=var[0], seed=b) for b in range(B)])
-                say(f"{key}: {j + 1}/{len(grid)} ({series + ', ' if series else ''}{value:g} {fac.unit})")
-        say(f"{key}: {len(rows) - n0} runs")
+                    meta = [dict(factor=key, series=series, value=float(value), variant=var[0], seed=b)
+                            for b in range(B)]
+                    jobs.append(((cfg, var, None, 0, B, opts), meta,
+                                 f"{key}: {j + 1}/{len(grid)} ({series + ', ' if series else ''}"
+                                 f"{value:g} {fac.unit}), {var[0]}"))
+    return jobs
+
+
+def run_sweeps(cfg: SweepConfig | None = None, progress=None, executor=None) -> list:
+    """Run the baseline and every factor of ``cfg`` for every variant; return rows.
+
+    Each batch is one job: in this process (``executor=None``, each batch on
+    Numba's threads) or all submitted at once to ``executor`` (a process pool,
+    a Dask or Ray executor; a job whose worker dies is resubmitted). The rows
+    come back in the same order either way."""
+    from ...executors import map_chunks
+
+    cfg = SweepConfig() if cfg is None else cfg
+    if not isinstance(cfg, SweepConfig):
+        raise TypeError(f"cfg must be a SweepConfig, got {type(cfg).__name__}")
+    say = progress or (lambda msg: None)
+    jobs = sweep_jobs(cfg)
+    done = [0]
+
+    def finished(i, _):
+        done[0] += 1
+        say(f"{done[0]}/{len(jobs)} {jobs[i][2]}")
+
+    results = map_chunks(executor, _job, [j[0] for j in jobs], on_result=finished)
+    rows = []
+    for (_, meta, _), br in zip(jobs, results):
+        rows += _rows_from_batch(br, cfg, meta)
     return rows
 
 
@@ -210,10 +233,10 @@ class RobustnessData:
 
 
 def run(settings: SweepConfig | None = None, *, executor=None, progress=None) -> RobustnessData:
-    """Run every sweep of ``settings``. Each batch already runs on all cores
-    (Numba threads); ``executor`` is accepted for the common study shape and
-    not used. ``progress``: called with one line of text per step."""
+    """Run every sweep of ``settings``, each batch in this process
+    (``executor=None``) or on ``executor`` (see :func:`run_sweeps`).
+    ``progress``: called with one line of text per finished batch."""
     t0 = time.perf_counter()
-    rows = run_sweeps(settings, progress=progress)
+    rows = run_sweeps(settings, progress=progress, executor=executor)
     return RobustnessData(settings=SweepConfig() if settings is None else settings, rows=rows,
                           wall_time=time.perf_counter() - t0)
