@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -17,19 +17,21 @@ from ... import paper
 from ..._report import vec
 from ...controllers import FTNSMGains
 from ...scenarios import load_scenario
-from .claims import claims
+from .claims import READINGS, TIMING_REPEATS, chatter_numbers, claims
 
 SCENARIOS = ("section_4_1", "section_4_2", "printed_readings")
-TIMING_REPEATS = 5
 
 #: the joint reducer of the reproduction's metrics: every number is per joint
 REDUCER = "joint"
+#: the norm of z1 in the reduced-dynamics check of Theorem 1 (the 2-norm, as the theorem is stated)
+CHECK_NORM = "2"
 
 
 @dataclass(frozen=True)
 class ReproduceSettings:
     """What :func:`run` reproduces. ``t_final``: horizon [s] (None: the paper's 30 s);
-    ``timing_repeats``: runs per controller of the computation-time claim (best of)."""
+    ``timing_repeats``: interleaved runs per controller of the computation-time claim
+    (the claim uses the medians of the per-repeat ratios)."""
 
     t_final: float | None = None
     timing_repeats: int = TIMING_REPEATS
@@ -78,9 +80,11 @@ def run(settings: ReproduceSettings | None = None, *, executor=None, progress=No
     t_final = settings.t_final
     say("[1/4] simulating (the first run compiles the kernel, ~25 s when not cached)")
     runs = run_all(t_final, say)
+    say(f"  timing: {settings.timing_repeats} interleaved repeats; chattering: the FTNSM and ANFTSMC runs at dt/2")
     timing = time_controllers(runs, t_final, settings.timing_repeats)
+    chatter = chattering_runs(runs, t_final)
     say("[2/4] metrics, bounds and claims")
-    data = analyse(runs, t_final, timing, say, repeats=settings.timing_repeats)
+    data = analyse(runs, t_final, timing, say, repeats=settings.timing_repeats, chattering=chatter)
     return ReproduceData(settings=settings, runs=runs, metrics=data, wall_time=time.perf_counter() - t0)
 
 
@@ -111,21 +115,43 @@ def _rms_text(res):
         return "n/a"
 
 
+TIMED = ("ctc", "anftsmc", "ftnsm", "ftnsm_printed")
+
+
 def time_controllers(runs, t_final, repeats=TIMING_REPEATS):
-    """Best-of-``repeats`` wall time of the Section 4.1 runs and the printed FTNSM [s]."""
+    """Wall times [s] of the Section 4.1 runs and the printed FTNSM, ``repeats`` rounds,
+    each round running every controller once in turn (so that the load of the machine
+    is shared by all of them): {run id: [s per round]}."""
+    walls = {rid: [] for rid in TIMED}
+    for _ in range(repeats):
+        for rid in TIMED:
+            walls[rid].append(float(runs[rid]["spec"].run(t_final).wall_time))
+    return walls
+
+
+def chattering_runs(runs, t_final):
+    """Claim 2's inputs: {reading: {"ftnsm": chatter_numbers, "anftsmc": ...}}, each run
+    again at half the step, against the CTC run at the step."""
+    window = report_window(t_final)
+    base = runs["ctc"]["result"]
+    half = {}
     out = {}
-    for rid in ("ctc", "anftsmc", "ftnsm", "ftnsm_printed"):
-        spec = runs[rid]["spec"]
-        walls = [runs[rid]["result"].wall_time]
-        for _ in range(repeats - 1):
-            walls.append(spec.run(t_final).wall_time)
-        out[rid] = float(min(walls))
+    for rd, r in READINGS.items():
+        out[rd] = {}
+        for key in ("ftnsm", "anftsmc"):
+            rid = r[key]
+            if rid not in half:
+                spec = runs[rid]["spec"]
+                half[rid] = replace(spec, sim={**spec.sim, "dt": spec.options.dt / 2}).run(t_final)
+            out[rd][key] = chatter_numbers(runs[rid]["result"], half[rid], base, window[0], window)
     return out
 
 
 # ---- analysis -----------------------------------------------------------------------------
-def analyse(runs, t_final, timing, progress=_noop, repeats=TIMING_REPEATS):
-    """Metrics of every run, the bounds, and the claims table (plain data)."""
+def analyse(runs, t_final, timing, progress=_noop, repeats=TIMING_REPEATS, chattering=None):
+    """Metrics of every run, the bounds, and the claims table (plain data). ``timing``:
+    {run id: [wall s per interleaved round]}; ``chattering``: :func:`chattering_runs`
+    (computed here when None)."""
     window = report_window(t_final)
     tols = M.DEFAULT_TOLERANCES
     mets = {}
@@ -136,7 +162,7 @@ def analyse(runs, t_final, timing, progress=_noop, repeats=TIMING_REPEATS):
     g = FTNSMGains()
     per, overall = B.theorem1_bound(g, 2)
     check = B.theorem1_check(g, starts=np.logspace(-1, 4, 11), tol=1e-6,
-                             directions=((1.0, 1.0), (1.0, 0.0), (0.0, 1.0)))
+                             directions=((1.0, 1.0), (1.0, 0.0), (0.0, 1.0)), norm=CHECK_NORM)
     est = B.settling_time_estimate(g, 2)
     bnds = {
         "theorem1": {"per_joint": per.tolist(), "overall": overall},
@@ -146,12 +172,15 @@ def analyse(runs, t_final, timing, progress=_noop, repeats=TIMING_REPEATS):
                     "T_b_derived": B.remark2_Tb(g, variant="derived"),
                     "T_b_derived_per_joint": B.remark2_Tb(g, variant="derived", per_joint=True).tolist()},
         "theorem1_check": check,
+        "theorem1_check_norm": CHECK_NORM,
         "settling_estimate": est,
         "lemma1_reconstruction": {"q1": est["q1"], "q2": est["q2"]},
     }
     data = {"t_final": t_final, "window": list(window), "tolerances": list(tols), "cutoff": M.DEFAULT_CUTOFF,
-            "runs": mets, "bounds": bnds, "timing": {"wall_time": timing, "matlab": dict(paper.MATLAB_TIMES),
-                                                      "repeats": repeats}}
+            "runs": mets, "bounds": bnds,
+            "timing": {"walls": timing, "wall_time": {k: float(np.median(v)) for k, v in timing.items()},
+                       "matlab": dict(paper.MATLAB_TIMES), "repeats": len(next(iter(timing.values())))},
+            "chattering": chattering if chattering is not None else chattering_runs(runs, t_final)}
     data["claims"] = claims(data)
     return data
 

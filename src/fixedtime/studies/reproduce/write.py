@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ... import paper
 from ..._report import dump_json, save_figure, fmt, from_json_number, md_table, vec, write_text
-from .claims import CONV_TOL, PAPER_T, PRINTED_READING, READINGS
+from .claims import COMMON_RULE, CONV_TOL, PAPER_T, PRINTED_READING, READINGS, TIMING_PAIRS, timing_ratios
 
 # ---- writing ------------------------------------------------------------------------------
 CSV_FIELDS = ["run", "scenario", "label", "controller", "case", "settings", "joint", "status", "t_stop",
@@ -89,7 +89,7 @@ def markdown(data, figures, elapsed=None):
              "claims compare against its standard form.")
     L.append("* Every other reading that changes the results is run alone on case 1 (table 'Readings').\n")
     L.append("## Claims\n")
-    L.append("Verdicts are computed from the metrics by the rule given for each claim.\n")
+    L.append("Verdicts are computed from the metrics by the rule given for each claim. " + COMMON_RULE + "\n")
     hdr = ["#", "paper's statement", "measured, default reading", "verdict (default)",
            "measured, printed reading", "verdict (printed)"]
     rows = [[c["id"], c["claim"], c["default"]["measured"], f"**{c['default']['verdict']}**",
@@ -101,11 +101,24 @@ def markdown(data, figures, elapsed=None):
     L.append("")
     L.append("## Computation time\n")
     w, mt = data["timing"]["wall_time"], data["timing"]["matlab"]
-    L.append(md_table(["controller", f"this machine, best of {data['timing']['repeats']} [ms]",
-                     "MATLAB (paper, 30 s) [s]", "ratio to CTC here", "ratio to CTC in MATLAB"],
-                    [[name, fmt(w[rid] * 1e3), fmt(mt[mk]), fmt(w[rid] / w["ctc"], 3), fmt(mt[mk] / mt["ctc"], 3)]
-                     for name, rid, mk in (("CTC", "ctc", "ctc"), ("ANFTSMC", "anftsmc", "anftsmc"),
-                                           ("FTNSM", "ftnsm", "ftnsm"), ("FTNSM printed", "ftnsm_printed", "ftnsm"))]))
+    n_rep = data["timing"]["repeats"]
+    L.append(md_table(["controller", f"this machine, median of {n_rep} interleaved runs [ms]",
+                       "min-max [ms]", "MATLAB (paper, 30 s) [s]"],
+                      [[name, fmt(w[rid] * 1e3), f"{fmt(min(data['timing']['walls'][rid]) * 1e3)}-"
+                        f"{fmt(max(data['timing']['walls'][rid]) * 1e3)}", fmt(mt[mk])]
+                       for name, rid, mk in (("CTC", "ctc", "ctc"), ("ANFTSMC", "anftsmc", "anftsmc"),
+                                             ("FTNSM", "ftnsm", "ftnsm"), ("FTNSM printed", "ftnsm_printed", "ftnsm"))]))
+    L.append("")
+    mat = {"FTNSM/CTC": mt["ftnsm"] / mt["ctc"], "ANFTSMC/CTC": mt["anftsmc"] / mt["ctc"],
+           "FTNSM/ANFTSMC": mt["ftnsm"] / mt["anftsmc"]}
+    rows = []
+    for rd in READINGS:
+        rat = timing_ratios(data["timing"]["walls"], READINGS[rd]["ftnsm"])
+        for name, _, _ in TIMING_PAIRS:
+            r = rat[name]
+            rows.append([rd, name, fmt(r["median"], 3), f"{fmt(r['q1'], 3)}-{fmt(r['q3'], 3)}",
+                         f"{fmt(r['min'], 3)}-{fmt(r['max'], 3)}", fmt(mat[name], 3)])
+    L.append(md_table(["reading", "ratio", "median of the per-repeat ratios", "IQR", "min-max", "MATLAB"], rows))
     L.append(f"\nSimulated horizon here: {fmt(data['t_final'])} s (compiled kernel, compilation excluded).\n")
     L.append("## Metrics\n")
     L.append("Per-joint values (1, 2); e in rad, tau in N m, TV in N m/s, effort in N^2 m^2 s; "
@@ -138,9 +151,12 @@ def markdown(data, figures, elapsed=None):
          fmt(rm["T_b_printed_per_joint"][1]), fmt(rm["T_b_printed"])],
         ["Remark 2 T_b derived (alpha_1i)", fmt(rm["T_b_derived_per_joint"][0]),
          fmt(rm["T_b_derived_per_joint"][1]), fmt(rm["T_b_derived"])]]) + "\n")
+    nrm = bn.get("theorem1_check_norm", "2")
     L.append("**Numerical check of Theorem 1.** The reduced sliding dynamics dz1/dt = -chi(z1)(a1 sig^Theta(z1) + "
              "a2 sig^(T3/T4)(z1)) are integrated (Dormand-Prince 5(4)) from ||z1(0)|| = 0.1 to 1e4 rad along "
-             "three directions; the table lists the time to ||z1|| <= 1e-6 rad.\n")
+             f"three directions; the table lists the time to ||z1|| <= 1e-6 rad, with ||.|| the "
+             f"{'2-norm (as Theorem 1 is stated)' if nrm == '2' else 'max-norm'} of z1 "
+             f"(`bounds.theorem1_check(norm=\"{nrm}\")`).\n")
     chk = bn["theorem1_check"]
     dirs = list(dict.fromkeys(tuple(r["direction"]) for r in chk))
     surfs = list(dict.fromkeys(r["surface"] for r in chk))
