@@ -84,17 +84,34 @@ def test_claims_table_agrees_with_metrics_json(out):
     assert [int(r[0]) for r in rows] == [1, 2, 3, 4, 5, 6]
     for row, c in zip(rows, data["claims"]):
         assert row[3] == f"**{c['default']['verdict']}**" and row[5] == f"**{c['printed']['verdict']}**"
-        assert c["default"]["verdict"] in ("holds", "fails", "partly")
+        for rd in ("default", "printed"):
+            v = c[rd]
+            assert v["verdict"] in ("holds", "fails", "partly", "borderline")
+            assert v["rule_verdict"] in ("holds", "fails", "partly") and v["margins"]
+            # borderline exactly when a deciding margin is within 10 % (or a spread crosses)
+            assert (v["verdict"] == "borderline") == any(m["borderline"] for m in v["margins"])
+            assert v["verdict"] in ("borderline", v["rule_verdict"])
+            for m in v["margins"]:
+                x = from_json_number(m["value"])
+                if math.isfinite(x) and "spread" not in m:
+                    assert m["borderline"] == (abs(x - m["threshold"]) <= 0.1 * abs(m["threshold"]))
+                assert f"vs {fmt(m['threshold'], 4)}" in v["measured"]
     # claim 1's verdict follows from the RMS numbers in metrics.json
     rms = {k: [from_json_number(x) for x in data["runs"][k]["metrics"]["rms_error"]] for k in ("ctc", "anftsmc", "ftnsm")}
     n_ok = sum(rms["ftnsm"][i] < rms["anftsmc"][i] for i in range(2)) + sum(
         rms["anftsmc"][i] < rms["ctc"][i] for i in range(2))
-    assert data["claims"][0]["default"]["verdict"] == ("holds" if n_ok == 4 else "fails" if n_ok == 0 else "partly")
+    assert data["claims"][0]["default"]["rule_verdict"] == ("holds" if n_ok == 4 else "fails" if n_ok == 0 else "partly")
     # the bounds in the report are those of bounds.json
     bounds = json.loads((out / "bounds.json").read_text())
     _, brows = md_table(md, "bound")
     assert brows[0][3] == fmt(bounds["theorem1"]["overall"])
     assert brows[1][3] == fmt(bounds["remark2"]["T_a"])
+    assert bounds["theorem1_check_norm"] == "2" and "2-norm (as Theorem 1 is stated)" in md
+    # claim 6 reads the interleaved repeats: medians of the per-repeat ratios
+    w = data["timing"]["walls"]
+    assert len(w["ctc"]) == data["timing"]["repeats"] == 9
+    med = sorted(a / b for a, b in zip(w["ftnsm"], w["ctc"]))[4]
+    assert f"FTNSM/CTC {fmt(med, 3)}" in data["claims"][5]["default"]["measured"]
 
 
 def test_csv_agrees_with_metrics_json(out):
