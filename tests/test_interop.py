@@ -171,3 +171,23 @@ def test_docs_snippet_runs():
     assert list(ns["runs"]["q01"]) == [v[0] for v in paper.CASES.values()]
     assert (ns["runs"]["status"] == "ok").all()
     plt.close("all")
+
+
+def test_simulate_cli_writes_csv_that_reads_back_the_npz_bit_for_bit(tmp_path):
+    from fixedtime.cli import main
+    from fixedtime.interop import state_labels
+
+    assert main(["simulate", "--controller", "ftnsm", "--t-final", "0.5", "--out", str(tmp_path / "r.npz")]) == 0
+    assert main(["simulate", "--controller", "ftnsm", "--t-final", "0.5", "--out", str(tmp_path / "r.csv")]) == 0
+    ref = np.load(tmp_path / "r.npz")
+    header = (tmp_path / "r.csv").read_text().splitlines()[0].split(",")
+    data = np.loadtxt(tmp_path / "r.csv", delimiter=",", skiprows=1)
+    assert header[:3] == ["t", "q1", "q2"] and data.shape == (ref["t"].size, len(header))
+    col = {name: data[:, i] for i, name in enumerate(header)}
+    np.testing.assert_array_equal(col["t"], ref["t"])
+    for k, name in enumerate(("q", "dq", "q_ref", "dq_ref", "tau")):
+        for j in range(2):
+            np.testing.assert_array_equal(col[f"{name}{j + 1}"], ref[name][:, j])
+    for j, name in enumerate(state_labels("ftnsm", 2, ref["controller_state"].shape[1])):
+        np.testing.assert_array_equal(col[name], ref["controller_state"][:, j])
+    np.testing.assert_array_equal(col["e1"], ref["q"][:, 0] - ref["q_ref"][:, 0])

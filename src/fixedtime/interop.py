@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-__all__ = ["result_to_pandas", "batch_to_pandas", "result_to_timeresponse", "state_labels"]
+__all__ = ["result_columns", "write_csv", "result_to_pandas", "batch_to_pandas", "result_to_timeresponse", "state_labels"]
 
 #: settings entries that are descriptions (reprs) rather than values; kept in ``DataFrame.attrs``
 _DESCRIPTIONS = ("plant", "model", "reference", "disturbance")
@@ -57,16 +57,10 @@ def _check_result(res):
         raise TypeError(f"res must be a fixedtime Result, got {type(res).__name__}")
 
 
-def result_to_pandas(res):
-    """One run as a wide ``pandas.DataFrame`` indexed by ``t`` [s].
-
-    Columns (n joints): ``q1..qn``, ``dq1..dqn``, ``q_ref1..``, ``dq_ref1..``,
-    ``e1..`` (q - q_ref), ``tau1..`` (the torque that reached the plant), the
-    controller state (see :func:`state_labels`) and ``sigma_norm`` (only for
-    controllers with a sliding variable). ``df.attrs`` holds status, message,
-    t_stop, wall_time and the run's settings."""
+def result_columns(res) -> dict:
+    """The labelled columns of one run, {name: (N,) float64 array}, in the order
+    of :func:`result_to_pandas` (which adds ``t`` as the index)."""
     _check_result(res)
-    pd = _import("pandas", "pandas")
     n = res.n_dof
     nx = res.controller_state.shape[1]
     cols = {}
@@ -79,6 +73,33 @@ def result_to_pandas(res):
     sig = res.sigma_norm
     if sig is not None and np.asarray(sig).size == res.t.size and (np.asarray(sig) >= 0).any():
         cols["sigma_norm"] = np.asarray(sig, dtype=np.float64)
+    return cols
+
+
+def write_csv(res, path):
+    """Write one run as CSV: a header ``t,q1,...`` (the columns of
+    :func:`result_columns`) and one row per sample, every value with 17
+    significant digits (it reads back bit for bit). Needs no pandas."""
+    from ._io import atomic_path
+
+    cols = result_columns(res)
+    data = np.column_stack([np.asarray(res.t, dtype=np.float64)] + list(cols.values()))
+    with atomic_path(path) as tmp:
+        np.savetxt(tmp, data, delimiter=",", fmt="%.17g", header=",".join(["t", *cols]), comments="")
+    return path
+
+
+def result_to_pandas(res):
+    """One run as a wide ``pandas.DataFrame`` indexed by ``t`` [s].
+
+    Columns (n joints): ``q1..qn``, ``dq1..dqn``, ``q_ref1..``, ``dq_ref1..``,
+    ``e1..`` (q - q_ref), ``tau1..`` (the torque that reached the plant), the
+    controller state (see :func:`state_labels`) and ``sigma_norm`` (only for
+    controllers with a sliding variable). ``df.attrs`` holds status, message,
+    t_stop, wall_time and the run's settings."""
+    _check_result(res)
+    pd = _import("pandas", "pandas")
+    cols = result_columns(res)
     df = pd.DataFrame(cols, index=pd.Index(np.asarray(res.t, dtype=np.float64), name="t"))
     df.attrs.update({"status": res.status, "message": res.message, "t_stop": float(res.t_stop),
                      "wall_time": float(res.wall_time), "settings": dict(res.settings)})

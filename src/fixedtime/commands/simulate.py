@@ -27,7 +27,9 @@ def register(sub):
                    help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
     p.add_argument("--gains", type=Path, default=None, metavar="FILE",
                    help="gains TOML (e.g. best_gains_ftnsm.toml from 'fixedtime tune'); --set overrides it")
-    p.add_argument("--out", type=Path, default=None, help="result file (.npz); omit to only print the summary")
+    p.add_argument("--out", type=Path, default=None,
+                   help="result file: .npz (arrays and metadata) or .csv (one row per sample, columns "
+                        "t,q1,...,tau1,...); omit to only print the summary")
     r = p.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
     r.add_argument("--robot", metavar="NAME|URDF", default=None,
                    help="simulate a robot instead of the paper's arm: a name shipped by example-robot-data "
@@ -121,6 +123,11 @@ def run(args):
     except ValueError as exc:  # e.g. a per-joint option of the wrong length for this robot
         raise ValueError(to_flags(str(exc))) from None
     if args.out is not None:
-        res.save(args.out)
+        if args.out.suffix.lower() == ".csv":
+            from ..interop import write_csv
+
+            write_csv(res, args.out)
+        else:
+            res.save(args.out)
     print(f"{args.controller} {label}: {res.summary()}" + (f" -> {args.out}" if args.out else ""))
     return 0 if res.ok else 1
