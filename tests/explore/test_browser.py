@@ -36,6 +36,8 @@ from fixedtime.tuning import read_gains_toml
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 DRIVER = shutil.which("chromedriver")
+if os.environ.get("CI") and not (CHROMIUM and DRIVER):  # CI installs them: never pass by skipping there
+    raise RuntimeError("the browser tests need Debian's chromium and chromium-driver (apt-get install)")
 pytestmark = pytest.mark.skipif(not (CHROMIUM and DRIVER),
                                 reason="needs Debian's chromium and chromium-driver (apt-get install)")
 

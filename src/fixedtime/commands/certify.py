@@ -24,7 +24,8 @@ def register(sub):
     p.add_argument("--samples", type=int, default=10_000, help="sampled initial errors (reduced dynamics: all)")
     p.add_argument("--closed-loop-samples", type=int, default=2_000,
                    help="how many of the samples each closed-loop configuration runs")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the sampled initial errors (same seed, same starts)")
     p.add_argument("--t-final", type=float, default=25.0, help="closed-loop horizon [s]")
     p.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s]")
     p.add_argument("--sigma-band", type=float, default=None,

@@ -24,15 +24,17 @@ def register(sub):
                     "PostgreSQL URL lets several machines share one study. '--controller all' tunes all three "
                     "and writes the comparison; '--compare DIR' only writes the comparison of a folder.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--controller", choices=("ftnsm", "anftsmc", "ctc", "all"), default=None,
-                   help="controller to tune ('all': the three, then the comparison)")
+    p.add_argument("--controller", choices=("ftnsm", "anftsmc", "ctc", "all"), default=argparse.SUPPRESS,
+                   help="controller to tune ('all': the three, then the comparison); required unless --compare")
     p.add_argument("--trials", type=int, default=200,
                    help="total complete trials the study should hold (a rerun only runs the missing ones)")
     p.add_argument("--storage", default=None,
                    help="Optuna storage URL (default sqlite:///OUT/study.db), e.g. postgresql://user:pw@host/db")
     p.add_argument("--study", default=None, help="study name (default tune-<controller>)")
     p.add_argument("--out", type=Path, default=Path("tune-out"), help="output folder")
-    p.add_argument("--sampler", choices=("cmaes", "tpe"), default="cmaes")
+    p.add_argument("--sampler", choices=("cmaes", "tpe"), default="cmaes",
+                   help="Optuna sampler: cmaes (CMA-ES, for continuous gains) or tpe (tree-structured Parzen "
+                        "estimator)")
     p.add_argument("--ensemble", type=int, default=12, help="runs per trial (objective ensemble size)")
     p.add_argument("--seed", type=int, default=0, help="seed of the objective ensemble and the sampler")
     p.add_argument("--t-final", type=float, default=10.0, help="horizon of each ensemble run [s]")
@@ -65,6 +67,7 @@ def _run(args):
         tuning.compare(args.compare, heldout_size=args.heldout, progress=progress)
         print(f"comparison written to {args.compare}/SUMMARY.md, comparison.md, comparison.png")
         return 0
+    args.controller = getattr(args, "controller", None)
     if args.controller is None:
         raise ValueError("pass --controller ftnsm|anftsmc|ctc|all (or --compare DIR)")
     spec = tuning.ObjectiveSpec(ensemble_size=args.ensemble, seed=args.seed, t_final=args.t_final, dt=args.dt,

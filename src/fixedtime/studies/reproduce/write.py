@@ -195,11 +195,17 @@ def _inline(text):
 def markdown_to_html(md, folder, title="fixedtime reproduction report"):
     """The small Markdown subset REPORT.md uses -> a standalone HTML page with the
     PNG figures inlined as base64."""
-    out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title><style>"
+    # a wide table scrolls inside its own box (div.table-wrap), so the page itself never
+    # runs past the window: REPORT.html fits a 1,280 px and an 800 px window alike
+    out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'>"
+           "<meta name='viewport' content='width=device-width, initial-scale=1'>"
+           f"<title>{html.escape(title)}</title><style>"
            "body{font-family:sans-serif;max-width:1200px;margin:2em auto;line-height:1.4;padding:0 1em}"
-           "table{border-collapse:collapse;font-size:0.85em;margin:0.5em 0}"
+           ".table-wrap{max-width:100%;overflow-x:auto;margin:0.5em 0}"
+           "table{border-collapse:collapse;font-size:0.85em}"
            "td,th{border:1px solid #bbb;padding:3px 6px;vertical-align:top}th{background:#eee}"
-           "img{max-width:100%;border:1px solid #ddd}code{background:#f3f3f3}</style></head><body>"]
+           "img{max-width:100%;border:1px solid #ddd}code{background:#f3f3f3;overflow-wrap:anywhere}"
+           "p,li{overflow-wrap:anywhere}</style></head><body>"]
     lines = md.splitlines()
     i = 0
     in_list = None
@@ -213,10 +219,11 @@ def markdown_to_html(md, folder, title="fixedtime reproduction report"):
             while i < len(lines) and lines[i].startswith("|"):
                 rows.append([c.strip() for c in re.split(r"(?<!\\)\|", lines[i].strip()[1:-1])])
                 i += 1
-            out.append("<table><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in rows[0]) + "</tr>")
+            out.append("<div class='table-wrap'><table><tr>"
+                       + "".join(f"<th>{_inline(c)}</th>" for c in rows[0]) + "</tr>")
             for r in rows[2:]:
                 out.append("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>")
-            out.append("</table>")
+            out.append("</table></div>")
             continue
         m = re.match(r"^(#+) (.*)", ln)
         img = re.match(r"^!\[(.*)\]\((.*)\)$", ln)
