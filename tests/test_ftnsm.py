@@ -19,7 +19,6 @@ import ftnsm_reference as ref
 import fixedtime as ft
 from fixedtime import AdaptiveFTNSM, FTNSMGains, PaperDisturbance, PaperReference, TwoLinkArm
 from fixedtime._kernels.mathops import sigpow, switch_exponent
-from fixedtime.disturbances import ZeroDisturbance
 
 TRUE = TwoLinkArm.paper_true()
 NOMINAL = TwoLinkArm.paper_nominal()

@@ -12,7 +12,7 @@ import pytest
 
 pin = pytest.importorskip("pinocchio", reason="needs the robots extra: pip install 'fixedtime[robots]'")
 
-from fixedtime import AdaptiveFTNSM, SinusoidReference, TwoLinkArm, TwoLinkParams, simulate  # noqa: E402
+from fixedtime import AdaptiveFTNSM, TwoLinkArm, TwoLinkParams, simulate  # noqa: E402
 from fixedtime.controllers.factory import make_controller  # noqa: E402
 from fixedtime.disturbances import PaperDisturbance  # noqa: E402
 from fixedtime.plants import PinocchioRobot  # noqa: E402

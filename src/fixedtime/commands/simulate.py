@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .. import paper
 from .._io import ensure_writable_dir
-from ..controllers.factory import controller_names, make_controller, settable_names
+from ..controllers.factory import controller_names, make_controller
 from ..simulate import simulate
 from ._run_options import (add_run_option_arguments, add_scale_argument, given_run_option_flags, parse_sets,
                            run_options_from_args, scaled_true_plant, to_flags)

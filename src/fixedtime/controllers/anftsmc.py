@@ -24,7 +24,7 @@ H = M0^-1 (-C0 dq - G0) - ddq_ref, so -M0 H = C0 dq + G0 + M0 ddq_ref.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
