@@ -68,3 +68,15 @@ def test_bench_quick_runs_end_to_end_and_writes_json(tmp_path, capsys):
 
 def test_bench_refuses_a_missing_output_folder(tmp_path):
     assert main(["bench", "--quick", "--json", str(tmp_path / "no" / "b.json")]) == 2
+
+
+def test_c_step_target_is_judged_when_measured_and_left_out_when_skipped():
+    res = _fake(0.04, 200.0, 800.0, 1.0, 0.5, 200.0)
+    assert not any("C step" in r["target"] for r in evaluate_targets(res))  # not measured: no row
+    res["c_step"] = {"median_ns": None, "skipped": "no C compiler found"}
+    assert not any("C step" in r["target"] for r in evaluate_targets(res))
+    for ns, met in ((250.0, True), (350.0, False)):
+        res["c_step"] = {"median_ns": ns, "min_ns": ns / 2, "flags": "-O2"}
+        row = [r for r in evaluate_targets(res) if "C step" in r["target"]]
+        assert len(row) == 1 and row[0]["value"] == pytest.approx(ns / 1e3)
+        assert row[0]["limit"] == TARGETS["c_step_median_us"] == 0.3 and row[0]["met"] is met
