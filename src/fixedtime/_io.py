@@ -1,12 +1,39 @@
-"""Atomic file output: write to a temporary file in the same folder, then
-rename, so an interrupted command never leaves a truncated file behind."""
+"""File output shared by every command and study.
+
+* :func:`atomic_path`: write to a temporary file in the same folder, then
+  rename, so an interrupted command never leaves a truncated file behind. The
+  temporary files carry the prefix :data:`TEMP_PREFIX`, so a run killed before
+  it could delete one leaves a file that :func:`remove_stale_temporaries`
+  recognises and removes at the next run.
+* :func:`check_output`: the one check of an output path (a file or a folder),
+  done by every command before any computation.
+* :func:`begin_output` / :func:`finish_output`: a study's results folder is
+  marked incomplete (an ``INCOMPLETE`` file) while it is written, and gets a
+  ``MANIFEST.json`` (every file with its size and SHA-256, plus the settings)
+  written last.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import hashlib
+import json
 import os
 import tempfile
+import time
 from pathlib import Path
+
+#: prefix of every temporary file written by :func:`atomic_path`
+TEMP_PREFIX = ".fixedtime-tmp-"
+#: present in a results folder while a study writes it (removed by finish_output)
+INCOMPLETE_NAME = "INCOMPLETE"
+#: written last into a complete results folder
+MANIFEST_NAME = "MANIFEST.json"
+
+
+class OutputPathError(ValueError):
+    """An output path that cannot be used (a ValueError: the CLI reports it, exit code 2)."""
 
 
 @contextlib.contextmanager
@@ -15,9 +42,10 @@ def atomic_path(path, suffix=None):
     ``path``, on any exception delete it and re-raise."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
-    if not folder.exists():
+    if not folder.is_dir():
         raise FileNotFoundError(f"output folder {str(folder)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix or ".tmp", dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=f"{TEMP_PREFIX}{path.name}.", suffix=suffix or path.suffix or ".tmp",
+                               dir=folder)
     os.close(fd)
     try:
         yield Path(tmp)
@@ -41,15 +69,201 @@ def write_text(path, text: str):
         tmp.write_text(text)
 
 
+# ---- the output-path check ------------------------------------------------------------------
+def _why_not_writable(folder: Path) -> str | None:
+    """None if files can be created in the existing folder ``folder``, else the reason."""
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f"{TEMP_PREFIX}probe.", dir=folder)
+    except OSError as exc:
+        if exc.errno in (errno.EACCES, errno.EPERM):
+            return "permission denied"
+        if exc.errno == errno.EROFS:
+            return "read-only file system"
+        if exc.errno == errno.ENOENT:
+            # the folder exists but refuses new entries (e.g. /proc, /sys)
+            return "this folder does not accept new files (a virtual or special file system)"
+        return exc.strerror or str(exc)
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+    return None
+
+
+def check_output(path, *, kind="file", flag="--out", create=False) -> Path:
+    """Check an output path before any work and return it as a :class:`Path`.
+
+    ``kind="file"``: ``path`` must not be an existing folder nor end with a
+    slash (which names a folder), its folder must exist and accept new files,
+    and an existing file must be writable. ``kind="dir"``: ``path`` must not be
+    an existing file; it may not exist yet (it is created when written, or now
+    with ``create=True``) but its nearest existing parent must be a folder that
+    accepts new entries. Errors are :class:`OutputPathError` (a ValueError)
+    naming ``flag``, the path and the problem; nothing is left on disk.
+    """
+    if kind not in ("file", "dir"):
+        raise ValueError(f"kind must be 'file' or 'dir', got {kind!r}")
+    if isinstance(path, bytes):
+        path = os.fsdecode(path)
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"{flag} must be a path, got {type(path).__name__}")
+    text = os.fspath(path)
+    if text.strip() == "":
+        raise OutputPathError(f"{flag}: the path is empty")
+    if "\x00" in text:
+        raise OutputPathError(f"{flag} {text!r}: a path cannot contain a NUL character")
+    p = Path(text)
+
+    def fail(problem):
+        raise OutputPathError(f"{flag} {text!r}: {problem}")
+
+    if kind == "file":
+        if text.endswith(("/", os.sep)):
+            fail("ends with a slash, so it names a folder, but a file is expected (give a file name)")
+        if p.is_dir():
+            fail("is an existing folder, but a file is expected (give a file name inside it)")
+        if p.exists() and not p.is_file():
+            fail("exists and is not a regular file")
+        folder = p.parent if str(p.parent) else Path(".")
+        if not folder.exists():
+            fail(f"its folder {str(folder)!r} does not exist")
+        if not folder.is_dir():
+            fail(f"{str(folder)!r} is not a folder")
+        why = _why_not_writable(folder)
+        if why:
+            fail(f"cannot create files in {str(folder)!r}: {why}")
+        if p.exists() and not os.access(p, os.W_OK):
+            fail("the existing file is not writable: permission denied")
+        return p
+    # a folder
+    if p.exists() and not p.is_dir():
+        fail("is an existing file, but a folder is expected")
+    anc = p
+    while not anc.exists():
+        if anc.parent == anc:
+            break
+        anc = anc.parent
+    if not anc.is_dir():
+        fail(f"{str(anc)!r} is a file, so the folder cannot be created")
+    why = _why_not_writable(anc)
+    if why:
+        fail(f"cannot write in {str(anc)!r}: {why}")
+    if create:
+        try:
+            p.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            fail(f"cannot create the folder: {exc.strerror or exc}")
+    return p
+
+
 def ensure_writable_dir(path) -> Path:
     """Create ``path`` if needed and check that files can be written there,
-    before any computation starts."""
-    path = Path(path)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix=".write-test.", dir=path)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise PermissionError(f"cannot write to output folder {str(path)!r}: {exc.strerror or exc}") from exc
-    return path
+    before any computation starts (see :func:`check_output`)."""
+    return check_output(path, kind="dir", flag="output folder", create=True)
+
+
+# ---- results folders: stale temporaries, INCOMPLETE marker, manifest ------------------------
+def remove_stale_temporaries(folder, *, older_than=0.0) -> list[Path]:
+    """Delete the temporary files an interrupted :func:`atomic_path` left in
+    ``folder`` and its subfolders (names starting with :data:`TEMP_PREFIX`,
+    at least ``older_than`` seconds old); returns what was removed."""
+    folder = Path(folder)
+    removed = []
+    if not folder.is_dir():
+        return removed
+    now = time.time()
+    for f in folder.rglob(f"{TEMP_PREFIX}*"):
+        try:
+            if f.is_file() and now - f.stat().st_mtime >= older_than:
+                f.unlink()
+                removed.append(f)
+        except OSError:
+            pass
+    return removed
+
+
+def begin_output(folder) -> Path:
+    """Start writing a results folder: create it, remove stale temporaries of
+    an earlier interrupted run, mark it ``INCOMPLETE`` and drop its old
+    manifest (so a folder without a manifest, or with the marker, is never
+    mistaken for a finished one)."""
+    folder = ensure_writable_dir(folder)
+    remove_stale_temporaries(folder)
+    with contextlib.suppress(FileNotFoundError):
+        (folder / MANIFEST_NAME).unlink()
+    write_text(folder / INCOMPLETE_NAME,
+               "This folder is being written (or its run was interrupted); its files may mix runs.\n"
+               f"{MANIFEST_NAME} is written last, when every file is complete.\n")
+    return folder
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def finish_output(folder, *, settings=None, command=None, files=None) -> Path:
+    """Write ``MANIFEST.json`` last (every file of ``folder``, or the given
+    ``files``, with its size and SHA-256; the ``settings`` and ``command``) and
+    remove the ``INCOMPLETE`` marker. Files left from an earlier run that this
+    run did not write are listed under ``"stale"`` when ``files`` is given."""
+    from . import __version__
+    from ._report import jsonable
+
+    folder = Path(folder)
+    remove_stale_temporaries(folder)
+    every = sorted(p for p in folder.rglob("*") if p.is_file()
+                   and p.name not in (MANIFEST_NAME, INCOMPLETE_NAME) and not p.name.startswith(TEMP_PREFIX))
+    if files is None:
+        listed = every
+        stale = []
+    else:
+        listed = sorted({(folder / f) if not Path(f).is_absolute() else Path(f) for f in files})
+        keep = {p.resolve() for p in listed}
+        stale = [p for p in every if p.resolve() not in keep]
+    entries = []
+    for p in listed:
+        if p.is_file():
+            entries.append({"path": p.relative_to(folder).as_posix(), "bytes": p.stat().st_size,
+                            "sha256": _sha256(p)})
+    manifest = {"fixedtime": __version__, "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                "command": command, "settings": jsonable(settings or {}), "files": entries}
+    if stale:
+        manifest["stale"] = [p.relative_to(folder).as_posix() for p in stale]
+    write_text(folder / MANIFEST_NAME, json.dumps(manifest, indent=1, default=str) + "\n")
+    with contextlib.suppress(FileNotFoundError):
+        (folder / INCOMPLETE_NAME).unlink()
+    return folder / MANIFEST_NAME
+
+
+def verify_manifest(folder) -> list[str]:
+    """Problems of a results folder against its manifest ([] when consistent)."""
+    folder = Path(folder)
+    mf = folder / MANIFEST_NAME
+    if (folder / INCOMPLETE_NAME).exists():
+        return [f"{folder}: marked {INCOMPLETE_NAME}"]
+    if not mf.is_file():
+        return [f"{folder}: no {MANIFEST_NAME}"]
+    problems = []
+    for e in json.loads(mf.read_text())["files"]:
+        p = folder / e["path"]
+        if not p.is_file():
+            problems.append(f"{e['path']}: missing")
+        elif p.stat().st_size != e["bytes"] or _sha256(p) != e["sha256"]:
+            problems.append(f"{e['path']}: size or hash differs from the manifest")
+    return problems
+
+
+@contextlib.contextmanager
+def writing_folder(folder, *, settings=None, command=None):
+    """The write step of a study: ``with writing_folder(out, settings=...) as files:``
+    marks ``out`` incomplete (:func:`begin_output`), lets the body write and
+    append the paths it wrote to ``files``, and on success writes the
+    manifest last (:func:`finish_output`). An exception or a kill leaves the
+    ``INCOMPLETE`` marker and no manifest."""
+    folder = begin_output(folder)
+    files: list = []
+    yield files
+    finish_output(folder, settings=settings, command=command, files=files or None)

@@ -182,7 +182,8 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
             status = STATUS_DIVERGED
             break
     wall = time.perf_counter() - t_start
-    return make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall)
+    return make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall,
+                       initial=(q0, dq0, xc0))
 
 
 __all__ = ["simulate_python"]

@@ -79,7 +79,8 @@ class BatchResult:
         if self.q is None:
             raise ValueError("this batch kept no trajectories; pass save_every >= 1 to simulate_batch")
         dt = self.t[1] - self.t[0] if self.t.size > 1 else 0.0
-        keep = int(np.searchsorted(self.t, self.t_stop[b] + 1e-9 * max(dt, 1e-12), side="right"))
+        # a run always keeps its initial sample, even one that failed in its first step
+        keep = max(1, int(np.searchsorted(self.t, self.t_stop[b] + 1e-9 * max(dt, 1e-12), side="right")))
         return Result(t=self.t[:keep], q=self.q[b, :keep], dq=self.dq[b, :keep], q_ref=self.q_ref[:keep],
                       dq_ref=self.dq_ref[:keep], tau=self.tau[b, :keep],
                       controller_state=self.controller_state[b, :keep], status=Status.parse(str(self.status[b])),
@@ -149,7 +150,13 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     run_opts = None
     if isinstance(options, RunOptions):
         run_opts, options = options, None
-    setup = prepare(p_tmpl, c_tmpl, reference, disturbance=disturbance, options=run_opts, **run_options)
+    check_executor(executor)
+    if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) or save_every < 0:
+        raise ValueError(f"save_every must be a non-negative integer, got {save_every!r}")
+    shape = np.shape(q0) if not isinstance(q0, (str, bytes)) else ()
+    runs = shape[0] if len(shape) == 2 else 1
+    setup = prepare(p_tmpl, c_tmpl, reference, disturbance=disturbance, options=run_opts, runs=max(runs, 1),
+                    save_every=int(save_every), **run_options)
     n, N = setup.n, setup.N
     Q0 = np.asarray(q0, dtype=np.float64)
     if Q0.ndim != 2 or Q0.shape[1] != n:
@@ -234,7 +241,23 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
         parts = [f.result() for f in futures]
         out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     wall = time.perf_counter() - t_start
-    return _assemble(out, setup, tols, (w0, w1), sigma_band, wall, int(save_every), n)
+    return _assemble(out, setup, tols, (w0, w1), sigma_band, wall, int(save_every), n,
+                     initial=(Q0, DQ0, XC0))
+
+
+def check_executor(executor):
+    """``executor`` must be None or an object with the ``concurrent.futures.Executor``
+    interface (a callable ``submit`` returning futures); a TypeError otherwise."""
+    if executor is None:
+        return
+    from concurrent.futures import Executor
+
+    if isinstance(executor, Executor):
+        return
+    if not callable(getattr(executor, "submit", None)):
+        raise TypeError(f"executor must be None or a concurrent.futures.Executor (an object with submit(fn, "
+                        f"*args) returning futures: a ProcessPoolExecutor, a Dask Client.get_executor(), ...), "
+                        f"got {type(executor).__name__}")
 
 
 def _check_rows(name, arr, check):
@@ -304,7 +327,7 @@ def _run_chunk(job, arrays):
     return out
 
 
-def _assemble(out, setup, tols, window, sigma_band, wall, se, n):
+def _assemble(out, setup, tols, window, sigma_band, wall, se, n, initial=None):
     OM = out["OM"]
     K = tols.size
     B = OM.shape[0]
@@ -317,7 +340,17 @@ def _assemble(out, setup, tols, window, sigma_band, wall, se, n):
         traj = dict(t=setup.t0 + idx * setup.dt, q=out["OQ"], dq=out["ODQ"], tau=out["OTAU"],
                     controller_state=out["OXC"], q_ref=setup.ref_q[2 * idx], dq_ref=setup.ref_dq[2 * idx],
                     sigma_norm=out["OSIG"])
-    return BatchResult(status=status, t_stop=OM[:, base + 3 * n + 1].copy(),
+    # a run that failed in its first step reports t_stop = t0 (klast = -1 in the kernel)
+    t_stop = np.maximum(OM[:, base + 3 * n + 1], setup.t0)
+    if se > 0 and initial is not None:
+        first = np.flatnonzero(np.asarray(out["klast"]) < 0)
+        if first.size:
+            Q0, DQ0, XC0 = initial
+            for name, arr in (("q", Q0), ("dq", DQ0), ("controller_state", XC0)):
+                traj[name][first, 0] = arr[first]
+            traj["tau"][first, 0] = np.nan
+            traj["sigma_norm"][first, 0] = np.nan
+    return BatchResult(status=status, t_stop=t_stop,
                        rms_error=OM[:, :n].copy(), max_error=OM[:, n:2 * n].copy(),
                        convergence_time=OM[:, 2 * n:base].reshape(B, K, n).copy(),
                        effort=OM[:, base:base + n].copy(), peak_tau=OM[:, base + n:base + 2 * n].copy(),

@@ -93,15 +93,12 @@ class Result:
 
     @classmethod
     def load(cls, path) -> "Result":
-        with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in ARRAY_NAMES if k not in data]
-            if missing:
-                raise ValueError(f"{path}: not a fixedtime result file (missing arrays {missing})")
-            arrays = {k: data[k] for k in ARRAY_NAMES}
-            meta = json.loads(str(data["metadata"])) if "metadata" in data else {}
-        return cls(**arrays, status=meta.get("status", "ok"), message=meta.get("message", ""),
-                   t_stop=meta.get("t_stop", float(arrays["t"][-1]) if arrays["t"].size else 0.0),
-                   settings=meta.get("settings", {}), wall_time=meta.get("wall_time", float("nan")))
+        """Read a file written by :meth:`save`, checking it: every array present
+        with a numeric dtype, shapes consistent with ``t`` ((N,), (N, n), (N, nx)),
+        ``t`` finite and increasing, readable metadata with a known status, and
+        a status consistent with the data ("ok" needs finite arrays). Any problem
+        is a ValueError naming the file (a missing file: FileNotFoundError)."""
+        return _load_result(cls, path)
 
     # ---- interop (fixedtime.interop; optional pandas / python-control) -------------
     def to_pandas(self):
@@ -120,20 +117,136 @@ class Result:
         return result_to_timeresponse(self)
 
 
-def make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall, save_every=1) -> Result:
+def make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall, save_every=1,
+                initial=None) -> Result:
     """A :class:`Result` from a loop's output buffers (the compiled and the
     Python loop share it): ``status`` is the kernel code, ``klast`` the last
-    step reached, ``setup`` the prepared run (:func:`fixedtime.simulate.prepare`)."""
+    step reached, ``setup`` the prepared run (:func:`fixedtime.simulate.prepare`).
+
+    A run that failed in its very first step (``klast`` = -1: the first
+    command or state was not finite) still keeps its initial sample: t0,
+    ``initial`` = (q0, dq0, xc0) when given (else what the loop wrote there),
+    tau and ||sigma|| NaN, and ``t_stop = t0``."""
+    st = Status.from_code(status)
+    klast = int(klast)
+    if klast < 0:
+        if st is Status.OK:
+            raise ValueError("a loop that reached no step cannot have status ok")
+        n, nx = out_q.shape[1], out_xc.shape[1]
+        if initial is not None:
+            q0, dq0, xc0 = (np.asarray(a, dtype=np.float64).reshape(-1) for a in initial)
+        else:
+            q0, dq0, xc0 = (np.full(n, np.nan), np.full(n, np.nan), np.full(nx, np.nan))
+        t_stop = float(setup.t0)
+        return Result(t=np.array([setup.t0]), q=q0[:n].reshape(1, n).copy(), dq=dq0[:n].reshape(1, n).copy(),
+                      q_ref=setup.ref_q[:1].copy(), dq_ref=setup.ref_dq[:1].copy(),
+                      tau=np.full((1, n), np.nan), controller_state=xc0[:nx].reshape(1, nx).copy(),
+                      status=st, message=st.message(t_stop=t_stop, kept=1, bound=setup.bound, first_step=True),
+                      t_stop=t_stop, settings=setup.settings, wall_time=wall, sigma_norm=np.full(1, np.nan))
     keep = klast // save_every + 1
     idx = np.arange(keep) * save_every
     t = setup.t0 + idx * setup.dt
-    st = Status.from_code(status)
     t_stop = setup.t0 + klast * setup.dt
     return Result(t=t, q=out_q[:keep].copy(), dq=out_dq[:keep].copy(),
                   q_ref=setup.ref_q[2 * idx].copy(), dq_ref=setup.ref_dq[2 * idx].copy(),
                   tau=out_tau[:keep].copy(), controller_state=out_xc[:keep].copy(),
                   status=st, message=st.message(t_stop=t_stop, kept=keep, bound=setup.bound),
                   t_stop=t_stop, settings=setup.settings, wall_time=wall, sigma_norm=out_sig[:keep].copy())
+
+
+class ResultFileError(ValueError):
+    """A file that is not a valid fixedtime result (names the file and the problem)."""
+
+
+def _load_result(cls, path) -> Result:
+    import zipfile
+
+    path = Path(path)
+
+    def bad(problem):
+        return ResultFileError(f"{path}: not a valid fixedtime result file: {problem}")
+
+    if path.is_dir():
+        raise bad("it is a folder")
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such result file")
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise bad(exc.strerror or str(exc)) from None
+    if size == 0:
+        raise bad("the file is empty")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if not hasattr(data, "files"):
+                raise bad("it holds a single array, not the arrays of a result (.npz)")
+            missing = [k for k in ARRAY_NAMES if k not in data.files]
+            if missing:
+                raise bad(f"missing arrays {missing}")
+            arrays = {k: data[k] for k in ARRAY_NAMES}
+            meta_raw = data["metadata"] if "metadata" in data.files else None
+    except ResultFileError:
+        raise
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, zlib_error()) as exc:
+        kind = "truncated or corrupt" if isinstance(exc, (zipfile.BadZipFile, EOFError, zlib_error())) \
+            else "unreadable"
+        raise bad(f"{kind} ({type(exc).__name__}: {exc})") from None
+    meta = {}
+    if meta_raw is not None:
+        try:
+            meta = json.loads(str(meta_raw))
+        except (json.JSONDecodeError, TypeError, ValueError) as exc:
+            raise bad(f"its metadata is not JSON ({exc})") from None
+        if not isinstance(meta, dict):
+            raise bad("its metadata is not a JSON object")
+    for k, a in arrays.items():
+        if a.dtype.kind not in "fiu":
+            raise bad(f"array {k!r} has dtype {a.dtype}, expected numbers")
+    t = arrays["t"]
+    if t.ndim != 1 or t.size == 0:
+        raise bad(f"'t' must be a non-empty 1-D array, got shape {t.shape}")
+    N = t.size
+    if not np.isfinite(t).all():
+        raise bad("'t' holds non-finite times")
+    if N > 1 and not (np.diff(t) > 0).all():
+        raise bad("'t' is not increasing")
+    q = arrays["q"]
+    if q.ndim != 2 or q.shape[0] != N or q.shape[1] < 1:
+        raise bad(f"'q' must have shape ({N}, n) to match 't' ({N} samples), got {q.shape}")
+    n = q.shape[1]
+    for k in ("dq", "q_ref", "dq_ref", "tau"):
+        if arrays[k].shape != (N, n):
+            raise bad(f"{k!r} must have shape ({N}, {n}) like 'q', got {arrays[k].shape}")
+    xc = arrays["controller_state"]
+    if xc.ndim != 2 or xc.shape[0] != N:
+        raise bad(f"'controller_state' must have shape ({N}, nx), got {xc.shape}")
+    try:
+        status = Status.parse(meta.get("status", "ok"))
+    except ValueError as exc:
+        raise bad(str(exc)) from None
+    t_stop = meta.get("t_stop", float(t[-1]))
+    if isinstance(t_stop, bool) or not isinstance(t_stop, (int, float)) or not np.isfinite(t_stop):
+        raise bad(f"metadata t_stop must be a finite number, got {t_stop!r}")
+    if not t[0] - 1e-9 <= t_stop <= t[-1] + 1e-9 * max(1.0, abs(t[-1])) + (t[-1] - t[0]):
+        raise bad(f"metadata t_stop={t_stop!r} lies outside the saved times [{t[0]:g}, {t[-1]:g}]")
+    if status is Status.OK:
+        nonfinite = [k for k in ARRAY_NAMES if not np.isfinite(arrays[k]).all()]
+        if nonfinite:
+            raise bad(f"status 'ok' but arrays {nonfinite} hold non-finite values")
+    for key, kind in (("message", str), ("settings", dict)):
+        if key in meta and not isinstance(meta[key], kind):
+            raise bad(f"metadata {key!r} must be a {kind.__name__}")
+    wall = meta.get("wall_time", float("nan"))
+    wall = float(wall) if isinstance(wall, (int, float)) and not isinstance(wall, bool) else float("nan")
+    return cls(**{k: (v.astype(np.float64) if v.dtype.kind != "f" else v) for k, v in arrays.items()},
+               status=status, message=meta.get("message", ""), t_stop=float(t_stop),
+               settings=meta.get("settings", {}), wall_time=wall)
+
+
+def zlib_error():
+    import zlib
+
+    return zlib.error
 
 
 def _json_default(o):

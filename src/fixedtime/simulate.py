@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._limits import check_run_size
 from ._validate import vector
 from .controllers.base import ControllerBase
 from .disturbances import Disturbance, ZeroDisturbance
@@ -68,11 +69,16 @@ def _check_parts(plant, controller, reference, disturbance):
     return n
 
 
-def prepare(plant, controller, reference, *, disturbance=None, options=None, **run_options) -> LoopSetup:
+def prepare(plant, controller, reference, *, disturbance=None, options=None, runs=1, save_every=1,
+            check_only=False, **run_options) -> LoopSetup | None:
     """Check the run and evaluate the time-only terms on the grid.
 
     ``run_options`` are :class:`~fixedtime.options.RunOptions` fields (``t_final``
-    is required, here or in ``options``)."""
+    is required, here or in ``options``). Before anything is allocated the
+    memory of ``runs`` runs keeping every ``save_every``-th sample is checked
+    against the limit (:func:`fixedtime._limits.check_run_size`).
+    ``check_only``: check (size included) and return None without evaluating
+    the grid (scenario loading)."""
     if disturbance is None:
         if not hasattr(plant, "n_dof") or not hasattr(plant, "mass_matrix"):
             raise TypeError(f"plant must be a plant (fixedtime.plants), got {type(plant).__name__}")
@@ -82,12 +88,16 @@ def prepare(plant, controller, reference, *, disturbance=None, options=None, **r
     if opts.t_final is None:
         raise TypeError("simulate() needs the horizon t_final [s] (a keyword or in options=)")
     dt, t0, N = opts.dt, opts.t0, opts.n_steps
+    check_run_size(N, n, getattr(controller, "n_state", 0), save_every=save_every, runs=runs,
+                   what="the run" if runs == 1 else "the batch")
     hold_s = opts.sampled_hold
     lim = np.full(n, np.inf) if opts.torque_limit is None else \
         vector("torque_limit", opts.torque_limit, n, allow_inf=True)
     std_q = vector("noise_q", opts.noise_q, n, nonnegative=True)
     std_dq = vector("noise_dq", opts.noise_dq, n, nonnegative=True)
     every = opts.steps_per_control
+    if check_only:
+        return None
     tg = t0 + 0.5 * dt * np.arange(2 * N + 1)
     ref_q, ref_dq, ref_ddq = (np.ascontiguousarray(a, dtype=np.float64) for a in reference.evaluate(tg))
     dist = np.ascontiguousarray(disturbance.evaluate(tg), dtype=np.float64)
@@ -183,4 +193,5 @@ def _run_compiled(plant, controller, setup, q0, dq0, xc0):
     t_start = time.perf_counter()
     status, klast = simulate_one(*args)
     wall = time.perf_counter() - t_start
-    return make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall)
+    return make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall,
+                       initial=(q0, dq0, xc0))

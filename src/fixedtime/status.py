@@ -47,10 +47,16 @@ class Status(StrEnum):
             raise ValueError(f"status must be one of {', '.join(repr(s.value) for s in cls)}, "
                              f"got {value!r}") from None
 
-    def message(self, *, t_stop: float, kept: int, bound: float) -> str:
-        """The one-line explanation stored in ``Result.message`` ("" for ok)."""
+    def message(self, *, t_stop: float, kept: int, bound: float, first_step: bool = False) -> str:
+        """The one-line explanation stored in ``Result.message`` ("" for ok);
+        ``first_step``: the run failed before completing its first step."""
         if self is Status.OK:
             return ""
+        if first_step:
+            what = "|q| or |dq| exceeded bound={bound:g}" if self is Status.DIVERGED else \
+                "the state or the torque was not finite"
+            return (f"{what.format(bound=bound)} at the first step (t={t_stop:.6g} s); kept the initial state "
+                    "only (torque NaN)")
         if self is Status.DIVERGED:
             return (f"diverged: |q| or |dq| exceeded bound={bound:g} in the step after t={t_stop:.6g} s; "
                     f"kept {kept} samples")

@@ -15,10 +15,10 @@ def register(sub):
                     "the real-time step latency and the new-process start-up time with a warm and a cold "
                     "compile cache; print a table with the targets met or missed.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write every number as JSON")
+    p.add_argument("--json", type=str, default=None, metavar="FILE", help="also write every number as JSON")
     p.add_argument("--quick", action="store_true",
                    help="shrink every size (seconds instead of minutes; a smoke test, not a measurement)")
-    p.add_argument("--markdown", type=Path, default=None, metavar="FILE", help="also write the table as Markdown")
+    p.add_argument("--markdown", type=str, default=None, metavar="FILE", help="also write the table as Markdown")
     p.set_defaults(func=run)
 
 
@@ -26,9 +26,13 @@ def run(args) -> int:
     from .._io import write_text
     from ..studies.bench import format_report, run_benchmark
 
-    for path in (args.json, args.markdown):
-        if path is not None and path.parent and not path.parent.exists():
-            raise FileNotFoundError(f"output folder {str(path.parent)!r} does not exist")
+    from .._io import check_output
+
+    # both files checked before the benchmark runs (minutes)
+    args.json = None if args.json is None else check_output(args.json, kind="file", flag="--json")
+    args.markdown = None if args.markdown is None else check_output(args.markdown, kind="file", flag="--markdown")
+    if args.json is not None and args.markdown is not None and args.json.resolve() == args.markdown.resolve():
+        raise ValueError("--json and --markdown name the same file")
     res = run_benchmark(quick=args.quick, log=lambda msg: print(msg, flush=True))
     table = format_report(res)
     print()

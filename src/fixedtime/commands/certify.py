@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from .._io import ensure_writable_dir
+from .._io import check_output
 
 
 def register(sub):
@@ -19,7 +19,7 @@ def register(sub):
                     "and write figures, certificate.npz and CERTIFICATE.md into --out. Chunks are saved as "
                     "they finish; --resume continues an interrupted run.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("certify-out"), help="output folder")
+    p.add_argument("--out", type=str, default="certify-out", help="output folder")
     p.add_argument("--samples", type=int, default=10_000, help="sampled initial errors (reduced dynamics: all)")
     p.add_argument("--closed-loop-samples", type=int, default=2_000,
                    help="how many of the samples each closed-loop configuration runs")
@@ -53,7 +53,7 @@ def run(args):
 
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    ensure_writable_dir(args.out)
+    args.out = check_output(args.out, kind="dir", flag="--out")
     configs = tuple(c.strip() for c in args.configs.split(",") if c.strip())
     settings = CertifySettings(samples=args.samples, closed_loop_samples=args.closed_loop_samples,
                                seed=args.seed, t_final=args.t_final, dt=args.dt, sigma_band=args.sigma_band,

@@ -31,7 +31,7 @@ def register(sub):
                         "inf = no limit); compare with 'fixedtime simulate --hold zoh --torque-limit'")
     p.add_argument("--anti-windup", choices=("none", "freeze"), default="none",
                    help="freeze: the adaptive state stops while any joint saturates (ft_export_loop)")
-    p.add_argument("--out", type=Path, required=True, metavar="DIR",
+    p.add_argument("--out", type=str, required=True, metavar="DIR",
                    help="output folder (created if needed; files of the same names are replaced)")
     p.set_defaults(func=run)
     return p
@@ -44,6 +44,9 @@ def run(args):
     from ..plants import TwoLinkArm
     from .simulate import parse_sets
 
+    from .._io import check_output
+
+    args.out = check_output(args.out, kind="dir", flag="--out")
     sets = parse_sets(args.set, args.controller)  # its message names --set
     file_gains = {}
     source = ""
@@ -60,10 +63,7 @@ def run(args):
     except (ValueError, TypeError) as exc:
         raise ValueError(f"--set: {exc}") from None
     limit = _torque_limit(args.torque_limit)
-    try:
-        ensure_writable_dir(args.out)
-    except PermissionError as exc:
-        raise PermissionError(f"--out: {exc}") from None
+    ensure_writable_dir(args.out)
     written = export_c(ctrl, args.out, source=source, torque_limit=limit, anti_windup=args.anti_windup)
     print(f"{args.controller}: wrote {len(written)} files to {args.out} "
           f"(ft_export.h holds the gains and options); build the example with: make -C {args.out}")

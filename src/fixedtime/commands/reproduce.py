@@ -14,7 +14,7 @@ def register(sub):
                     "(FTNSM, Table 1 cases 1-3) and the printed readings of docs/paper-notes.md; write PNG figures, "
                     "metrics.csv, metrics.json, bounds.json, REPORT.md and REPORT.html to DIR.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("fixedtime-results"), metavar="DIR",
+    p.add_argument("--out", type=str, default="fixedtime-results", metavar="DIR",
                    help="output folder (created if needed)")
     p.add_argument("--t-final", type=float, default=None, metavar="T",
                    help="horizon [s] (default: the paper's 30 s; shorter horizons are for quick checks)")
@@ -25,7 +25,10 @@ def register(sub):
 def run(args):
     import math
 
+    from .._io import check_output
     from ..studies.reproduce import reproduce
+
+    args.out = check_output(args.out, kind="dir", flag="--out")
 
     if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
         raise ValueError(f"--t-final must be a positive number of seconds, got {args.t_final!r}")

@@ -7,7 +7,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from .._io import ensure_writable_dir
+from .._io import check_output
 from ..studies import robustness as R
 # the simulate flags moved to commands/_common.py; re-exported until commands/simulate.py imports them there
 from ._common import (add_simulation_options, parse_scale, reject_with_scenario,  # noqa: F401
@@ -23,7 +23,7 @@ def register(sub):
                     "and FTNSM with j_coeff=printed; write one figure per factor (RMS error, peak torque, "
                     "chattering), rows.csv and a Markdown summary ROBUSTNESS.md.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("robustness"), help="output folder")
+    p.add_argument("--out", type=str, default="robustness", help="output folder")
     p.add_argument("--quick", action="store_true", help="short horizon and few levels (seconds; for tests)")
     p.add_argument("--factor", action="append", choices=tuple(R.FACTORS), default=None,
                    help="run only this factor (repeatable); default: all")
@@ -37,7 +37,7 @@ def _say(msg):
 
 
 def run(args):
-    out = ensure_writable_dir(args.out)  # fail before computing anything
+    out = check_output(args.out, kind="dir", flag="--out")  # fail before computing anything
     cfg = R.SweepConfig.quick() if args.quick else R.SweepConfig()
     changes = {}
     if args.factor:

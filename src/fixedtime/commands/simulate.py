@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from .. import paper
-from .._io import ensure_writable_dir
+from .._io import check_output, ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller, settable_names
 from ..simulate import simulate
 from ._run_options import (add_run_option_arguments, add_scale_argument, given_run_option_flags,
@@ -39,7 +39,7 @@ def register(sub):
                    help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
     p.add_argument("--gains", type=Path, default=None, metavar="FILE",
                    help="gains TOML (e.g. best_gains_ftnsm.toml from 'fixedtime tune'); --set overrides it")
-    p.add_argument("--out", type=Path, default=None, help="result file (.npz); omit to only print the summary")
+    p.add_argument("--out", type=str, default=None, help="result file (.npz); omit to only print the summary")
     r = p.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
     r.add_argument("--robot", metavar="NAME|URDF", default=None,
                    help="simulate a robot instead of the paper's arm: a name shipped by example-robot-data "
@@ -96,12 +96,12 @@ def reject_with_scenario(args):
 
 
 def run(args):
+    if args.out is not None:  # before any work: a folder with --scenario, else a file
+        args.out = check_output(args.out, kind="dir" if getattr(args, "scenario", None) else "file", flag="--out")
     reject_with_scenario(args)
     if getattr(args, "scenario", None):
         return run_scenario(args)
     options = run_options_from_args(args)
-    if args.out is not None:
-        ensure_writable_dir(args.out.parent if str(args.out.parent) else Path("."))
     sets = parse_sets(args.set, args.controller)
     if getattr(args, "gains", None) is not None:
         from ..controllers.gains_file import read_gains_toml

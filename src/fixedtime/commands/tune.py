@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .._io import check_output
+
 
 def _window_start(text):
     v = float(text)
@@ -31,7 +33,7 @@ def register(sub):
     p.add_argument("--storage", default=None,
                    help="Optuna storage URL (default sqlite:///OUT/study.db), e.g. postgresql://user:pw@host/db")
     p.add_argument("--study", default=None, help="study name (default tune-<controller>)")
-    p.add_argument("--out", type=Path, default=Path("tune-out"), help="output folder")
+    p.add_argument("--out", type=str, default="tune-out", help="output folder")
     p.add_argument("--sampler", choices=("cmaes", "tpe"), default="cmaes")
     p.add_argument("--ensemble", type=int, default=12, help="runs per trial (objective ensemble size)")
     p.add_argument("--seed", type=int, default=0, help="seed of the objective ensemble and the sampler")
@@ -61,12 +63,22 @@ def _run(args):
     from ..studies import tuning
 
     progress = None if args.quiet else tuning._print
+    if args.heldout < 1:
+        raise ValueError(f"--heldout must be a positive number of held-out runs, got {args.heldout}")
     if args.compare is not None:
+        if not args.compare.is_dir():
+            raise ValueError(f"--compare {str(args.compare)!r}: not a folder (give the --out folder of a tune run)")
+        check_output(args.compare, kind="dir", flag="--compare")
         tuning.compare(args.compare, heldout_size=args.heldout, progress=progress)
         print(f"comparison written to {args.compare}/SUMMARY.md, comparison.md, comparison.png")
         return 0
     if args.controller is None:
         raise ValueError("pass --controller ftnsm|anftsmc|ctc|all (or --compare DIR)")
+    if args.study is not None and not args.study.strip():
+        raise ValueError("--study must be a non-empty study name (omit it for tune-<controller>)")
+    args.out = check_output(args.out, kind="dir", flag="--out")
+    if args.storage is not None:
+        args.storage = tuning.check_storage(args.storage, flag="--storage")
     spec = tuning.ObjectiveSpec(ensemble_size=args.ensemble, seed=args.seed, t_final=args.t_final, dt=args.dt,
                                 transient=args.transient,
                                 limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering))
@@ -80,7 +92,9 @@ def _run(args):
         except ValueError as exc:  # the library names its argument; say the flag here
             raise ValueError(str(exc).replace("give another study_name", "pass another --study")) from exc
         state = "within limits" if r.best_feasible else "BREAKS A LIMIT"
-        print(f"{name}: best worst-case RMS {r.best_value:.4g} rad ({state}) after {r.n_complete} trials; "
+        what = "worst-case RMS" if r.best_feasible else "penalised score (not an RMS error)"
+        unit = " rad" if r.best_feasible else ""
+        print(f"{name}: best {what} {r.best_value:.4g}{unit} ({state}) after {r.n_complete} trials; "
               f"median trial {r.trial_time:.2f} s -> {r.files['gains']}")
     if args.controller == "all":
         tuning.compare(args.out, heldout_size=args.heldout, progress=progress)

@@ -26,6 +26,7 @@ a path.
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -169,11 +170,24 @@ def _resolve(path) -> Path:
                             f"{', '.join(bundled)})")
 
 
+_SAFE_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
+
+
+def safe_id(rid) -> bool:
+    """Whether ``rid`` is a run id that is safe as a file name (no '..', no
+    hidden file, no separator)."""
+    return isinstance(rid, str) and _SAFE_ID.fullmatch(rid) is not None and rid.isascii()
+
+
 def load_scenario(path) -> Scenario:
     """Read and validate a scenario TOML file (a path or a bundled name)."""
     p = _resolve(path)
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{p}: not UTF-8 text (byte {exc.start}); a scenario file is UTF-8 TOML") from None
+    except IsADirectoryError:
+        raise ValueError(f"{p}: is a folder, not a scenario file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{p}: not valid TOML: {exc}") from exc
     for key in data:
@@ -197,8 +211,9 @@ def load_scenario(path) -> Scenario:
         if "id" not in raw:
             raise ValueError(f"{where}: missing key 'id'")
         rid = raw["id"]
-        if not rid or not all(c.isalnum() or c in "_-." for c in rid):
-            raise ValueError(f"{where}: key 'id' must be a non-empty file-name-safe string, got {rid!r}")
+        if not safe_id(rid):
+            raise ValueError(f"{where}: key 'id' must be a file-name-safe string (letters, digits, '_', '-', "
+                             f"'.', starting with a letter or digit, at most 100 characters), got {rid!r}")
         if rid in seen:
             raise ValueError(f"{where}: duplicate id {rid!r}")
         seen.add(rid)
@@ -222,7 +237,8 @@ def load_scenario(path) -> Scenario:
             plant, ctrl, ref, kw = spec.build()
             for name in ("q0", "dq0"):
                 vector(name, kw[name], plant.n_dof)
-            prepare(plant, ctrl, ref, **{k: v for k, v in kw.items() if k not in ("q0", "dq0")})
+            # every check of the run, its memory included, without evaluating the time grid
+            prepare(plant, ctrl, ref, check_only=True, **{k: v for k, v in kw.items() if k not in ("q0", "dq0")})
         except (ValueError, TypeError) as exc:
             raise ValueError(f"{where}: {exc}") from exc
         specs.append(spec)

@@ -6,7 +6,7 @@ import json
 import math
 from pathlib import Path
 
-from ..._report import md_table, write_text
+from ..._report import md_table, write_text, writing_folder
 
 
 def _value(r):
@@ -66,6 +66,9 @@ def write(data, out_dir):
     ``out_dir``; returns their paths. (``fixedtime bench --json/--markdown``
     write the same two texts to the files they name.)"""
     out = Path(out_dir)
-    write_text(out / "bench.json", json.dumps(data, indent=2) + "\n")
-    write_text(out / "bench.md", format_report(data) + "\n")
-    return [out / "bench.json", out / "bench.md"]
+    with writing_folder(out, settings=data.get("settings") if isinstance(data, dict) else None,
+                        command="fixedtime bench") as files:
+        write_text(out / "bench.json", json.dumps(data, indent=2) + "\n")
+        write_text(out / "bench.md", format_report(data) + "\n")
+        files += [out / "bench.json", out / "bench.md"]
+    return list(files)

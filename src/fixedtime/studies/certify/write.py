@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..._report import atomic_path, fmt, md_table, save_figure, write_text
+from ..._report import atomic_path, fmt, md_table, save_figure, write_text, writing_folder
 from .settings import SURFACES
 from .verdicts import CLOSED_LOOP_BOUND, LATE_FRACTION, SURFACE_BOUND, initial_magnitude
 
@@ -199,14 +199,18 @@ def write(cert, out_dir, *, figures=True):
     ``CERTIFICATE.md`` into ``out_dir``; returns the paths (also added to
     ``cert.files``)."""
     folder = Path(out_dir)
-    files = []
-    with atomic_path(folder / "certificate.npz", suffix=".npz") as tmp:
-        np.savez_compressed(tmp, settings=np.array(json.dumps(asdict(cert.settings))),
-                            **{k.replace("/", "__"): v for k, v in cert.data.items()})
-    files.append(folder / "certificate.npz")
-    if figures:
-        files.extend(make_figures(cert, folder))
-    write_text(folder / "CERTIFICATE.md", render_markdown(cert))
-    files.append(folder / "CERTIFICATE.md")
+    with writing_folder(folder, settings=asdict(cert.settings), command="fixedtime certify") as written:
+        files = []
+        with atomic_path(folder / "certificate.npz", suffix=".npz") as tmp:
+            np.savez_compressed(tmp, settings=np.array(json.dumps(asdict(cert.settings))),
+                                **{k.replace("/", "__"): v for k, v in cert.data.items()})
+        files.append(folder / "certificate.npz")
+        if figures:
+            files.extend(make_figures(cert, folder))
+        write_text(folder / "CERTIFICATE.md", render_markdown(cert))
+        files.append(folder / "CERTIFICATE.md")
+        # the chunks and calibrated bands this result was built from belong to it too
+        written += files + sorted(p for p in (folder / "chunks").glob("*") if p.is_file()
+                                  and not p.name.startswith("."))
     cert.files.extend(files)
     return files

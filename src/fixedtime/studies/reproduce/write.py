@@ -8,10 +8,11 @@ import csv
 import html
 import io
 import re
+from dataclasses import asdict, is_dataclass
 from pathlib import Path
 
 from ... import paper
-from ..._report import dump_json, save_figure, fmt, from_json_number, md_table, vec, write_text
+from ..._report import dump_json, save_figure, fmt, from_json_number, md_table, vec, write_text, writing_folder
 from .claims import CONV_TOL, PAPER_T, PRINTED_READING, READINGS
 
 # ---- writing ------------------------------------------------------------------------------
@@ -301,19 +302,22 @@ def write(data, out_dir, *, elapsed=None, figures=True, progress=None, _t_start=
     REPORT.md and REPORT.html. Returns the paths written."""
     say = progress or (lambda msg: None)
     out = Path(out_dir)
-    write_metrics(data.metrics, out)
-    files = [out / "metrics.json", out / "metrics.csv", out / "bounds.json"]
-    figs = []
-    if figures:
-        say("[3/4] figures")
-        figs = make_figures(data.runs, data.metrics, out, say)
-        files += [out / name for name, _ in figs]
-    say("[4/4] report")
-    if elapsed is None and _t_start is not None:
-        import time
+    settings = getattr(data, "settings", None)
+    settings = asdict(settings) if is_dataclass(settings) else settings
+    with writing_folder(out, settings=settings, command="fixedtime reproduce") as files:
+        write_metrics(data.metrics, out)
+        files += [out / "metrics.json", out / "metrics.csv", out / "bounds.json"]
+        figs = []
+        if figures:
+            say("[3/4] figures")
+            figs = make_figures(data.runs, data.metrics, out, say)
+            files += [out / name for name, _ in figs]
+        say("[4/4] report")
+        if elapsed is None and _t_start is not None:
+            import time
 
-        elapsed = time.perf_counter() - _t_start
-    md, ht = write_report(data.metrics, figs, out, elapsed)
-    files += [md, ht]
-    data.files = files
-    return files
+            elapsed = time.perf_counter() - _t_start
+        md, ht = write_report(data.metrics, figs, out, elapsed)
+        files += [md, ht]
+    data.files = list(files)
+    return list(files)

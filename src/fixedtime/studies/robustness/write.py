@@ -5,10 +5,11 @@ from __future__ import annotations
 import csv
 import io
 import json
+from dataclasses import asdict, is_dataclass
 from pathlib import Path
 
 
-from ..._report import fmt, md_table, save_figure, write_text
+from ..._report import fmt, md_table, save_figure, write_text, writing_folder
 from .study import DEGRADE_FACTOR, FACTORS, HF_CUTOFF, REDUCERS, RMS_FAIL, VARIANTS, SweepConfig
 from .verdicts import _first, _range, aggregate, baseline, curves, thresholds, tolerated_range
 
@@ -128,12 +129,16 @@ def write(data, out_dir, *, command="fixedtime robustness", progress=None):
     say = progress or (lambda msg: None)
     out = Path(out_dir)
     rows, cfg = data.rows, data.settings
-    files = [write_rows(out / "rows.csv", rows)]
-    figs = []
-    for key in cfg.factors:
-        figs.append(plot_factor(rows, key, out / f"robustness_{key}.png"))
-        say(f"figure {figs[-1]}")
-    md = summarize(rows, cfg, wall_time=data.wall_time, command=command)
-    md += "\n## Files\n\n" + "\n".join(f"- `{Path(f).name}`" for f in figs) + "\n- `rows.csv`: one row per run\n"
-    write_text(out / "ROBUSTNESS.md", md)
-    return files + figs + [out / "ROBUSTNESS.md"]
+    settings = asdict(cfg) if is_dataclass(cfg) else cfg
+    with writing_folder(out, settings=settings, command=command) as files:
+        files.append(write_rows(out / "rows.csv", rows))
+        figs = []
+        for key in cfg.factors:
+            figs.append(plot_factor(rows, key, out / f"robustness_{key}.png"))
+            files.append(figs[-1])
+            say(f"figure {figs[-1]}")
+        md = summarize(rows, cfg, wall_time=data.wall_time, command=command)
+        md += "\n## Files\n\n" + "\n".join(f"- `{Path(f).name}`" for f in figs) + "\n- `rows.csv`: one row per run\n"
+        write_text(out / "ROBUSTNESS.md", md)
+        files.append(out / "ROBUSTNESS.md")
+    return list(files)

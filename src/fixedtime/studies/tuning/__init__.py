@@ -41,7 +41,7 @@ from .compare import ON_PAR, compare
 from .gains_toml import read_gains_toml, write_gains_toml
 from .objective import (PENALTY, REDUCERS, TUNABLE, Ensemble, Evaluation, Limits, ObjectiveSpec, build_controller,
                         evaluate, heldout_ensemble, heldout_seed, make_ensemble, objective_ensemble, score_runs)
-from .study import SAMPLERS, TuneResult, _print, tune
+from .study import SAMPLERS, STORAGE_SCHEMES, TuneResult, _print, check_storage, mask_url, tune
 
 Settings = ObjectiveSpec
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ... import paper
-from ..._io import write_text
+from ..._io import write_text, writing_folder
 from ..._report import fmt, md_table, save_figure
 from .gains_toml import read_gains_toml
 from .objective import (REDUCERS, TUNABLE, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble,
@@ -40,6 +40,8 @@ def compare(out, *, heldout_size: int = 32, heldout_seed_: int | None = None, pr
     """Paper vs tuned gains for every ``best_gains_<c>.toml`` in ``out``; writes
     ``comparison.md``, ``comparison.json``, ``comparison.png`` and ``SUMMARY.md``."""
     out = Path(out)
+    if isinstance(heldout_size, bool) or not isinstance(heldout_size, (int, np.integer)) or heldout_size < 1:
+        raise ValueError(f"heldout_size (--heldout) must be a positive number of runs, got {heldout_size!r}")
     if not out.is_dir():
         raise FileNotFoundError(f"tuning folder {str(out)!r} does not exist")
     found = [c for c in TUNABLE if (out / f"best_gains_{c}.toml").is_file() and (out / f"study_{c}.json").is_file()]
@@ -77,14 +79,15 @@ def compare(out, *, heldout_size: int = 32, heldout_seed_: int | None = None, pr
         for (c, label), r in rows.items()}
     data["_settings"] = {"objective": spec.as_dict(), "heldout_seed": held.seed, "heldout_size": held.size,
                          "n_trials": {c: metas[c]["n_complete"] for c in found}}
-    write_text(out / "comparison.json", json.dumps(data, indent=2, default=float) + "\n")
-    write_text(out / "comparison.md", table)
     from ...plotting import plot_comparison
 
-    fig, _ = plot_comparison(rows, found, spec)
-    save_figure(fig, out / "comparison.png")
-    summary = _summary(rows, found, spec, held, metas, table)
-    write_text(out / "SUMMARY.md", summary)
+    with writing_folder(out, settings=data["_settings"], command="fixedtime tune --compare"):
+        write_text(out / "comparison.json", json.dumps(data, indent=2, default=float) + "\n")
+        write_text(out / "comparison.md", table)
+        fig, _ = plot_comparison(rows, found, spec)
+        save_figure(fig, out / "comparison.png")
+        summary = _summary(rows, found, spec, held, metas, table)
+        write_text(out / "SUMMARY.md", summary)
     return data
 
 

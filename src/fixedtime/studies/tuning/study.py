@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..._io import ensure_writable_dir, write_text
+from ..._io import check_output, ensure_writable_dir, write_text, writing_folder
 from ..._report import save_figure
 from ...controllers.spaces import search_space
 from .gains_toml import write_gains_toml
@@ -38,6 +38,61 @@ class TuneResult:
     best_gains: dict
     files: dict
     trial_time: float  # median wall time of the trials of this call [s]
+
+
+#: storage URL schemes a study may live in (Optuna's RDB storage back ends)
+STORAGE_SCHEMES = ("sqlite", "postgresql", "postgresql+psycopg2", "postgresql+psycopg", "mysql", "mysql+pymysql",
+                   "mysql+mysqldb")
+
+
+def mask_url(url) -> str:
+    """``url`` with the password of its user part replaced by ``***`` (for messages and files)."""
+    import re
+
+    return re.sub(r"^([A-Za-z][A-Za-z0-9+.-]*://[^:/@]*):[^@/]*@", r"\1:***@", str(url))
+
+
+def check_storage(url, *, flag="storage") -> str:
+    """Check a study storage URL before any work: a known scheme; for SQLite, a
+    file that is an SQLite database (or does not exist yet) in a folder that
+    accepts files. Returns the URL; errors are ValueErrors naming ``flag`` and
+    the masked URL."""
+    import sqlite3
+    from pathlib import Path
+
+    from ..._io import check_output
+
+    if not isinstance(url, str) or not url.strip():
+        raise ValueError(f"{flag} must be a storage URL such as sqlite:///study.db, got {url!r}")
+    shown = mask_url(url)
+    scheme, sep, rest = url.partition("://")
+    if not sep or scheme.lower() not in STORAGE_SCHEMES:
+        raise ValueError(f"{flag} {shown!r}: unsupported storage; use a URL with one of the schemes "
+                         f"{', '.join(STORAGE_SCHEMES)} (e.g. sqlite:///study.db)")
+    if scheme.lower() != "sqlite":
+        return url
+    if not rest.startswith("/"):
+        raise ValueError(f"{flag} {shown!r}: an SQLite URL is sqlite:///relative/path.db or sqlite:////absolute/path.db")
+    path = rest[1:].split("?", 1)[0]
+    if path in ("", ":memory:"):
+        raise ValueError(f"{flag} {shown!r}: an in-memory database would lose the study; give a file")
+    try:
+        check_output(path, kind="file", flag=flag)
+    except ValueError as exc:
+        raise ValueError(str(exc)) from None
+    p = Path(path)
+    if p.exists() and p.stat().st_size > 0:
+        with open(p, "rb") as fh:
+            head = fh.read(16)
+        if head != b"SQLite format 3\x00":
+            raise ValueError(f"{flag} {shown!r}: {str(p)!r} exists and is not an SQLite database")
+        try:
+            con = sqlite3.connect(f"file:{p}?mode=ro", uri=True)
+            con.execute("select name from sqlite_master limit 1").fetchall()
+            con.close()
+        except sqlite3.Error as exc:
+            raise ValueError(f"{flag} {shown!r}: {str(p)!r} is not a readable SQLite database ({exc})") from None
+    return url
 
 
 def _storage(optuna, url):
@@ -78,16 +133,32 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
         raise ValueError(f"trials must be a positive integer, got {trials!r}")
     if not isinstance(spec, ObjectiveSpec):
         raise TypeError(f"spec must be an ObjectiveSpec, got {type(spec).__name__}")
-    out = ensure_writable_dir(out)
-    url = storage or f"sqlite:///{(out / 'study.db').resolve()}"
-    name = study_name or f"tune-{controller}"
+    if storage is not None:
+        storage = check_storage(storage)
+        out = check_output(out, kind="dir", flag="out")  # created once the study is open
+    else:
+        out = ensure_writable_dir(out)
+    url = storage if storage is not None else f"sqlite:///{(out / 'study.db').resolve()}"
+    if study_name is not None and (not isinstance(study_name, str) or not study_name.strip()):
+        raise ValueError(f"study_name must be a non-empty string (or None for tune-<controller>), got {study_name!r}")
+    name = study_name if study_name is not None else f"tune-{controller}"
     space = search_space(controller)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     with warnings.catch_warnings():  # heartbeat is "experimental", CmaEsSampler(x0=) "deprecated": both work
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         warnings.simplefilter("ignore", FutureWarning)
-        study = optuna.create_study(study_name=name, storage=_storage(optuna, url), direction="minimize",
-                                    sampler=_make_sampler(optuna, sampler, space, spec.seed), load_if_exists=True)
+        try:
+            study = optuna.create_study(study_name=name, storage=_storage(optuna, url), direction="minimize",
+                                        sampler=_make_sampler(optuna, sampler, space, spec.seed),
+                                        load_if_exists=True)
+        except (ValueError, ImportError):
+            raise
+        except Exception as exc:  # the database library's own errors: say which storage, without a password
+            msg = str(exc).replace(url, mask_url(url)).splitlines()[0][:300]
+            raise ValueError(f"storage {mask_url(url)!r}: cannot open the study database "
+                             f"({type(exc).__name__}: {msg})") from None
+    url = mask_url(url)
+    out = ensure_writable_dir(out)
     attrs = study.user_attrs
     want = {"controller": controller, "objective": spec.as_dict()}
     if "objective" in attrs:
@@ -157,14 +228,22 @@ def _write_study_outputs(study, controller, space, spec, out, url, times):
     best = study.best_trial
     gains = space.gain_settings(best.params)
     feasible = bool(best.user_attrs.get("feasible", False))
-    comment = (f"best of {len(trials)} trials of study {study.study_name!r} (trial {best.number}); "
-               f"objective {best.value:.6g} = worst-case RMS error [rad]" + ("" if feasible else
-                                                                          " -- INFEASIBLE: breaks a limit") +
+    comment = (f"best of {len(trials)} trials of study {study.study_name!r} (trial {best.number}); " +
+               (f"objective {best.value:.6g} = worst-case RMS error [rad]" if feasible else
+                f"objective {best.value:.6g} = penalty score (not an RMS error) -- INFEASIBLE: breaks a limit") +
                f"\nensemble {spec.ensemble_size} runs, seed {spec.seed}, {spec.t_final:g} s, window "
                f"[{spec.transient:g}, {spec.t_final:g}] s, limits peak {spec.limits.peak_torque:g} N m, "
                f"chattering {spec.limits.chattering:g} N m/s")
     files = {"gains": out / f"best_gains_{controller}.toml", "study": out / f"study_{controller}.json",
              "history": out / f"history_{controller}.png"}
+    with writing_folder(out, settings=spec.as_dict(), command=f"fixedtime tune --controller {controller}"):
+        _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times)
+    return TuneResult(controller=controller, study_name=study.study_name, storage=url, n_complete=len(trials),
+                      best_value=float(best.value), best_feasible=feasible, best_gains=gains, files=files,
+                      trial_time=float(np.median(times)) if times else float("nan"))
+
+
+def _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times):
     write_gains_toml(files["gains"], controller, gains, comment)
     meta = {"controller": controller, "study": study.study_name, "storage": url, "objective": spec.as_dict(),
             "n_complete": len(trials), "best_trial": best.number, "best_value": best.value,
@@ -175,8 +254,5 @@ def _write_study_outputs(study, controller, space, spec, out, url, times):
 
     fig, _ = plot_history(trials, controller)
     save_figure(fig, files["history"])
-    return TuneResult(controller=controller, study_name=study.study_name, storage=url, n_complete=len(trials),
-                      best_value=float(best.value), best_feasible=feasible, best_gains=gains, files=files,
-                      trial_time=float(np.median(times)) if times else float("nan"))
 
 
