@@ -200,6 +200,8 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
         XC = c_tmpl.initial_state() if xc0 is None else xc0
     nx = c_tmpl.n_state
     XC0 = _rows("xc0", XC, B, nx) if nx else np.zeros((B, 0))
+    if nx and xc0 is not None:
+        c_tmpl.check_state(XC0, "xc0")
     _check_params("plant_params", p_tmpl, PP)
     _check_params("model_params", c_tmpl.model, MP)
     if not ctrls and gains is not None and check_gains:

@@ -34,14 +34,28 @@ def main(argv=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from ._workers import Terminated, install_sigterm_handler
+
+    install_sigterm_handler()  # SIGTERM unwinds like Ctrl-C: temporary files and worker pools are cleaned up
     try:
         return int(args.func(args) or 0)
-    except (ValueError, TypeError, FileNotFoundError, PermissionError) as exc:
-        print(f"fixedtime {args.command}: error: {exc}", file=sys.stderr)
+    except (ValueError, TypeError, OSError) as exc:
+        print(f"fixedtime {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except Terminated:
+        print(f"fixedtime {args.command}: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print(f"fixedtime {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def _one_line(exc) -> str:
+    """An exception as the CLI prints it; an OSError names its file."""
+    text = str(exc) or type(exc).__name__
+    if isinstance(exc, OSError) and exc.filename is not None and str(exc.filename) not in text:
+        text = f"{exc.filename}: {exc.strerror or text}"
+    return text
 
 
 if __name__ == "__main__":  # pragma: no cover

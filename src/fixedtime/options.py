@@ -83,7 +83,8 @@ class RunOptions:
         control period).
     torque_limit : actuator limit |tau_i| <= limit_i [N m], a number or one per
         joint (inf = no limit); ``None`` = no limit.
-    anti_windup : "none" or "freeze" (no adaptation while any joint saturates).
+    anti_windup : "none" or "freeze" (no adaptation while any joint saturates; needs
+        ``torque_limit``, a ValueError otherwise).
     noise_q, noise_dq : standard deviations of Gaussian noise on the measured q
         [rad] and dq [rad/s], a number or one per joint (>= 0).
     quantization : encoder resolution of the measured q [rad] (0 = none).
@@ -98,7 +99,8 @@ class RunOptions:
     control_period: float | None = _opt(None, NUMBER, "sampled-data control period [s]")
     delay: bool = _opt(False, BOOL, "apply each command one control period late")
     torque_limit: float | tuple | None = _opt(None, PER_JOINT, "actuator limit per joint [N m]")
-    anti_windup: str = _opt("none", CHOICE, "anti-windup of the adaptation", ANTI_WINDUP)
+    anti_windup: str = _opt("none", CHOICE, "anti-windup of the adaptation (freeze needs torque_limit)",
+                            ANTI_WINDUP)
     noise_q: float | tuple = _opt(0.0, PER_JOINT, "std of the noise on q per joint [rad]")
     noise_dq: float | tuple = _opt(0.0, PER_JOINT, "std of the noise on dq per joint [rad/s]")
     quantization: float = _opt(0.0, NUMBER, "encoder resolution of q [rad]")
@@ -134,6 +136,10 @@ class RunOptions:
         if self.torque_limit is not None:
             put("torque_limit", _per_joint("torque_limit", self.torque_limit, positive=True, allow_inf=True))
         put("anti_windup", choice("anti_windup", self.anti_windup, ANTI_WINDUP))
+        if self.anti_windup == "freeze" and self.torque_limit is None:
+            # freeze acts only while a joint saturates: without a limit it would silently do nothing
+            raise ValueError("anti_windup='freeze' needs a torque_limit (it stops the adaptation while a joint "
+                             "saturates); give torque_limit, or torque_limit=inf to run it explicitly unlimited")
         put("noise_q", _per_joint("noise_q", self.noise_q))
         put("noise_dq", _per_joint("noise_dq", self.noise_dq))
         put("quantization", finite_float("quantization", self.quantization, nonnegative=True))

@@ -110,7 +110,7 @@ class RealTimeController:
         self.reference = reference
         self.n = n
         self.nx = nx = controller.n_state
-        self._xc0 = controller.initial_state() if xc0 is None else vector("xc0", xc0, nx)
+        self._xc0 = controller.initial_state() if xc0 is None else controller.check_state(xc0, "xc0")
         mcode, mp = controller.model.kernel_spec()
         ccode, cg, co = controller.kernel_spec()
         mp = np.asarray(mp, dtype=np.float64)
@@ -146,7 +146,7 @@ class RealTimeController:
     def reset(self, xc0=None):
         """Back to the initial controller state (or ``xc0``) and tick block 0."""
         if xc0 is not None:
-            self._xc0 = vector("xc0", xc0, self.nx)
+            self._xc0 = self.controller.check_state(xc0, "xc0")
         self._F[self._sl_xc] = self._xc0
         self._F[2] = math.nan
         self._tau[:] = 0.0

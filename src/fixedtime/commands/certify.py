@@ -21,8 +21,9 @@ def register(sub):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", type=str, default="certify-out", help="output folder")
     p.add_argument("--samples", type=int, default=10_000, help="sampled initial errors (reduced dynamics: all)")
-    p.add_argument("--closed-loop-samples", type=int, default=2_000,
-                   help="how many of the samples each closed-loop configuration runs")
+    p.add_argument("--closed-loop-samples", type=int, default=None,
+                   help="how many of the samples each closed-loop configuration runs (default: 2000, or "
+                        "--samples when that is smaller)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--t-final", type=float, default=25.0, help="closed-loop horizon [s]")
     p.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s]")
@@ -55,16 +56,22 @@ def run(args):
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     args.out = check_output(args.out, kind="dir", flag="--out")
     configs = tuple(c.strip() for c in args.configs.split(",") if c.strip())
+    if not configs:
+        raise ValueError(f"--configs names no closed-loop configuration (got {args.configs!r}); give a comma-"
+                         "separated list such as ftnsm,ctc")
+    if args.samples < 1:
+        raise ValueError(f"--samples must be a positive integer, got {args.samples}")
+    if args.closed_loop_samples is None:
+        args.closed_loop_samples = min(2_000, args.samples)
     settings = CertifySettings(samples=args.samples, closed_loop_samples=args.closed_loop_samples,
                                seed=args.seed, t_final=args.t_final, dt=args.dt, sigma_band=args.sigma_band,
                                configs=configs, theta_switch=args.theta_switch, chunk_size=args.chunk_size)
     t0 = time.perf_counter()
     if args.executor == "process":
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
+        from .._workers import process_pool
 
         # one Numba thread per worker: the pool already uses the cores, nested threads would oversubscribe
-        with ProcessPoolExecutor(max_workers=args.workers, mp_context=mp.get_context("spawn")) as ex:
+        with process_pool(args.workers) as ex:
             cert = certify(args.out, settings=settings, executor=ex, resume=args.resume, progress=_progress,
                            threads=1, figures=not args.no_figures)
     else:

@@ -55,6 +55,9 @@ def run(args):
 
         try:
             file_gains = read_gains_toml(args.gains, args.controller)[1]
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"--gains {str(args.gains)!r}: not UTF-8 text (byte {exc.start}); a gains file is "
+                             "UTF-8 TOML") from None
         except (ValueError, FileNotFoundError) as exc:
             raise type(exc)(f"--gains: {exc}") from None
         source = args.gains.name

@@ -108,6 +108,11 @@ def run(args):
 
         try:
             gains = read_gains_toml(args.gains, args.controller)[1]
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"--gains {str(args.gains)!r}: not UTF-8 text (byte {exc.start}); a gains file is "
+                             "UTF-8 TOML") from None
+        except IsADirectoryError:
+            raise ValueError(f"--gains {str(args.gains)!r}: is a folder, not a gains file") from None
         except ValueError as exc:
             hint = "; pass --controller with it" if "gains, not" in str(exc) else ""
             raise ValueError(f"--gains: {exc}{hint}") from None

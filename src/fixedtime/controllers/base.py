@@ -37,6 +37,30 @@ class ControllerBase:
     def n_dof(self) -> int:
         return self.model.n_dof
 
+    #: the controller state must be >= 0 (adaptive estimates); subclasses set it
+    STATE_NONNEGATIVE: bool = False
+
+    def check_state(self, xc, name="xc0"):
+        """An initial controller state checked as the controller's own
+        parameters are (length ``n_state``, finite, and >= 0 for adaptive
+        estimates): the same rule whether it comes from ``h0`` or ``xc0``."""
+        import numpy as np
+
+        arr = np.asarray(xc, dtype=np.float64) if not isinstance(xc, str) else xc
+        if getattr(arr, "ndim", 1) == 2:  # a batch: one row per run
+            if arr.shape[1] != self.n_state or not np.isfinite(arr).all():
+                raise ValueError(f"{name} must have {self.n_state} finite entries per run, got shape {arr.shape}")
+            if self.STATE_NONNEGATIVE and (arr < 0).any():
+                b = int(np.flatnonzero((arr < 0).any(axis=1))[0])
+                raise ValueError(f"{name} row {b}: the adaptive estimates of {type(self).__name__} must be >= 0, "
+                                 f"got {arr[b].tolist()}")
+            return arr
+        arr = vector(name, xc, self.n_state)
+        if self.STATE_NONNEGATIVE and (arr < 0).any():
+            raise ValueError(f"{name}: the adaptive estimates of {type(self).__name__} must be >= 0 (as h0), "
+                             f"got {arr.tolist()}")
+        return arr
+
     def option_values(self) -> dict:
         return {k: getattr(self, k) for k in self.OPTIONS}
 

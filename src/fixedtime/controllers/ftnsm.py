@@ -199,6 +199,7 @@ class AdaptiveFTNSM(ControllerBase):
         "surface": ("ftnsm", "huang_jia", "ni"),
     }
     n_state = 2
+    STATE_NONNEGATIVE = True  # (h1_hat, h2_hat): adaptive estimates, as h0
 
     def __post_init__(self):
         if self.model is None:

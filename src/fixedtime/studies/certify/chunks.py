@@ -87,12 +87,34 @@ def _save_chunk(path, arrays, meta):
 
 
 def _load_chunk(path, meta):
+    """The arrays of a saved chunk, or None when it must be (re)computed: absent,
+    of other settings, or unreadable. An unreadable chunk (truncated, corrupt,
+    wrong arrays) is reported naming the file, removed, and recomputed."""
+    import warnings
+    import zipfile
+    import zlib
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.exists():
+        return None
     try:
         with np.load(path, allow_pickle=False) as f:
             if json.loads(str(f["__meta__"])) != meta:
                 return None
-            return {k: f[k] for k in f.files if k != "__meta__"}
-    except (OSError, ValueError, KeyError):
+            got = {k: f[k] for k in f.files if k != "__meta__"}
+        rows = meta.get("b", 0) - meta.get("a", 0)
+        for k, v in got.items():
+            if k != "wall" and (v.ndim == 0 or v.shape[0] != rows):
+                raise ValueError(f"array {k!r} has shape {v.shape}, expected {rows} rows")
+        if not got:
+            raise ValueError("it holds no arrays")
+        return got
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        warnings.warn(f"certify --resume: chunk {path} is unreadable ({type(exc).__name__}: {exc}); "
+                      "recomputing it", RuntimeWarning, stacklevel=2)
+        try:
+            path.unlink()
+        except OSError:
+            pass
         return None
-
-

@@ -1,0 +1,107 @@
+"""The one rule for worker processes: they die with their parent.
+
+Every process pool of the package comes from :func:`process_pool`. Its
+workers start with :func:`_die_with_parent`, which on Linux asks the kernel
+to send them SIGKILL when the parent dies (``prctl(PR_SET_PDEATHSIG)``) and
+elsewhere watches the parent from a daemon thread; so a SIGKILL of the main
+process leaves no worker behind (and the resource tracker, which waits on
+them, then exits too). Leaving the ``with`` block through an exception
+(Ctrl-C, or SIGTERM, which the command line turns into an exception)
+cancels the pending work and terminates the workers instead of waiting.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import sys
+import threading
+import time
+
+__all__ = ["process_pool", "install_sigterm_handler"]
+
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent_pid: int, threads=None):
+    """Pool initializer: end this worker when the process ``parent_pid`` ends."""
+    armed = False
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            armed = False
+    # the parent may have died before prctl took effect: then we are already orphaned
+    if os.getppid() != parent_pid:
+        os._exit(1)
+    if not armed:
+        def watch():
+            while True:
+                if os.getppid() != parent_pid:
+                    os._exit(1)
+                time.sleep(0.5)
+
+        threading.Thread(target=watch, name="fixedtime-parent-watch", daemon=True).start()
+    # a worker ignores Ctrl-C: the parent decides, and terminates it
+    with contextlib.suppress(ValueError, OSError):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if threads:
+        with contextlib.suppress(Exception):
+            import numba
+
+            numba.set_num_threads(int(threads))
+
+
+@contextlib.contextmanager
+def process_pool(workers: int, *, threads=None):
+    """A ``ProcessPoolExecutor`` of ``workers`` spawned processes whose
+    lifetime is tied to this process (see the module docstring)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                             initializer=_die_with_parent, initargs=(os.getpid(), threads))
+    try:
+        yield ex
+    except BaseException:
+        _terminate(ex)
+        raise
+    else:
+        ex.shutdown(wait=True)
+
+
+def _terminate(ex):
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    with contextlib.suppress(Exception):
+        ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.terminate()
+    for p in procs:
+        with contextlib.suppress(Exception):
+            p.join(timeout=5)
+            if p.is_alive():
+                p.kill()
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread when the process receives SIGTERM, so that
+    every ``with`` block (temporary files, worker pools) cleans up."""
+
+
+def install_sigterm_handler():
+    """Turn SIGTERM into :class:`Terminated` (main thread only; returns the old handler)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+        raise Terminated(f"terminated by signal {signum}")
+
+    return signal.signal(signal.SIGTERM, handler)
