@@ -220,13 +220,14 @@ def finish_output(folder, *, settings=None, command=None, files=None) -> Path:
         listed = every
         stale = []
     else:
-        listed = sorted({(folder / f) if not Path(f).is_absolute() else Path(f) for f in files})
+        # paths as the writers give them (out / name); a bare name is taken inside the folder
+        listed = sorted({Path(f) if Path(f).exists() or Path(f).is_absolute() else folder / f for f in files})
         keep = {p.resolve() for p in listed}
         stale = [p for p in every if p.resolve() not in keep]
     entries = []
     for p in listed:
         if p.is_file():
-            entries.append({"path": p.relative_to(folder).as_posix(), "bytes": p.stat().st_size,
+            entries.append({"path": p.resolve().relative_to(folder.resolve()).as_posix(), "bytes": p.stat().st_size,
                             "sha256": _sha256(p)})
     manifest = {"fixedtime": __version__, "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                 "command": command, "settings": jsonable(settings or {}), "files": entries}

@@ -81,7 +81,11 @@ class BatchResult:
         dt = self.t[1] - self.t[0] if self.t.size > 1 else 0.0
         # a run always keeps its initial sample, even one that failed in its first step
         keep = max(1, int(np.searchsorted(self.t, self.t_stop[b] + 1e-9 * max(dt, 1e-12), side="right")))
-        return Result(t=self.t[:keep], q=self.q[b, :keep], dq=self.dq[b, :keep], q_ref=self.q_ref[:keep],
+        st = Status.parse(str(self.status[b]))
+        first = st is not Status.OK and self.t_stop[b] <= self.t[0]
+        msg = st.message(t_stop=float(self.t_stop[b]), kept=keep, bound=float(self.settings.get("bound", np.inf)),
+                         first_step=bool(first))
+        return Result(t=self.t[:keep], q=self.q[b, :keep], message=msg, dq=self.dq[b, :keep], q_ref=self.q_ref[:keep],
                       dq_ref=self.dq_ref[:keep], tau=self.tau[b, :keep],
                       controller_state=self.controller_state[b, :keep], status=Status.parse(str(self.status[b])),
                       sigma_norm=self.sigma_norm[b, :keep],

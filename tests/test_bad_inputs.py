@@ -1,0 +1,288 @@
+"""Bad input through the command line and the API, one group per class of
+issue 14: a clean error (CLI: exit code 2, one message naming the argument,
+no traceback, nothing written), never a crash or a silent wrong result."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+import fixedtime as ft
+from fixedtime import paper
+from fixedtime._io import OutputPathError, check_output
+from fixedtime._limits import MemoryLimitError, check_run_size, memory_limit, run_memory
+from fixedtime.batch import simulate_batch
+from fixedtime.cli import main
+from fixedtime.controllers.ftnsm import AdaptiveFTNSM, FTNSMGains
+from fixedtime.options import RunOptions
+from fixedtime.simulate import simulate
+
+
+@pytest.fixture(scope="module")
+def s():
+    return paper.paper_case(1)
+
+
+def _cli(argv, capsys, tmp_path, monkeypatch):
+    """Run the CLI in ``tmp_path``; return (code, stderr); assert nothing was written."""
+    monkeypatch.chdir(tmp_path)
+    before = set(os.listdir(tmp_path))
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert set(os.listdir(tmp_path)) == before, f"{argv} left {set(os.listdir(tmp_path)) - before}"
+    return code, err
+
+
+def _bad_cli(argv, words, capsys, tmp_path, monkeypatch):
+    code, err = _cli(argv, capsys, tmp_path, monkeypatch)
+    assert code == 2, err
+    assert err.count("\n") == 1, err  # one line
+    for w in words:
+        assert w in err, (w, err)
+    return err
+
+
+# ---- class 1: sizes checked before allocating ---------------------------------------------
+@pytest.mark.parametrize("argv", [["simulate", "--t-final", "1e7"], ["simulate", "--t-final", "10", "--dt", "1e-9"]])
+def test_cli_huge_run_refused_with_size(argv, capsys, tmp_path, monkeypatch):
+    err = _bad_cli(argv + ["--out", "r.npz"], ["memory", "GiB", "FIXEDTIME_MEMORY_LIMIT"], capsys, tmp_path,
+                   monkeypatch)
+    assert "--t-final" in err or "t_final" in err
+
+
+def test_size_estimate_matches_the_buffers():
+    # independent count: 2N+1 grid points x (t + 4 arrays of n) x 8 bytes, evaluated twice; S samples of
+    # q, dq, tau (n each), xc (nx), sigma (1), copied once into the Result; plus the per-run metrics
+    N, n, nx = 1000, 2, 2
+    grid = (2 * N + 1) * (1 + 4 * n) * 8 * 2
+    samples = (N + 1) * (3 * n + nx + 1) * 8 * 2
+    assert run_memory(N, n, nx) == grid + samples + 8 * (16 * n + 8)
+    # a batch without trajectories needs the grid and its metrics only
+    assert run_memory(N, n, nx, save_every=0, runs=10) == grid + 10 * 8 * (16 * n + 8)
+
+
+def test_memory_limit_env(monkeypatch):
+    monkeypatch.setenv("FIXEDTIME_MEMORY_LIMIT", "1M")
+    assert memory_limit() == 1024 ** 2
+    with pytest.raises(MemoryLimitError, match=r"1\.0 MiB"):
+        check_run_size(100_000, 2, 2)
+    monkeypatch.setenv("FIXEDTIME_MEMORY_LIMIT", "lots")
+    with pytest.raises(ValueError, match="FIXEDTIME_MEMORY_LIMIT"):
+        memory_limit()
+
+
+def test_api_huge_run_and_batch_refused(s, monkeypatch):
+    ctrl = ft.ComputedTorque(model=s.model)
+    with pytest.raises(ValueError, match="memory"):
+        simulate(s.plant, ctrl, s.reference, q0=s.q0, t_final=1e7)
+    monkeypatch.setenv("FIXEDTIME_MEMORY_LIMIT", "64M")
+    # one run of 100 s fits; 1,000 runs keeping every sample do not, without trajectories they do
+    with pytest.raises(ValueError, match=r"1,000 runs"):
+        simulate_batch(s.plant, ctrl, s.reference, q0=np.zeros((1000, 2)), t_final=100.0, save_every=1)
+
+
+def test_scenario_with_huge_horizon_refused_while_loading(tmp_path):
+    from fixedtime.scenarios import load_scenario
+
+    f = tmp_path / "big.toml"
+    f.write_text('name = "big"\n[[runs]]\nid = "a"\ncontroller = "ctc"\nt_final = 1e7\n')
+    with pytest.raises(ValueError, match=r"big\.toml.*memory"):
+        load_scenario(f)
+
+
+# ---- class 2: non-finite at the first step -------------------------------------------------
+def _check_first_step_result(r, q0):
+    assert r.status == "non-finite"
+    assert r.t.shape == (1,) and r.t_stop == r.t[0] == 0.0
+    np.testing.assert_array_equal(r.q[0], q0)
+    assert "first step" in r.message
+    assert "non-finite" in r.summary()
+
+
+def test_api_first_step_nonfinite_keeps_initial_state(s):
+    ctrl = AdaptiveFTNSM(s.model, FTNSMGains(Theta1=99, Theta2=1))
+    r = simulate(s.plant, ctrl, s.reference, q0=(200.0, 200.0), t_final=0.01)
+    _check_first_step_result(r, [200.0, 200.0])
+    np.testing.assert_array_equal(r.controller_state[0], ctrl.initial_state())
+    b = simulate_batch(s.plant, ctrl, s.reference, q0=np.array([[200.0, 200.0], [0.1, 0.1]]), t_final=0.01,
+                       save_every=1, window=None)
+    assert list(b.status) == ["non-finite", "ok"] and b.t_stop[0] == 0.0
+    _check_first_step_result(b.run(0), [200.0, 200.0])
+
+
+@pytest.mark.parametrize("argv", [["--set", "alpha5=1e308"], ["--noise-q", "1e300"], ["--set", "h0=1e308,1e308"]])
+def test_cli_first_step_nonfinite(argv, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code = main(["simulate", "--t-final", "0.01", "--out", "r.npz"] + argv)
+    out = capsys.readouterr()
+    assert code == 1 and "Traceback" not in out.err
+    assert "first step" in out.out
+    _check_first_step_result(ft.Result.load(tmp_path / "r.npz"), paper.paper_case(1).q0)
+
+
+# ---- class 3: output paths checked before any work -------------------------------------------
+@pytest.mark.parametrize("argv,words", [
+    (["simulate", "--out", "."], ["--out", "existing folder"]),
+    (["simulate", "--out", "newdir/"], ["--out", "slash"]),
+    (["simulate", "--out", "/proc/x.npz"], ["--out", "/proc", "does not accept new files"]),
+    (["simulate", "--out", "missing/r.npz"], ["--out", "'missing' does not exist"]),
+    (["bench", "--json", "."], ["--json", "existing folder"]),
+    (["bench", "--quick", "--markdown", "/proc/t.md"], ["--markdown", "/proc"]),
+    (["reproduce", "--out", "/proc/r"], ["--out", "/proc"]),
+    (["robustness", "--out", "/proc/r"], ["--out", "/proc"]),
+    (["certify", "--out", "/proc/r"], ["--out", "/proc"]),
+    (["tune", "--controller", "ctc", "--out", "/proc/r"], ["--out", "/proc"]),
+    (["export-c", "--out", "/proc/r"], ["--out", "/proc"]),
+])
+def test_cli_output_paths(argv, words, capsys, tmp_path, monkeypatch):
+    _bad_cli(argv, words, capsys, tmp_path, monkeypatch)
+
+
+def test_output_path_file_in_place_of_folder(capsys, tmp_path, monkeypatch):
+    (tmp_path / "afile").write_text("x")
+    _bad_cli(["reproduce", "--out", "afile"], ["--out", "existing file"], capsys, tmp_path, monkeypatch)
+    _bad_cli(["certify", "--out", "afile/sub"], ["--out", "is a file"], capsys, tmp_path, monkeypatch)
+
+
+@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root writes anywhere")
+def test_output_path_unwritable(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        with pytest.raises(OutputPathError, match="permission denied"):
+            check_output(ro / "x.npz")
+    finally:
+        ro.chmod(0o700)
+
+
+def test_check_output_api(tmp_path):
+    assert check_output(tmp_path / "x.npz") == tmp_path / "x.npz"
+    assert check_output(tmp_path / "new" / "deeper", kind="dir") == tmp_path / "new" / "deeper"
+    assert not (tmp_path / "new").exists()  # checked, not created
+    with pytest.raises(TypeError, match="--out"):
+        check_output(3)
+    with pytest.raises(ValueError, match="empty"):
+        check_output("")
+
+
+# ---- class 4: tune --storage -------------------------------------------------------------------
+@pytest.mark.parametrize("storage,words", [
+    ("bogus://x", ["--storage", "bogus://x", "schemes"]),
+    ("sqlite:///notadb.db", ["--storage", "not an SQLite database"]),
+    ("sqlite:////proc/x/study.db", ["--storage", "/proc"]),
+    ("sqlite:///:memory:", ["--storage", "in-memory"]),
+])
+def test_cli_tune_storage(storage, words, capsys, tmp_path, monkeypatch):
+    pytest.importorskip("optuna")
+    (tmp_path / "notadb.db").write_text("hello, not a database\n")
+    _bad_cli(["tune", "--controller", "ctc", "--trials", "1", "--storage", storage], words, capsys, tmp_path,
+             monkeypatch)
+
+
+def test_storage_password_is_masked():
+    from fixedtime.studies.tuning import mask_url
+
+    assert mask_url("postgresql://me:s3cret@db.example:5432/x") == "postgresql://me:***@db.example:5432/x"
+    assert mask_url("sqlite:///a.db") == "sqlite:///a.db"
+
+
+def test_cli_tune_storage_unreachable_hides_password(capsys, tmp_path, monkeypatch):
+    pytest.importorskip("optuna")
+    try:
+        import psycopg  # noqa: F401
+    except ImportError:
+        try:
+            import psycopg2  # noqa: F401
+        except ImportError:
+            pytest.skip("no PostgreSQL driver")
+    err = _bad_cli(["tune", "--controller", "ctc", "--trials", "1", "--storage",
+                    "postgresql://u:s3cret@127.0.0.1:1/db"], ["storage", "u:***@"], capsys, tmp_path, monkeypatch)
+    assert "s3cret" not in err
+
+
+# ---- class 6: executors ------------------------------------------------------------------------
+def test_api_executor_validated(s):
+    ctrl = ft.ComputedTorque(model=s.model)
+    with pytest.raises(TypeError, match=r"executor must be None or a concurrent\.futures\.Executor.*object"):
+        simulate_batch(s.plant, ctrl, s.reference, q0=np.zeros((2, 2)), t_final=0.01, window=None,
+                       executor=object())
+
+
+def test_corrupt_certify_chunk_is_named_and_recomputed(tmp_path):
+    from fixedtime.studies.certify.chunks import _load_chunk, _save_chunk
+
+    meta = {"fingerprint": "x", "kind": "closed", "name": "ctc", "a": 0, "b": 3}
+    good = tmp_path / "good.npz"
+    _save_chunk(good, {"status": np.zeros(3, dtype=np.int8), "wall": np.array(0.1)}, meta)
+    assert _load_chunk(good, meta)["status"].shape == (3,)
+    for content in (b"", b"PK\x03\x04garbage", good.read_bytes()[:40]):
+        bad = tmp_path / "bad.npz"
+        bad.write_bytes(content)
+        with pytest.warns(RuntimeWarning, match=r"bad\.npz.*recomputing"):
+            assert _load_chunk(bad, meta) is None
+        assert not bad.exists()
+    short = tmp_path / "short.npz"
+    _save_chunk(short, {"status": np.zeros(2, dtype=np.int8)}, meta)
+    with pytest.warns(RuntimeWarning, match="short.npz"):
+        assert _load_chunk(short, meta) is None
+
+
+# ---- class 7: messages ---------------------------------------------------------------------------
+def test_non_utf8_files_named(capsys, tmp_path, monkeypatch):
+    (tmp_path / "bad.toml").write_bytes(b"\xff\xfe a = 1\n")
+    _bad_cli(["simulate", "--gains", "bad.toml"], ["--gains", "bad.toml", "UTF-8"], capsys, tmp_path, monkeypatch)
+    _bad_cli(["simulate", "--scenario", "bad.toml"], ["bad.toml", "UTF-8"], capsys, tmp_path, monkeypatch)
+
+
+@pytest.mark.parametrize("n", ["0", "-3"])
+def test_cli_tune_heldout(n, capsys, tmp_path, monkeypatch):
+    _bad_cli(["tune", "--compare", ".", "--heldout", n], ["--heldout", "positive", n], capsys, tmp_path, monkeypatch)
+
+
+def test_certify_closed_loop_samples_follow_samples():
+    from fixedtime.commands.certify import register
+    import argparse
+
+    p = argparse.ArgumentParser().add_subparsers()
+    args = register(p).parse_args(["--samples", "200"])
+    assert args.closed_loop_samples is None  # resolved in run() to min(2000, --samples)
+
+
+# ---- class 8: silent surprises --------------------------------------------------------------------
+@pytest.mark.parametrize("argv,words", [
+    (["simulate", "--anti-windup", "freeze"], ["anti-windup", "torque-limit"]),
+    (["certify", "--configs", ","], ["--configs", "no closed-loop"]),
+    (["tune", "--controller", "ctc", "--study", ""], ["--study", "non-empty"]),
+])
+def test_cli_silent_surprises(argv, words, capsys, tmp_path, monkeypatch):
+    _bad_cli(argv, words, capsys, tmp_path, monkeypatch)
+
+
+def test_api_freeze_needs_limit_and_xc0_rule(s):
+    with pytest.raises(ValueError, match="torque_limit"):
+        RunOptions(anti_windup="freeze")
+    RunOptions(anti_windup="freeze", torque_limit=float("inf"))  # explicitly unlimited is allowed
+    ctrl = AdaptiveFTNSM(s.model)
+    with pytest.raises(ValueError, match="h0"):
+        AdaptiveFTNSM(s.model, h0=(-1.0, 0.0))
+    with pytest.raises(ValueError, match="xc0.*>= 0"):
+        simulate(s.plant, ctrl, s.reference, q0=s.q0, t_final=0.01, xc0=(-1.0, 0.0))
+    with pytest.raises(ValueError, match="xc0 row 1"):
+        simulate_batch(s.plant, ctrl, s.reference, q0=np.zeros((2, 2)), t_final=0.01, window=None,
+                       xc0=np.array([[0.0, 0.0], [0.0, -2.0]]))
+    with pytest.raises(ValueError, match="xc0"):
+        ft.RealTimeController(ctrl, s.reference, period=1e-3, xc0=(0.0, -1.0))
+
+
+@pytest.mark.parametrize("rid", ["..", ".hidden", "a/b", "", "é", "x" * 101])
+def test_scenario_ids_are_safe_file_names(rid, tmp_path):
+    from fixedtime.scenarios import load_scenario
+
+    f = tmp_path / "s.toml"
+    f.write_text(f'[[runs]]\nid = "{rid}"\ncontroller = "ctc"\n')
+    with pytest.raises(ValueError, match="id"):
+        load_scenario(f)
