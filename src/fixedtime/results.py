@@ -177,9 +177,16 @@ def _load_result(cls, path) -> Result:
     if size == 0:
         raise bad("the file is empty")
     try:
+        with open(path, "rb") as fh:
+            magic = fh.read(6)
+    except OSError as exc:
+        raise bad(exc.strerror or str(exc)) from None
+    if magic.startswith(b"\x93NUMPY"):
+        raise bad("it holds a single array (.npy), not the arrays of a result (.npz)")
+    if not magic.startswith(b"PK"):
+        raise bad("not an .npz archive (unknown content)")
+    try:
         with np.load(path, allow_pickle=False) as data:
-            if not hasattr(data, "files"):
-                raise bad("it holds a single array, not the arrays of a result (.npz)")
             missing = [k for k in ARRAY_NAMES if k not in data.files]
             if missing:
                 raise bad(f"missing arrays {missing}")
