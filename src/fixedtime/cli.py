@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 
 #: Commands in the order ``fixedtime --help`` lists them.
@@ -34,13 +35,27 @@ def main(argv=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    from ._workers import Terminated, install_sigterm_handler
+    from ._workers import install_sigterm_handler
 
-    install_sigterm_handler()  # SIGTERM unwinds like Ctrl-C: temporary files and worker pools are cleaned up
+    old = install_sigterm_handler()  # SIGTERM unwinds like Ctrl-C: temporary files and worker pools are cleaned up
+    try:
+        return _dispatch(args)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+
+
+def _dispatch(args) -> int:
+    from ._workers import Terminated
+
     try:
         return int(args.func(args) or 0)
     except (ValueError, TypeError, OSError) as exc:
         print(f"fixedtime {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"fixedtime {args.command}: error: out of memory (the run is larger than this machine allows; "
+              "shorten --t-final, enlarge --dt or run fewer samples)", file=sys.stderr)
         return 2
     except Terminated:
         print(f"fixedtime {args.command}: terminated", file=sys.stderr)

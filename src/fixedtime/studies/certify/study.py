@@ -70,6 +70,9 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
         raise TypeError(f"give either settings or keyword fields, not both (got {sorted(kwargs)})")
     if not isinstance(settings, CertifySettings):
         raise TypeError(f"settings must be CertifySettings, got {type(settings).__name__}")
+    from ...batch import check_executor
+
+    check_executor(executor)
     if resume and chunk_dir is None:
         raise ValueError("resume needs a folder of saved chunks (chunk_dir=...)")
     if chunk_dir is not None:

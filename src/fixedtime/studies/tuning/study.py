@@ -133,6 +133,11 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
         raise ValueError(f"trials must be a positive integer, got {trials!r}")
     if not isinstance(spec, ObjectiveSpec):
         raise TypeError(f"spec must be an ObjectiveSpec, got {type(spec).__name__}")
+    # the size of one trial's ensemble, before any work (a trial's own errors are penalised, not raised)
+    from ..._limits import check_run_size
+
+    check_run_size(int(round(spec.t_final / spec.dt)), 2, 3 * 2, save_every=0, runs=spec.ensemble_size,
+                   what="one trial's ensemble")
     if storage is not None:
         storage = check_storage(storage)
         out = check_output(out, kind="dir", flag="out")  # created once the study is open
