@@ -321,7 +321,7 @@ def test_cli_unwritable_output_fails_before_simulating(tmp_path, capsys, monkeyp
     blocker = tmp_path / "file"
     blocker.write_text("x")
     assert main(["simulate", "--t-final", "0.1", "--out", str(blocker / "sub" / "r.npz")]) == 2
-    assert "cannot write to output folder" in capsys.readouterr().err
+    assert "is a file, not a folder" in capsys.readouterr().err
 
 
 def test_robustness_cli_rejects_bad_seeds(tmp_path, capsys):

@@ -105,7 +105,7 @@ def test_broken_file_named(kind, tmp_path, good):
     with pytest.raises(ValueError) as info:
         ft.Result.load(p)
     msg = str(info.value)
-    assert str(p) in msg and "not a valid fixedtime result" in msg
+    assert str(p) in msg and "not a fixedtime result file" in msg
     assert CASES[kind] in msg, msg
 
 

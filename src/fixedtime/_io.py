@@ -125,6 +125,11 @@ def check_output(path, *, kind="file", flag="--out", create=False) -> Path:
             fail("exists and is not a regular file")
         folder = p.parent if str(p.parent) else Path(".")
         if not folder.exists():
+            anc = folder
+            while not anc.exists() and anc.parent != anc:
+                anc = anc.parent
+            if anc.exists() and not anc.is_dir():
+                fail(f"{str(anc)!r} is a file, not a folder, so the output folder cannot exist")
             fail(f"its folder {str(folder)!r} does not exist")
         if not folder.is_dir():
             fail(f"{str(folder)!r} is not a folder")

@@ -164,7 +164,7 @@ def _load_result(cls, path) -> Result:
     path = Path(path)
 
     def bad(problem):
-        return ResultFileError(f"{path}: not a valid fixedtime result file: {problem}")
+        return ResultFileError(f"{path}: not a fixedtime result file: {problem}")
 
     if path.is_dir():
         raise bad("it is a folder")
