@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import finite_float, vector
+from ._validate import finite_float
 from .options import RunOptions
 from .results import Result
 from .simulate import prepare

@@ -156,7 +156,6 @@ def simulate(plant, controller, reference, *, q0, dq0=None, disturbance=None, xc
     n = setup.n
     q0 = vector("q0", q0, n)
     dq0 = np.zeros(n) if dq0 is None else vector("dq0", dq0, n)
-    nx = controller.n_state
     xc0 = controller.initial_state() if xc0 is None else controller.check_state(xc0, "xc0")
     if not hasattr(plant, "kernel_spec") or not hasattr(controller.model, "kernel_spec"):
         from ._pyloop import simulate_python

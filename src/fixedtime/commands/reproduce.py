@@ -4,7 +4,6 @@ readings, the bounds, Figures 4-10 and the claims report in one command."""
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 
 def register(sub):

@@ -57,4 +57,4 @@ def run(controller, settings: ObjectiveSpec | None = None, *, executor=None, pro
 __all__ = ["tune", "run", "compare", "read_gains_toml", "write_gains_toml", "ObjectiveSpec", "Settings", "Limits",
            "Ensemble", "Evaluation", "TuneResult", "make_ensemble", "objective_ensemble", "heldout_ensemble",
            "heldout_seed", "evaluate", "score_runs", "build_controller", "PENALTY", "TUNABLE", "SAMPLERS", "ON_PAR",
-           "REDUCERS"]
+           "REDUCERS", "STORAGE_SCHEMES", "check_storage", "mask_url"]
