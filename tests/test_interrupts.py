@@ -141,3 +141,18 @@ def test_killed_certify_leaves_no_worker(sig, tmp_path):
         os.kill(k, signal.SIGKILL)
     assert left == []
     assert not _temps(tmp_path)
+
+
+def test_atomic_write_removes_old_temporaries_of_the_same_file(tmp_path):
+    from fixedtime._io import write_text
+
+    old = tmp_path / f"{TEMP_PREFIX}r.txt.killed.txt"
+    old.write_text("")
+    os.utime(old, (time.time() - 3600, time.time() - 3600))
+    recent = tmp_path / f"{TEMP_PREFIX}r.txt.running.txt"  # maybe another process still writing
+    recent.write_text("")
+    other = tmp_path / f"{TEMP_PREFIX}s.txt.killed.txt"
+    other.write_text("")
+    os.utime(other, (time.time() - 3600, time.time() - 3600))
+    write_text(tmp_path / "r.txt", "x")
+    assert not old.exists() and recent.exists() and other.exists()

@@ -44,6 +44,8 @@ def atomic_path(path, suffix=None):
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise FileNotFoundError(f"output folder {str(folder)!r} does not exist")
+    # temporaries of this same file left by a write that was killed (not by one still running)
+    _remove_old(folder.glob(f"{TEMP_PREFIX}{glob_escape(path.name)}.*"), older_than=60.0)
     fd, tmp = tempfile.mkstemp(prefix=f"{TEMP_PREFIX}{path.name}.", suffix=suffix or path.suffix or ".tmp",
                                dir=folder)
     os.close(fd)
@@ -56,6 +58,25 @@ def atomic_path(path, suffix=None):
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def glob_escape(name: str) -> str:
+    import glob
+
+    return glob.escape(name)
+
+
+def _remove_old(paths, *, older_than: float) -> list:
+    now = time.time()
+    removed = []
+    for f in paths:
+        try:
+            if f.is_file() and now - f.stat().st_mtime >= older_than:
+                f.unlink()
+                removed.append(f)
+        except OSError:
+            pass
+    return removed
 
 
 def _umask() -> int:
@@ -172,18 +193,9 @@ def remove_stale_temporaries(folder, *, older_than=0.0) -> list[Path]:
     ``folder`` and its subfolders (names starting with :data:`TEMP_PREFIX`,
     at least ``older_than`` seconds old); returns what was removed."""
     folder = Path(folder)
-    removed = []
     if not folder.is_dir():
-        return removed
-    now = time.time()
-    for f in folder.rglob(f"{TEMP_PREFIX}*"):
-        try:
-            if f.is_file() and now - f.stat().st_mtime >= older_than:
-                f.unlink()
-                removed.append(f)
-        except OSError:
-            pass
-    return removed
+        return []
+    return _remove_old(folder.rglob(f"{TEMP_PREFIX}*"), older_than=older_than)
 
 
 def begin_output(folder) -> Path:
