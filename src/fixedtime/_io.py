@@ -169,10 +169,10 @@ def check_output(path, *, kind="file", flag="--out", create=False) -> Path:
             break
         anc = anc.parent
     if not anc.is_dir():
-        fail(f"{str(anc)!r} is a file, so the folder cannot be created")
+        fail(f"cannot write to output folder: {str(anc)!r} is a file, so the folder cannot be created")
     why = _why_not_writable(anc)
     if why:
-        fail(f"cannot write in {str(anc)!r}: {why}")
+        fail(f"cannot write to output folder: cannot create files in {str(anc)!r}: {why}")
     if create:
         try:
             p.mkdir(parents=True, exist_ok=True)
@@ -226,9 +226,9 @@ def finish_output(folder, *, settings=None, command=None, files=None) -> Path:
     ``files``, with its size and SHA-256; the ``settings`` and ``command``) and
     remove the ``INCOMPLETE`` marker. Files left from an earlier run that this
     run did not write are listed under ``"stale"`` when ``files`` is given."""
-    from . import __version__
-    from ._report import jsonable
+    import sys
 
+    version = getattr(sys.modules.get(__package__), "__version__", None)
     folder = Path(folder)
     remove_stale_temporaries(folder)
     every = sorted(p for p in folder.rglob("*") if p.is_file()
@@ -246,14 +246,31 @@ def finish_output(folder, *, settings=None, command=None, files=None) -> Path:
         if p.is_file():
             entries.append({"path": p.resolve().relative_to(folder.resolve()).as_posix(), "bytes": p.stat().st_size,
                             "sha256": _sha256(p)})
-    manifest = {"fixedtime": __version__, "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                "command": command, "settings": jsonable(settings or {}), "files": entries}
+    manifest = {"fixedtime": version, "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                "command": command, "settings": _plain(settings or {}), "files": entries}
     if stale:
         manifest["stale"] = [p.relative_to(folder).as_posix() for p in stale]
     write_text(folder / MANIFEST_NAME, json.dumps(manifest, indent=1, default=str) + "\n")
     with contextlib.suppress(FileNotFoundError):
         (folder / INCOMPLETE_NAME).unlink()
     return folder / MANIFEST_NAME
+
+
+def _plain(o):
+    """Settings as strict JSON values (numpy -> Python, inf -> "inf", nan -> None)."""
+    import math
+
+    if isinstance(o, dict):
+        return {str(k): _plain(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_plain(v) for v in o]
+    if hasattr(o, "tolist"):
+        return _plain(o.tolist())
+    if isinstance(o, float):
+        return None if math.isnan(o) else ("inf" if o == math.inf else "-inf" if o == -math.inf else o)
+    if o is None or isinstance(o, (bool, int, str)):
+        return o
+    return str(o)
 
 
 def verify_manifest(folder) -> list[str]:

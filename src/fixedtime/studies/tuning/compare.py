@@ -41,7 +41,7 @@ def compare(out, *, heldout_size: int = 32, heldout_seed_: int | None = None, pr
     ``comparison.md``, ``comparison.json``, ``comparison.png`` and ``SUMMARY.md``."""
     out = Path(out)
     if isinstance(heldout_size, bool) or not isinstance(heldout_size, (int, np.integer)) or heldout_size < 1:
-        raise ValueError(f"heldout_size (--heldout) must be a positive number of runs, got {heldout_size!r}")
+        raise ValueError(f"heldout_size must be a positive number of held-out runs, got {heldout_size!r}")
     if not out.is_dir():
         raise FileNotFoundError(f"tuning folder {str(out)!r} does not exist")
     found = [c for c in TUNABLE if (out / f"best_gains_{c}.toml").is_file() and (out / f"study_{c}.json").is_file()]
