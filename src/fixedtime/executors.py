@@ -249,12 +249,16 @@ class ProcessPool(Executor):
     died and broke the old one, so :func:`map_chunks` can resubmit the chunks it
     lost. ``respawns`` counts the fresh pools."""
 
-    def __init__(self, max_workers: int | None = None, *, initializer=None, initargs=()):
+    def __init__(self, max_workers: int | None = None, *, initializer=None, initargs=(), threads=None):
         import multiprocessing
+
+        from ._workers import _die_with_parent
 
         self._max_workers = _positive_int_or_none("max_workers", max_workers) or (os.cpu_count() or 1)
         self._ctx = multiprocessing.get_context("spawn")
-        self._init = (initializer, initargs)
+        # the package's one worker-lifetime rule: workers die with this process (fixedtime._workers);
+        # a caller's own initializer runs after it
+        self._init = (_die_with_parent, (os.getpid(), threads, initializer, tuple(initargs)))
         self._lock = threading.Lock()
         self._closed = False
         self.respawns = 0
@@ -281,6 +285,15 @@ class ProcessPool(Executor):
             self._closed = True
             pool = self._pool
         pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+    def terminate(self):
+        """Cancel what is pending and end the workers now, without waiting for them."""
+        from ._workers import _terminate
+
+        with self._lock:
+            self._closed = True
+            pool = self._pool
+        _terminate(pool)
 
 
 def _writable(obj):
@@ -407,7 +420,10 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
         pool = ProcessPool(workers)
         try:
             yield pool
-        finally:
+        except BaseException:  # Ctrl-C, SIGTERM (turned into an exception by the CLI), an error
+            pool.terminate()
+            raise
+        else:
             pool.shutdown(wait=True, cancel_futures=True)
     elif name == "dask":
         _require("distributed", "dask")

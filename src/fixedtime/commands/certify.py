@@ -5,9 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
-from .._io import ensure_writable_dir
+from .._io import check_output
 from ._executor import add_executor_arguments, chunk_threads, executor_from_args
 
 
@@ -20,10 +19,11 @@ def register(sub):
                     "and write figures, certificate.npz and CERTIFICATE.md into --out. Chunks are saved as "
                     "they finish; --resume continues an interrupted run.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("certify-out"), help="output folder")
+    p.add_argument("--out", type=str, default="certify-out", help="output folder")
     p.add_argument("--samples", type=int, default=10_000, help="sampled initial errors (reduced dynamics: all)")
-    p.add_argument("--closed-loop-samples", type=int, default=2_000,
-                   help="how many of the samples each closed-loop configuration runs")
+    p.add_argument("--closed-loop-samples", type=int, default=None,
+                   help="how many of the samples each closed-loop configuration runs (default: 2000, or "
+                        "--samples when that is smaller)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the sampled initial errors (same seed, same starts)")
     p.add_argument("--t-final", type=float, default=25.0, help="closed-loop horizon [s]")
@@ -51,8 +51,15 @@ def _progress(done, total, label, seconds):
 def run(args):
     from ..studies.certify import CertifySettings, certify
 
-    ensure_writable_dir(args.out)
+    args.out = check_output(args.out, kind="dir", flag="--out")
     configs = tuple(c.strip() for c in args.configs.split(",") if c.strip())
+    if not configs:
+        raise ValueError(f"--configs names no closed-loop configuration (got {args.configs!r}); give a comma-"
+                         "separated list such as ftnsm,ctc")
+    if args.samples < 1:
+        raise ValueError(f"--samples must be a positive integer, got {args.samples}")
+    if args.closed_loop_samples is None:
+        args.closed_loop_samples = min(2_000, args.samples)
     settings = CertifySettings(samples=args.samples, closed_loop_samples=args.closed_loop_samples,
                                seed=args.seed, t_final=args.t_final, dt=args.dt, sigma_band=args.sigma_band,
                                configs=configs, theta_switch=args.theta_switch, chunk_size=args.chunk_size)

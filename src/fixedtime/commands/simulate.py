@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from .. import paper
-from .._io import ensure_writable_dir
+from .._io import check_output, ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller
 from ..simulate import simulate
 from ._run_options import (add_run_option_arguments, add_scale_argument, given_run_option_flags, parse_sets,
@@ -27,7 +27,7 @@ def register(sub):
                    help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
     p.add_argument("--gains", type=Path, default=None, metavar="FILE",
                    help="gains TOML (e.g. best_gains_ftnsm.toml from 'fixedtime tune'); --set overrides it")
-    p.add_argument("--out", type=Path, default=None,
+    p.add_argument("--out", type=str, default=None,
                    help="result file: .npz (arrays and metadata) or .csv (one row per sample, columns "
                         "t,q1,...,tau1,...); omit to only print the summary")
     r = p.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
@@ -86,18 +86,23 @@ def reject_with_scenario(args):
 
 
 def run(args):
+    if args.out is not None:  # before any work: a folder with --scenario, else a file
+        args.out = check_output(args.out, kind="dir" if getattr(args, "scenario", None) else "file", flag="--out")
     reject_with_scenario(args)
     if getattr(args, "scenario", None):
         return run_scenario(args)
     options = run_options_from_args(args)
-    if args.out is not None:
-        ensure_writable_dir(args.out.parent if str(args.out.parent) else Path("."))
     sets = parse_sets(args.set, args.controller)
     if getattr(args, "gains", None) is not None:
         from ..controllers.gains_file import read_gains_toml
 
         try:
             gains = read_gains_toml(args.gains, args.controller)[1]
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"--gains {str(args.gains)!r}: not UTF-8 text (byte {exc.start}); a gains file is "
+                             "UTF-8 TOML") from None
+        except IsADirectoryError:
+            raise ValueError(f"--gains {str(args.gains)!r}: is a folder, not a gains file") from None
         except ValueError as exc:
             hint = "; pass --controller with it" if "gains, not" in str(exc) else ""
             raise ValueError(f"--gains: {exc}{hint}") from None

@@ -41,7 +41,7 @@ from .compare import ON_PAR, compare
 from ...controllers.gains_file import read_gains_toml, write_gains_toml
 from .objective import (PENALTY, REDUCERS, TUNABLE, Ensemble, Evaluation, Limits, ObjectiveSpec, build_controller,
                         evaluate, heldout_ensemble, heldout_seed, make_ensemble, objective_ensemble, score_runs)
-from .study import SAMPLERS, TuneResult, _print, tune
+from .study import SAMPLERS, STORAGE_SCHEMES, TuneResult, _print, check_storage, mask_url, tune
 
 Settings = ObjectiveSpec
 
@@ -57,4 +57,4 @@ def run(controller, settings: ObjectiveSpec | None = None, *, executor=None, pro
 __all__ = ["tune", "run", "compare", "read_gains_toml", "write_gains_toml", "ObjectiveSpec", "Settings", "Limits",
            "Ensemble", "Evaluation", "TuneResult", "make_ensemble", "objective_ensemble", "heldout_ensemble",
            "heldout_seed", "evaluate", "score_runs", "build_controller", "PENALTY", "TUNABLE", "SAMPLERS", "ON_PAR",
-           "REDUCERS"]
+           "REDUCERS", "STORAGE_SCHEMES", "check_storage", "mask_url"]
