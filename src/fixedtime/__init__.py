@@ -19,7 +19,6 @@ with kernel_cache():
     from ._kernels import loop as _loop  # noqa: F401
     from .controllers import _compiled as _ccompiled  # noqa: F401
     from ._kernels import batch as _batch  # noqa: F401
-    from . import bounds as _bounds  # noqa: F401
 
 from .controllers import (ANFTSMC, ANFTSMCGains, AdaptiveFTNSM, ComputedTorque, CTCGains,
                           FTNSMGains)

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ._cache import cached_njit
 
 from ._kernels.mathops import switch_exponent
 from .controllers.ftnsm import FTNSMGains
@@ -178,13 +178,13 @@ def reduced_dynamics_rhs(z, gains=None, surface="ftnsm", theta_switch="norm") ->
 # z1_i = 0 (the right-hand side stays continuous there), which is how the true solution, stopped
 # at the origin, enters chi and Theta. The sign of z1_i never changes on the surface and the
 # field depends on |z1| only, so the magnitudes are all that is integrated.
-@njit(cache=True)
+@cached_njit
 def _abs_z(P, n, inv, absz):
     for i in range(n):
         absz[i] = P[i] ** inv if P[i] > 0.0 else 0.0
 
 
-@njit(cache=True)
+@cached_njit
 def _rhs_p(P, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, absz, out):
     """dP/dt at P; theta_mode 0: Theta switched on ||z1||, 1: per element,
     2: fixed Theta1/Theta2. ``absz`` is scratch (ends holding |z1|)."""
@@ -221,7 +221,7 @@ _DP_B5 = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 
 _DP_B4 = np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
 
 
-@njit(cache=True)
+@cached_njit
 def _dp_step(P, h, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, K, Y, absz, out, err):
     """One Dormand-Prince 5(4) step of length h from P (K[0] = f(P) given):
     5th-order result into ``out``, error estimate into ``err``; K[1:] is scratch."""
@@ -242,7 +242,7 @@ def _dp_step(P, h, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, K, Y, absz
         err[i] = e
 
 
-@njit(cache=True)
+@cached_njit
 def _reached(P, absz, n, norm_mode, j, level):
     """Is the stop test met? norm_mode 0: ||z1||_2 <= level, 1: max_i |z1_i| <= level,
     2: |z1_j| <= level; level 0 means exactly at the origin (P <= 0)."""
@@ -265,7 +265,7 @@ def _reached(P, absz, n, norm_mode, j, level):
     return math.sqrt(m) <= level
 
 
-@njit(cache=True)
+@cached_njit
 def _reduced_batch(Z0, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, norm_mode, levels, t_max, rtol,
                    atol, max_steps, T):
     """For each row b of Z0 and level m the first time the stop test holds, into

@@ -51,9 +51,9 @@ def state_labels(controller: str | None, n: int, nx: int) -> list:
 
 
 def _check_result(res):
-    from .results import Result
-
-    if not isinstance(res, Result):
+    # by its fields, not isinstance: Result delegates to this module, which so stays off its import path
+    if not all(hasattr(res, a) for a in ("t", "q", "dq", "q_ref", "dq_ref", "tau", "controller_state",
+                                         "status", "settings")):
         raise TypeError(f"res must be a fixedtime Result, got {type(res).__name__}")
 
 
@@ -152,9 +152,9 @@ def batch_to_pandas(batch, **per_run):
     does not keep: ``batch_to_pandas(b, q0=Q0)`` adds ``q01``, ``q02`` from a
     (B, n) array, a (B,) array adds one column. ``df.attrs`` holds window,
     tolerances, sigma_band, wall_time and the full settings."""
-    from .batch import BatchResult
-
-    if not isinstance(batch, BatchResult):
+    # checked by its fields rather than by importing fixedtime.batch, which would put this
+    # module (which Result imports) on a circle with simulate
+    if not all(hasattr(batch, a) for a in ("status", "t_stop", "rms_error", "size", "settings")):
         raise TypeError(f"batch must be a fixedtime BatchResult, got {type(batch).__name__}")
     pd = _import("pandas", "pandas")
     B = batch.size

@@ -61,7 +61,9 @@ def test_bench_quick_runs_end_to_end_and_writes_json(tmp_path, capsys):
     assert 0 < res["realtime"]["median_us"] <= res["realtime"]["p99_us"]
     assert res["startup"]["warm_s"] > 0 and res["startup"]["cold_s"] is None
     assert res["memory"]["peak_rss_mib"] >= res["memory"]["baseline_rss_mib"] > 0
-    assert len(res["targets"]) == 7
+    # the seven targets of the Python core, and the exported C step (a C compiler is on every CI machine)
+    assert len(res["targets"]) == 8
+    assert res["c_step"]["median_ns"] > 0 and "C step" in res["targets"][-1]["target"]
     assert md.read_text().strip() in printed
     assert "QUICK MODE" in printed
 
