@@ -4,7 +4,8 @@
 prismatic joints (after joint locking) into the float array that the compiled
 loop reads for plant code ``PLANT_TREE`` (layout in
 :mod:`fixedtime._kernels.tree`). :class:`TreeDynamics` evaluates the compiled
-M(q), C(q, dq) dq + G(q), G(q) and the forward dynamics from Python, on
+M(q), C(q, dq) dq + G(q), G(q), the Coriolis matrix C(q, dq) and the forward
+dynamics from Python, on
 preallocated scratch.
 """
 
@@ -119,6 +120,21 @@ class TreeDynamics:
 
     def gravity(self, q):
         return self.bias(q, np.zeros(self.n_dof))
+
+    def coriolis_matrix(self, q, dq):
+        """C(q, dq): C dq is the Coriolis part of :meth:`bias` and dM/dt - 2 C
+        is skew-symmetric (the Christoffel matrix, as Pinocchio's
+        ``computeCoriolisMatrix``)."""
+        from .._kernels.tree_coriolis import tree_coriolis
+
+        n = self.n_dof
+        if not hasattr(self, "_cw"):
+            self._cw = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 6)), np.empty((n, 6)),
+                        np.empty((n, 6, 6)), np.empty((5, 6)))
+        C = np.empty((n, n))
+        tree_coriolis(self.params, np.ascontiguousarray(q, dtype=np.float64),
+                      np.ascontiguousarray(dq, dtype=np.float64), C, *self._cw)
+        return C
 
     def forward_dynamics(self, q, dq, tau):
         from .._kernels.tree import tree_forward
