@@ -125,7 +125,11 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     parameters: ``plant_params`` (B, P) for the true plant, ``model_params``
     (B, P) for the controller's nominal model, ``gains`` (B, G) and ``options``
     (B, O) for the controller (``controller.kernel_spec()`` shows the layout).
-    A 1-D array applies to every run. Run b uses the noise seed ``seed + b``,
+    A 1-D array applies to every run. Robots
+    (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`) batch as the other
+    compiled plants: a list of ``robot.scaled(mass=...)`` plants, or rows of
+    their tree parameters (``robot.tree_params()``) that keep the robot's
+    joints and vary its masses, inertias and armature. Run b uses the noise seed ``seed + b``,
     so it equals ``simulate(..., seed=seed + b)``.
 
     The run options (t_final, dt, t0, hold, control_period, delay,
@@ -162,7 +166,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     Q0 = _rows("q0", Q0, B, n)
     DQ0 = np.zeros((B, n)) if dq0 is None else _rows("dq0", dq0, B, n)
     if not hasattr(p_tmpl, "kernel_spec") or not hasattr(c_tmpl.model, "kernel_spec"):
-        raise TypeError("simulate_batch needs compiled plants (TwoLinkArm, NLinkPlanarArm); "
+        raise TypeError("simulate_batch needs compiled plants (TwoLinkArm, NLinkPlanarArm, PinocchioRobot); "
                         "loop over simulate() for other plants")
     pcode, pp = p_tmpl.kernel_spec()
     mcode, mp = c_tmpl.model.kernel_spec()
@@ -254,8 +258,18 @@ def _check_rows(name, arr, check):
 
 
 def _check_params(name, tmpl, arr):
-    """Check kernel parameter rows of the two built-in families as their constructors do."""
+    """Check kernel parameter rows of the built-in families as their constructors do.
+
+    A kinematic-tree row must keep the template robot's structure (number of
+    joints, parents, joint types, placements and axes): rows vary the inertial
+    parameters (masses, first moments, inertias, armature) and gravity, as
+    :meth:`~fixedtime.plants.pinocchio.PinocchioRobot.scaled` does."""
     from .plants import NLinkPlanarArm, TwoLinkArm, TwoLinkParams
+    from .plants._compiled import PLANT_TREE
+
+    tree = hasattr(tmpl, "kernel_spec") and tmpl.kernel_spec()[0] == PLANT_TREE
+    if tree:
+        ref = np.asarray(tmpl.kernel_spec()[1], dtype=np.float64)
 
     def check(row):
         if isinstance(tmpl, TwoLinkArm):
@@ -265,8 +279,37 @@ def _check_params(name, tmpl, arr):
             if row[0] != n:
                 raise ValueError(f"the first entry (number of links) must be {n}, got {row[0]!r}")
             NLinkPlanarArm(tuple(row[2:2 + n]), tuple(row[2 + n:2 + 2 * n]), tuple(row[2 + 2 * n:]), row[1])
+        elif tree:
+            _check_tree_row(row, ref)
 
     _check_rows(name, arr, check)
+
+
+def _check_tree_row(row, ref):
+    """A tree parameter row against its template ``ref`` (same size already)."""
+    from ._kernels.tree import TREE_HEADER, TREE_STRIDE
+
+    n = int(ref[0])
+    if row[0] != ref[0]:
+        raise ValueError(f"the first entry (number of joints) must be {n}, got {row[0]!r}")
+    blocks = row[TREE_HEADER:].reshape(n, TREE_STRIDE)
+    rblocks = ref[TREE_HEADER:].reshape(n, TREE_STRIDE)
+    # parent, type, placement rotation and translation, axis: the robot's structure
+    if not np.array_equal(blocks[:, :17], rblocks[:, :17]):
+        k = int(np.flatnonzero((blocks[:, :17] != rblocks[:, :17]).any(axis=1))[0])
+        raise ValueError(f"joint {k}: the structure (parent, type, placement, axis) differs from the "
+                         "template robot's; rows may vary only masses, inertias, armature and gravity")
+    for k in range(n):
+        m = blocks[k, 17]
+        if m < 0.0:
+            raise ValueError(f"joint {k}: the body mass must be >= 0, got {m!r}")
+        if blocks[k, 27] < 0.0:
+            raise ValueError(f"joint {k}: the armature must be >= 0, got {blocks[k, 27]!r}")
+        xx, xy, xz, yy, yz, zz = blocks[k, 21:27]
+        Io = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        if np.linalg.eigvalsh(Io).min() < -1e-12 * max(1.0, abs(Io).max()):
+            raise ValueError(f"joint {k}: the rotational inertia about the joint origin is not "
+                             "positive semi-definite")
 
 
 def _check_gains(tmpl, CG):
