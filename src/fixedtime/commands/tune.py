@@ -26,6 +26,10 @@ def register(sub):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--controller", choices=("ftnsm", "anftsmc", "ctc", "all"), default=None,
                    help="controller to tune ('all': the three, then the comparison)")
+    p.add_argument("--robot", default=None, metavar="NAME",
+                   help="tune on a URDF robot (an example-robot-data name such as panda, ur5, or a URDF path): "
+                        "its runs, the peak-torque limit of each joint from the URDF's effort limits "
+                        "(--peak-torque is then not used), one gain value shared by every joint")
     p.add_argument("--trials", type=int, default=200,
                    help="total complete trials the study should hold (a rerun only runs the missing ones)")
     p.add_argument("--storage", default=None,
@@ -69,7 +73,8 @@ def _run(args):
         raise ValueError("pass --controller ftnsm|anftsmc|ctc|all (or --compare DIR)")
     spec = tuning.ObjectiveSpec(ensemble_size=args.ensemble, seed=args.seed, t_final=args.t_final, dt=args.dt,
                                 transient=args.transient,
-                                limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering))
+                                limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering),
+                                robot=args.robot)
     names = tuning.TUNABLE if args.controller == "all" else (args.controller,)
     if args.study is not None and len(names) > 1:
         raise ValueError("--study names one study; with --controller all the studies are tune-<controller>")
@@ -82,7 +87,10 @@ def _run(args):
         state = "within limits" if r.best_feasible else "BREAKS A LIMIT"
         print(f"{name}: best worst-case RMS {r.best_value:.4g} rad ({state}) after {r.n_complete} trials; "
               f"median trial {r.trial_time:.2f} s -> {r.files['gains']}")
-    if args.controller == "all":
+    if args.controller == "all" and args.robot is not None:
+        print("the paper-vs-tuned comparison (--compare) covers the paper's arm only; "
+              f"run 'fixedtime simulate --robot {args.robot} --gains FILE' on each gains file")
+    elif args.controller == "all":
         tuning.compare(args.out, heldout_size=args.heldout, progress=progress)
         print(f"comparison written to {args.out}/SUMMARY.md")
     return 0

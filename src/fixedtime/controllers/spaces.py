@@ -259,3 +259,49 @@ def search_space(controller: str) -> SearchSpace:
     if controller not in SPACES:
         raise ValueError(f"no search space for controller {controller!r}; available: {', '.join(SPACES)}")
     return SPACES[controller]()
+
+
+# --- robots: one value per gain for every joint ----------------------------------
+
+#: per-joint coordinate pairs of the two-joint spaces, tied into one shared value on a robot
+_SHARED = {"ctc": {"Kp": ("Kp1", "Kp2"), "Kd": ("Kd1", "Kd2")},
+           "anftsmc": {"alpha1": ("alpha1_1", "alpha1_2"), "alpha2": ("alpha2_1", "alpha2_2"),
+                       "k": ("k_1", "k_2")},
+           "ftnsm": {"a1": ("a1_1", "a1_2"), "a2": ("a2_1", "a2_2")}}
+
+
+def robot_space(controller: str) -> SearchSpace:
+    """The search space of ``controller`` for a robot of any number of joints:
+    the two-joint space with each per-joint pair (CTC Kp, Kd; ANFTSMC alpha1,
+    alpha2, k; FTNSM a1, a2) tied into one coordinate that every joint shares,
+    with the same range. Gains come out as scalars, which the controllers apply
+    to every joint. ``encode`` of a gain set whose pair differs (the paper's
+    a1 = (1.6, 1.7)) gives the pair's mean: the shared value nearest to it."""
+    base = search_space(controller)
+    pairs = _SHARED[controller]
+    if not pairs:
+        return base
+    drop = {a for pr in pairs.values() for a in pr}
+    params = [p for p in base.params if p.name not in drop]
+    for name, (a, _) in pairs.items():
+        pa = next(p for p in base.params if p.name == a)
+        params.append(Param(name, pa.low, pa.high, log=pa.log, integer=pa.integer,
+                            doc=f"{name}, one value for every joint"))
+
+    def build(p):
+        q = dict(p)
+        for name, (a, b) in pairs.items():
+            q[a] = q[b] = q.pop(name)
+        kw = base.build(q)
+        for name in pairs:
+            kw[name] = kw[name][0]
+        return kw
+
+    def encode(g):
+        out = base.encode_fn(g)
+        for name, (a, b) in pairs.items():
+            va, vb = out.pop(a), out.pop(b)
+            out[name] = va if va == vb else 0.5 * (va + vb)
+        return out
+
+    return SearchSpace(controller, base.gains_class, tuple(params), build, encode, base.rules)

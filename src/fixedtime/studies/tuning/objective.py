@@ -7,6 +7,7 @@ total variation are the max over the joints (the limits hold for every joint).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -63,6 +64,7 @@ class ObjectiveSpec:
     q0_spread: float = 0.15
     param_spread: float = 0.2
     limits: Limits = Limits()
+    robot: str | None = None
 
     def __post_init__(self):
         if isinstance(self.ensemble_size, bool) or not isinstance(self.ensemble_size, (int, np.integer)) \
@@ -82,6 +84,8 @@ class ObjectiveSpec:
             raise ValueError(f"param_spread must be in [0, 1.2), got {self.param_spread!r}")
         if isinstance(self.limits, dict):
             object.__setattr__(self, "limits", Limits(**self.limits))
+        if self.robot is not None and (not isinstance(self.robot, str) or not self.robot):
+            raise ValueError(f"robot must be a robot name or URDF path (str) or None, got {self.robot!r}")
 
     @property
     def window(self):
@@ -95,6 +99,14 @@ class ObjectiveSpec:
         d = dict(d)
         d["limits"] = Limits(**d.get("limits", {}))
         return cls(**d)
+
+    def as_stored(self):
+        """:meth:`as_dict` without ``robot`` when it is None, so that a study
+        created before robots existed resumes unchanged."""
+        d = self.as_dict()
+        if d.get("robot") is None:
+            d.pop("robot", None)
+        return d
 
 
 # --- ensemble -------------------------------------------------------------------
@@ -129,7 +141,41 @@ def make_ensemble(size: int, seed: int, q0_spread: float = 0.15, param_spread: f
     return Ensemble(q0=q0, plant_params=np.array(rows), seed=int(seed), cases=cases)
 
 
+@functools.lru_cache(maxsize=4)
+def robot_setup(robot: str):
+    """The robot case of a tuning study on ``robot`` (a name of
+    :func:`~fixedtime.plants.pinocchio.available_robots` or a URDF path):
+    :func:`fixedtime.robots.robot_case` with its defaults (model masses and
+    inertias 10 % low, a 0.2 rad sinusoid around home, the per-joint
+    disturbance)."""
+    from ...robots import robot_case
+
+    case = robot_case(robot)
+    eff = np.asarray(case.plant.effort_limits, dtype=float)
+    if not (np.isfinite(eff).all() and (eff > 0).all()):
+        raise ValueError(f"robot {robot!r}: the URDF's effort limits must be positive and finite for every "
+                         f"joint (they are the tuning's peak-torque limits), got {eff.tolist()}")
+    return case
+
+
+def make_robot_ensemble(robot: str, size: int, seed: int, q0_spread: float = 0.15,
+                        param_spread: float = 0.2) -> Ensemble:
+    """``size`` runs on ``robot``: q0 = home plus a uniform offset (``q0_spread``
+    rad per joint); the true plant is the URDF robot with every link mass scaled
+    by one factor and every inertia by another, both uniform in
+    ``1 +- param_spread`` (the controller's model stays at 0.9)."""
+    rng = np.random.default_rng(seed)
+    plant = robot_setup(robot).plant
+    home = plant.home()
+    q0 = home + rng.uniform(-q0_spread, q0_spread, size=(size, plant.n_dof))
+    f = 1.0 + rng.uniform(-param_spread, param_spread, size=(size, 2))
+    rows = [plant.scaled(mass=float(a), inertia=float(b)).tree_params() for a, b in f]
+    return Ensemble(q0=q0, plant_params=np.array(rows), seed=int(seed), cases=np.zeros(size, dtype=int))
+
+
 def objective_ensemble(spec: ObjectiveSpec) -> Ensemble:
+    if spec.robot is not None:
+        return make_robot_ensemble(spec.robot, spec.ensemble_size, spec.seed, spec.q0_spread, spec.param_spread)
     return make_ensemble(spec.ensemble_size, spec.seed, spec.q0_spread, spec.param_spread)
 
 
@@ -142,6 +188,8 @@ def heldout_ensemble(spec: ObjectiveSpec, size: int = 32, seed: int | None = Non
     s = heldout_seed(spec) if seed is None else int(seed)
     if s == spec.seed:
         raise ValueError(f"the held-out seed must differ from the objective's seed {spec.seed}")
+    if spec.robot is not None:
+        return make_robot_ensemble(spec.robot, size, s, spec.q0_spread, spec.param_spread)
     return make_ensemble(size, s, spec.q0_spread, spec.param_spread)
 
 
@@ -192,26 +240,42 @@ def score_runs(rms, peak, tv, status, limits: Limits):
     return float(PENALTY * (1.0 + (~ok).mean()) + excess.mean()), False
 
 
-def build_controller(controller: str, gains):
-    """Controller ``controller`` with a gains dataclass or a flat {name: value} table."""
+def build_controller(controller: str, gains, model=None):
+    """Controller ``controller`` with a gains dataclass or a flat {name: value}
+    table, on ``model`` (default: the paper's nominal arm)."""
     cls, gcls = CONTROLLERS[controller]
+    model = TwoLinkArm.paper_nominal() if model is None else model
     if isinstance(gains, gcls):
-        return cls(model=TwoLinkArm.paper_nominal(), gains=gains)
-    return make_controller(controller, TwoLinkArm.paper_nominal(), dict(gains or {}))
+        return cls(model=model, gains=gains)
+    return make_controller(controller, model, dict(gains or {}))
 
 
 def evaluate(controller: str, gains, ensemble: Ensemble, *, t_final: float, dt: float, window,
-             limits: Limits = Limits()) -> Evaluation:
-    """Run ``ensemble`` under ``controller`` with ``gains``; metrics only, never raises for a bad run."""
-    setup = paper.paper_case(1)
-    ctrl = build_controller(controller, gains)
+             limits: Limits = Limits(), robot: str | None = None) -> Evaluation:
+    """Run ``ensemble`` under ``controller`` with ``gains``; metrics only, never raises for a bad run.
+
+    With ``robot`` the runs are that robot's case (:func:`robot_setup`) and the
+    peak-torque limit of joint i is the URDF's effort limit of joint i: the
+    returned ``peak`` is then max_i peak |tau_i| / effort_i (1 = at the limit)
+    and ``limits.peak_torque`` is not used."""
+    if robot is None:
+        setup = paper.paper_case(1)
+        model = None
+    else:
+        setup = robot_setup(robot)
+        model = setup.model
+    ctrl = build_controller(controller, gains, model)
     res = simulate_batch(setup.plant, ctrl, setup.reference, q0=ensemble.q0, dq0=np.zeros_like(ensemble.q0),
                          t_final=t_final, dt=dt, disturbance=setup.disturbance, plant_params=ensemble.plant_params,
                          window=tuple(window))
     with np.errstate(invalid="ignore", over="ignore"):
         rms = M.reduce_joints(res.rms_error, REDUCERS["rms"])
     rms = np.where(np.isfinite(rms) & (res.status == "ok"), rms, np.inf)
-    peak = np.nan_to_num(M.reduce_joints(res.peak_tau, REDUCERS["peak"]), nan=np.inf)
+    peak_tau = res.peak_tau
+    if robot is not None:
+        peak_tau = peak_tau / np.asarray(setup.plant.effort_limits, dtype=float)
+        limits = Limits(peak_torque=1.0, chattering=limits.chattering)
+    peak = np.nan_to_num(M.reduce_joints(peak_tau, REDUCERS["peak"]), nan=np.inf)
     tv = np.nan_to_num(M.reduce_joints(res.tv_tau, REDUCERS["tv"]), nan=np.inf)
     score, feasible = score_runs(rms, peak, tv, res.status, limits)
     return Evaluation(score=score, feasible=feasible, rms=rms, peak=peak, tv=tv, status=res.status,

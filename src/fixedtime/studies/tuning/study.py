@@ -12,7 +12,7 @@ import numpy as np
 
 from ..._io import ensure_writable_dir, write_text
 from ..._report import save_figure
-from ...controllers.spaces import search_space
+from ...controllers.spaces import robot_space, search_space
 from ...controllers.gains_file import write_gains_toml
 from .objective import PENALTY, TUNABLE, ObjectiveSpec, evaluate, objective_ensemble
 
@@ -57,7 +57,26 @@ def _storage(optuna, url, attempts=5):
     return url
 
 
-def _make_sampler(optuna, name, space, seed):
+def _start_coordinates(space, spec):
+    """The study's first point: the paper's gains, or on a robot the paper's
+    gains with the robust terms scaled by kappa (:func:`fixedtime.robots.robust_gain_scale`),
+    clipped into the search box."""
+    if spec.robot is None:
+        return space.encode(space.gains_class())
+    from ...robots import robust_gain_scale, scaled_gain_settings
+    from .objective import robot_setup
+
+    case = robot_setup(spec.robot)
+    kappa = robust_gain_scale(case.plant, case.model, case.disturbance)
+    gains = space.gains_class(**scaled_gain_settings(space.controller, kappa))
+    x = space.encode_fn(gains)
+    for p in space.params:
+        v = min(max(x[p.name], p.low), p.high)
+        x[p.name] = int(round(v)) if p.integer else float(v)
+    return x
+
+
+def _make_sampler(optuna, name, space, seed, x0=None):
     if name not in SAMPLERS:
         raise ValueError(f"sampler must be one of {'|'.join(SAMPLERS)}, got {name!r}")
     if name == "cmaes":
@@ -65,7 +84,7 @@ def _make_sampler(optuna, name, space, seed):
             import cmaes  # noqa: F401
         except ImportError as exc:  # pragma: no cover
             raise ImportError("the CMA-ES sampler needs the 'cmaes' package: pip install 'fixedtime[tune]'") from exc
-        x0 = space.encode(space.gains_class())
+        x0 = space.encode(space.gains_class()) if x0 is None else x0
         return optuna.samplers.CmaEsSampler(x0=x0, seed=seed, warn_independent_sampling=False)
     return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=10)
 
@@ -92,15 +111,16 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
     out = ensure_writable_dir(out)
     url = storage or f"sqlite:///{(out / 'study.db').resolve()}"
     name = study_name or f"tune-{controller}"
-    space = search_space(controller)
+    space = search_space(controller) if spec.robot is None else robot_space(controller)
+    x0 = _start_coordinates(space, spec)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     with warnings.catch_warnings():  # heartbeat is "experimental", CmaEsSampler(x0=) "deprecated": both work
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         warnings.simplefilter("ignore", FutureWarning)
         study = optuna.create_study(study_name=name, storage=_storage(optuna, url), direction="minimize",
-                                    sampler=_make_sampler(optuna, sampler, space, spec.seed), load_if_exists=True)
+                                    sampler=_make_sampler(optuna, sampler, space, spec.seed, x0), load_if_exists=True)
     attrs = study.user_attrs
-    want = {"controller": controller, "objective": spec.as_dict()}
+    want = {"controller": controller, "objective": spec.as_stored()}
     if "objective" in attrs:
         diff = [k for k in want["objective"] if attrs["objective"].get(k) != want["objective"][k]]
         if attrs.get("controller") != controller:
@@ -117,7 +137,8 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
     done = len(study.get_trials(deepcopy=False, states=(COMPLETE,)))
     if done == 0 and not study.get_trials(deepcopy=False):
         # skip_if_exists: a worker starting at the same moment may have enqueued them already
-        study.enqueue_trial(space.encode(space.gains_class()), user_attrs={"start": "paper gains"},
+        study.enqueue_trial(x0, user_attrs={"start": "paper gains" if spec.robot is None
+                                            else "paper gains, robust terms scaled by kappa"},
                             skip_if_exists=True)
     times = []
 
@@ -127,7 +148,7 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
         try:
             gains = space.gains(params)
             ev = evaluate(controller, gains, ens, t_final=spec.t_final, dt=spec.dt, window=spec.window,
-                          limits=spec.limits)
+                          limits=spec.limits, robot=spec.robot)
         except ValueError as exc:  # an invalid gain set is penalised, not fatal
             trial.set_user_attr("error", str(exc))
             return 3 * PENALTY
@@ -179,12 +200,16 @@ def _write_study_outputs(study, controller, space, spec, out, url, times):
                f"objective {best.value:.6g} = worst-case RMS error [rad]" + ("" if feasible else
                                                                           " -- INFEASIBLE: breaks a limit") +
                f"\nensemble {spec.ensemble_size} runs, seed {spec.seed}, {spec.t_final:g} s, window "
-               f"[{spec.transient:g}, {spec.t_final:g}] s, limits peak {spec.limits.peak_torque:g} N m, "
+               f"[{spec.transient:g}, {spec.t_final:g}] s, limits peak "
+               + (f"{spec.limits.peak_torque:g} N m, " if spec.robot is None else "= effort limits, ") +
                f"chattering {spec.limits.chattering:g} N m/s")
+    if spec.robot is not None:
+        comment += (f"\nrobot {spec.robot}: peak limit per joint = the URDF effort limit; "
+                    "one gain value shared by every joint")
     files = {"gains": out / f"best_gains_{controller}.toml", "study": out / f"study_{controller}.json",
              "history": out / f"history_{controller}.png"}
     write_gains_toml(files["gains"], controller, gains, comment)
-    meta = {"controller": controller, "study": study.study_name, "storage": url, "objective": spec.as_dict(),
+    meta = {"controller": controller, "study": study.study_name, "storage": url, "objective": spec.as_stored(),
             "n_complete": len(trials), "best_trial": best.number, "best_value": best.value,
             "best_feasible": feasible, "best_params": best.params, "best_gains": gains,
             "median_trial_time_s": float(np.median(times)) if times else None}
