@@ -24,6 +24,9 @@ def register(sub):
     p.add_argument("--quick", action="store_true", help="short horizon and few levels (seconds; for tests)")
     p.add_argument("--factor", action="append", choices=tuple(R.FACTORS), default=None,
                    help="run only this factor (repeatable); default: all")
+    p.add_argument("--robot", default=None, metavar="NAME",
+                   help="sweep a URDF robot (example-robot-data name such as panda, ur5, or a URDF path) "
+                        "instead of the paper's arm; robust gains scaled by kappa")
     p.add_argument("--seeds", type=int, default=None, help="noise seeds per level (default 3, quick 2)")
     p.set_defaults(func=run)
     return p
@@ -43,6 +46,8 @@ def run(args):
         if args.seeds < 1:
             raise ValueError(f"--seeds must be a positive integer, got {args.seeds}")
         changes["seeds"] = args.seeds
+    if getattr(args, "robot", None) is not None:
+        changes["robot"] = args.robot
     if changes:
         cfg = replace(cfg, **changes)
     _say(f"writing to {out}; horizon {cfg.t_final:g} s, factors: {', '.join(cfg.factors)}")
@@ -50,7 +55,8 @@ def run(args):
     data = R.run(cfg, progress=lambda m: _say(f"{time.perf_counter() - t0:6.1f} s  {m}"))
     cmd = "fixedtime robustness" + (" --quick" if args.quick else "") \
         + "".join(f" --factor {f}" for f in (args.factor or [])) \
-        + (f" --seeds {args.seeds}" if args.seeds is not None else "")
+        + (f" --seeds {args.seeds}" if args.seeds is not None else "") \
+        + (f" --robot {args.robot}" if getattr(args, "robot", None) is not None else "")
     R.write(data, out, command=cmd, progress=_say)
     _say(f"done in {time.perf_counter() - t0:.1f} s: {len(data.rows)} runs -> {out / 'ROBUSTNESS.md'}")
     return 0

@@ -51,6 +51,9 @@ class SweepConfig:
     control_periods: tuple = (1e-3, 2e-3, 3e-3, 5e-3, 10e-3, 15e-3, 20e-3, 50e-3)
     param_scales: tuple = (0.25, 0.35, 0.5, 0.6, 0.7, 0.85, 1.0, 1.2, 1.4, 1.7, 2.0, 3.0, 4.0)
     factors: tuple = ("torque_limit", "noise_q", "noise_dq", "quantization", "control_period", "param_scale")
+    #: a URDF robot (example-robot-data name or path) instead of the paper's arm: its
+    #: :func:`fixedtime.robots.robot_case`, the controllers' robust terms scaled by kappa
+    robot: str | None = None
 
     @classmethod
     def quick(cls) -> "SweepConfig":
@@ -65,6 +68,8 @@ class SweepConfig:
             raise ValueError(f"case must be one of {sorted(paper.CASES)}, got {self.case!r}")
         if isinstance(self.seeds, bool) or not isinstance(self.seeds, int) or self.seeds < 1:
             raise ValueError(f"seeds must be a positive integer, got {self.seeds!r}")
+        if self.robot is not None and (not isinstance(self.robot, str) or not self.robot):
+            raise ValueError(f"robot must be a robot name or URDF path (str) or None, got {self.robot!r}")
         unknown = set(self.factors) - set(FACTORS)
         if unknown:
             raise ValueError(f"unknown factor(s) {sorted(unknown)}; allowed: {', '.join(FACTORS)}")
@@ -83,7 +88,7 @@ class Factor:
 
 
 FACTORS = {
-    "torque_limit": Factor("torque_limit", "torque limit L [N m] (both joints)", "N m", True, "down",
+    "torque_limit": Factor("torque_limit", "torque limit L [N m] (every joint)", "N m", True, "down",
                            ("anti_windup=none", "anti_windup=freeze"), "no limit",
                            "applied torque clipped to [-L, L]; the controller keeps its unsaturated "
                            "command, 'freeze' stops the adaptation while a joint saturates"),
@@ -121,13 +126,33 @@ def _rows_from_batch(br, cfg, meta):
     return rows
 
 
-def _controller(variant, model):
+def _controller(variant, model, base=None):
     label, name, settings = variant
-    return make_controller(name, model, settings)
+    return make_controller(name, model, {**(base or {}).get(name, {}), **settings})
 
 
-def _batch(cfg, setup, variant, *, plants=None, seed=0, B=1, **opts):
-    ctrl = _controller(variant, setup.model)
+def _setup(cfg):
+    """The case of the sweeps and the gain settings each controller starts from."""
+    if cfg.robot is None:
+        return paper.paper_case(cfg.case), {}
+    from ...robots import robot_case, robust_gain_scale, scaled_gain_settings
+
+    setup = robot_case(cfg.robot)
+    kappa = robust_gain_scale(setup.plant, setup.model, setup.disturbance)
+    return setup, {name: scaled_gain_settings(name, kappa) for name in ("ctc", "anftsmc", "ftnsm")}
+
+
+def _scaled_model(setup, names, s, robot):
+    if robot is None:
+        return setup.model.scaled(**{p: s for p in names})
+    # the robot's link masses and/or rotational inertias (with the armature) relative to the model
+    mass = s if "m1" in names else 1.0
+    inertia = s if "J1" in names else 1.0
+    return setup.model.scaled(mass=mass, inertia=inertia, armature=inertia)
+
+
+def _batch(cfg, setup, variant, *, plants=None, seed=0, B=1, base=None, **opts):
+    ctrl = _controller(variant, setup.model, base)
     q0 = np.tile(setup.q0, (B if plants is None else len(plants), 1))
     return simulate_batch(plants if plants is not None else setup.plant, ctrl, setup.reference,
                           q0=q0, dq0=np.zeros_like(q0), t_final=cfg.t_final, dt=cfg.dt,
@@ -162,11 +187,11 @@ def run_sweeps(cfg: SweepConfig | None = None, progress=None) -> list:
     if not isinstance(cfg, SweepConfig):
         raise TypeError(f"cfg must be a SweepConfig, got {type(cfg).__name__}")
     say = progress or (lambda msg: None)
-    setup = paper.paper_case(cfg.case)
+    setup, base = _setup(cfg)
     rows = []
     nv = len(VARIANTS)
     for i, var in enumerate(VARIANTS):
-        br = _batch(cfg, setup, var)
+        br = _batch(cfg, setup, var, base=base)
         rows += _rows_from_batch(br, cfg, [dict(factor="baseline", series="", value=math.nan,
                                                 variant=var[0], seed=0)])
     say(f"baseline: {nv} runs")
@@ -178,9 +203,9 @@ def run_sweeps(cfg: SweepConfig | None = None, progress=None) -> list:
                 plants, meta = [], []
                 for grp, names in PARAM_GROUPS.items():
                     for s in cfg.param_scales:
-                        plants.append(setup.model.scaled(**{p: s for p in names}))
+                        plants.append(_scaled_model(setup, names, s, cfg.robot))
                         meta.append(dict(factor=key, series=grp, value=float(s), variant=var[0], seed=0))
-                rows += _rows_from_batch(_batch(cfg, setup, var, plants=plants), cfg, meta)
+                rows += _rows_from_batch(_batch(cfg, setup, var, plants=plants, base=base), cfg, meta)
                 say(f"{key}: {var[0]} done ({len(plants)} runs)")
         else:
             grid = _grid(cfg, key)
@@ -190,7 +215,7 @@ def run_sweeps(cfg: SweepConfig | None = None, progress=None) -> list:
                 for var in VARIANTS:
                     if series == "anti_windup=freeze" and var[1] == "ctc":
                         continue  # CTC has no state: freeze changes nothing
-                    br = _batch(cfg, setup, var, B=B, seed=0, **opts)
+                    br = _batch(cfg, setup, var, B=B, seed=0, base=base, **opts)
                     rows += _rows_from_batch(br, cfg, [dict(factor=key, series=series, value=float(value),
                                                             variant=var[0], seed=b) for b in range(B)])
                 say(f"{key}: {j + 1}/{len(grid)} ({series + ', ' if series else ''}{value:g} {fac.unit})")

@@ -26,11 +26,16 @@ def summarize(rows, cfg: SweepConfig, wall_time: float | None = None, command: s
     """Markdown summary (ROBUSTNESS.md) computed from ``rows``."""
     variants = [v[0] for v in VARIANTS]
     L = []
-    L.append("# Robustness of CTC, ANFTSMC and FTNSM on the paper's case 1\n")
+    robot = getattr(cfg, "robot", None)
+    L.append("# Robustness of CTC, ANFTSMC and FTNSM on "
+             + ("the paper's case 1\n" if robot is None else f"the robot {robot}\n"))
+    setup_text = ("paper Section 4 (true plant 1.2 x nominal, disturbance (26), reference (27)), "
+                  f"Table 1 case {cfg.case}" if robot is None else
+                  f"robot {robot} (URDF plant, model masses and inertias 10 % low, per-joint disturbance, "
+                  "0.2 rad sinusoid around home; robust gains scaled by kappa)")
     L.append(f"Produced by `{command}`"
              + (f" in {wall_time:.0f} s" if wall_time is not None else "") + ". "
-             f"Setup: paper Section 4 (true plant 1.2 x nominal, disturbance (26), reference (27)), "
-             f"Table 1 case {cfg.case}, RK4 dt = {cfg.dt:g} s, horizon {cfg.t_final:g} s; metrics over "
+             f"Setup: {setup_text}, RK4 dt = {cfg.dt:g} s, horizon {cfg.t_final:g} s; metrics over "
              f"t in [{cfg.window[0]:g}, {cfg.window[1]:g}] s. Noise levels use {cfg.seeds} seeds "
              f"(medians shown).\n")
     L.append("Metrics (definitions: docs/paper-notes.md, `fixedtime.metrics`): **RMS** = norm over the joints "
