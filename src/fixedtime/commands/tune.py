@@ -28,6 +28,10 @@ def register(sub):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--controller", choices=("ftnsm", "anftsmc", "ctc", "all"), default=argparse.SUPPRESS,
                    help="controller to tune ('all': the three, then the comparison); required unless --compare")
+    p.add_argument("--robot", default=None, metavar="NAME",
+                   help="tune on a URDF robot (an example-robot-data name such as panda, ur5, or a URDF path): "
+                        "its runs, the peak-torque limit of each joint from the URDF's effort limits "
+                        "(--peak-torque is then not used), one gain value shared by every joint")
     p.add_argument("--trials", type=int, default=200,
                    help="total complete trials the study should hold (a rerun only runs the missing ones)")
     p.add_argument("--storage", default=None,
@@ -84,7 +88,8 @@ def _run(args):
         args.storage = tuning.check_storage(args.storage, flag="--storage")
     spec = tuning.ObjectiveSpec(ensemble_size=args.ensemble, seed=args.seed, t_final=args.t_final, dt=args.dt,
                                 transient=args.transient,
-                                limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering))
+                                limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering),
+                                robot=args.robot)
     names = tuning.TUNABLE if args.controller == "all" else (args.controller,)
     if args.study is not None and len(names) > 1:
         raise ValueError("--study names one study; with --controller all the studies are tune-<controller>")
@@ -99,7 +104,10 @@ def _run(args):
         unit = " rad" if r.best_feasible else ""
         print(f"{name}: best {what} {r.best_value:.4g}{unit} ({state}) after {r.n_complete} trials; "
               f"median trial {r.trial_time:.2f} s -> {r.files['gains']}")
-    if args.controller == "all":
+    if args.controller == "all" and args.robot is not None:
+        print("the paper-vs-tuned comparison (--compare) covers the paper's arm only; "
+              f"run 'fixedtime simulate --robot {args.robot} --gains FILE' on each gains file")
+    elif args.controller == "all":
         tuning.compare(args.out, heldout_size=args.heldout, progress=progress)
         print(f"comparison written to {args.out}/SUMMARY.md")
     return 0

@@ -51,6 +51,9 @@ class SweepConfig:
     control_periods: tuple = (1e-3, 2e-3, 3e-3, 5e-3, 10e-3, 15e-3, 20e-3, 50e-3)
     param_scales: tuple = (0.25, 0.35, 0.5, 0.6, 0.7, 0.85, 1.0, 1.2, 1.4, 1.7, 2.0, 3.0, 4.0)
     factors: tuple = ("torque_limit", "noise_q", "noise_dq", "quantization", "control_period", "param_scale")
+    #: a URDF robot (example-robot-data name or path) instead of the paper's arm: its
+    #: :func:`fixedtime.robots.robot_case`, the controllers' robust terms scaled by kappa
+    robot: str | None = None
 
     @classmethod
     def quick(cls) -> "SweepConfig":
@@ -65,6 +68,8 @@ class SweepConfig:
             raise ValueError(f"case must be one of {sorted(paper.CASES)}, got {self.case!r}")
         if isinstance(self.seeds, bool) or not isinstance(self.seeds, int) or self.seeds < 1:
             raise ValueError(f"seeds must be a positive integer, got {self.seeds!r}")
+        if self.robot is not None and (not isinstance(self.robot, str) or not self.robot):
+            raise ValueError(f"robot must be a robot name or URDF path (str) or None, got {self.robot!r}")
         unknown = set(self.factors) - set(FACTORS)
         if unknown:
             raise ValueError(f"unknown factor(s) {sorted(unknown)}; allowed: {', '.join(FACTORS)}")
@@ -83,7 +88,7 @@ class Factor:
 
 
 FACTORS = {
-    "torque_limit": Factor("torque_limit", "torque limit L [N m] (both joints)", "N m", True, "down",
+    "torque_limit": Factor("torque_limit", "torque limit L [N m] (every joint)", "N m", True, "down",
                            ("anti_windup=none", "anti_windup=freeze"), "no limit",
                            "applied torque clipped to [-L, L]; the controller keeps its unsaturated "
                            "command, 'freeze' stops the adaptation while a joint saturates"),
@@ -121,13 +126,33 @@ def _rows_from_batch(br, cfg, meta):
     return rows
 
 
-def _controller(variant, model):
+def _controller(variant, model, base=None):
     label, name, settings = variant
-    return make_controller(name, model, settings)
+    return make_controller(name, model, {**(base or {}).get(name, {}), **settings})
 
 
-def _batch(cfg, setup, variant, *, plants=None, seed=0, B=1, **opts):
-    ctrl = _controller(variant, setup.model)
+def _setup(cfg):
+    """The case of the sweeps and the gain settings each controller starts from."""
+    if cfg.robot is None:
+        return paper.paper_case(cfg.case), {}
+    from ...robots import robot_case, robust_gain_scale, scaled_gain_settings
+
+    setup = robot_case(cfg.robot)
+    kappa = robust_gain_scale(setup.plant, setup.model, setup.disturbance)
+    return setup, {name: scaled_gain_settings(name, kappa) for name in ("ctc", "anftsmc", "ftnsm")}
+
+
+def _scaled_model(setup, names, s, robot):
+    if robot is None:
+        return setup.model.scaled(**{p: s for p in names})
+    # the robot's link masses and/or rotational inertias (with the armature) relative to the model
+    mass = s if "m1" in names else 1.0
+    inertia = s if "J1" in names else 1.0
+    return setup.model.scaled(mass=mass, inertia=inertia, armature=inertia)
+
+
+def _batch(cfg, setup, variant, *, plants=None, seed=0, B=1, base=None, **opts):
+    ctrl = _controller(variant, setup.model, base)
     q0 = np.tile(setup.q0, (B if plants is None else len(plants), 1))
     return simulate_batch(plants if plants is not None else setup.plant, ctrl, setup.reference,
                           q0=q0, dq0=np.zeros_like(q0), t_final=cfg.t_final, dt=cfg.dt,
@@ -158,13 +183,13 @@ def _grid(cfg, key):
 
 def _job(cfg, variant, plants, seed, B, opts):
     """One batch of the sweep (a picklable unit of work for an executor)."""
-    setup = paper.paper_case(cfg.case)
-    return _batch(cfg, setup, variant, plants=plants, seed=seed, B=B, **opts)
+    setup, base = _setup(cfg)
+    return _batch(cfg, setup, variant, plants=plants, seed=seed, B=B, base=base, **opts)
 
 
 def sweep_jobs(cfg: SweepConfig) -> list:
     """Every batch of the sweep as ``((cfg, variant, plants, seed, B, opts), meta rows, label)``."""
-    setup = paper.paper_case(cfg.case)
+    setup, _ = _setup(cfg)
     jobs = []
     for var in VARIANTS:
         jobs.append(((cfg, var, None, 0, 1, {}),
@@ -176,7 +201,7 @@ def sweep_jobs(cfg: SweepConfig) -> list:
                 plants, meta = [], []
                 for grp, names in PARAM_GROUPS.items():
                     for s in cfg.param_scales:
-                        plants.append(setup.model.scaled(**{p: s for p in names}))
+                        plants.append(_scaled_model(setup, names, s, cfg.robot))
                         meta.append(dict(factor=key, series=grp, value=float(s), variant=var[0], seed=0))
                 jobs.append(((cfg, var, plants, 0, 1, {}), meta, f"{key}: {var[0]} ({len(plants)} runs)"))
         else:
