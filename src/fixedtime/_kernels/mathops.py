@@ -1,5 +1,5 @@
 """Scalar helpers used by the control laws: signed powers and exact
-switching exponents (NOTES.md, "Exponents must be exact")."""
+switching exponents (docs/paper-notes.md)."""
 
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ def switch_exponent(arg, high):
     evaluated exactly: 1 below the switch, ``high`` above, the midpoint on it.
 
     Evaluated literally in floating point the lower branch is 0.9999999999999999
-    and |z|^(Theta - 1) is inf at z = 0 (NOTES.md)."""
+    and |z|^(Theta - 1) is inf at z = 0 (see docs/paper-notes.md)."""
     if arg > 1.0:
         return high
     if arg < 1.0:

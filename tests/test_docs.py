@@ -1,0 +1,246 @@
+"""The documentation runs.
+
+Every ```python block of README.md and docs/*.md is executed, a file's blocks in order in
+one namespace (later blocks use the names of earlier ones), in a temporary working directory
+with Matplotlib's Agg backend. Long runs are shortened by the explicit substitutions in
+``SUBS``; each one must match the text it names, so a doc edit that breaks a substitution
+fails here instead of silently running the long version. Blocks that talk to infrastructure
+this machine does not have (a cluster address, a URDF, a live robot's measurements) are made
+local by the same substitutions or by a ``PRELUDE`` that defines the measured values.
+``SKIP`` lists the blocks that cannot run anywhere, with the reason (it is empty; the test
+checks that every entry names a block that exists).
+
+Every script in examples/ runs with a short horizon. docs/testing.md must name every test
+file, and no user-visible file may send the reader to the developers' notes.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC_FILES = ["README.md"] + sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))
+FENCE = re.compile(r"^```python[ \t]*\n(.*?)^```[ \t]*$", re.S | re.M)
+
+LOCAL_DASK = 'open_executor("dask", workers=1)'
+LOCAL_RAY = 'open_executor("ray", workers=1)'
+
+# file -> [(block index, old, new)]: applied before exec; every one must match in its block.
+SUBS: dict[str, list[tuple[int, str, str]]] = {
+    "README.md": [
+        (0, "t_final=30.0", "t_final=6.0"),
+        (1, "1_000", "8"),
+        (1, "t_final=30.0", "t_final=6.0"),
+        (2, "t_final=30.0", "t_final=6.0"),
+        (5, "t_final=10.0", "t_final=0.1"),
+    ],
+    "docs/benchmark.md": [
+        (0, "10_000", "8"),
+        (0, "t_final=30.0", "t_final=6.0"),
+        (1, "ProcessPoolExecutor(4,", "ProcessPoolExecutor(2,"),
+        (1, "t_final=30.0", "t_final=6.0"),
+        (1, "chunk_size=64", "chunk_size=4"),
+        (2, 'Client("tcp://scheduler:8786")',
+         'Client(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None)'),
+        (2, "t_final=30.0", "t_final=6.0"),
+        (2, "chunk_size=250", "chunk_size=4"),
+        (3, 'ray.init(address="auto")', "ray.init(num_cpus=1, include_dashboard=False)"),
+        (3, "t_final=30.0", "t_final=6.0"),
+        (3, "chunk_size=250", "chunk_size=4"),
+    ],
+    "docs/certify.md": [
+        (0, "CertifySettings(samples=2000)",
+         'CertifySettings(samples=8, closed_loop_samples=4, t_final=1.0, chunk_size=4, reduced_chunk_size=4, '
+         'configs=("ftnsm", "ctc"), dt_check_runs=0)'),
+        (0, "executor=my_executor", "executor=None"),
+    ],
+    "docs/robots.md": [
+        (0, '"my_arm.urdf"', '"panda"'),
+        (0, '["gripper_left", "gripper_right"]', '["panda_finger_joint1", "panda_finger_joint2"]'),
+        (0, "t_final=10.0", "t_final=0.1"),
+    ],
+    "docs/scale-out.md": [
+        (0, 'open_executor("dask", address="tcp://scheduler-host:8786")', LOCAL_DASK),
+        (0, 'open_executor("dask", workers=8)', LOCAL_DASK),
+        (0, 'open_executor("ray", address="auto")', LOCAL_RAY),
+        (0, 'open_executor("ray", workers=8)', LOCAL_RAY),
+        (0, 'open_executor("process", workers=8)', 'open_executor("process", workers=1)'),
+        (1, "100_000", "8"),
+        (1, 'open_executor("dask", address="tcp://SCHEDULER_IP:8786")', LOCAL_DASK),
+        (1, "t_final=10.0", "t_final=1.0"),
+        (1, "window=(5.0, 10.0)", "window=(0.5, 1.0)"),
+        (2, 'open_executor("dask", address="tcp://SCHEDULER_IP:8786")', LOCAL_DASK),
+        (2, "samples=100_000, closed_loop_samples=20_000",
+         'samples=8, closed_loop_samples=4, t_final=1.0, chunk_size=4, reduced_chunk_size=4, '
+         'configs=("ftnsm",), dt_check_runs=0'),
+    ],
+    "docs/tuning.md": [
+        (0, "ensemble_size=12", "ensemble_size=2"),
+        (0, "t_final=10.0", "t_final=1.0"),
+        (0, "transient=5.0", "transient=0.5"),
+        (0, "trials=300", "trials=2"),
+    ],
+}
+
+# (file, block index) -> code run just before the block: the values a live robot would measure.
+PRELUDE: dict[tuple[str, int], str] = {
+    ("README.md", 3): "t, q_measured, dq_measured = 0.0, setup.q0.copy(), setup.dq0.copy()\n",
+    ("docs/benchmark.md", 4): "t, q, dq = 0.0, s.q0.copy(), s.dq0.copy()\n",
+}
+
+# (file, block index) -> code run just after the block: close what the block left open.
+EPILOGUE: dict[tuple[str, int], str] = {
+    ("docs/benchmark.md", 2): "client.close()\n",
+    ("docs/benchmark.md", 3): "ray.shutdown()\n",
+}
+
+# (file, block index) -> why it cannot run anywhere. Keep empty unless truly impossible.
+SKIP: dict[tuple[str, int], str] = {}
+
+# files whose blocks start processes or clusters: slow, still run by default
+SLOW = {"README.md", "docs/benchmark.md", "docs/certify.md", "docs/reproduction.md", "docs/scale-out.md",
+        "docs/tuning.md", "docs/robots.md"}
+
+# the import that an optional block needs -> the extra that provides it
+OPTIONAL = {"dask": "dask", "distributed": "dask", "ray": "ray", "pandas": "pandas", "control": "control",
+            "optuna": "tune", "pinocchio": "robots", "example_robot_data": "robots"}
+
+
+def blocks(doc: str) -> list[str]:
+    return FENCE.findall((ROOT / doc).read_text(encoding="utf-8"))
+
+
+def prepared(doc: str) -> list[str]:
+    """The file's blocks with its substitutions applied (each asserted to match)."""
+    code = blocks(doc)
+    for index, old, new in SUBS.get(doc, []):
+        assert index < len(code), f"{doc}: substitution for block {index}, which does not exist"
+        assert old in code[index], f"{doc} block {index}: substitution {old!r} no longer matches"
+        code[index] = code[index].replace(old, new)
+    return code
+
+
+def _missing_optional(code: str) -> list[str]:
+    import importlib.util
+
+    needed = {m for m in OPTIONAL if re.search(rf"^\s*(import|from)\s+{m}\b", code, re.M)}
+    if re.search(r"to_pandas\(", code):
+        needed.add("pandas")
+    if re.search(r"to_timeresponse\(", code):
+        needed.add("control")
+    if re.search(r'open_executor\("dask"', code):
+        needed.add("distributed")
+    if re.search(r'open_executor\("ray"', code):
+        needed.add("ray")
+    if "PinocchioRobot(" in code or "robot_case(" in code:
+        needed.add("pinocchio")
+    return sorted(m for m in needed if importlib.util.find_spec(m) is None)
+
+
+def _params():
+    out = []
+    for doc in DOC_FILES:
+        if blocks(doc):
+            marks = [pytest.mark.slow] if doc in SLOW else []
+            out.append(pytest.param(doc, marks=marks, id=doc))
+    return out
+
+
+@pytest.mark.parametrize("doc", _params())
+def test_doc_blocks_run(doc, tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    code = prepared(doc)
+    missing = _missing_optional("\n".join(code))
+    if missing:
+        if os.environ.get("CI"):
+            pytest.fail(f"{doc}: CI has every extra installed, but {missing} is missing")
+        pytest.skip(f"{doc} needs {missing}")
+    monkeypatch.chdir(tmp_path)
+    ns = {"__name__": "__main__"}
+    try:
+        for i, block in enumerate(code):
+            if (doc, i) in SKIP:
+                continue
+            source = PRELUDE.get((doc, i), "") + block + EPILOGUE.get((doc, i), "")
+            try:
+                exec(compile(source, f"{doc}[block {i}]", "exec"), ns)
+            except Exception as exc:
+                raise AssertionError(f"{doc} block {i} failed: {type(exc).__name__}: {exc}\n{source}") from exc
+    finally:
+        plt.close("all")
+
+
+def test_tables_name_existing_blocks():
+    counts = {doc: len(blocks(doc)) for doc in DOC_FILES}
+    for table in (SKIP, PRELUDE, EPILOGUE):
+        for doc, i in table:
+            assert doc in counts and i < counts[doc], f"{doc} has no python block {i}"
+    for doc in SUBS:
+        assert doc in counts, f"SUBS names {doc}, which is not a documentation file"
+        prepared(doc)  # every substitution still matches
+
+
+def test_doc_blocks_compile():
+    """Every block is valid Python (fast, even where the run is skipped)."""
+    for doc in DOC_FILES:
+        for i, block in enumerate(blocks(doc)):
+            compile(block, f"{doc}[block {i}]", "exec")
+
+
+EXAMPLES = sorted(p.name for p in (ROOT / "examples").glob("*.py"))
+EXAMPLE_ARGS = {"panda_tracking.py": ["--t-final", "0.2"]}
+
+
+def test_every_example_has_short_args():
+    assert set(EXAMPLES) == set(EXAMPLE_ARGS), "give every example in examples/ its short arguments here"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script", EXAMPLES)
+def test_example_runs(script, tmp_path):
+    if not os.environ.get("CI"):
+        pytest.importorskip("pinocchio")
+    env = dict(os.environ, MPLBACKEND="Agg",
+               PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / script), *EXAMPLE_ARGS[script], "--out", str(out)],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert out.is_dir() and any(out.iterdir()), f"{script} wrote nothing into --out"
+
+
+def test_testing_md_names_every_test_file():
+    text = (ROOT / "docs" / "testing.md").read_text(encoding="utf-8")
+    tests = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "tests").rglob("test_*.py"))
+    assert tests, "no test files found"
+    missing = [f for f in tests if f"`{f}`" not in text]
+    assert not missing, f"docs/testing.md does not describe {missing}"
+
+
+def _user_visible_files():
+    yield ROOT / "README.md"
+    yield from sorted((ROOT / "docs").rglob("*.md"))
+    for p in sorted((ROOT / "src").rglob("*")):
+        if p.is_file() and p.suffix in {".py", ".md", ".txt", ".toml", ".html", ".j2", ".css", ".js"}:
+            yield p
+    yield from sorted((ROOT / "examples").rglob("*.py"))
+
+
+def test_no_user_file_names_developer_notes():
+    bad = re.compile(r"NOTES\.md|DESIGN\.md|\.\./shared")
+    hits = []
+    for p in _user_visible_files():
+        for n, line in enumerate(p.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            if bad.search(line):
+                hits.append(f"{p.relative_to(ROOT)}:{n}: {line.strip()}")
+    assert not hits, "user-visible files name the developers' notes:\n" + "\n".join(hits)
