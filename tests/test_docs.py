@@ -26,7 +26,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC_FILES = ["README.md"] + sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))
-FENCE = re.compile(r"^```python[ \t]*\n(.*?)^```[ \t]*$", re.S | re.M)
+FENCE = re.compile(r"^```python[ \t]*\n(.*?)^```[ \t]*$", re.DOTALL | re.MULTILINE)
 
 LOCAL_DASK = 'open_executor("dask", workers=1)'
 LOCAL_RAY = 'open_executor("ray", workers=1)'
@@ -56,8 +56,8 @@ SUBS: dict[str, list[tuple[int, str, str]]] = {
     ],
     "docs/certify.md": [
         (0, "CertifySettings(samples=2000)",
-         'CertifySettings(samples=8, closed_loop_samples=4, t_final=1.0, chunk_size=4, reduced_chunk_size=4, '
-         'configs=("ftnsm", "ctc"), dt_check_runs=0)'),
+         ('CertifySettings(samples=10, closed_loop_samples=10, seed=3, t_final=2.0, chunk_size=4, '
+          'reduced_chunk_size=4, configs=("ftnsm", "ni", "ctc"), sigma_band=0.5, dt_check_runs=0)')),
         (0, "executor=my_executor", "executor=None"),
     ],
     "docs/robots.md": [
@@ -77,14 +77,15 @@ SUBS: dict[str, list[tuple[int, str, str]]] = {
         (1, "window=(5.0, 10.0)", "window=(0.5, 1.0)"),
         (2, 'open_executor("dask", address="tcp://SCHEDULER_IP:8786")', LOCAL_DASK),
         (2, "samples=100_000, closed_loop_samples=20_000",
-         'samples=8, closed_loop_samples=4, t_final=1.0, chunk_size=4, reduced_chunk_size=4, '
-         'configs=("ftnsm",), dt_check_runs=0'),
+         ('samples=10, closed_loop_samples=10, seed=3, t_final=2.0, chunk_size=4, reduced_chunk_size=4, '
+          'configs=("ftnsm", "ni", "ctc"), sigma_band=0.5, dt_check_runs=0')),
     ],
     "docs/tuning.md": [
         (0, "ensemble_size=12", "ensemble_size=2"),
         (0, "t_final=10.0", "t_final=1.0"),
         (0, "transient=5.0", "transient=0.5"),
         (0, "trials=300", "trials=2"),
+        (0, 'tuning.compare("tune-out")', 'tuning.compare("tune-out", heldout_size=2)'),
     ],
 }
 
@@ -129,7 +130,7 @@ def prepared(doc: str) -> list[str]:
 def _missing_optional(code: str) -> list[str]:
     import importlib.util
 
-    needed = {m for m in OPTIONAL if re.search(rf"^\s*(import|from)\s+{m}\b", code, re.M)}
+    needed = {m for m in OPTIONAL if re.search(rf"^\s*(import|from)\s+{m}\b", code, re.MULTILINE)}
     if re.search(r"to_pandas\(", code):
         needed.add("pandas")
     if re.search(r"to_timeresponse\(", code):
@@ -152,32 +153,39 @@ def _params():
     return out
 
 
+def script(doc: str) -> str:
+    """The file's prepared blocks, in order, as one script (one namespace)."""
+    parts = ["import matplotlib\nmatplotlib.use('Agg')\n"]
+    for i, block in enumerate(prepared(doc)):
+        if (doc, i) in SKIP:
+            continue
+        parts.append(f"# ---- {doc} block {i}\n" + PRELUDE.get((doc, i), "") + block + EPILOGUE.get((doc, i), ""))
+    return "\n".join(parts)
+
+
+def _env():
+    return dict(os.environ, MPLBACKEND="Agg",
+                PYTHONPATH=os.pathsep.join(p for p in [str(ROOT / "src"), os.environ.get("PYTHONPATH", "")] if p))
+
+
 @pytest.mark.parametrize("doc", _params())
-def test_doc_blocks_run(doc, tmp_path, monkeypatch):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    code = prepared(doc)
-    missing = _missing_optional("\n".join(code))
+def test_doc_blocks_run(doc, tmp_path):
+    """Run as a script of its own in a temporary folder: a process pool's spawned workers
+    then import it as users' scripts are imported, and clusters end with the process."""
+    source = script(doc)
+    missing = _missing_optional(source)
     if missing:
         if os.environ.get("CI"):
             pytest.fail(f"{doc}: CI has every extra installed, but {missing} is missing")
         pytest.skip(f"{doc} needs {missing}")
-    monkeypatch.chdir(tmp_path)
-    ns = {"__name__": "__main__"}
-    try:
-        for i, block in enumerate(code):
-            if (doc, i) in SKIP:
-                continue
-            source = PRELUDE.get((doc, i), "") + block + EPILOGUE.get((doc, i), "")
-            try:
-                exec(compile(source, f"{doc}[block {i}]", "exec"), ns)
-            except Exception as exc:
-                raise AssertionError(f"{doc} block {i} failed: {type(exc).__name__}: {exc}\n{source}") from exc
-    finally:
-        plt.close("all")
+    path = tmp_path / "doc_blocks.py"
+    path.write_text(source, encoding="utf-8")
+    proc = subprocess.run([sys.executable, str(path)], cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                          timeout=900, check=False)
+    if proc.returncode != 0:
+        lines = source.splitlines()
+        raise AssertionError(f"{doc} failed (script lines below):\n{proc.stdout[-3000:]}\n{proc.stderr[-6000:]}\n"
+                             + "\n".join(f"{n:4d} {t}" for n, t in enumerate(lines, 1)))
 
 
 def test_tables_name_existing_blocks():
@@ -210,11 +218,10 @@ def test_every_example_has_short_args():
 def test_example_runs(script, tmp_path):
     if not os.environ.get("CI"):
         pytest.importorskip("pinocchio")
-    env = dict(os.environ, MPLBACKEND="Agg",
-               PYTHONPATH=os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")]))
+    env = _env()
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / script), *EXAMPLE_ARGS[script], "--out", str(out)],
-                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert out.is_dir() and any(out.iterdir()), f"{script} wrote nothing into --out"
 
