@@ -58,7 +58,7 @@ SUBS: dict[str, list[tuple[int, str, str]]] = {
         (0, "CertifySettings(samples=2000)",
          ('CertifySettings(samples=10, closed_loop_samples=10, seed=3, t_final=2.0, chunk_size=4, '
           'reduced_chunk_size=4, configs=("ftnsm", "ni", "ctc"), sigma_band=0.5, dt_check_runs=0)')),
-        (0, "executor=my_executor", "executor=None"),
+        (0, "executor=my_executor", "executor=None, figures=False"),  # figures: see the report (tiny runs)
     ],
     "docs/robots.md": [
         (0, '"my_arm.urdf"', '"panda"'),
@@ -163,6 +163,13 @@ def script(doc: str) -> str:
     return "\n".join(parts)
 
 
+def runner(source: str) -> str:
+    """The script that runs ``source`` only in the main process: a spawned worker imports
+    the script, and must not rerun the other blocks of the page (they are alternatives)."""
+    return ('if __name__ == "__main__":\n'
+            f'    exec(compile({source!r}, "doc_blocks", "exec"), {{"__name__": "__main__"}})\n')
+
+
 def _env():
     return dict(os.environ, MPLBACKEND="Agg",
                 PYTHONPATH=os.pathsep.join(p for p in [str(ROOT / "src"), os.environ.get("PYTHONPATH", "")] if p))
@@ -179,7 +186,7 @@ def test_doc_blocks_run(doc, tmp_path):
             pytest.fail(f"{doc}: CI has every extra installed, but {missing} is missing")
         pytest.skip(f"{doc} needs {missing}")
     path = tmp_path / "doc_blocks.py"
-    path.write_text(source, encoding="utf-8")
+    path.write_text(runner(source), encoding="utf-8")
     proc = subprocess.run([sys.executable, str(path)], cwd=tmp_path, env=_env(), capture_output=True, text=True,
                           timeout=900, check=False)
     if proc.returncode != 0:
