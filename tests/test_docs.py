@@ -79,6 +79,7 @@ SUBS: dict[str, list[tuple[int, str, str]]] = {
         (2, "samples=100_000, closed_loop_samples=20_000",
          ('samples=10, closed_loop_samples=10, seed=3, t_final=2.0, chunk_size=4, reduced_chunk_size=4, '
           'configs=("ftnsm", "ni", "ctc"), sigma_band=0.5, dt_check_runs=0')),
+        (2, "resume=True)", "resume=True, figures=False)"),  # figures: see the report (tiny runs)
     ],
     "docs/tuning.md": [
         (0, "ensemble_size=12", "ensemble_size=2"),
