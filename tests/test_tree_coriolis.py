@@ -9,7 +9,6 @@ import pytest
 
 pin = pytest.importorskip("pinocchio", reason="needs the robots extra: pip install 'fixedtime[robots]'")
 
-from fixedtime.plants import PinocchioRobot  # noqa: E402
 from fixedtime.plants.tree import TreeDynamics  # noqa: E402
 
 from test_tree import _max_rel, _robot  # noqa: E402
