@@ -1,5 +1,5 @@
 """fixedtime.robots: the paper's disturbance and gains carried over to other plants
-(no Pinocchio needed for these; tests/test_pinocchio.py covers the URDF robots)."""
+(no Pinocchio needed for these; tests/plants/test_pinocchio.py covers the URDF robots)."""
 
 from __future__ import annotations
 
