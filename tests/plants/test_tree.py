@@ -20,7 +20,7 @@ from fixedtime.controllers.factory import make_controller  # noqa: E402
 from fixedtime.disturbances import PaperDisturbance  # noqa: E402
 from fixedtime.plants import PinocchioRobot  # noqa: E402
 from fixedtime.plants._compiled import PLANT_TREE  # noqa: E402
-from fixedtime.plants.pinocchio import robot_case  # noqa: E402
+from fixedtime.robots import robot_case  # noqa: E402
 from fixedtime.plants.tree import TreeDynamics  # noqa: E402
 
 TWO_LINK_URDF = """<?xml version="1.0"?>

@@ -52,6 +52,18 @@ def tree_work_size(n):
 
 
 @njit(cache=True, inline="always")
+def axis_rotation(angle, ax, ay, az):
+    """Rotation by ``angle`` about the unit axis (ax, ay, az), row by row (Rodrigues:
+    cos I + sin [a]x + (1 - cos) a a^T); the one definition both tree kernels use."""
+    c = math.cos(angle)
+    s = math.sin(angle)
+    u = 1.0 - c
+    return (c + u * ax * ax, u * ax * ay - s * az, u * ax * az + s * ay,
+            u * ay * ax + s * az, c + u * ay * ay, u * ay * az - s * ax,
+            u * az * ax - s * ay, u * az * ay + s * ax, c + u * az * az)
+
+
+@njit(cache=True, inline="always")
 def _kinematics(p, q, n, w):
     """Joint frames in their parents' frames at q: R_i, t_i into the scratch."""
     for i in range(n):
@@ -62,19 +74,8 @@ def _kinematics(p, q, n, w):
         az = p[b + 16]
         qi = q[i]
         if p[b + 1] == 0.0:
-            # revolute: R = R0 Rj, Rj = cos I + sin [a]x + (1 - cos) a a^T
-            c = math.cos(qi)
-            s = math.sin(qi)
-            u = 1.0 - c
-            j00 = c + u * ax * ax
-            j01 = u * ax * ay - s * az
-            j02 = u * ax * az + s * ay
-            j10 = u * ay * ax + s * az
-            j11 = c + u * ay * ay
-            j12 = u * ay * az - s * ax
-            j20 = u * az * ax - s * ay
-            j21 = u * az * ay + s * ax
-            j22 = c + u * az * az
+            # revolute: R = R0 Rj
+            j00, j01, j02, j10, j11, j12, j20, j21, j22 = axis_rotation(qi, ax, ay, az)
             for r in range(3):
                 r0 = p[b + 2 + 3 * r]
                 r1 = p[b + 3 + 3 * r]

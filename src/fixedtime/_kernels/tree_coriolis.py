@@ -17,11 +17,10 @@ the matrix of the Christoffel symbols of M. The scratch is the caller's.
 
 from __future__ import annotations
 
-import math
 
 from numba import njit
 
-from .tree import TREE_HEADER, TREE_STRIDE
+from .tree import TREE_HEADER, TREE_STRIDE, axis_rotation
 
 
 @njit(cache=True, inline="always")
@@ -74,18 +73,7 @@ def tree_coriolis(p, q, dq, C, Rw, tw, S, V, I, tmp):
         # joint frame in the parent's frame
         R = tmp[0:3, 0:3]
         if p[b + 1] == 0.0:
-            c = math.cos(q[i])
-            s = math.sin(q[i])
-            u = 1.0 - c
-            j00 = c + u * ax * ax
-            j01 = u * ax * ay - s * az
-            j02 = u * ax * az + s * ay
-            j10 = u * ay * ax + s * az
-            j11 = c + u * ay * ay
-            j12 = u * ay * az - s * ax
-            j20 = u * az * ax - s * ay
-            j21 = u * az * ay + s * ax
-            j22 = c + u * az * az
+            j00, j01, j02, j10, j11, j12, j20, j21, j22 = axis_rotation(q[i], ax, ay, az)
         else:
             j00, j01, j02, j10, j11, j12, j20, j21, j22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
         t0 = p[b + 11]
