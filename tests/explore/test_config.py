@@ -23,11 +23,16 @@ T = 1.0  # short horizon: the tests compare runs, not their length
 @pytest.mark.parametrize("name,gcls", [("ftnsm", FTNSMGains), ("anftsmc", ANFTSMCGains), ("ctc", CTCGains)])
 def test_gain_inputs_cover_every_dataclass_field(name, gcls):
     specs = gain_specs(name)
-    assert {s.gain for s in specs} == {f.name for f in fields(gcls)}
+    # every gain, plus the initial adaptive estimates h0 of the FTNSM (a controller field)
+    extra = {"h0"} if name == "ftnsm" else set()
+    assert {s.gain for s in specs} == {f.name for f in fields(gcls)} | extra
     assert {s.gain for s in specs if s.odd} == set(getattr(gcls, "ODD", ()))
     # the defaults shown are the dataclass's own (per joint where it has per-joint defaults)
     g0 = gcls()
     for s in specs:
+        if s.gain == "h0":
+            assert s.default == make_controller("ftnsm").h0[s.joint] == 0.0
+            continue
         v = getattr(g0, s.gain)
         if s.joint is None:
             assert s.default == v
@@ -81,7 +86,7 @@ def test_run_config_equals_a_direct_simulate():
 
 CONFIGS = [
     ExploreConfig(t_final=T),
-    ExploreConfig(gains={"Theta1": 11, "alpha3": 1.25, "a1[1]": 1.9, "Gamma": 0.02},
+    ExploreConfig(gains={"Theta1": 11, "alpha3": 1.25, "a1[1]": 1.9, "Gamma": 0.02, "h0[1]": 0.25},
                   options={"j_coeff": "printed", "surface": "ni"}, case=3, t_final=T, torque_limit=35.5,
                   noise_q=2e-4, seed=0, control_period=0.005),
     ExploreConfig(controller="anftsmc", gains={"epsilon": 0.05, "k": 30.0}, options={"sign_convention": "outside"},
@@ -104,6 +109,16 @@ def test_copied_command_reproduces_the_run(cfg, tmp_path, capsys):
     res, _ = run_config(cfg)
     for name in ARRAY_NAMES:
         np.testing.assert_array_equal(getattr(got, name), getattr(res, name), err_msg=name)
+
+
+def test_h0_inputs_set_the_initial_adaptive_estimates():
+    """The two h0 inputs reach the controller (its state starts there) and a negative one shows
+    the controller's own rule, as the gains do."""
+    res, ctrl = run_config(ExploreConfig(gains={"h0[0]": 0.5, "h0[1]": 0.125}, t_final=0.01))
+    assert ctrl.h0 == (0.5, 0.125)
+    np.testing.assert_array_equal(res.controller_state[0], [0.5, 0.125])
+    with pytest.raises(ValueError, match="h0"):
+        run_config(ExploreConfig(gains={"h0[0]": -0.1}, t_final=0.01))
 
 
 def test_command_names_only_changed_settings_and_says_what_it_cannot_express():

@@ -58,6 +58,12 @@ def gain_specs(controller: str) -> list:
             out += [GainSpec(f"{f.name}[{i}]", f.name, i, float(v[i]), False) for i in range(len(v))]
         else:
             out.append(GainSpec(f.name, f.name, None, float(v), f.name in odd))
+    # the adaptive estimates' initial values (h1_hat(0), h2_hat(0)): a controller field, not a
+    # gain, but set the same way (``--set h0=h1,h2``) and checked by the controller (>= 0)
+    cls, _ = CONTROLLERS[controller]
+    h0 = getattr(cls, "h0", None)
+    if isinstance(h0, tuple):
+        out += [GainSpec(f"h0[{i}]", "h0", i, float(v), False) for i, v in enumerate(h0)]
     return out
 
 
@@ -97,8 +103,8 @@ class ExploreConfig:
             if s.joint is None:
                 out[s.gain] = v
             else:
-                out.setdefault(s.gain, [None] * N_DOF)[s.joint] = v
-        return {k: tuple(v) if isinstance(v, list) else v for k, v in out.items()}
+                out.setdefault(s.gain, {})[s.joint] = v
+        return {k: tuple(v[i] for i in sorted(v)) if isinstance(v, dict) else v for k, v in out.items()}
 
     def settings(self) -> dict:
         """Controller options and gains as ``make_controller`` settings."""
