@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 import warnings
 from dataclasses import dataclass
@@ -184,9 +185,22 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         warnings.simplefilter("ignore", FutureWarning)
         try:
-            study = optuna.create_study(study_name=name, storage=_storage(optuna, url), direction="minimize",
-                                        sampler=_make_sampler(optuna, sampler, space, spec.seed, x0),
-                                        load_if_exists=True)
+            # Creating without load_if_exists makes exactly one worker the creator: the database's
+            # unique study name decides, so only that worker enqueues the paper's gains below
+            # (two workers that both saw an empty study would otherwise both enqueue them).
+            store = _storage(optuna, url)
+            try:
+                study = optuna.create_study(study_name=name, storage=store, direction="minimize",
+                                            sampler=_make_sampler(optuna, sampler, space, spec.seed, x0))
+                created = True
+            except optuna.exceptions.DuplicatedStudyError:
+                # A worker joining a study (a second worker, or a resumed run) samples from a stream
+                # of its own: two samplers seeded alike would propose the same gains from the same
+                # CMA-ES state. The objective's ensemble keeps spec.seed (checked below).
+                own = (spec.seed * 1_000_003 + os.getpid() * 7_919 + time.time_ns()) % 2**32
+                study = optuna.load_study(study_name=name, storage=store,
+                                          sampler=_make_sampler(optuna, sampler, space, own, x0))
+                created = False
         except (ValueError, ImportError):
             raise
         except Exception as exc:  # the database library's own errors: say which storage, without a password
@@ -211,8 +225,8 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
     ens = objective_ensemble(spec)
     COMPLETE = optuna.trial.TrialState.COMPLETE
     done = len(study.get_trials(deepcopy=False, states=(COMPLETE,)))
-    if done == 0 and not study.get_trials(deepcopy=False):
-        # skip_if_exists: a worker starting at the same moment may have enqueued them already
+    if created and done == 0 and not study.get_trials(deepcopy=False):
+        # skip_if_exists: a second guard; the creator is the only worker that gets here
         study.enqueue_trial(x0, user_attrs={"start": "paper gains" if spec.robot is None
                                             else "paper gains, robust terms scaled by kappa"},
                             skip_if_exists=True)
