@@ -93,6 +93,8 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     qm = np.empty(n)
     dqm = np.empty(n)
 
+    hc = every * dt if hold == 1 else 0.0  # the law's control period, as in the compiled loop
+
     def law(t, qm, dqm, gs):
         try:
             M0 = np.ascontiguousarray(model.mass_matrix(qm), dtype=np.float64)
@@ -103,7 +105,7 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
             cmd[:] = np.nan
             dxc[:] = np.nan
             return -1.0
-        return control_law(ccode, cg, co, n, t, qm, dqm, Rq, Rdq, Rddq, gs, xcs, M0, b0, cmd, dxc, W)
+        return control_law(ccode, cg, co, n, t, hc, qm, dqm, Rq, Rdq, Rddq, gs, xcs, M0, b0, cmd, dxc, W)
 
     # compile (or load from the cache) the law for Python arguments before timing
     xcs[:] = xc

@@ -107,6 +107,37 @@ def _stack(name, items, getter):
     return np.ascontiguousarray(np.stack(rows))
 
 
+def _pad_options(options, width):
+    """Option codes from before an option was added (options are appended last,
+    so the old codes keep their columns) gain the new options' defaults, code 0."""
+    arr = np.asarray(options)
+    if arr.ndim in (1, 2) and 0 < arr.shape[-1] < width and np.issubdtype(arr.dtype, np.integer):
+        pad = [(0, 0)] * (arr.ndim - 1) + [(0, width - arr.shape[-1])]
+        return np.pad(arr, pad)
+    return options
+
+
+def _check_discretization(c_tmpl, CO, setup):
+    """Per-run option codes may ask for the implicit FTNSM although the template
+    is explicit: the rules of the controller and of prepare() hold per run."""
+    opts = list(getattr(c_tmpl, "OPTIONS", {}))
+    if "discretization" not in opts:
+        return
+    j = opts.index("discretization")
+    impl = np.flatnonzero(CO[:, j] == 1)
+    if not impl.size:
+        return
+    from .simulate import IMPLICIT_NEEDS_SAMPLING
+
+    if setup.hold == 0:
+        raise ValueError(f"options row {impl[0]}: " + IMPLICIT_NEEDS_SAMPLING)
+    u = opts.index("uv")
+    printed = impl[CO[impl, u] == 1]
+    if printed.size:
+        raise ValueError(f"options row {printed[0]}: discretization='implicit' needs a monotone u_v, "
+                         "uv='printed' is not (use uv='linear' or uv='corless')")
+
+
 def _rows(name, arr, B, width, dtype=np.float64):
     arr = np.asarray(arr, dtype=dtype)
     if arr.ndim == 1:
@@ -205,7 +236,8 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
         XC = np.stack([c.initial_state() for c in ctrls]) if xc0 is None else xc0
     else:
         CG = _rows("gains", cg if gains is None else gains, B, cg.size)
-        CO = _rows("options", co if options is None else options, B, co.size, dtype=np.int64)
+        CO = _rows("options", co if options is None else _pad_options(options, co.size), B, co.size,
+                   dtype=np.int64)
         MP = _rows("model_params", mp if model_params is None else model_params, B, mp.size)
         XC = c_tmpl.initial_state() if xc0 is None else xc0
     nx = c_tmpl.n_state
@@ -221,6 +253,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
         if bad.size:
             raise ValueError(f"options[{bad[0]}, {j}] ({opt}) must be a code in 0..{len(allowed) - 1} "
                              f"({', '.join(allowed)}), got {CO[bad[0], j]}")
+    _check_discretization(c_tmpl, CO, setup)
     tols = np.asarray(tolerances, dtype=np.float64).ravel()
     if tols.size == 0 or not np.isfinite(tols).all() or not (tols > 0).all():
         raise ValueError(f"tolerances must be positive finite numbers, got {tolerances!r}")

@@ -85,6 +85,9 @@ def _name_of(controller) -> str:
     if controller.n_dof != N_DOF:
         raise ValueError(f"the C export is for {N_DOF}-joint controllers (the paper's arm); "
                          f"this one has {controller.n_dof} joints")
+    if getattr(controller, "discretization", "explicit") != "explicit":
+        raise ValueError("the C export has the explicit law only: discretization='implicit' is not "
+                         "available in C; export the controller with discretization='explicit'")
     return controller.name
 
 

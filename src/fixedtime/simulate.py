@@ -24,6 +24,13 @@ from .references import Reference
 from .results import Result, make_result  # noqa: F401 (make_result: old import path)
 
 
+#: why an implicit FTNSM cannot run under hold="stage" (also raised by simulate_batch)
+IMPLICIT_NEEDS_SAMPLING = (
+    "discretization='implicit' is a sampled-controller discretisation (it solves the reaching law "
+    "over one control period); run it with hold='zoh' or a control_period "
+    "(CLI: --hold zoh or --control-period)")
+
+
 @dataclass(frozen=True)
 class LoopSetup:
     """Everything the compiled loop needs, validated (shared by simulate and
@@ -91,6 +98,8 @@ def prepare(plant, controller, reference, *, disturbance=None, options=None, run
     check_run_size(N, n, getattr(controller, "n_state", 0), save_every=save_every, runs=runs,
                    what="the run" if runs == 1 else "the batch")
     hold_s = opts.sampled_hold
+    if hold_s == "stage" and getattr(controller, "discretization", "explicit") == "implicit":
+        raise ValueError(IMPLICIT_NEEDS_SAMPLING)
     lim = np.full(n, np.inf) if opts.torque_limit is None else \
         vector("torque_limit", opts.torque_limit, n, allow_inf=True)
     std_q = vector("noise_q", opts.noise_q, n, nonnegative=True)

@@ -59,7 +59,7 @@ def _accel(pcode, pp, n, q, dq, tau, dist, gs, M, C, G, rhs, out, work, tw):
 
 
 @njit(cache=True, inline="always")
-def _control(mcode, mp, ccode, cg, co, n, t, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, C0, G0, b0,
+def _control(mcode, mp, ccode, cg, co, n, t, hc, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, C0, G0, b0,
              cmd, dxc, W, tw):
     if mcode == PLANT_TREE:
         tree_mb(mp, qm, dqm, M0, b0, tw)
@@ -70,7 +70,7 @@ def _control(mcode, mp, ccode, cg, co, n, t, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0,
             for j in range(n):
                 s += C0[i, j] * dqm[j]
             b0[i] = s
-    return control_law(ccode, cg, co, n, t, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, b0, cmd, dxc, W)
+    return control_law(ccode, cg, co, n, t, hc, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, b0, cmd, dxc, W)
 
 
 @njit(cache=True, inline="always")
@@ -224,8 +224,10 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
             if hold == 0 or (st == 0 and k % every == 0):
                 # noise of step k is held over its RK stages
                 _measure(n, k, qs, dqs, std_q, std_dq, quant, seed, noisy, qm, dqm)
-                sn = _control(mcode, mp, ccode, cg, co, n, t + h, qm, dqm, ref_q, ref_dq, ref_ddq, gs,
-                              xcs, M0, C0, G0, b0, cmd, dxc, W, tw)
+                # the law's control period: the tick spacing of a sampled controller (the
+                # period _advance moves its state over), 0 for a continuous one
+                sn = _control(mcode, mp, ccode, cg, co, n, t + h, every * dt if hold == 1 else 0.0,
+                              qm, dqm, ref_q, ref_dq, ref_ddq, gs, xcs, M0, C0, G0, b0, cmd, dxc, W, tw)
                 if st == 0:
                     signorm = sn
                 ok = _apply(n, nx, hold == 1 and delay == 1, tau_lim, anti_windup,
@@ -476,7 +478,7 @@ def control_tick(t, q, dq, gi, R, F, I):
     app = F[o_tau:o_tau + n]
     W = F[o_W:o_W + 8 * n].reshape((8, n))
     tw = F[o_W + 8 * n:size]
-    sn = _control(mcode, mp, ccode, cg, co, n, t, q, dq, R[0], R[1], R[2], gi,
+    sn = _control(mcode, mp, ccode, cg, co, n, t, period, q, dq, R[0], R[1], R[2], gi,
                   xc, M0, C0, G0, b0, cmd, dxc, W, tw)
     # the loop's own command application (no delay here) and Euler update
     if not _apply(n, nx, False, lim, aw, cmd, cmd, dxc, app, True):

@@ -142,8 +142,8 @@ class ANFTSMC(ControllerBase):
 
 
 @njit(cache=True, inline="always")
-def anftsmc_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
-    """Law (29) with adaptation (30); returns ||sigma||."""
+def anftsmc_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
+    """Law (29) with adaptation (30); returns ||sigma||. The control period ``h`` is unused."""
     alpha = g[7 * n]
     beta = g[7 * n + 1]
     eps = g[7 * n + 2]

@@ -82,13 +82,23 @@ class ControllerBase:
     #: ``fixedtime.controllers._compiled.control_law`` less its code (set by each subclass)
     _law = None
 
-    def output(self, t, q, dq, ref, xc=None):
+    def output(self, t, q, dq, ref, xc=None, *, period=None):
         """Evaluate the law once from Python: returns (tau, dxc).
 
         ``ref`` is (q_ref, dq_ref, ddq_ref); ``xc`` the controller state (default:
-        the initial state)."""
+        the initial state). ``period``: the control period h [s] of a sampled
+        controller at this tick (None: evaluated continuously); the implicit FTNSM
+        (``discretization="implicit"``) needs it, and its ``dxc`` is then the
+        increment over the period divided by h."""
         n = self.n_dof
         t = finite_float("t", t)
+        if period is None:
+            if getattr(self, "discretization", "explicit") == "implicit":
+                raise ValueError(f"{type(self).__name__} with discretization='implicit' is a sampled "
+                                 "controller: output() needs its control period, output(..., period=h)")
+            hc = 0.0
+        else:
+            hc = finite_float("period", period, positive=True)
         q = vector("q", q, n)
         dq = vector("dq", dq, n)
         if not isinstance(ref, (tuple, list)) or len(ref) != 3:
@@ -107,7 +117,7 @@ class ControllerBase:
         tau = np.empty(n)
         dxc = np.empty(max(self.n_state, 1))
         W = np.zeros((8, n))
-        type(self)._law(n, g, o, q, dq, q_ref[None], dq_ref[None], ddq_ref[None], 0, xc, M0, b0, tau, dxc, W)
+        type(self)._law(n, g, o, hc, q, dq, q_ref[None], dq_ref[None], ddq_ref[None], 0, xc, M0, b0, tau, dxc, W)
         return tau, dxc[: self.n_state].copy()
 
 

@@ -83,8 +83,9 @@ class ComputedTorque(ControllerBase):
 
 
 @njit(cache=True, inline="always")
-def ctc_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W):
-    """Computed torque; reference rows ``gi`` of Rq/Rdq/Rddq. Returns -1 (no sliding variable)."""
+def ctc_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W):
+    """Computed torque; reference rows ``gi`` of Rq/Rdq/Rddq. Returns -1 (no sliding variable).
+    The control period ``h`` is unused."""
     form = o[0]
     for i in range(n):
         e = q[i] - Rq[gi, i]
@@ -103,9 +104,9 @@ def ctc_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W):
     return -1.0
 
 
-def _ctc_law_python(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
+def _ctc_law_python(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
     """ctc_law with the common signature of the stateful laws (for ``output``)."""
-    return ctc_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W)
+    return ctc_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W)
 
 
 ComputedTorque._law = staticmethod(_ctc_law_python)

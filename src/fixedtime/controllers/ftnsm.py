@@ -14,9 +14,20 @@ option             values (default first)                 where
 ``uv``             ``linear`` | ``printed`` | ``corless`` u_v of (23)
 ``second_exponent````varphi`` | ``phi``                  2nd term of (21)
 ``surface``        ``ftnsm`` | ``huang_jia`` | ``ni``     Remark 2 variables
+``discretization`` ``explicit`` | ``implicit``            sampled reaching law
 =================  =====================================  ==================
 
 plus ``h0`` = (h1_hat(0), h2_hat(0)), default (0, 0).
+
+``discretization`` is not an erratum but a choice of how a sampled controller
+evaluates the reaching law over its control period h. "explicit" evaluates
+(21)-(23) at the sample sigma_k (forward Euler, the paper's reading).
+"implicit" solves sigma_{k+1} = sigma_k - h R(sigma_{k+1}) for the reaching
+term R of (21)-(23) and uses (sigma_k - sigma_{k+1}) / h in its place, with the
+adaptive estimates (24) advanced by implicit Euler (docs/paper-notes.md,
+"Implicit discretisation"). The implicit law needs a sampled controller
+(``hold="zoh"`` or a control period) and refuses ``uv="printed"``, whose
+non-monotone boundary layer would make the implicit step ambiguous.
 
 Notation: z1 = q - q_ref, z2 = dq - dq_ref (the paper's zeta_1, zeta_2),
 r = Theta3/Theta4. With C(zeta) = M0^-1 and H = M0^-1(-C0 dq - G0) - ddq_ref the
@@ -186,6 +197,7 @@ class AdaptiveFTNSM(ControllerBase):
     second_exponent: str = "varphi"
     surface: str = "ftnsm"
     h0: tuple = (0.0, 0.0)
+    discretization: str = "explicit"
 
     code = FTNSM_CODE
     name = "ftnsm"
@@ -197,6 +209,8 @@ class AdaptiveFTNSM(ControllerBase):
         "uv": ("linear", "printed", "corless"),
         "second_exponent": ("varphi", "phi"),
         "surface": ("ftnsm", "huang_jia", "ni"),
+        # appended last: its code is o[7], the codes before it keep their places
+        "discretization": ("explicit", "implicit"),
     }
     n_state = 2
     STATE_NONNEGATIVE = True  # (h1_hat, h2_hat): adaptive estimates, as h0
@@ -207,6 +221,10 @@ class AdaptiveFTNSM(ControllerBase):
         if not isinstance(self.gains, FTNSMGains):
             raise TypeError(f"gains must be FTNSMGains, got {type(self.gains).__name__}")
         self._check_common()
+        if self.discretization == "implicit" and self.uv == "printed":
+            raise ValueError("discretization='implicit' needs a monotone u_v: uv='printed' jumps down at "
+                             "|sigma_i| = Gamma when K > Gamma, so the implicit step would have several "
+                             "solutions; use uv='linear' or uv='corless'")
         h0 = vector("h0", self.h0, 2, nonnegative=True)
         object.__setattr__(self, "h0", (float(h0[0]), float(h0[1])))
         self.gains.as_array(self.n_dof)
@@ -352,8 +370,12 @@ def ftnsm_surface(n, g, o, W):
 
 
 @njit(cache=True, inline="always")
-def ftnsm_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
-    """Control law (19)-(23) and adaptation (24). Returns ||sigma||."""
+def ftnsm_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
+    """Control law (19)-(23) and adaptation (24). Returns ||sigma||.
+
+    ``h`` is the control period of a sampled controller (0 when it is evaluated
+    continuously); only ``discretization="implicit"`` (o[7] == 1) uses it, and
+    with h == 0 the implicit law is its own h -> 0 limit, the explicit one."""
     s = 3 * n
     for i in range(n):
         W[0, i] = q[i] - Rq[gi, i]
@@ -379,6 +401,9 @@ def ftnsm_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
     h2 = xc[1]
     K = h1 + h2 * Gm
     Gam = g[s + _GAM]
+    if o[7] == 1 and h > 0.0:
+        return _ftnsm_implicit(n, g, o, h, Rddq, gi, xc, M0, b0, tau, dxc, W, chi, chid, nsig, Gm,
+                               phi_norm, K)
     for i in range(n):
         si = W[2, i]
         asi = abs(si)
@@ -404,6 +429,195 @@ def ftnsm_law(n, g, o, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
         tau[i] = t
     dxc[0] = g[s + _ELL1] * (nsig - g[s + _D1] * h1)
     dxc[1] = g[s + _ELL2] * (nsig * Gm - g[s + _D2] * h2)
+    return nsig
+
+
+# ---- implicit (consistent) discretisation of the reaching law ------------------------
+# At a tick with period h the sample sigma_k gives sigma_{k+1} = s, the solution of
+#     s = sigma_k - h R(s),  R(s) = Omega(||s||) (a3 sig^phi(s) + a4 sig^e(s) + a5 s) + u_v(s; K),
+# and the torque uses (sigma_k - s) / h in place of R(sigma_k) (docs/paper-notes.md).
+# Per joint, for a fixed value w of Omega, a + h (w F(a) + U(a)) = |sigma_k,i| is strictly
+# increasing in a = |s_i| >= 0 (F, U are the odd reaching and boundary-layer terms on a >= 0),
+# so its root lies in [0, |sigma_k,i|] and s_i takes the sign of sigma_k,i. Omega couples the
+# joints through rho = ||s||: rho - ||s(Omega(rho))|| is strictly increasing on [0, ||sigma_k||].
+
+_IMPL_MAXIT = 400   # bisection alone needs ~60 + log2(|sigma| / |s|) halvings; Newton far fewer
+_IMPL_RTOL = 4.0 * 2.220446049250313e-16
+
+
+@njit(cache=True)
+def _impl_residual(a, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam):
+    """G(a) = a + h (w F(a) + U(a)) - b on a >= 0 and its derivative G'(a)."""
+    if phi_el:
+        ph = switch_exponent(a, phi_hi)
+        if second_phi:
+            e2 = ph
+    if a == 0.0:
+        return -b, math.inf
+    if ph == 1.0:
+        p1 = a
+        d1 = 1.0
+    else:
+        p1 = a ** ph
+        d1 = ph * p1 / a
+    if e2 == 1.0:
+        p2 = a
+        d2 = 1.0
+    else:
+        p2 = a ** e2
+        d2 = e2 * p2 / a
+    F = a3 * p1 + a4 * p2 + a5 * a
+    dF = a3 * d1 + a4 * d2 + a5
+    if uv == 2:  # corless
+        if K * a >= Gam:
+            U = K
+            dU = 0.0
+        else:
+            U = a * K * K / Gam
+            dU = K * K / Gam
+    elif a >= Gam:
+        U = K
+        dU = 0.0
+    elif uv == 0:  # linear
+        U = a * K / Gam
+        dU = K / Gam
+    else:  # printed (refused by the controller; kept here so that the kernel stays total)
+        U = a * K * K / (Gam * Gam)
+        dU = K * K / (Gam * Gam)
+    return a + h * (w * F + U) - b, 1.0 + h * (w * dF + dU)
+
+
+@njit(cache=True)
+def implicit_joint(sg, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam):
+    """The root s of s + h (w f(s) + u_v(s)) = sg for one joint: safeguarded
+    Newton on the bracket [0, |sg|] (bisection whenever a Newton step leaves it or
+    is not finite), to round-off. ``ph``/``e2`` are the exponents when fixed;
+    ``phi_el`` switches phi element-wise at |s| = 1 inside the equation."""
+    if sg == 0.0:
+        return 0.0
+    b = abs(sg)
+    lo = 0.0
+    hi = b
+    x = b
+    for _ in range(_IMPL_MAXIT):
+        G, dG = _impl_residual(x, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam)
+        if G == 0.0:
+            lo = x
+            hi = x
+            break
+        if G > 0.0 or not math.isfinite(G):
+            hi = x
+        else:
+            lo = x
+        if hi - lo <= _IMPL_RTOL * hi:
+            break
+        xn = x - G / dG if math.isfinite(G) and math.isfinite(dG) and dG > 0.0 else -1.0
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        elif abs(xn - x) <= _IMPL_RTOL * x:
+            # a converged Newton step: one more evaluation tightens the bracket onto it
+            x = xn
+            G, dG = _impl_residual(x, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam)
+            if G >= 0.0:
+                hi = x
+            else:
+                lo = x
+            break
+        x = xn
+    # of the bracket ends (within round-off of the root) the one with the smaller residual
+    r = hi
+    if lo != hi and lo > 0.0:
+        Gl = _impl_residual(lo, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam)[0]
+        Gh = _impl_residual(hi, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam)[0]
+        if abs(Gl) <= abs(Gh):
+            r = lo
+    return r if sg > 0.0 else -r
+
+
+@njit(cache=True, inline="always")
+def _impl_sweep(n, g, o, h, rho, phi_norm, K, W):
+    """s(Omega(rho)) of every joint into W[6]; returns ||s||."""
+    s = 3 * n
+    Psi = g[s + _PSI]
+    w = 1.0 + Psi - Psi * math.exp(-g[s + _NU] * abspow(rho, g[s + _MU]))
+    phi_hi = g[s + _P1] / g[s + _P2]
+    phi_el = o[3] == 1
+    second_phi = o[5] == 1
+    e2 = phi_norm if second_phi else g[s + _VPHI]
+    acc = 0.0
+    for i in range(n):
+        si = implicit_joint(W[2, i], h, w, g[s + _A3], g[s + _A4], g[s + _A5], phi_norm, phi_el, phi_hi,
+                            e2, second_phi, o[4], K, g[s + _GAM])
+        W[6, i] = si
+        acc += si * si
+    return math.sqrt(acc)
+
+
+@njit(cache=True, inline="always")
+def implicit_update(n, g, o, h, nsig, phi_norm, K, W):
+    """sigma_{k+1} of the implicit step from sigma_k = W[2] into W[6]; returns
+    ||sigma_{k+1}||. The scalar fixed point rho = ||s(Omega(rho))|| is bracketed
+    by [0, ||sigma_k||] and found by regula falsi with the Illinois modification
+    (bisection when a step leaves the bracket), to round-off."""
+    if nsig == 0.0:
+        for i in range(n):
+            W[6, i] = 0.0
+        return 0.0
+    lo = 0.0
+    flo = -_impl_sweep(n, g, o, h, 0.0, phi_norm, K, W)
+    hi = nsig
+    fhi = nsig - _impl_sweep(n, g, o, h, nsig, phi_norm, K, W)
+    if fhi <= 0.0:
+        return nsig - fhi
+    side = 0
+    rho = hi
+    for _ in range(200):
+        x = (lo * fhi - hi * flo) / (fhi - flo)
+        if not (lo < x < hi):
+            x = 0.5 * (lo + hi)
+        rho = _impl_sweep(n, g, o, h, x, phi_norm, K, W)
+        fx = x - rho
+        if fx == 0.0 or abs(fx) <= _IMPL_RTOL * x:
+            break
+        if fx < 0.0:
+            lo = x
+            flo = fx
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+        else:
+            hi = x
+            fhi = fx
+            if side == 1:
+                flo *= 0.5
+            side = 1
+        if hi - lo <= _IMPL_RTOL * hi:
+            break
+    return rho
+
+
+@njit(cache=True, inline="always")
+def _ftnsm_implicit(n, g, o, h, Rddq, gi, xc, M0, b0, tau, dxc, W, chi, chid, nsig, Gm, phi_norm, K):
+    """The torque and adaptation of the implicit law at a tick of period h > 0."""
+    s = 3 * n
+    rho = implicit_update(n, g, o, h, nsig, phi_norm, K, W)
+    for i in range(n):
+        W[5, i] = Rddq[gi, i] - chid * W[3, i] - chi * W[4, i] - (W[2, i] - W[6, i]) / h
+    for i in range(n):
+        t = b0[i]
+        for j in range(n):
+            t += M0[i, j] * W[5, j]
+        tau[i] = t
+    # implicit Euler of (24) with the leakage at the new estimate and sigma_{k+1}; the
+    # caller's xc += h dxc then lands on the new estimate
+    h1 = xc[0]
+    h2 = xc[1]
+    e1 = h * g[s + _ELL1]
+    e2 = h * g[s + _ELL2]
+    h1n = (h1 + e1 * rho) / (1.0 + e1 * g[s + _D1])
+    h2n = (h2 + e2 * rho * Gm) / (1.0 + e2 * g[s + _D2])
+    dxc[0] = (h1n - h1) / h
+    dxc[1] = (h2n - h2) / h
     return nsig
 
 
