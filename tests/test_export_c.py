@@ -19,8 +19,8 @@ from fixedtime.controllers.ctc import ComputedTorque
 from fixedtime.controllers.factory import make_controller
 from fixedtime.controllers.ftnsm import AdaptiveFTNSM
 from fixedtime.controllers.spaces import search_space
-from fixedtime.export_c import (C_DIR, LIBRARY_SOURCES, STRICT_FLAGS, CLibrary, bench_c_step, enum_constant,
-                                export_c, find_compiler, parse_header)
+from fixedtime.export_c import (C_DIR, LIBRARY_SOURCES, PYTHON_ONLY_OPTIONS, STRICT_FLAGS, CLibrary, bench_c_step,
+                                enum_constant, export_c, find_compiler, parse_header)
 from fixedtime.paper import paper_case
 from fixedtime.plants import TwoLinkArm
 from fixedtime.tuning import write_gains_toml
@@ -43,6 +43,8 @@ def _option_cases():
     for name, cls in CLASSES.items():
         out.append((name, {}))
         for opt, allowed in cls.OPTIONS.items():
+            if opt in PYTHON_ONLY_OPTIONS.get(name, ()):
+                continue  # the C export refuses these (test_the_implicit_law_is_not_exported)
             out += [(name, {opt: v}) for v in allowed[1:]]
     return out
 
@@ -241,15 +243,20 @@ def test_c_enums_mirror_the_python_option_names_and_values():
     text = (C_DIR / "ft.h").read_text()
     consts = {m: int(v) for m, v in re.findall(r"\b(FT_[A-Z0-9_]+) = (\d+)", text)}
     expected = {}
-    for cls in CLASSES.values():
+    for name, cls in CLASSES.items():
         for opt, allowed in cls.OPTIONS.items():
+            if opt in PYTHON_ONLY_OPTIONS.get(name, ()):
+                continue
             for i, v in enumerate(allowed):
                 expected[enum_constant(opt, v)] = i
     for i, v in enumerate(("none", "freeze")):
         expected[enum_constant("anti_windup", v)] = i
     assert consts == expected
-    for cls in CLASSES.values():  # each option is a member of its C options struct
+    for name, cls in CLASSES.items():  # each option is a member of its C options struct
         for opt in cls.OPTIONS:
+            if opt in PYTHON_ONLY_OPTIONS.get(name, ()):
+                assert not re.search(rf"\bft_{opt} {opt};", text), opt
+                continue
             assert re.search(rf"\bft_{opt} {opt};", text), opt
 
 
@@ -435,3 +442,11 @@ def test_an_output_path_that_is_a_file_is_refused_before_any_work(tmp_path, caps
 def test_the_c_timing_loop_reports_a_time():
     ns = bench_c_step(reps=3)
     assert 0 < ns < 1e6
+
+
+def test_the_implicit_law_is_not_exported(tmp_path):
+    # the C step has the explicit law only: exporting the implicit one would silently change the law
+    c = AdaptiveFTNSM(discretization="implicit")
+    with pytest.raises(ValueError, match="discretization='implicit' is not available in C"):
+        export_c(c, tmp_path / "out")
+    assert not (tmp_path / "out").exists()

@@ -46,6 +46,8 @@ def controllers(draw):
         alpha5=draw(pos), varphi=draw(st.floats(0.05, 0.95)), Gamma=draw(st.floats(1e-4, 1.0)),
         ell1=draw(pos), ell2=draw(pos), d1=draw(pos), d2=draw(pos))
     opts = {k: draw(st.sampled_from(v)) for k, v in ft.AdaptiveFTNSM.OPTIONS.items()}
+    if opts["discretization"] == "implicit" and opts["uv"] == "printed":
+        opts["uv"] = "linear"  # refused with the implicit law (tests/controllers/test_implicit.py)
     return ft.AdaptiveFTNSM(model=m, gains=gains, **opts)
 
 
@@ -90,6 +92,8 @@ def check_result(res):
 def test_any_valid_run_ends_ok_or_with_a_status_and_no_silent_nan(ctrl, q0, dq0, opts):
     if opts.get("delay") and "control_period" not in opts:
         opts.pop("delay")
+    if getattr(ctrl, "discretization", "explicit") == "implicit" and "control_period" not in opts:
+        opts["hold"] = "zoh"  # the implicit law is a sampled one
     res = ft.simulate(SETUP.plant, ctrl, SETUP.reference, q0=q0, dq0=dq0, t_final=1.0, dt=1e-3,
                       disturbance=SETUP.disturbance, **opts)
     check_result(res)

@@ -62,6 +62,9 @@ _C_OPTION_FIELDS = {
     "anftsmc": ("sign_convention",),
     "ctc": ("form",),
 }
+#: options of the Python law that the C code does not have (only their first
+#: value, the default, can be exported)
+PYTHON_ONLY_OPTIONS = {"ftnsm": ("discretization",)}
 _ANTI_WINDUP = ("none", "freeze")
 
 

@@ -27,8 +27,7 @@ from .results import Result, make_result  # noqa: F401 (make_result: old import 
 #: why an implicit FTNSM cannot run under hold="stage" (also raised by simulate_batch)
 IMPLICIT_NEEDS_SAMPLING = (
     "discretization='implicit' is a sampled-controller discretisation (it solves the reaching law "
-    "over one control period); run it with hold='zoh' or a control_period "
-    "(CLI: --hold zoh or --control-period)")
+    "over one control period): use hold 'zoh' or a control_period")
 
 
 @dataclass(frozen=True)

@@ -117,8 +117,10 @@ NOTES_OPTIONS = (
 @pytest.mark.parametrize("controller,opt,value", NOTES_OPTIONS, ids=[f"{c}-{o}={v}" for c, o, v in NOTES_OPTIONS])
 def test_every_notes_option_accepted(tmp_path, capsys, controller, opt, value):
     out = tmp_path / "r.npz"
+    # the implicit law is a sampled one: it runs with --hold zoh (tests/controllers/test_implicit.py)
+    hold = ["--hold", "zoh"] if (opt, value) == ("discretization", "implicit") else []
     rc, _, err = run_cli(["simulate", "--controller", controller, "--t-final", "0.02", "--set", f"{opt}={value}",
-                          "--out", str(out)], capsys)
+                          "--out", str(out)] + hold, capsys)
     assert rc == 0, err
     s = Result.load(out).settings
     if opt == "h0":

@@ -330,7 +330,8 @@ def test_perfect_model_no_disturbance_converges():
 @pytest.mark.parametrize("opts", SINGLE_OPTIONS, ids=opt_id)
 def test_every_option_bounded_30s_with_uncertainty(opts):
     c = ctrl(**opts)
-    res = ft.simulate(TRUE, c, REF, q0=[0.5, 0.2], t_final=30.0, dt=1e-3, disturbance=PaperDisturbance())
+    res = ft.simulate(TRUE, c, REF, q0=[0.5, 0.2], t_final=30.0, dt=1e-3, disturbance=PaperDisturbance(),
+                      **hold_kw(opts))
     assert res.status == "ok", res.message
     assert res.t[-1] == pytest.approx(30.0)
     for name in ("q", "dq", "tau", "controller_state"):
@@ -344,7 +345,18 @@ def test_every_option_bounded_30s_with_uncertainty(opts):
 # ---------------------------------------------------------------------------
 # singular points
 # ---------------------------------------------------------------------------
-ALL_COMBOS = [dict(zip(OPTION_VALUES, vals)) for vals in itertools.product(*OPTION_VALUES.values())]
+# implicit + uv=printed is refused (tests/controllers/test_implicit.py)
+ALL_COMBOS = [o for o in (dict(zip(OPTION_VALUES, vals)) for vals in itertools.product(*OPTION_VALUES.values()))
+              if not (o["discretization"] == "implicit" and o["uv"] == "printed")]
+
+
+def period_kw(opts):
+    """output()'s control period: the implicit law is a sampled law and needs one."""
+    return {"period": 1e-3} if opts.get("discretization") == "implicit" else {}
+
+
+def hold_kw(opts):
+    return {"hold": "zoh"} if opts.get("discretization") == "implicit" else {}
 
 
 def singular_states():
@@ -374,7 +386,7 @@ def test_finite_at_singular_points(name, z1, z2):
     for opts in ALL_COMBOS:
         c = ctrl(**opts)
         for h in ((0.0, 0.0), (0.3, 0.2)):
-            tau, dxc = c.output(0.0, z1, z2, (zero, zero, ddqd), np.array(h))
+            tau, dxc = c.output(0.0, z1, z2, (zero, zero, ddqd), np.array(h), **period_kw(opts))
             assert np.isfinite(tau).all() and np.isfinite(dxc).all(), (name, opts, h)
         s = c.sliding_variable(z1, z2, zero, zero)
         ds = c.sliding_derivative(z1, z2, ddqd + 0.1, zero, zero, ddqd)
@@ -384,7 +396,7 @@ def test_finite_at_singular_points(name, z1, z2):
 def test_exactly_on_reference_torque_is_nominal_inverse_dynamics():
     qd, dqd, ddqd = REF(0.0)
     for opts in ALL_COMBOS[::7]:
-        tau, dxc = ctrl(**opts).output(0.0, qd, dqd, (qd, dqd, ddqd), np.zeros(2))
+        tau, dxc = ctrl(**opts).output(0.0, qd, dqd, (qd, dqd, ddqd), np.zeros(2), **period_kw(opts))
         np.testing.assert_allclose(tau, NOMINAL.inverse_dynamics(qd, dqd, ddqd), rtol=1e-14, atol=1e-14)
         np.testing.assert_array_equal(dxc, [0.0, 0.0])
 
@@ -393,7 +405,7 @@ def test_exactly_on_reference_torque_is_nominal_inverse_dynamics():
 def test_start_on_reference_stays_on_it(opts):
     qd, dqd, _ = REF(0.0)
     c = AdaptiveFTNSM(model=TRUE, **opts)
-    res = ft.simulate(TRUE, c, REF, q0=qd, dq0=dqd, t_final=1.0, dt=1e-3, xc0=np.zeros(2))
+    res = ft.simulate(TRUE, c, REF, q0=qd, dq0=dqd, t_final=1.0, dt=1e-3, xc0=np.zeros(2), **hold_kw(opts))
     assert res.ok
     assert np.isfinite(res.tau).all()
     np.testing.assert_array_equal(res.tau[0], TRUE.inverse_dynamics(qd, dqd, REF(0.0)[2]))

@@ -262,6 +262,29 @@ class AdaptiveFTNSM(ControllerBase):
         W[1] = np.asarray(dq, float) - np.asarray(dq_ref, float)
         return W
 
+    def implicit_step(self, sigma, period, K):
+        """sigma_{k+1} of the implicit reaching-law step from the sample ``sigma``
+        (sigma_k) over the control ``period`` h with the adaptive gain ``K`` =
+        h1_hat + h2_hat G: the solution of s = sigma - h R(s) that the implicit law
+        uses (compiled, as in the loop). Any ``discretization`` setting of this
+        controller gives the same answer (the other options choose R)."""
+        n = self.n_dof
+        sig = vector("sigma", sigma, n)
+        h = finite_float("period", period, positive=True)
+        K = finite_float("K", K)
+        if K < 0:
+            raise ValueError(f"K (the adaptive gain h1_hat + h2_hat G) must be >= 0, got {K!r}")
+        if self.uv == "printed":
+            raise ValueError("the implicit step needs a monotone u_v; uv='printed' is not")
+        g = self._gains_array()
+        o = self._option_codes()
+        W = np.zeros((8, n))
+        W[2] = sig
+        nsig = float(np.sqrt(sig @ sig))
+        phi_norm = switch_exponent(nsig, self.gains.phi1 / self.gains.phi2)
+        implicit_update(n, g, o, h, nsig, phi_norm, K, W)
+        return W[6].copy()
+
     def j_coefficients(self):
         """(j1, j2) per joint as used by the quadratic branch of (13)."""
         g = self.gains
