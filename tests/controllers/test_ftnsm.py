@@ -411,7 +411,14 @@ def test_start_on_reference_stays_on_it(opts):
     np.testing.assert_array_equal(res.tau[0], TRUE.inverse_dynamics(qd, dqd, REF(0.0)[2]))
     # sigma = 0 is an equilibrium, but sig^varphi (varphi < 1) is not Lipschitz there: rounding
     # errors of 1e-16 are amplified to a band of about (alpha4 dt)^(1/(1-varphi)) ~ 1e-11
-    assert np.abs(res.error).max() < 1e-8
+    if not hold_kw(opts):
+        assert np.abs(res.error).max() < 1e-8
+    else:
+        # a sampled (zoh) law holds the torque over the period while the reference moves: that
+        # alone leaves the reference by ~5e-7 rad in 1 s, for the explicit law as for the implicit
+        ex = ft.simulate(TRUE, AdaptiveFTNSM(model=TRUE), REF, q0=qd, dq0=dqd, t_final=1.0, dt=1e-3,
+                         xc0=np.zeros(2), hold="zoh")
+        assert np.abs(res.error).max() < 1.1 * np.abs(ex.error).max() < 1e-6
 
 
 # ---------------------------------------------------------------------------
