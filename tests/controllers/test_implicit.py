@@ -11,7 +11,8 @@ Checked against things computed separately here:
 * the torque and adaptation of ``output(period=h)`` against the explicit torque of the
   transcription with (sigma_k - s)/h in place of the reaching term;
 * the h -> 0 limit: implicit minus explicit is O(h) on the paper's case 1;
-* the real-time controller and batches against the zoh simulation; the CLI; bad inputs.
+* the real-time controller, batches and the Python-object loop against the compiled zoh
+  simulation; gains files; the CLI; bad inputs.
 """
 
 from __future__ import annotations
@@ -379,3 +380,44 @@ def test_bad_inputs_are_refused_with_the_fix_named():
         ci.implicit_step([0.1, 0.2], 1e-3, -1.0)
     with pytest.raises(ValueError, match="period"):
         ci.implicit_step([0.1, 0.2], -1e-3, 1.0)
+
+
+def test_a_gains_file_carries_the_discretization(tmp_path):
+    from fixedtime.controllers.gains_file import read_gains_toml, write_gains_toml
+
+    p = write_gains_toml(tmp_path / "g.toml", "ftnsm", {"Gamma": 0.02, "discretization": "implicit"})
+    name, settings = read_gains_toml(p)
+    c = make_controller(name, NOMINAL, settings)
+    assert c.discretization == "implicit" and c.gains.Gamma == 0.02
+    bad = write_gains_toml(tmp_path / "b.toml", "ftnsm", {"discretization": "implicit", "uv": "printed"})
+    with pytest.raises(ValueError, match="uv"):
+        read_gains_toml(bad)
+
+
+def test_the_python_object_loop_runs_the_implicit_law_as_the_compiled_loop():
+    from fixedtime.plants.base import PlantBase
+
+    class NoKernel(PlantBase):
+        """The plant through its Python methods only (no kernel_spec): the Python loop."""
+
+        def __init__(self, plant):
+            self.p = plant
+            self.n_dof = plant.n_dof
+
+        def mass_matrix(self, q):
+            return self.p.mass_matrix(q)
+
+        def coriolis(self, q, dq):
+            return self.p.coriolis(q, dq)
+
+        def gravity(self, q):
+            return self.p.gravity(q)
+
+    kw = dict(q0=S1.q0, t_final=0.3, disturbance=S1.disturbance, control_period=2e-3)
+    a = ft.simulate(S1.plant, make_controller("ftnsm", S1.model, {"discretization": "implicit"}), S1.reference, **kw)
+    b = ft.simulate(NoKernel(S1.plant), make_controller("ftnsm", NoKernel(S1.model), {"discretization": "implicit"}),
+                    S1.reference, **kw)
+    assert a.ok and b.ok
+    np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.tau, a.tau, rtol=0, atol=1e-12 * np.abs(a.tau).max())
+    np.testing.assert_allclose(b.controller_state, a.controller_state, rtol=0, atol=1e-12)
