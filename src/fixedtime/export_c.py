@@ -62,6 +62,9 @@ _C_OPTION_FIELDS = {
     "anftsmc": ("sign_convention",),
     "ctc": ("form",),
 }
+#: options of the Python law that the C code does not have (only their first
+#: value, the default, can be exported)
+PYTHON_ONLY_OPTIONS = {"ftnsm": ("discretization",)}
 _ANTI_WINDUP = ("none", "freeze")
 
 
@@ -85,6 +88,9 @@ def _name_of(controller) -> str:
     if controller.n_dof != N_DOF:
         raise ValueError(f"the C export is for {N_DOF}-joint controllers (the paper's arm); "
                          f"this one has {controller.n_dof} joints")
+    if getattr(controller, "discretization", "explicit") != "explicit":
+        raise ValueError("the C export has the explicit law only: discretization='implicit' is not "
+                         "available in C; export the controller with discretization='explicit'")
     return controller.name
 
 
