@@ -30,10 +30,27 @@ def register(sub):
     p.add_argument("--out", type=str, default=None,
                    help="result file: .npz (arrays and metadata) or .csv (one row per sample, columns "
                         "t,q1,...,tau1,...); omit to only print the summary")
-    r = p.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
+    add_robot_arguments(p)
+    p.add_argument("--scenario", default=None, metavar="FILE",
+                   help="run every run of a scenario TOML file (or a bundled name: section_4_1, section_4_2, "
+                        "printed_readings) instead of --controller/--case/--set; --out is then a folder "
+                        "that receives <id>.npz per run")
+    add_run_option_arguments(p, t_final=paper.T_FINAL, dt=paper.DT)
+    m = p.add_argument_group("model error (paper arm)")
+    add_scale_argument(m)
+    p.set_defaults(func=run)
+    return p
+
+
+def add_robot_arguments(parser, robot_help=None):
+    """The ``--robot`` flags (robot, mass error, locked joints, reference, disturbance, gain
+    scaling) in one group; other commands that run a robot setup take them from here.
+    ``robot_help`` replaces the first words of ``--robot``'s help. Returns the group."""
+    r = parser.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
     r.add_argument("--robot", metavar="NAME|URDF", default=None,
-                   help="simulate a robot instead of the paper's arm: a name shipped by example-robot-data "
-                        "(panda, ur5, ...) or a URDF path; reference: a joint sinusoid around its home posture")
+                   help=(robot_help or "simulate a robot instead of the paper's arm")
+                   + ": a name shipped by example-robot-data (panda, ur5, ...) or a URDF path; reference: a "
+                     "joint sinusoid around its home posture")
     r.add_argument("--mass-error", type=float, default=0.1,
                    help="the controller's model has link masses/inertias scaled by 1 - this")
     r.add_argument("--lock", action="append", metavar="JOINT", default=None,
@@ -45,15 +62,7 @@ def register(sub):
     r.add_argument("--scale-gains", action="store_true",
                    help="scale the robust gains by the robot's uncertainty relative to the paper's "
                         "(fixedtime.robots.scaled_gain_settings); --set still overrides")
-    p.add_argument("--scenario", default=None, metavar="FILE",
-                   help="run every run of a scenario TOML file (or a bundled name: section_4_1, section_4_2, "
-                        "printed_readings) instead of --controller/--case/--set; --out is then a folder "
-                        "that receives <id>.npz per run")
-    add_run_option_arguments(p, t_final=paper.T_FINAL, dt=paper.DT)
-    m = p.add_argument_group("model error (paper arm)")
-    add_scale_argument(m)
-    p.set_defaults(func=run)
-    return p
+    return r
 
 
 def run_scenario(args):
