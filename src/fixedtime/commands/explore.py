@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 
+from .simulate import add_robot_arguments
+
 
 def register(sub):
     p = sub.add_parser(
         "explore", help="open a local web page to move gains and watch the closed loop rerun",
         description="Start a local web app (Bokeh server) that reruns the compiled simulation of the paper's "
-                    "two-link arm on every change of the controller, its errata options, its gains, the initial "
+                    "two-link arm (or, with --robot, of a URDF robot set up as 'simulate --robot' sets it up) "
+                    "on every change of the controller, its errata options, its gains, the initial "
                     "state, disturbance scale, torque limit, noise and control period, and plots the tracking "
                     "error, torque, sliding variable and adaptive gains. Needs the explore extra: "
                     "pip install 'fixedtime[explore]'. Every asset is served locally (works offline).",
@@ -18,17 +21,34 @@ def register(sub):
     p.add_argument("--host", default="127.0.0.1",
                    help="address to bind; keep 127.0.0.1 unless you mean to expose the page to other machines")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser window")
+    add_robot_arguments(p, robot_help="explore a robot instead of the paper's arm")
     p.set_defaults(func=run)
     return p
+
+
+def base_config(args):
+    """The page's first configuration: the paper's arm, or the ``--robot`` setup (its URDF read
+    here, so that an unknown robot or a missing Pinocchio is an error before the server starts)."""
+    from ..explore.config import ExploreConfig, RobotSpec
+
+    spec = RobotSpec.from_args(args)
+    if spec is None:
+        if args.lock or args.scale_gains:  # robot-only flags that would otherwise be ignored
+            raise ValueError("--lock and --scale-gains apply to --robot only")
+        return ExploreConfig()
+    cfg = ExploreConfig(robot=spec, disturbance_scale=args.disturbance)
+    cfg.robot_setup()  # reads the URDF; checks mass error, amplitude, disturbance
+    return cfg
 
 
 def run(args):
     if not 0 <= args.port <= 65535:
         raise ValueError(f"--port must be in 0..65535, got {args.port}")
+    base = base_config(args)
     try:
         import bokeh  # noqa: F401
     except ImportError:
         raise ValueError("needs Bokeh: pip install 'fixedtime[explore]'") from None
     from ..explore import serve
 
-    return serve(port=args.port, host=args.host, open_browser=not args.no_browser)
+    return serve(port=args.port, host=args.host, open_browser=not args.no_browser, base=base)

@@ -7,13 +7,15 @@ package, so the page works offline. The logic that the page drives
 :mod:`fixedtime.explore.config` and needs no web library.
 """
 
-from .config import ExploreConfig, build, gain_specs, gains_toml, run_config, to_command
+from .config import ExploreConfig, RobotSpec, build, gain_specs, gains_toml, run_config, to_command
 
-__all__ = ["ExploreConfig", "build", "gain_specs", "gains_toml", "run_config", "to_command", "serve"]
+__all__ = ["ExploreConfig", "RobotSpec", "build", "gain_specs", "gains_toml", "run_config", "to_command", "serve"]
 
 
-def serve(port: int = 5006, host: str = "127.0.0.1", open_browser: bool = True, ready=None):
-    """Start the explorer's server on ``host:port`` and block until interrupted."""
+def serve(port: int = 5006, host: str = "127.0.0.1", open_browser: bool = True, ready=None, base=None):
+    """Start the explorer's server on ``host:port`` and block until interrupted. ``base``: the
+    page's first :class:`ExploreConfig` (default: the paper's arm; ``ExploreConfig(robot=...)``
+    for a robot page)."""
     from .server import serve as _serve
 
-    return _serve(port=port, host=host, open_browser=open_browser, ready=ready)
+    return _serve(port=port, host=host, open_browser=open_browser, ready=ready, base=base)

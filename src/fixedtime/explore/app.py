@@ -1,7 +1,9 @@
 """The explorer's page: Bokeh widgets and plots around :mod:`.config`.
 
 Every input change reruns :func:`fixedtime.simulate` on the server and
-replaces the plotted data. A gain that breaks a rule of its gains dataclass
+replaces the plotted data. The page is built for the joints of its setup:
+the paper's two-link arm, or the URDF robot of ``fixedtime explore --robot``
+(one line, metrics column and initial-state input per joint). A gain that breaks a rule of its gains dataclass
 clears every plot and the metrics and shows the dataclass's message.
 """
 
@@ -13,19 +15,34 @@ import time
 
 import numpy as np
 
-from .. import metrics
+from .. import metrics, paper
 from ..bounds import theorem1_bound
 from ..controllers.factory import CONTROLLERS, controller_names
 from ..interop import state_labels
-from .config import CONTROL_PERIODS, N_DOF, ExploreConfig, default_gains, gain_specs, gains_toml, run_config, \
-    to_command
+from .config import CONTROL_PERIODS, N_DOF, ExploreConfig, gains_toml, run_config, to_command
 
-#: columns of the plotted-data source (main run and comparison)
-N_STATE_LINES = 6
-COLUMNS = (["t"] + [f"e{i + 1}" for i in range(N_DOF)] + [f"abs_e{i + 1}" for i in range(N_DOF)]
-           + [f"tau{i + 1}" for i in range(N_DOF)] + ["sigma"] + [f"x{j}" for j in range(N_STATE_LINES)])
-JOINT_COLORS = ("#1f77b4", "#d62728")
-STATE_COLORS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22")
+
+def n_state_lines(n: int) -> int:
+    """Controller-state lines of an ``n``-joint page: the most any controller has (ANFTSMC: 3 n)."""
+    return 3 * n
+
+
+def columns(n: int) -> list:
+    """Columns of the plotted-data source (main run and comparison) for ``n`` joints."""
+    return (["t"] + [f"e{i + 1}" for i in range(n)] + [f"abs_e{i + 1}" for i in range(n)]
+            + [f"tau{i + 1}" for i in range(n)] + ["sigma"] + [f"x{j}" for j in range(n_state_lines(n))])
+
+
+#: the paper arm's columns
+N_STATE_LINES = n_state_lines(N_DOF)
+COLUMNS = columns(N_DOF)
+#: one colour per joint (cycled past 10 joints); the paper arm uses the first two
+JOINT_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                "#bcbd22", "#17becf")
+STATE_COLORS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#1f77b4", "#d62728",
+                "#ff7f0e", "#17becf", "#aec7e8", "#ff9896", "#98df8a", "#c5b0d5", "#c49c94", "#f7b6d2",
+                "#dbdb8d", "#9edae5", "#ffbb78", "#c7c7c7")
+#: the comparison's colours on the paper arm (a robot page draws it dashed in the joint colours)
 CMP_COLORS = ("#17becf", "#ff7f0e")
 #: rows of the metrics table: (label, key of metrics.summarize or a convergence tolerance)
 METRIC_ROWS = (("RMS error, 5-30 s [rad]", "rms_error"), ("max |e|, 5-30 s [rad]", "max_error"),
@@ -34,6 +51,16 @@ METRIC_ROWS = (("RMS error, 5-30 s [rad]", "rms_error"), ("max |e|, 5-30 s [rad]
                ("TV of tau, 5-30 s [N m/s]", "tv_rate"), ("RMS of tau above 20 Hz [N m]", "hf_rms"))
 CASE_LABELS = {"1": "case 1: q0 = (0.5, 0.2)", "2": "case 2: q0 = (1.0, -0.5)", "3": "case 3: q0 = (-0.2, 0.6)",
                "custom": "custom initial state"}
+
+
+def case_labels(cfg: ExploreConfig) -> dict:
+    """The "initial state" choices: Table 1's cases on the paper's arm; a robot's home posture
+    (where ``simulate --robot`` starts) or a custom state."""
+    if cfg.robot is None:
+        return CASE_LABELS
+    home = cfg.robot_setup()[0].q0
+    return {"home": "home posture: q0 = (" + ", ".join(f"{v:.3g}" for v in home) + ")",
+            "custom": "custom initial state"}
 COMPARE_CHOICES = [("none", "nothing"), ("ctc", "CTC, default gains"), ("anftsmc", "ANFTSMC, default gains"),
                    ("ftnsm", "FTNSM, default gains"), ("pinned", "the pinned configuration")]
 
@@ -42,8 +69,8 @@ COMPARE_CHOICES = [("none", "nothing"), ("ctc", "CTC, default gains"), ("anftsmc
 PLOT_BUCKETS = 600
 
 
-def empty_data():
-    return {c: np.zeros(0) for c in ["k"] + COLUMNS}
+def empty_data(n: int = N_DOF):
+    return {c: np.zeros(0) for c in ["k"] + columns(n)}
 
 
 def envelope_indices(series, buckets=PLOT_BUCKETS) -> np.ndarray:
@@ -72,25 +99,27 @@ def plot_data(res) -> dict:
     """The plotted columns of one run: every column at the samples ``k`` of the min/max envelope
     of the errors (and their magnitudes), torques, ||sigma|| and the controller state."""
     e = np.asarray(res.error)
+    n = e.shape[1]
+    cols = columns(n)
     full = {"t": np.asarray(res.t, dtype=float)}
-    for i in range(N_DOF):
+    for i in range(n):
         full[f"e{i + 1}"] = e[:, i]
         full[f"abs_e{i + 1}"] = np.abs(e[:, i])
         full[f"tau{i + 1}"] = np.asarray(res.tau[:, i], dtype=float)
     sig = np.asarray(res.sigma_norm, dtype=float) if res.sigma_norm is not None else np.full(res.t.size, -1.0)
     full["sigma"] = np.where(sig > 0, sig, np.nan)
     xc = np.asarray(res.controller_state, dtype=float)
-    for j in range(N_STATE_LINES):
+    for j in range(n_state_lines(n)):
         full[f"x{j}"] = xc[:, j] if j < xc.shape[1] else np.full(res.t.size, np.nan)
-    keyed = [full[c] for c in COLUMNS[1:] if not np.isnan(full[c]).all()]
+    keyed = [full[c] for c in cols[1:] if not np.isnan(full[c]).all()]
     k = envelope_indices(keyed)
     d = {"k": k}
-    d.update({c: np.ascontiguousarray(full[c][k]) for c in COLUMNS})
+    d.update({c: np.ascontiguousarray(full[c][k]) for c in cols})
     return d
 
 
 def metric_values(res) -> list:
-    """Per METRIC_ROWS row: [joint 1, joint 2], from fixedtime.metrics.summarize."""
+    """Per METRIC_ROWS row: [joint 1, ..., joint n], from fixedtime.metrics.summarize."""
     s = metrics.summarize(res)
     out = []
     for _, key in METRIC_ROWS:
@@ -107,21 +136,32 @@ def _fmt_num(v):
     return f"{v:.4g}"
 
 
-def make_document(doc):
+def make_document(doc, base: ExploreConfig | None = None):
+    """Build the page in ``doc``. ``base``: the first configuration, which also fixes the setup
+    (the paper's arm, or ``base.robot``) and the horizon; default: the paper's arm."""
     from bokeh.layouts import column, row
     from bokeh.models import (Button, ColumnDataSource, CustomJS, Div, LegendItem, NumericInput, Select, Slider,
                               Spinner, TextAreaInput, Toggle)
     from bokeh.plotting import figure
 
-    state = {"gains": {c: default_gains(c) for c in controller_names()},
-             "options": {c: {} for c in controller_names()}, "pinned": None, "pending": False, "runs": 0}
+    base = ExploreConfig() if base is None else base
+    robot = base.robot
+    n = base.n_dof
+    n_lines = n_state_lines(n)
+    jcols = [f"j{i + 1}" for i in range(n)]   # metrics table columns: this run, per joint ...
+    ccols = [f"c{i + 1}" for i in range(n)]   # ... and the comparison
+    blank = [""] * len(METRIC_ROWS)
 
-    src = ColumnDataSource(empty_data(), name="main_data")
-    cmp_src = ColumnDataSource(empty_data(), name="compare_data")
-    msrc = ColumnDataSource({"metric": [r[0] for r in METRIC_ROWS], "j1": [""] * len(METRIC_ROWS),
-                             "j2": [""] * len(METRIC_ROWS), "c1": [""] * len(METRIC_ROWS),
-                             "c2": [""] * len(METRIC_ROWS)}, name="metrics_table")
-    mraw = ColumnDataSource({"j1": [], "j2": [], "c1": [], "c2": []}, name="metrics_values")
+    state = {"gains": {c: base.with_(controller=c).default_gains() for c in controller_names()},
+             "options": {c: {} for c in controller_names()}, "pinned": None, "pending": False, "runs": 0}
+    state["gains"][base.controller].update(base.gains)
+    state["options"][base.controller].update(base.options)
+
+    src = ColumnDataSource(empty_data(n), name="main_data")
+    cmp_src = ColumnDataSource(empty_data(n), name="compare_data")
+    msrc = ColumnDataSource({"metric": [r[0] for r in METRIC_ROWS], **{c: blank for c in jcols + ccols}},
+                            name="metrics_table")
+    mraw = ColumnDataSource({c: [] for c in jcols + ccols}, name="metrics_values")
     toml_src = ColumnDataSource({"text": [""], "name": ["gains_ftnsm.toml"]}, name="gains_toml")
 
     # ---- plots ---------------------------------------------------------------------------------
@@ -139,25 +179,35 @@ def make_document(doc):
                    name="plot_sigma")
     f_ad = figure(width=W, height=H, title="adaptive gains", x_axis_label="t [s]", y_axis_label="estimate",
                   tools=tools, x_range=f_err.x_range, name="plot_adaptive")
-    for i in range(N_DOF):
-        f_err.line("t", f"e{i + 1}", source=src, color=JOINT_COLORS[i], legend_label=f"joint {i + 1}")
-        f_log.line("t", f"abs_e{i + 1}", source=src, color=JOINT_COLORS[i], legend_label=f"joint {i + 1}")
-        f_tau.line("t", f"tau{i + 1}", source=src, color=JOINT_COLORS[i], legend_label=f"tau{i + 1}")
+    def jcolor(i):
+        return JOINT_COLORS[i % len(JOINT_COLORS)]
+
+    for i in range(n):
+        f_err.line("t", f"e{i + 1}", source=src, color=jcolor(i), legend_label=f"joint {i + 1}")
+        f_log.line("t", f"abs_e{i + 1}", source=src, color=jcolor(i), legend_label=f"joint {i + 1}")
+        f_tau.line("t", f"tau{i + 1}", source=src, color=jcolor(i), legend_label=f"tau{i + 1}")
     cmp_renderers = []
     cmp_joint = {}
-    for i in range(N_DOF):
-        for fig, col in ((f_err, f"e{i + 1}"), (f_log, f"abs_e{i + 1}"), (f_tau, f"tau{i + 1}")):
-            cmp_joint[len(cmp_renderers)] = i + 1
-            cmp_renderers.append(fig.line("t", col, source=cmp_src, color=CMP_COLORS[i], line_dash="dashed",
-                                          line_width=1.5, legend_label=f"compare, joint {i + 1}"))
+    if n <= 2:  # one legend entry per joint, in the comparison's own colours
+        for i in range(n):
+            for fig, col in ((f_err, f"e{i + 1}"), (f_log, f"abs_e{i + 1}"), (f_tau, f"tau{i + 1}")):
+                cmp_joint[len(cmp_renderers)] = i + 1
+                cmp_renderers.append(fig.line("t", col, source=cmp_src, color=CMP_COLORS[i], line_dash="dashed",
+                                              line_width=1.5, legend_label=f"compare, joint {i + 1}"))
+    else:  # dashed in each joint's colour, one legend entry for all joints
+        for fig, prefix in ((f_err, "e"), (f_log, "abs_e"), (f_tau, "tau")):
+            rs = [fig.line("t", f"{prefix}{i + 1}", source=cmp_src, color=jcolor(i), line_dash="dashed",
+                           line_width=1.5) for i in range(n)]
+            cmp_renderers += rs
+            fig.legend.items.append(LegendItem(label="compare (dashed)", renderers=rs))
     f_sig.line("t", "sigma", source=src, color="#2ca02c", legend_label="this run")
     cmp_renderers.append(f_sig.line("t", "sigma", source=cmp_src, color=CMP_COLORS[1], line_dash="dashed",
                                     legend_label="compare"))
-    state_lines = [f_ad.line("t", f"x{j}", source=src, color=STATE_COLORS[j], line_width=1.5)
-                   for j in range(N_STATE_LINES)]
+    state_lines = [f_ad.line("t", f"x{j}", source=src, color=STATE_COLORS[j % len(STATE_COLORS)], line_width=1.5)
+                   for j in range(n_lines)]
     from bokeh.models import Legend
 
-    ad_legend = Legend(items=[LegendItem(label=f"x{j}", renderers=[state_lines[j]]) for j in range(N_STATE_LINES)],
+    ad_legend = Legend(items=[LegendItem(label=f"x{j}", renderers=[state_lines[j]]) for j in range(n_lines)],
                        location="top_left")
     f_ad.add_layout(ad_legend)
     for fig in (f_err, f_log, f_tau, f_sig, f_ad):
@@ -165,6 +215,8 @@ def make_document(doc):
         fig.legend.label_text_font_size = "8pt"
         fig.legend.background_fill_alpha = 0.6
         fig.toolbar.logo = None
+        if n > 2:  # a legend row per few joints, not one line each
+            fig.legend.ncols = min(n, 4) if fig is not f_ad else n
     for r in cmp_renderers:
         r.visible = False
     cmp_items = [(it, cmp_joint.get(cmp_renderers.index(it.renderers[0])))
@@ -177,22 +229,31 @@ def make_document(doc):
     def header(text):
         return Div(text=f"<div style='font-weight:600;margin:6px 0 0 0;color:#334'>{text}</div>", width=300)
 
-    ctrl_sel = Select(title="controller", value="ftnsm", name="controller", width=300,
+    ctrl_sel = Select(title="controller", value=base.controller, name="controller", width=300,
                       options=[("ftnsm", "ftnsm: adaptive FTNSM (19)-(24)"), ("anftsmc", "anftsmc: ANFTSMC (28)-(30)"),
                                ("ctc", "ctc: computed torque")])
     opts_col = column(width=300, name="options_box")
     gains_col = column(width=305, name="gains_box", height=330, styles={"overflow-y": "auto", "overflow-x": "hidden"})
-    case_sel = Select(title="initial state", value="1", options=list(CASE_LABELS.items()), name="case", width=300)
-    q0_in = [NumericInput(title=f"q0 joint {i + 1} [rad]", value=v, mode="float", name=f"q0_{i + 1}", width=145,
-                          disabled=True) for i, v in enumerate((0.5, 0.2))]
-    dist_in = Spinner(title="disturbance (26) scale", value=1.0, step=0.25, low=0.0, name="disturbance_scale",
-                      width=145)
-    lim_in = NumericInput(title="torque limit [N m] (empty: none)", value=None, mode="float", name="torque_limit",
-                          width=145, placeholder="none")
-    noise_in = Spinner(title="noise on q, std [rad]", value=0.0, step=1e-4, low=0.0, format="0.[00000]",
-                       name="noise_q", width=145)
-    period_sel = Select(title="control period", value="continuous", name="control_period", width=145,
-                        options=["continuous"] + [f"{p * 1e3:g} ms" for p in CONTROL_PERIODS if p])
+    cases = case_labels(base)
+    if robot is None:
+        first_case = "custom" if base.q0 is not None else str(base.case)
+        q0_start = paper.CASES[base.case] if base.q0 is None else base.q0
+    else:
+        first_case = "custom" if base.q0 is not None else "home"
+        q0_start = base.robot_setup()[0].q0 if base.q0 is None else base.q0
+    case_sel = Select(title="initial state", value=first_case, options=list(cases.items()), name="case", width=300)
+    q0_in = [NumericInput(title=f"q0 joint {i + 1} [rad]", value=float(v), mode="float", name=f"q0_{i + 1}",
+                          width=145, disabled=first_case != "custom") for i, v in enumerate(q0_start)]
+    dist_in = Spinner(title="disturbance (26) scale" if robot is None else "disturbance scale (0 = none)",
+                      value=float(base.disturbance_scale), step=0.25, low=0.0, name="disturbance_scale", width=145)
+    lim_in = NumericInput(title="torque limit [N m] (empty: none)", value=base.torque_limit, mode="float",
+                          name="torque_limit", width=145, placeholder="none")
+    noise_in = Spinner(title="noise on q, std [rad]", value=float(base.noise_q), step=1e-4, low=0.0,
+                       format="0.[00000]", name="noise_q", width=145)
+    periods = ["continuous"] + [f"{p * 1e3:g} ms" for p in CONTROL_PERIODS if p]
+    first_period = "continuous" if base.control_period is None else f"{base.control_period * 1e3:g} ms"
+    period_sel = Select(title="control period", value=first_period if first_period in periods else "continuous",
+                        name="control_period", width=145, options=periods)
     log_toggle = Toggle(label="log scale |e|", active=False, name="log_scale", width=120)
     cmp_sel = Select(title="compare with", value="none", options=COMPARE_CHOICES, name="compare", width=190)
     pin_btn = Button(label="pin this configuration", name="pin", width=190)
@@ -251,7 +312,7 @@ def make_document(doc):
             opt_rows = [row(*ws) for ws in _pairs([option_widget(o, a, opts.get(o, a[0]))
                                                    for o, a in cls.OPTIONS.items()])]
             vals = state["gains"][name]
-            widgets = [gain_widget(s, vals[s.key]) for s in gain_specs(name)]
+            widgets = [gain_widget(s, vals[s.key]) for s in base.with_(controller=name, gains={}, options={}).gain_specs()]
             sliders = [w for w in widgets if isinstance(w, Slider)]
             spins = [w for w in widgets if not isinstance(w, Slider)]
             built[name] = (opt_rows, sliders + [row(*ws) for ws in _pairs(spins)])
@@ -263,8 +324,9 @@ def make_document(doc):
         if case_sel.value == "custom":
             q0 = tuple(float(w.value) if w.value is not None else float("nan") for w in q0_in)
         period = None if period_sel.value == "continuous" else float(period_sel.value.split()[0]) * 1e-3
-        return dict(case=1 if case_sel.value == "custom" else int(case_sel.value), q0=q0,
-                    disturbance_scale=float(dist_in.value if dist_in.value is not None else 1.0),
+        case = int(case_sel.value) if case_sel.value.isdigit() else base.case
+        return dict(case=case, q0=q0, robot=robot, t_final=base.t_final, seed=base.seed,
+                    disturbance_scale=float(dist_in.value if dist_in.value is not None else base.disturbance_scale),
                     torque_limit=None if lim_in.value is None else float(lim_in.value),
                     noise_q=float(noise_in.value or 0.0), control_period=period)
 
@@ -283,11 +345,10 @@ def make_document(doc):
         return ExploreConfig(controller=which, **scenario_kw())
 
     def clear(msg):
-        src.data = empty_data()
-        cmp_src.data = empty_data()
-        msrc.data = {**msrc.data, "j1": [""] * len(METRIC_ROWS), "j2": [""] * len(METRIC_ROWS),
-                     "c1": [""] * len(METRIC_ROWS), "c2": [""] * len(METRIC_ROWS)}
-        mraw.data = {"j1": np.zeros(0), "j2": np.zeros(0), "c1": np.zeros(0), "c2": np.zeros(0)}
+        src.data = empty_data(n)
+        cmp_src.data = empty_data(n)
+        msrc.data = {**msrc.data, **{c: blank for c in jcols + ccols}}
+        mraw.data = {c: np.zeros(0) for c in jcols + ccols}
         table.text = _metrics_html(msrc.data, False)
         toml_src.data = {"text": [""], "name": toml_src.data["name"]}
         bound.text = ""
@@ -320,7 +381,7 @@ def make_document(doc):
         t_both = time.perf_counter() - t_start
         error.text = ""
         src.data = plot_data(res)
-        cmp_src.data = plot_data(cres) if cres is not None else empty_data()
+        cmp_src.data = plot_data(cres) if cres is not None else empty_data(n)
         for r in cmp_renderers:
             r.visible = cres is not None
         for item, joint in cmp_items:
@@ -328,7 +389,7 @@ def make_document(doc):
             if cres is not None:
                 who = _compare_name(cmp_sel.value, ccfg)
                 item.label = {"value": f"{who}, joint {joint}" if joint else who}
-        labels = state_labels(cfg.controller, N_DOF, ctrl.n_state)
+        labels = state_labels(cfg.controller, n, ctrl.n_state)
         for j, item in enumerate(ad_legend.items):
             on = j < len(labels)
             state_lines[j].visible = on
@@ -336,17 +397,18 @@ def make_document(doc):
             item.visible = on
         f_ad.title.text = "adaptive gains" if ctrl.n_state else "adaptive gains (ctc has none)"
         vals = metric_values(res)
-        cvals = metric_values(cres) if cres is not None else [[float("nan")] * N_DOF for _ in METRIC_ROWS]
-        msrc.data = {"metric": [r[0] for r in METRIC_ROWS], "j1": [_fmt_num(v[0]) for v in vals],
-                     "j2": [_fmt_num(v[1]) for v in vals], "c1": [_fmt_num(v[0]) for v in cvals],
-                     "c2": [_fmt_num(v[1]) for v in cvals]}
+        cvals = metric_values(cres) if cres is not None else [[float("nan")] * n for _ in METRIC_ROWS]
+        msrc.data = {"metric": [r[0] for r in METRIC_ROWS],
+                     **{c: [_fmt_num(v[i]) for v in vals] for i, c in enumerate(jcols)},
+                     **{c: [_fmt_num(v[i]) for v in cvals] for i, c in enumerate(ccols)}}
         table.text = _metrics_html(msrc.data, cres is not None)
-        mraw.data = {"j1": np.array([v[0] for v in vals]), "j2": np.array([v[1] for v in vals]),
-                     "c1": np.array([v[0] for v in cvals]), "c2": np.array([v[1] for v in cvals])}
+        mraw.data = {**{c: np.array([v[i] for v in vals]) for i, c in enumerate(jcols)},
+                     **{c: np.array([v[i] for v in cvals]) for i, c in enumerate(ccols)}}
         if cfg.controller == "ftnsm":
-            per, total = theorem1_bound(ctrl.gains, N_DOF)
+            per, total = theorem1_bound(ctrl.gains, n)
             bound.text = (f"<b>Theorem 1 (15)</b>: on the sliding surface the error settles within "
-                          f"<b>{total:.3f} s</b> (joint 1 {per[0]:.3f} s, joint 2 {per[1]:.3f} s)")
+                          f"<b>{total:.3f} s</b> ("
+                          + ", ".join(f"joint {i + 1} {p:.3f} s" for i, p in enumerate(per)) + ")")
         else:
             bound.text = "<b>Theorem 1 (15)</b>: for the FTNSM only"
         command, notes = to_command(cfg)
@@ -391,10 +453,9 @@ def make_document(doc):
         for w in q0_in:
             w.disabled = not custom
         if not custom:
-            from .. import paper
-
-            for w, v in zip(q0_in, paper.CASES[int(new)]):
-                w.value = v
+            start = paper.CASES[int(new)] if robot is None else base.robot_setup()[0].q0
+            for w, v in zip(q0_in, start):
+                w.value = float(v)
         schedule()
 
     def on_log(attr, old, new):
@@ -423,14 +484,23 @@ def make_document(doc):
     log_toggle.on_change("active", on_log)
     pin_btn.on_click(on_pin)
 
-    build_controller_inputs("ftnsm")
+    build_controller_inputs(base.controller)
 
+    if robot is None:
+        what = "the paper's two-link arm, reference (27), disturbance (26)"
+    else:
+        plant = base.robot_setup()[0].plant
+        kappa = base.robot_setup()[1]
+        what = (f"robot {html.escape(robot.robot)}: {n} joints ({html.escape(', '.join(plant.joint_names))}); "
+                f"model masses x {1 - robot.mass_error:g}; reference: sinusoid {robot.amplitude:g} rad at "
+                f"{robot.omega:g} rad/s around the home posture"
+                + (f"; robust gains scaled by kappa = {kappa:.3g}" if kappa is not None else ""))
     title = Div(text="<div style='font-size:20px;font-weight:700;color:#1a2a44'>fixedtime explore</div>"
-                     "<div style='color:#556;font-size:12px'>the paper's two-link arm, reference (27), "
-                     "disturbance (26); 30 s, RK4 at 1 ms, rerun on every change</div>", width=300)
+                     f"<div style='color:#556;font-size:12px'>{what}; {base.t_final:g} s, RK4 at 1 ms, "
+                     "rerun on every change</div>", width=300, name="title")
     left = column(title, header("controller"), ctrl_sel, opts_col, header("gains"), gains_col,
-                  header("scenario"), case_sel, row(*q0_in), row(dist_in, lim_in), row(noise_in, period_sel),
-                  width=310)
+                  header("scenario"), case_sel, *[row(*ws) for ws in _pairs(q0_in)], row(dist_in, lim_in),
+                  row(noise_in, period_sel), width=310)
     actions = row(cmp_sel, column(Div(text="&nbsp;", height=14), pin_btn),
                   column(Div(text="&nbsp;", height=14), log_toggle))
     right = column(status, error,
@@ -451,18 +521,23 @@ def _compare_name(which, cfg):
 
 
 def _metrics_html(data, compare):
-    head = "<th style='text-align:left'>metric</th><th>joint 1</th><th>joint 2</th>"
+    n = sum(1 for c in data if c.startswith("j"))
+    head = "<th style='text-align:left'>metric</th>" + "".join(f"<th>joint {i + 1}</th>" for i in range(n))
     if compare:
-        head += "<th style='color:#0e7c86'>compare 1</th><th style='color:#0e7c86'>compare 2</th>"
+        head += "".join(f"<th style='color:#0e7c86'>compare {i + 1}</th>" for i in range(n))
+    cols = [f"j{i + 1}" for i in range(n)] + ([f"c{i + 1}" for i in range(n)] if compare else [])
     rows = []
     for r, label in enumerate(data["metric"]):
-        cells = [data["j1"][r], data["j2"][r]] + ([data["c1"][r], data["c2"][r]] if compare else [])
+        cells = [data[c][r] for c in cols]
         bg = "#f4f6fa" if r % 2 else "#ffffff"
         rows.append(f"<tr style='background:{bg}'><td style='padding:3px 8px'>{html.escape(label)}</td>"
                     + "".join(f"<td style='padding:3px 8px;text-align:right;font-variant-numeric:tabular-nums'>"
                               f"{html.escape(c)}</td>" for c in cells) + "</tr>")
-    return ("<table style='border-collapse:collapse;font-size:13px;width:100%;border:1px solid #dde'>"
+    text = ("<table style='border-collapse:collapse;font-size:13px;width:100%;border:1px solid #dde'>"
             f"<thead style='background:#e8ecf4'><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>")
+    if n > 2:  # many joints: the table scrolls sideways inside its box
+        text = f"<div style='overflow-x:auto;max-width:540px'>{text}</div>"
+    return text
 
 
 def _pairs(items):

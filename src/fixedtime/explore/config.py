@@ -2,7 +2,9 @@
 
 :class:`ExploreConfig` is one configuration (controller, its options and
 gains, the case or initial state, disturbance scale, torque limit, noise,
-control period). :func:`run_config` builds the controller through
+control period), on the paper's two-link arm or, with a :class:`RobotSpec`,
+on a URDF robot set up as ``fixedtime simulate --robot`` sets it up
+(:func:`fixedtime.robots.robot_case`). :func:`run_config` builds the controller through
 :func:`fixedtime.controllers.factory.make_controller`, so every gain rule is
 the gains dataclass's own, and runs the compiled :func:`fixedtime.simulate`.
 :func:`to_command` writes the equivalent ``fixedtime simulate`` line and
@@ -14,6 +16,7 @@ from __future__ import annotations
 import shlex
 import tempfile
 from dataclasses import dataclass, field, fields, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -40,20 +43,23 @@ class GainSpec:
     odd: bool         # an odd integer (slider with step 2)
 
 
-def gain_specs(controller: str) -> list:
-    """The inputs for ``controller``, read from its gains dataclass: odd-integer
-    fields (``ODD``) become odd-only sliders; a per-joint field whose default
-    differs per joint (FTNSM a1, a2) gets one input per joint; every other
-    field one number."""
+def gain_specs(controller: str, n: int = N_DOF, base: dict | None = None) -> list:
+    """The inputs for ``controller`` on an ``n``-joint plant, read from its gains
+    dataclass: odd-integer fields (``ODD``) become odd-only sliders; a per-joint
+    field whose default depends on the joint (FTNSM a1, a2: the paper's pair for
+    n = 2, its first value on every joint otherwise) gets ``n`` inputs; every
+    other field one number. ``base`` ({gain: value}) replaces defaults (the
+    scaled robust gains of ``--scale-gains``)."""
     _, gcls = CONTROLLERS[controller]
     g0 = gcls()
     odd = set(getattr(gcls, "ODD", ()))
+    base = base or {}
     out = []
     for f in fields(gcls):
-        v = getattr(g0, f.name)
+        v = base.get(f.name, getattr(g0, f.name))
         if v is None and hasattr(g0, "per_joint"):
-            vals = g0.per_joint(f.name, N_DOF)
-            out += [GainSpec(f"{f.name}[{i}]", f.name, i, float(vals[i]), False) for i in range(N_DOF)]
+            vals = g0.per_joint(f.name, n)
+            out += [GainSpec(f"{f.name}[{i}]", f.name, i, float(vals[i]), False) for i in range(n)]
         elif isinstance(v, tuple):
             out += [GainSpec(f"{f.name}[{i}]", f.name, i, float(v[i]), False) for i in range(len(v))]
         else:
@@ -72,9 +78,97 @@ def default_options(controller: str) -> dict:
     return {k: v[0] for k, v in cls.OPTIONS.items()}
 
 
-def default_gains(controller: str) -> dict:
-    """{widget key: value} at the dataclass defaults."""
-    return {s.key: (int(s.default) if s.odd else s.default) for s in gain_specs(controller)}
+def default_gains(controller: str, n: int = N_DOF, base: dict | None = None) -> dict:
+    """{widget key: value} at the dataclass defaults (``base`` replacing some)."""
+    return {s.key: (int(s.default) if s.odd else s.default) for s in gain_specs(controller, n, base)}
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A URDF robot and the setup flags of ``fixedtime simulate --robot`` (same names, same
+    defaults; the disturbance scale is :attr:`ExploreConfig.disturbance_scale`).
+
+    robot: an example-robot-data name (``panda``, ``ur5``, ...) or a URDF path; mass_error:
+    the nominal model's link masses and inertias are scaled by ``1 - mass_error``; lock:
+    joints to lock (None: the robot's own default); amplitude, omega: the reference
+    sinusoid around the home posture; scale_gains: the robust gains scaled by kappa
+    (:func:`fixedtime.robots.scaled_gain_settings`) as the page's defaults."""
+
+    robot: str
+    mass_error: float = 0.1
+    lock: tuple | None = None
+    amplitude: float = 0.2
+    omega: float = 1.0
+    scale_gains: bool = False
+
+    def __post_init__(self):
+        if not isinstance(self.robot, str) or not self.robot:
+            raise ValueError(f"robot must be a robot name or a URDF path, got {self.robot!r}")
+        if self.lock is not None:
+            object.__setattr__(self, "lock", tuple(self.lock))
+
+    @classmethod
+    def from_args(cls, args) -> "RobotSpec | None":
+        """The spec of the ``--robot`` flags (:func:`fixedtime.commands.simulate.add_robot_arguments`);
+        None without ``--robot``."""
+        if getattr(args, "robot", None) is None:
+            return None
+        return cls(robot=args.robot, mass_error=args.mass_error, lock=args.lock, amplitude=args.amplitude,
+                   omega=args.omega, scale_gains=bool(args.scale_gains))
+
+    def flags(self, disturbance_scale: float) -> list:
+        """The ``simulate`` flags of this spec (only those that differ from the flags' defaults)."""
+        d = _robot_flag_defaults()
+        parts = ["--robot", self.robot]
+        if self.mass_error != d["mass_error"]:
+            parts += ["--mass-error", _fmt(float(self.mass_error))]
+        for j in self.lock or ():
+            parts += ["--lock", j]
+        if self.amplitude != d["amplitude"]:
+            parts += ["--amplitude", _fmt(float(self.amplitude))]
+        if self.omega != d["omega"]:
+            parts += ["--omega", _fmt(float(self.omega))]
+        if disturbance_scale != d["disturbance"]:
+            parts += ["--disturbance", _fmt(float(disturbance_scale))]
+        if self.scale_gains:
+            parts += ["--scale-gains"]
+        return parts
+
+
+@lru_cache(maxsize=1)
+def _robot_flag_defaults() -> dict:
+    """The defaults of simulate's ``--robot`` flags, read from the flags themselves."""
+    import argparse
+
+    from ..commands.simulate import add_robot_arguments
+
+    p = argparse.ArgumentParser()
+    add_robot_arguments(p)
+    return vars(p.parse_args([]))
+
+
+@lru_cache(maxsize=8)
+def _robot_plant(robot, lock):
+    from ..plants.pinocchio import PinocchioRobot
+
+    try:
+        return PinocchioRobot(robot, locked_joints=None if lock is None else list(lock))
+    except ImportError as exc:  # the robots extra is missing: a one-line error, as for any bad input
+        raise ValueError(str(exc)) from None
+
+
+@lru_cache(maxsize=16)
+def robot_setup(spec: RobotSpec, disturbance_scale: float = 0.0):
+    """(setup, kappa): :func:`fixedtime.robots.robot_case` for ``spec``, as ``simulate --robot``
+    builds it, and the robust-gain scale kappa (:func:`fixedtime.robots.robust_gain_scale`;
+    None unless ``spec.scale_gains``). The URDF is read once per robot and locked joints."""
+    from ..robots import robot_case, robust_gain_scale
+
+    plant = _robot_plant(spec.robot, spec.lock)
+    setup = robot_case(plant, mass_error=spec.mass_error, amplitude=spec.amplitude, omega=spec.omega,
+                       disturbance_scale=disturbance_scale)
+    kappa = robust_gain_scale(setup.plant, setup.model, setup.disturbance) if spec.scale_gains else None
+    return setup, kappa
 
 
 @dataclass(frozen=True)
@@ -90,15 +184,39 @@ class ExploreConfig:
     control_period: float | None = None           # s; None = continuous
     t_final: float = paper.T_FINAL
     seed: int = 0
+    robot: RobotSpec | None = None                # None: the paper's arm (``case``); else a URDF robot
 
     def with_(self, **kw) -> "ExploreConfig":
         return replace(self, **kw)
 
+    def robot_setup(self):
+        """(setup, kappa) of the robot (:func:`robot_setup`); only for a robot configuration."""
+        return robot_setup(self.robot, float(self.disturbance_scale))
+
+    @property
+    def n_dof(self) -> int:
+        return N_DOF if self.robot is None else self.robot_setup()[0].plant.n_dof
+
+    def base_gains(self) -> dict:
+        """Gains that replace the dataclass defaults: the scaled robust gains of a robot with
+        ``scale_gains`` (as ``simulate --robot --scale-gains`` sets them), else none."""
+        if self.robot is None or not self.robot.scale_gains:
+            return {}
+        from ..robots import scaled_gain_settings
+
+        return scaled_gain_settings(self.controller, self.robot_setup()[1])
+
+    def gain_specs(self) -> list:
+        return gain_specs(self.controller, self.n_dof, self.base_gains())
+
+    def default_gains(self) -> dict:
+        return default_gains(self.controller, self.n_dof, self.base_gains())
+
     def gain_values(self) -> dict:
         """{gain field: value} for make_controller: per-joint inputs joined into tuples."""
-        vals = {**default_gains(self.controller), **self.gains}
+        vals = {**self.default_gains(), **self.gains}
         out = {}
-        for s in gain_specs(self.controller):
+        for s in self.gain_specs():
             v = vals[s.key]
             if s.joint is None:
                 out[s.gain] = v
@@ -111,13 +229,10 @@ class ExploreConfig:
         return {**default_options(self.controller), **self.options, **self.gain_values()}
 
     def changed_settings(self) -> dict:
-        """Only the settings that differ from the controller's defaults (for the command line)."""
-        base = {**default_options(self.controller), **_gain_fields_default(self.controller)}
+        """Only the settings that differ from the controller's defaults (for the command line;
+        for a robot with ``scale_gains``, from the scaled defaults that ``--scale-gains`` sets)."""
+        base = {**default_options(self.controller), **self.with_(gains={}).gain_values()}
         return {k: v for k, v in self.settings().items() if not _same(v, base.get(k))}
-
-
-def _gain_fields_default(controller):
-    return ExploreConfig(controller=controller).gain_values()
 
 
 def _same(a, b):
@@ -128,11 +243,17 @@ def _same(a, b):
 
 def build(cfg: ExploreConfig):
     """(plant, controller, reference, simulate keywords); a bad gain or option
-    raises the ValueError of the gains dataclass / controller unchanged."""
-    setup = paper.paper_case(cfg.case)
+    raises the ValueError of the gains dataclass / controller unchanged.
+
+    On the paper's arm the disturbance scale multiplies (26); on a robot it is the
+    ``--disturbance`` scale of :func:`fixedtime.robots.robot_case` (0 = none)."""
+    if cfg.robot is None:
+        setup = paper.paper_case(cfg.case)
+    else:
+        setup = cfg.robot_setup()[0]
     ctrl = make_controller(cfg.controller, setup.model, cfg.settings())
     q0 = setup.q0 if cfg.q0 is None else np.asarray(cfg.q0, dtype=float)
-    if cfg.disturbance_scale == 1.0:
+    if cfg.robot is not None or cfg.disturbance_scale == 1.0:
         dist = setup.disturbance
     else:
         dist = ScaledDisturbance(setup.disturbance, cfg.disturbance_scale)
@@ -158,7 +279,11 @@ def _fmt(v):
 def to_command(cfg: ExploreConfig) -> tuple:
     """(command line, notes): the ``fixedtime simulate`` line that runs ``cfg``,
     and a list of settings the command line cannot express (empty when it is exact)."""
-    parts = ["fixedtime", "simulate", "--controller", cfg.controller, "--case", str(cfg.case)]
+    parts = ["fixedtime", "simulate", "--controller", cfg.controller]
+    if cfg.robot is None:
+        parts += ["--case", str(cfg.case)]
+    else:
+        parts += cfg.robot.flags(cfg.disturbance_scale)
     if cfg.t_final != paper.T_FINAL:
         parts += ["--t-final", _fmt(float(cfg.t_final))]
     for k, v in cfg.changed_settings().items():
@@ -173,8 +298,10 @@ def to_command(cfg: ExploreConfig) -> tuple:
         parts += ["--control-period", _fmt(float(cfg.control_period))]
     notes = []
     if cfg.q0 is not None:
-        notes.append(f"initial state q0 = {list(cfg.q0)} (simulate takes only --case)")
-    if cfg.disturbance_scale != 1.0:
+        notes.append(f"initial state q0 = {list(cfg.q0)} "
+                     + ("(simulate takes only --case)" if cfg.robot is None
+                        else "(simulate --robot starts at the home posture)"))
+    if cfg.robot is None and cfg.disturbance_scale != 1.0:
         notes.append(f"disturbance scale {cfg.disturbance_scale:g} (simulate applies --disturbance to "
                      "--robot runs only)")
     return shlex.join(parts), notes
@@ -186,10 +313,12 @@ def gains_toml(cfg: ExploreConfig) -> str:
     :func:`fixedtime.controllers.gains_file.write_gains_toml`."""
     from ..controllers.gains_file import write_gains_toml
 
-    make_controller(cfg.controller, None, cfg.settings())  # a bad gain raises here, not in the file
+    model = None if cfg.robot is None else cfg.robot_setup()[0].model  # the robot's n joints
+    make_controller(cfg.controller, model, cfg.settings())  # a bad gain raises here, not in the file
+    robot = "" if cfg.robot is None else " " + shlex.join(["--robot", cfg.robot.robot])
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"gains_{cfg.controller}.toml"
         write_gains_toml(path, cfg.controller, cfg.settings(),
                          comment=f"{cfg.controller} gains from 'fixedtime explore'\n"
-                                 f"use: fixedtime simulate --controller {cfg.controller} --gains {path.name}")
+                                 f"use: fixedtime simulate --controller {cfg.controller}{robot} --gains {path.name}")
         return path.read_text()

@@ -15,31 +15,34 @@ def _bokeh():
     return Application, FunctionHandler, Server
 
 
-def make_server(port: int = 5006, host: str = "127.0.0.1"):
-    """A started-but-not-running Bokeh server for the explorer at ``http://host:port/``."""
+def make_server(port: int = 5006, host: str = "127.0.0.1", base=None):
+    """A started-but-not-running Bokeh server for the explorer at ``http://host:port/``;
+    ``base``: the page's first configuration (default: the paper's arm)."""
     if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
         raise ValueError(f"port must be an integer in 0..65535, got {port!r}")
     if not isinstance(host, str) or not host:
         raise ValueError(f"host must be an address such as 127.0.0.1, got {host!r}")
     Application, FunctionHandler, Server = _bokeh()
+    from functools import partial
+
     from .app import make_document
 
     origins = [f"{host}:{port}", f"localhost:{port}", f"127.0.0.1:{port}"]
     # resources="server": BokehJS and its CSS come from this server's /static (the installed package), no CDN
-    return Server({"/": Application(FunctionHandler(make_document))}, port=port, address=host,
+    return Server({"/": Application(FunctionHandler(partial(make_document, base=base)))}, port=port, address=host,
                   allow_websocket_origin=origins, num_procs=1)
 
 
-def warm_up():
+def warm_up(base=None):
     """Compile (or load from the cache) the closed loop before the first page asks for it."""
     from .config import ExploreConfig, run_config
 
-    run_config(ExploreConfig(t_final=0.01))
+    run_config((base or ExploreConfig()).with_(t_final=0.01))
 
 
-def serve(port: int = 5006, host: str = "127.0.0.1", open_browser: bool = True, ready=None):
-    warm_up()
-    server = make_server(port, host)
+def serve(port: int = 5006, host: str = "127.0.0.1", open_browser: bool = True, ready=None, base=None):
+    warm_up(base)
+    server = make_server(port, host, base)
     server.start()
     url = f"http://{host}:{server.port}/"
     print(f"fixedtime explore: serving {url} (Ctrl+C to stop)", flush=True)
