@@ -1,18 +1,21 @@
 """The explorer's configurations, command line and gains file, without a browser."""
 
+import importlib.util
 import shlex
+import sys
 from dataclasses import fields
 
 import numpy as np
 import pytest
 
-from fixedtime import cli, paper
+from fixedtime import cli, paper, robots
 from fixedtime.controllers.anftsmc import ANFTSMCGains
 from fixedtime.controllers.ctc import CTCGains
 from fixedtime.controllers.factory import make_controller
 from fixedtime.controllers.ftnsm import FTNSMGains
 from fixedtime.disturbances import ScaledDisturbance
-from fixedtime.explore.config import ExploreConfig, gain_specs, gains_toml, run_config, to_command
+from fixedtime.explore import config as explore_config
+from fixedtime.explore.config import ExploreConfig, RobotSpec, gain_specs, gains_toml, run_config, to_command
 from fixedtime.results import ARRAY_NAMES, Result
 from fixedtime.simulate import simulate
 from fixedtime.tuning import read_gains_toml
@@ -156,3 +159,120 @@ def test_explore_command_is_listed_and_rejects_a_bad_port(capsys):
     assert cli.main(["explore", "--port", "70000", "--no-browser"]) == 2
     err = capsys.readouterr().err
     assert "--port must be in 0..65535" in err and "Traceback" not in err
+
+
+# ---- a URDF robot (explore --robot) ------------------------------------------------------------------
+needs_pinocchio = pytest.mark.skipif(importlib.util.find_spec("pinocchio") is None,
+                                     reason="needs the robots extra (Pinocchio, example-robot-data)")
+TR = 0.2  # robot runs: a short horizon keeps the test time low
+PANDA = RobotSpec("panda", mass_error=0.2, amplitude=0.3, omega=2.0, scale_gains=True)
+LOCK7 = RobotSpec("panda", lock=("panda_finger_joint1", "panda_finger_joint2", "panda_joint7"))
+
+
+@needs_pinocchio
+def test_robot_gain_inputs_have_one_field_per_joint():
+    cfg = ExploreConfig(robot=LOCK7)
+    assert cfg.n_dof == 6
+    specs = {s.key: s for s in cfg.gain_specs()}
+    assert [k for k in specs if k.startswith("a1[")] == [f"a1[{i}]" for i in range(6)]
+    g = FTNSMGains()
+    for i in range(6):  # the dataclass's own per-joint defaults for n = 6 (the paper's first value)
+        assert specs[f"a1[{i}]"].default == g.per_joint("a1", 6)[i]
+        assert specs[f"a2[{i}]"].default == g.per_joint("a2", 6)[i]
+    assert [k for k in specs if k.startswith("h0[")] == ["h0[0]", "h0[1]"]  # (h1_hat, h2_hat) for any n
+
+
+@needs_pinocchio
+def test_robot_run_config_equals_a_direct_simulate():
+    """The explorer's robot run against one built here from fixedtime.robots, bit for bit."""
+    cfg = ExploreConfig(robot=PANDA, gains={"alpha4": 2.5, "a2[3]": 0.9}, options={"uv": "printed"},
+                        disturbance_scale=0.5, torque_limit=60.0, control_period=0.002, t_final=TR)
+    res, ctrl = run_config(cfg)
+    s = robots.robot_case("panda", mass_error=0.2, amplitude=0.3, omega=2.0, disturbance_scale=0.5)
+    kappa = robots.robust_gain_scale(s.plant, s.model, s.disturbance)
+    settings = {**robots.scaled_gain_settings("ftnsm", kappa), "alpha4": 2.5,
+                "a2": (0.7, 0.7, 0.7, 0.9, 0.7, 0.7, 0.7), "uv": "printed"}
+    assert FTNSMGains().per_joint("a2", 7)[0] == 0.7
+    ref = simulate(s.plant, make_controller("ftnsm", s.model, settings), s.reference, q0=s.q0, dq0=s.dq0,
+                   t_final=TR, dt=1e-3, disturbance=s.disturbance, torque_limit=60.0, control_period=0.002)
+    assert res.n_dof == 7 and ctrl.gains.alpha3 == pytest.approx(0.9 * kappa, rel=1e-15)
+    for name in ARRAY_NAMES:
+        np.testing.assert_array_equal(getattr(res, name), getattr(ref, name), err_msg=name)
+
+
+ROBOT_CONFIGS = [
+    ExploreConfig(robot=PANDA, gains={"Theta1": 11, "a1[6]": 1.9, "Gamma": 0.02}, disturbance_scale=1.5,
+                  noise_q=1e-4, seed=3, t_final=TR),
+    ExploreConfig(controller="anftsmc", robot=LOCK7, gains={"k": 40.0}, disturbance_scale=0.0, torque_limit=50.0,
+                  t_final=TR),
+]
+
+
+@needs_pinocchio
+@pytest.mark.parametrize("cfg", ROBOT_CONFIGS, ids=["panda-ftnsm-scaled", "panda6-anftsmc"])
+def test_robot_copied_command_reproduces_the_run(cfg, tmp_path, capsys):
+    line, notes = to_command(cfg)
+    assert notes == []
+    argv = shlex.split(line)
+    assert argv[:2] == ["fixedtime", "simulate"] and "--case" not in argv
+    assert argv[argv.index("--robot") + 1] == "panda"
+    out = tmp_path / "run.npz"
+    rc = cli.main(argv[1:] + ["--out", str(out)])
+    assert rc == 0, capsys.readouterr()
+    got = Result.load(out)
+    res, _ = run_config(cfg)
+    assert got.n_dof == cfg.n_dof
+    for name in ARRAY_NAMES:
+        np.testing.assert_array_equal(getattr(got, name), getattr(res, name), err_msg=name)
+
+
+@needs_pinocchio
+def test_robot_gains_file_drives_simulate_robot(tmp_path, capsys):
+    cfg = ROBOT_CONFIGS[0]
+    path = tmp_path / "gains.toml"
+    path.write_text(gains_toml(cfg))
+    _, table = read_gains_toml(path, "ftnsm")
+    assert len(table["a1"]) == 7 and table["a1"][6] == 1.9 and table["alpha5"] == cfg.settings()["alpha5"]
+    # the file alone (no --scale-gains, no --set) gives the same run
+    flags = cfg.robot.flags(cfg.disturbance_scale)
+    flags.remove("--scale-gains")
+    out = tmp_path / "run.npz"
+    argv = ["simulate", "--controller", "ftnsm", *flags, "--t-final", str(TR), "--noise-q", "0.0001", "--seed", "3",
+            "--gains", str(path), "--out", str(out)]
+    assert cli.main(argv) == 0, capsys.readouterr()
+    np.testing.assert_array_equal(Result.load(out).q, run_config(cfg)[0].q)
+
+
+@needs_pinocchio
+def test_robot_command_notes_a_custom_start_and_names_only_changed_flags():
+    line, notes = to_command(ExploreConfig(robot=RobotSpec("panda"), disturbance_scale=0.0))
+    assert line == "fixedtime simulate --controller ftnsm --robot panda"
+    home = ExploreConfig(robot=RobotSpec("panda")).robot_setup()[0].q0
+    _, notes = to_command(ExploreConfig(robot=RobotSpec("panda"), q0=tuple(home + 0.1), disturbance_scale=0.0))
+    assert len(notes) == 1 and "q0" in notes[0] and "home posture" in notes[0]
+
+
+@needs_pinocchio
+def test_explore_robot_errors_are_one_line(capsys):
+    assert cli.main(["explore", "--robot", "no_such_robot", "--no-browser"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown robot 'no_such_robot'" in err and "panda" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert cli.main(["explore", "--robot", "panda", "--mass-error", "1.5", "--no-browser"]) == 2
+    assert "mass_error must be in (-1, 1)" in capsys.readouterr().err
+    assert cli.main(["explore", "--lock", "panda_joint7", "--no-browser"]) == 2
+    assert "--robot only" in capsys.readouterr().err
+
+
+def test_explore_robot_without_pinocchio_is_one_line(capsys, monkeypatch):
+    """No Pinocchio (here: hidden from the import system): exit 2 with the install hint, no traceback."""
+    monkeypatch.setitem(sys.modules, "pinocchio", None)
+    explore_config._robot_plant.cache_clear()
+    explore_config.robot_setup.cache_clear()
+    try:
+        assert cli.main(["explore", "--robot", "panda", "--no-browser"]) == 2
+    finally:
+        explore_config._robot_plant.cache_clear()
+        explore_config.robot_setup.cache_clear()
+    err = capsys.readouterr().err
+    assert "needs the Pinocchio library" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

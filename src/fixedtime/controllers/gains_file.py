@@ -48,7 +48,8 @@ def read_gains_toml(path, controller: str | None = None):
 
     The file must be a flat table; ``controller`` (if given) must match its
     ``controller`` key. Values are checked by building the controller on the
-    paper's nominal arm."""
+    paper's nominal arm (on an n-joint arm when per-joint lists have n != 2 entries,
+    as a robot's gains do)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"gains file {str(path)!r} does not exist")
@@ -68,7 +69,10 @@ def read_gains_toml(path, controller: str | None = None):
     if nested:
         raise ValueError(f"gains file {str(path)!r} must be a flat table of gain = value; nested tables: {nested}")
     gains = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-    from ..plants import TwoLinkArm
+    from ..plants import NLinkPlanarArm, TwoLinkArm
 
-    make_controller(name, TwoLinkArm.paper_nominal(), dict(gains))  # raises ValueError naming a bad gain
+    # per-joint lists of n != 2 entries (a robot's gains): check them on an n-joint arm
+    n = max((len(v) for k, v in gains.items() if isinstance(v, tuple) and k != "h0"), default=2)
+    model = TwoLinkArm.paper_nominal() if n == 2 else NLinkPlanarArm.uniform(n)
+    make_controller(name, model, dict(gains))  # raises ValueError naming a bad gain
     return name, gains

@@ -408,7 +408,9 @@ def make_document(doc, base: ExploreConfig | None = None):
             per, total = theorem1_bound(ctrl.gains, n)
             bound.text = (f"<b>Theorem 1 (15)</b>: on the sliding surface the error settles within "
                           f"<b>{total:.3f} s</b> ("
-                          + ", ".join(f"joint {i + 1} {p:.3f} s" for i, p in enumerate(per)) + ")")
+                          + (", ".join(f"joint {i + 1} {p:.3f} s" for i, p in enumerate(per)) if n <= 2
+                             else "joints 1-" + str(n) + ": " + ", ".join(f"{p:.3f}" for p in per) + " s")
+                          + ")")
         else:
             bound.text = "<b>Theorem 1 (15)</b>: for the FTNSM only"
         command, notes = to_command(cfg)
