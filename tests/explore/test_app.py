@@ -1,5 +1,7 @@
 """The explorer's Bokeh document driven from Python (no browser): inputs, reruns, pin/compare."""
 
+import importlib.util
+
 import numpy as np
 import pytest
 
@@ -7,15 +9,20 @@ pytest.importorskip("bokeh")
 
 from bokeh.document import Document
 
-from fixedtime import paper
+from fixedtime import metrics, paper, robots
+from fixedtime.bounds import theorem1_bound
 from fixedtime.controllers.factory import make_controller
 from fixedtime.explore.app import envelope_indices, make_document
+from fixedtime.explore.config import ExploreConfig, RobotSpec
 from fixedtime.simulate import simulate
 
 
-def _doc():
+def _doc(base=None):
     doc = Document()
-    make_document(doc)
+    if base is None:
+        make_document(doc)
+    else:
+        make_document(doc, base)
     return doc
 
 
@@ -92,3 +99,65 @@ def _click_event(model):
     from bokeh.events import ButtonClick
 
     return ButtonClick(model)
+
+
+# ---- a robot page (explore --robot) -----------------------------------------------------------------
+@pytest.mark.skipif(importlib.util.find_spec("pinocchio") is None, reason="needs the robots extra (Pinocchio)")
+def test_robot_page_has_a_line_and_a_metrics_column_per_joint_and_reruns():
+    spec = RobotSpec("panda", mass_error=0.2)
+    base = ExploreConfig(robot=spec, disturbance_scale=0.5, t_final=0.2)
+    doc = _doc(base)
+    s = robots.robot_case("panda", mass_error=0.2, disturbance_scale=0.5)
+    n = s.plant.n_dof
+    assert n == 7
+
+    def drawn(fig, source):
+        return sorted(r.glyph.y for r in doc.get_model_by_name(fig).renderers
+                      if r.data_source is doc.get_model_by_name(source))
+
+    assert drawn("plot_error", "main_data") == sorted(f"e{i + 1}" for i in range(n))
+    assert drawn("plot_torque", "main_data") == sorted(f"tau{i + 1}" for i in range(n))
+    assert drawn("plot_torque", "compare_data") == sorted(f"tau{i + 1}" for i in range(n))
+    colors = {r.glyph.line_color for r in doc.get_model_by_name("plot_error").renderers
+              if r.data_source is doc.get_model_by_name("main_data")}
+    assert len(colors) == n  # one colour per joint
+    assert sorted(doc.get_model_by_name("metrics_values").data) == sorted(
+        [f"j{i + 1}" for i in range(n)] + [f"c{i + 1}" for i in range(n)])
+    assert doc.get_model_by_name("metrics").text.count("<th>joint ") == n
+    assert [doc.get_model_by_name(f"q0_{i + 1}").value for i in range(n)] == s.q0.tolist()
+    assert doc.get_model_by_name("case").value == "home"
+    assert [k for k, _ in doc.get_model_by_name("case").options] == ["home", "custom"]
+    assert doc.get_model_by_name("gain_a1[6]") is not None and doc.get_model_by_name("gain_a1[7]") is None
+
+    def direct(settings, q0=s.q0):
+        return simulate(s.plant, make_controller("ftnsm", s.model, settings), s.reference, q0=q0, dq0=s.dq0,
+                        t_final=0.2, dt=paper.DT, disturbance=s.disturbance)
+
+    # a gain change reruns: the plotted samples and the metrics are simulate's for the robot setup
+    _set(doc, "gain_alpha3", 2.0)
+    res = direct({"alpha3": 2.0})
+    main = doc.get_model_by_name("main_data").data
+    for i in range(n):
+        np.testing.assert_array_equal(main[f"e{i + 1}"], res.error[main["k"], i])
+        np.testing.assert_array_equal(main[f"tau{i + 1}"], res.tau[main["k"], i])
+    shown = doc.get_model_by_name("metrics_values").data
+    conv = metrics.convergence_time(res, [0.01, 0.001])  # rows 2, 3 (the 5-30 s rows are empty in 0.2 s)
+    for row in (2, 3):
+        np.testing.assert_array_equal([shown[f"j{i + 1}"][row] for i in range(n)], conv[row - 2])
+    assert np.isnan([shown[f"j{i + 1}"][0] for i in range(n)]).all()
+    _, total = theorem1_bound(make_controller("ftnsm", s.model, {"alpha3": 2.0}).gains, n)
+    assert f"{total:.3f} s" in doc.get_model_by_name("bound").text
+    assert doc.get_model_by_name("command").value == ("fixedtime simulate --controller ftnsm --robot panda "
+                                                      "--mass-error 0.2 --disturbance 0.5 --t-final 0.2 "
+                                                      "--set alpha3=2.0")
+    # a comparison fills the compare columns; a custom start is noted under the command
+    _set(doc, "compare", "ctc")
+    assert "compare 7" in doc.get_model_by_name("metrics").text
+    _set(doc, "case", "custom")
+    _set(doc, "q0_4", -2.0)
+    assert "home posture" in doc.get_model_by_name("command_note").text
+    q0 = s.q0.copy()
+    q0[3] = -2.0
+    res = direct({"alpha3": 2.0}, q0=q0)
+    main = doc.get_model_by_name("main_data").data
+    np.testing.assert_array_equal(main["e4"], res.error[main["k"], 3])
