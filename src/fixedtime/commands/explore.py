@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import math
 
+from .. import paper
 from .simulate import add_robot_arguments
 
 
@@ -21,7 +23,16 @@ def register(sub):
     p.add_argument("--host", default="127.0.0.1",
                    help="address to bind; keep 127.0.0.1 unless you mean to expose the page to other machines")
     p.add_argument("--no-browser", action="store_true", help="do not open a browser window")
-    add_robot_arguments(p, robot_help="explore a robot instead of the paper's arm")
+    p.add_argument("--t-final", dest="t_final", type=float, default=paper.T_FINAL,
+                   help="horizon of every run [s]; a shorter one reruns faster on a many-joint robot (the "
+                        "windowed metrics cover 5-30 s)")
+    group = add_robot_arguments(p, robot_help="explore a robot instead of the paper's arm")
+    for a in group._group_actions:  # the page's gain fields, not --set, override the scaled gains
+        if a.dest == "scale_gains":
+            a.help = ("start the robust gains scaled by the robot's uncertainty relative to the paper's "
+                      "(fixedtime.robots.scaled_gain_settings); the gain fields still change them")
+        elif a.dest == "disturbance":
+            a.help += "; the page's first disturbance scale"
     p.set_defaults(func=run)
     return p
 
@@ -31,12 +42,14 @@ def base_config(args):
     here, so that an unknown robot or a missing Pinocchio is an error before the server starts)."""
     from ..explore.config import ExploreConfig, RobotSpec
 
+    if not (math.isfinite(args.t_final) and args.t_final > 0):
+        raise ValueError(f"--t-final must be a finite number > 0 [s], got {args.t_final!r}")
     spec = RobotSpec.from_args(args)
     if spec is None:
         if args.lock or args.scale_gains:  # robot-only flags that would otherwise be ignored
             raise ValueError("--lock and --scale-gains apply to --robot only")
-        return ExploreConfig()
-    cfg = ExploreConfig(robot=spec, disturbance_scale=args.disturbance)
+        return ExploreConfig(t_final=args.t_final)
+    cfg = ExploreConfig(robot=spec, disturbance_scale=args.disturbance, t_final=args.t_final)
     cfg.robot_setup()  # reads the URDF; checks mass error, amplitude, disturbance
     return cfg
 
