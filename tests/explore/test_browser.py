@@ -8,6 +8,7 @@ same settings. Set FIXEDTIME_EXPLORE_SCREENSHOT=docs/img/explore.png to
 refresh the documentation's screenshot.
 """
 
+import contextlib
 import html
 import json
 import os
@@ -50,12 +51,13 @@ def _free_port():
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def server():
+@contextlib.contextmanager
+def _explore(*flags):
+    """``fixedtime explore --no-browser [flags]`` on a free port: yields (url, first page)."""
     port = _free_port()
     env = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.Popen([sys.executable, "-m", "fixedtime", "explore", "--port", str(port), "--no-browser"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    proc = subprocess.Popen([sys.executable, "-m", "fixedtime", "explore", "--port", str(port), "--no-browser",
+                             *flags], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     url = f"http://127.0.0.1:{port}/"
     try:
         deadline = time.time() + 900  # a cold Numba cache compiles the loop first (minutes on a busy machine)
@@ -75,6 +77,12 @@ def server():
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+@pytest.fixture(scope="module")
+def server():
+    with _explore() as served:
+        yield served
 
 
 @pytest.fixture(scope="module")
@@ -289,3 +297,43 @@ def test_compare_overlay_and_screenshot(browser, tmp_path):
     dest = os.environ.get("FIXEDTIME_EXPLORE_SCREENSHOT")
     if dest:
         shutil.copyfile(shot, dest)
+
+
+def test_robot_page(browser, tmp_path, capsys):
+    """One more page load: ``explore --robot panda`` (7 joints), a gain moved, the plotted data, the
+    metrics and the copied command against simulate on the same robot setup. Runs last: the page
+    the other tests use is gone after it."""
+    pytest.importorskip("pinocchio")
+    from fixedtime import robots
+
+    t_final = 6.0
+    with _explore("--robot", "panda", "--disturbance", "0.5", "--t-final", str(t_final)) as (url, _):
+        browser.get(url)
+        _wait_run(browser, 0, timeout=300)
+        k1, ms = _set(browser, "gain_alpha3", 2.0)
+        print(f"robot page, input -> redraw: {ms:.0f} ms; server: {_text(browser, 'timing')}")
+        s = robots.robot_case("panda", disturbance_scale=0.5)
+        n = s.plant.n_dof
+        res = simulate(s.plant, make_controller("ftnsm", s.model, {"alpha3": 2.0}), s.reference, q0=s.q0,
+                       dq0=s.dq0, t_final=t_final, dt=paper.DT, disturbance=s.disturbance)
+        k = _column(browser, "main_data", "k").astype(int)
+        assert k[-1] == res.t.size - 1
+        for i in range(n):
+            np.testing.assert_array_equal(_column(browser, "main_data", f"e{i + 1}"), res.error[k, i])
+            np.testing.assert_array_equal(_column(browser, "main_data", f"tau{i + 1}"), res.tau[k, i])
+            shown = _column(browser, "metrics_values", f"j{i + 1}")
+            assert shown[0] == pytest.approx(float(metrics.rms_error(res)[i]), rel=1e-12, abs=0)
+        assert _text(browser, "metrics").count("<th>joint ") == n
+        line = _text(browser, "command", "value")
+        assert "--robot panda" in line and "--set alpha3=2" in line  # 2 or 2.0: the page sends a JS number
+        out = tmp_path / "robot.npz"
+        assert cli.main(shlex.split(line)[1:] + ["--out", str(out)]) == 0, capsys.readouterr()
+        np.testing.assert_array_equal(Result.load(out).q, res.q)
+        _set(browser, "compare", "ctc")
+        time.sleep(1.0)
+        shot = tmp_path / "explore_robot.png"
+        browser.save_screenshot(str(shot))
+        assert shot.stat().st_size > 20_000
+        dest = os.environ.get("FIXEDTIME_EXPLORE_ROBOT_SCREENSHOT")
+        if dest:
+            shutil.copyfile(shot, dest)

@@ -537,7 +537,8 @@ def _metrics_html(data, compare):
                               f"{html.escape(c)}</td>" for c in cells) + "</tr>")
     text = ("<table style='border-collapse:collapse;font-size:13px;width:100%;border:1px solid #dde'>"
             f"<thead style='background:#e8ecf4'><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>")
-    if n > 2:  # many joints: the table scrolls sideways inside its box
+    if n > 2:  # many joints: one line per metric, and the table scrolls sideways inside its box
+        text = text.replace("<table style='", "<table style='white-space:nowrap;", 1)
         text = f"<div style='overflow-x:auto;max-width:540px'>{text}</div>"
     return text
 
