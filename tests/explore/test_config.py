@@ -276,3 +276,19 @@ def test_explore_robot_without_pinocchio_is_one_line(capsys, monkeypatch):
         explore_config.robot_setup.cache_clear()
     err = capsys.readouterr().err
     assert "needs the Pinocchio library" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_robot_spec_takes_simulates_robot_flags_and_defaults():
+    for command in ("simulate", "explore"):  # one declaration of the flags, read the same way
+        args = cli.build_parser().parse_args([command, "--robot", "panda"])
+        assert RobotSpec.from_args(args) == RobotSpec("panda")
+        args = cli.build_parser().parse_args([command, "--robot", "ur5", "--mass-error", "0.3", "--lock", "a",
+                                              "--lock", "b", "--omega", "2", "--scale-gains"])
+        assert RobotSpec.from_args(args) == RobotSpec("ur5", mass_error=0.3, lock=("a", "b"), omega=2.0,
+                                                      scale_gains=True)
+    assert RobotSpec("panda").flags(0.0) == ["--robot", "panda"]
+    for bad in ((), ("",), (3,)):  # "lock nothing" has no command line: refused
+        with pytest.raises(ValueError, match="lock must name the joints"):
+            RobotSpec("panda", lock=bad)
+    with pytest.raises(ValueError, match="robot must be"):
+        RobotSpec("")

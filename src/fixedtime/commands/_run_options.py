@@ -124,6 +124,29 @@ def add_scale_argument(parser):
                              "(m1, m2, l1, l2, J1, J2, g; repeatable; paper arm only)")
 
 
+def add_robot_arguments(parser, robot_help=None):
+    """The ``--robot`` flags (robot, mass error, locked joints, reference, disturbance, gain
+    scaling) in one group; ``simulate`` and ``explore`` take them from here.
+    ``robot_help`` replaces the first words of ``--robot``'s help. Returns the group."""
+    r = parser.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
+    r.add_argument("--robot", metavar="NAME|URDF", default=None,
+                   help=(robot_help or "simulate a robot instead of the paper's arm")
+                   + ": a name shipped by example-robot-data (panda, ur5, ...) or a URDF path; reference: a "
+                     "joint sinusoid around its home posture")
+    r.add_argument("--mass-error", type=float, default=0.1,
+                   help="the controller's model has link masses/inertias scaled by 1 - this")
+    r.add_argument("--lock", action="append", metavar="JOINT", default=None,
+                   help="joint to lock (repeatable; default: the robot's own, e.g. the Panda's fingers)")
+    r.add_argument("--amplitude", type=float, default=0.2, help="reference sinusoid amplitude [rad]")
+    r.add_argument("--omega", type=float, default=1.0, help="reference sinusoid frequency [rad/s]")
+    r.add_argument("--disturbance", type=float, default=0.0, metavar="SCALE",
+                   help="robot disturbance: the paper's (26) at the paper's acceleration level times SCALE (0 = none)")
+    r.add_argument("--scale-gains", action="store_true",
+                   help="scale the robust gains by the robot's uncertainty relative to the paper's "
+                        "(fixedtime.robots.scaled_gain_settings); --set still overrides")
+    return r
+
+
 def parse_sets(items, controller):
     """['NAME=VALUE', ...] -> dict; a malformed item is an error naming it."""
     out = {}

@@ -6,7 +6,7 @@ import argparse
 import math
 
 from .. import paper
-from .simulate import add_robot_arguments
+from ._run_options import add_robot_arguments
 
 
 def register(sub):

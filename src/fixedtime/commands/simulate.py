@@ -9,8 +9,8 @@ from .. import paper
 from .._io import check_output, ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller
 from ..simulate import simulate
-from ._run_options import (add_run_option_arguments, add_scale_argument, given_run_option_flags, parse_sets,
-                           run_options_from_args, scaled_true_plant, to_flags)
+from ._run_options import (add_robot_arguments, add_run_option_arguments, add_scale_argument,
+                           given_run_option_flags, parse_sets, run_options_from_args, scaled_true_plant, to_flags)
 
 
 def register(sub):
@@ -40,29 +40,6 @@ def register(sub):
     add_scale_argument(m)
     p.set_defaults(func=run)
     return p
-
-
-def add_robot_arguments(parser, robot_help=None):
-    """The ``--robot`` flags (robot, mass error, locked joints, reference, disturbance, gain
-    scaling) in one group; other commands that run a robot setup take them from here.
-    ``robot_help`` replaces the first words of ``--robot``'s help. Returns the group."""
-    r = parser.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
-    r.add_argument("--robot", metavar="NAME|URDF", default=None,
-                   help=(robot_help or "simulate a robot instead of the paper's arm")
-                   + ": a name shipped by example-robot-data (panda, ur5, ...) or a URDF path; reference: a "
-                     "joint sinusoid around its home posture")
-    r.add_argument("--mass-error", type=float, default=0.1,
-                   help="the controller's model has link masses/inertias scaled by 1 - this")
-    r.add_argument("--lock", action="append", metavar="JOINT", default=None,
-                   help="joint to lock (repeatable; default: the robot's own, e.g. the Panda's fingers)")
-    r.add_argument("--amplitude", type=float, default=0.2, help="reference sinusoid amplitude [rad]")
-    r.add_argument("--omega", type=float, default=1.0, help="reference sinusoid frequency [rad/s]")
-    r.add_argument("--disturbance", type=float, default=0.0, metavar="SCALE",
-                   help="robot disturbance: the paper's (26) at the paper's acceleration level times SCALE (0 = none)")
-    r.add_argument("--scale-gains", action="store_true",
-                   help="scale the robust gains by the robot's uncertainty relative to the paper's "
-                        "(fixedtime.robots.scaled_gain_settings); --set still overrides")
-    return r
 
 
 def run_scenario(args):

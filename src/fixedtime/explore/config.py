@@ -13,6 +13,7 @@ the gains dataclass's own, and runs the compiled :func:`fixedtime.simulate`.
 
 from __future__ import annotations
 
+import os
 import shlex
 import tempfile
 from dataclasses import dataclass, field, fields, replace
@@ -102,14 +103,19 @@ class RobotSpec:
     scale_gains: bool = False
 
     def __post_init__(self):
+        if isinstance(self.robot, os.PathLike):
+            object.__setattr__(self, "robot", os.fspath(self.robot))
         if not isinstance(self.robot, str) or not self.robot:
             raise ValueError(f"robot must be a robot name or a URDF path, got {self.robot!r}")
         if self.lock is not None:
-            object.__setattr__(self, "lock", tuple(self.lock))
+            lock = (self.lock,) if isinstance(self.lock, str) else tuple(self.lock)
+            if not lock or not all(isinstance(j, str) and j for j in lock):
+                raise ValueError(f"lock must name the joints to lock (None: the robot's default), got {self.lock!r}")
+            object.__setattr__(self, "lock", lock)
 
     @classmethod
     def from_args(cls, args) -> "RobotSpec | None":
-        """The spec of the ``--robot`` flags (:func:`fixedtime.commands.simulate.add_robot_arguments`);
+        """The spec of the ``--robot`` flags (``fixedtime simulate``'s robot flags);
         None without ``--robot``."""
         if getattr(args, "robot", None) is None:
             return None
@@ -140,7 +146,7 @@ def _robot_flag_defaults() -> dict:
     """The defaults of simulate's ``--robot`` flags, read from the flags themselves."""
     import argparse
 
-    from ..commands.simulate import add_robot_arguments
+    from ..commands._run_options import add_robot_arguments
 
     p = argparse.ArgumentParser()
     add_robot_arguments(p)
