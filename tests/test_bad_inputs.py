@@ -286,3 +286,13 @@ def test_scenario_ids_are_safe_file_names(rid, tmp_path):
     f.write_text(f'[[runs]]\nid = "{rid}"\ncontroller = "ctc"\n')
     with pytest.raises(ValueError, match="id"):
         load_scenario(f)
+
+
+def test_a_missing_optional_extra_is_one_line_not_a_traceback(capsys, monkeypatch):
+    """simulate --robot without Pinocchio (hidden from the import system): exit 2 naming the extra."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pinocchio", None)
+    assert main(["simulate", "--robot", "panda", "--t-final", "0.01"]) == 2
+    err = capsys.readouterr().err
+    assert "fixedtime[robots]" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

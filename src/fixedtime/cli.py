@@ -53,6 +53,10 @@ def _dispatch(args) -> int:
     except (ValueError, TypeError, OSError) as exc:
         print(f"fixedtime {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except ImportError as exc:
+        # an optional extra that is not installed (the library's own messages name the extra)
+        print(f"fixedtime {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
     except MemoryError:
         print(f"fixedtime {args.command}: error: out of memory (the run is larger than this machine allows; "
               "shorten --t-final, enlarge --dt or run fewer samples)", file=sys.stderr)
