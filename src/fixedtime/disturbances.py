@@ -33,10 +33,16 @@ class PaperDisturbance(Disturbance):
 
     n_dof = 2
 
+    #: the constants of (26), one definition for :meth:`evaluate` and the compiled
+    #: closed form of the continuous-time certificate:
+    #: [S1 sin(t) + hf, C2 cos(W2 t) + hf] with hf = HF sin(HW pi t)
+    CONSTANTS = {"S1": 2.0, "C2": 1.0, "W2": 2.0, "HF": 0.5, "HW": 200.0}
+
     def evaluate(self, t):
         t = _times(t)
-        hf = 0.5 * np.sin(200.0 * np.pi * t)
-        return np.stack([2.0 * np.sin(t) + hf, np.cos(2.0 * t) + hf], axis=-1)
+        c = self.CONSTANTS
+        hf = c["HF"] * np.sin(c["HW"] * np.pi * t)
+        return np.stack([c["S1"] * np.sin(t) + hf, c["C2"] * np.cos(c["W2"] * t) + hf], axis=-1)
 
 
 @dataclass(frozen=True)

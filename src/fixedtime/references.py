@@ -48,14 +48,21 @@ class PaperReference(Reference):
 
     n_dof = 2
 
+    #: the constants of (27), one definition for :meth:`evaluate` and the compiled
+    #: closed form of the continuous-time certificate: with a = A cos(W1 t) and
+    #: b = A cos(W2 t - P2), q_d1 = a + b, q_d2 = b - a; DA = A W1, DB = A W2,
+    #: DDA = A W1^2, DDB = A W2^2 are the derivative amplitudes, as written.
+    CONSTANTS = {"A": 0.2, "W1": 0.7, "W2": 0.5, "P2": 0.2, "DA": 0.14, "DB": 0.1, "DDA": 0.098, "DDB": 0.05}
+
     def evaluate(self, t):
         t = _times(t)
-        a = 0.2 * np.cos(0.7 * t)
-        b = 0.2 * np.cos(0.5 * t - 0.2)
-        da = -0.14 * np.sin(0.7 * t)
-        db = -0.1 * np.sin(0.5 * t - 0.2)
-        dda = -0.098 * np.cos(0.7 * t)
-        ddb = -0.05 * np.cos(0.5 * t - 0.2)
+        c = self.CONSTANTS
+        a = c["A"] * np.cos(c["W1"] * t)
+        b = c["A"] * np.cos(c["W2"] * t - c["P2"])
+        da = -c["DA"] * np.sin(c["W1"] * t)
+        db = -c["DB"] * np.sin(c["W2"] * t - c["P2"])
+        dda = -c["DDA"] * np.cos(c["W1"] * t)
+        ddb = -c["DDB"] * np.cos(c["W2"] * t - c["P2"])
         q_ref = np.stack([a + b, b - a], axis=-1)
         dq_ref = np.stack([da + db, db - da], axis=-1)
         ddq_ref = np.stack([dda + ddb, ddb - dda], axis=-1)
