@@ -201,14 +201,16 @@ def _closed_loop_rhs(t, x, p, ip, w, dx):
     return True
 
 
-@cached_njit
+@cached_njit(_nrt=False)
 def _rhs(code, t, x, p, ip, w, dx):
     """dx = f(t, x) of system ``code``; False when it cannot be evaluated
     (non-finite, or a mass matrix that is not positive definite).
 
     Compiled as a function of its own, not inlined: the integrator calls it
     from several places, and inlining the closed loop (plant, three control
-    laws) at each of them multiplied the compile time beyond minutes."""
+    laws) at each of them multiplied the compile time beyond minutes. Without
+    Numba's reference counting (it allocates nothing): each of its array views
+    would otherwise cost an atomic increment and decrement per call."""
     if code == SYS_CLOSED_LOOP:
         return _closed_loop_rhs(t, x, p, ip, w, dx)
     if code == SYS_FIXED_TIME:
