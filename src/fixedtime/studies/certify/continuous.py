@@ -120,7 +120,8 @@ def verdicts_of(status, settle_time, bound_time):
 def aggregate(verdicts):
     """(verdict, counts) of a set of per-start verdicts: "fails" if any start
     fails, "inconclusive" if none fails but some are inconclusive, "holds"
-    otherwise (also for an empty set? no: an empty set is a ValueError)."""
+    otherwise; counts maps each verdict to its number of starts. An empty set
+    is a ValueError (nothing was certified)."""
     v = [str(x) for x in np.asarray(verdicts).ravel()]
     if not v:
         raise ValueError("verdicts must hold at least one per-start verdict")
