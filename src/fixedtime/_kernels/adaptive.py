@@ -179,7 +179,7 @@ def _closed_loop_rhs(t, x, p, ip, w, dx):
     xc = x[2 * n:2 * n + max(nx, 1)]
     paper_reference(p, t, Rq[0], Rdq[0], Rddq[0])
     paper_disturbance(p, t, dist[0])
-    _control(mcode, mp, ccode, cg, co, n, t, q, dq, Rq, Rdq, Rddq, 0, xc, M0, C0, G0, b0, cmd, dxc, W, tw)
+    _control(mcode, mp, ccode, cg, co, n, t, 0.0, q, dq, Rq, Rdq, Rddq, 0, xc, M0, C0, G0, b0, cmd, dxc, W, tw)
     peak = 0.0
     for i in range(n):
         c = cmd[i]
