@@ -33,7 +33,8 @@ def _settle_time(t, err, tol):
 
 def _small(**kw):
     base = dict(samples=10, closed_loop_samples=10, seed=3, t_final=2.0, chunk_size=4, reduced_chunk_size=4,
-                configs=("ftnsm", "ni", "ctc"), sigma_band=0.5, dt_check_runs=0)
+                configs=("ftnsm", "ni", "ctc"), sigma_band=0.5, dt_check_runs=0, continuous_samples=0,
+                radius_directions=0)
     base.update(kw)
     return CertifySettings(**base)
 
@@ -205,7 +206,8 @@ def test_bad_settings_name_the_argument(kw, word):
 def test_cli_writes_certificate(tmp_path):
     out = tmp_path / "c"
     rc = main(["certify", "--out", str(out), "--samples", "20", "--closed-loop-samples", "4", "--t-final", "1",
-               "--configs", "ftnsm,ctc", "--executor", "none", "--no-figures", "--sigma-band", "0.5"])
+               "--configs", "ftnsm,ctc", "--executor", "none", "--no-figures", "--sigma-band", "0.5",
+               "--continuous-samples", "0", "--radius-directions", "0"])
     assert rc == 0
     text = (out / "CERTIFICATE.md").read_text()
     assert "Verdicts" in text and "Theorem 1 (15)" in text

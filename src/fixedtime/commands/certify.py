@@ -35,6 +35,30 @@ def register(sub):
     p.add_argument("--theta-switch", choices=("norm", "element"), default="norm",
                    help="Theta switching of the ftnsm surface")
     p.add_argument("--chunk-size", type=int, default=250, help="closed-loop runs per chunk")
+    g = p.add_argument_group(
+        "the three verdicts",
+        "continuous time (error-controlled integration of the first starts), sampled (survivable radius per "
+        "step of a ladder, by bisection along random directions of (e0, de0)) and physical (peak torque "
+        "against the initial error, radius under a torque limit)")
+    g.add_argument("--continuous-samples", type=int, default=20,
+                   help="starts (the first samples) the continuous-time check integrates (0: skip)")
+    g.add_argument("--continuous-t-final", type=float, default=10.0, help="horizon of the continuous-time check [s]")
+    g.add_argument("--converge-tol", type=float, default=0.1,
+                   help="tolerance [rad] of 'converges' in the three verdicts")
+    g.add_argument("--radius-directions", type=int, default=8,
+                   help="directions of the survivable-radius search (0: skip the sampled and physical parts)")
+    g.add_argument("--radius-steps", default="1e-3,1e-4,1e-5,paper",
+                   help="the step ladder [s], comma separated; 'paper' = RK4 at --dt with the controller at "
+                        "every stage (the closed loop's setting), a number = zero-order hold at that step")
+    g.add_argument("--radius-t-final", type=float, default=2.0, help="horizon of each radius-search run [s]")
+    g.add_argument("--radius-iters", type=int, default=8, help="bisection levels of the radius search")
+    g.add_argument("--radius-low", type=float, default=1e-2, help="lower end of the radius bracket")
+    g.add_argument("--radius-high", type=float, default=1e2, help="upper end of the radius bracket")
+    g.add_argument("--radius-grid", type=int, default=13, help="radii of the peak-torque runs (log-spaced)")
+    g.add_argument("--radius-set", action="append", metavar="NAME=VALUE", default=[],
+                   help="an FTNSM setting of the radius search (repeatable), e.g. theta_switch=element")
+    g.add_argument("--torque-limit", type=float, default=300.0,
+                   help="actuator limit [N m] of the physical radius (0: skip it)")
     add_executor_arguments(p, default="process", workers_default=2)
     p.add_argument("--resume", action="store_true", help="reuse the chunks already in OUT/chunks")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -60,9 +84,48 @@ def run(args):
         raise ValueError(f"--samples must be a positive integer, got {args.samples}")
     if args.closed_loop_samples is None:
         args.closed_loop_samples = min(2_000, args.samples)
-    settings = CertifySettings(samples=args.samples, closed_loop_samples=args.closed_loop_samples,
-                               seed=args.seed, t_final=args.t_final, dt=args.dt, sigma_band=args.sigma_band,
-                               configs=configs, theta_switch=args.theta_switch, chunk_size=args.chunk_size)
+    steps = []
+    for x in (x.strip() for x in args.radius_steps.split(",")):
+        if not x:
+            continue
+        if x.lower() == "paper":
+            steps.append("paper")
+            continue
+        try:
+            steps.append(float(x))
+        except ValueError:
+            raise ValueError(f"--radius-steps takes steps [s] and 'paper', comma separated; got {x!r}") from None
+    if args.torque_limit is not None and args.torque_limit < 0:
+        raise ValueError(f"--torque-limit must be a positive number [N m] (0: none), got {args.torque_limit}")
+    for flag in ("continuous_samples", "radius_directions", "radius_iters"):
+        if getattr(args, flag) < 0:
+            raise ValueError(f"--{flag.replace('_', '-')} must be a non-negative integer, got {getattr(args, flag)}")
+    if args.continuous_samples > args.samples:
+        args.continuous_samples = args.samples
+    from ._run_options import parse_sets
+
+    sets = parse_sets(args.radius_set, "ftnsm")
+    try:
+        settings = CertifySettings(
+            samples=args.samples, closed_loop_samples=args.closed_loop_samples, seed=args.seed,
+            t_final=args.t_final, dt=args.dt, sigma_band=args.sigma_band, configs=configs,
+            theta_switch=args.theta_switch, chunk_size=args.chunk_size,
+            continuous_samples=args.continuous_samples, continuous_t_final=args.continuous_t_final,
+            converge_tol=args.converge_tol, radius_directions=args.radius_directions, radius_steps=tuple(steps),
+            radius_t_final=args.radius_t_final, radius_iters=args.radius_iters, radius_low=args.radius_low,
+            radius_high=args.radius_high, radius_grid=args.radius_grid, radius_controller_settings=sets,
+            torque_limit=args.torque_limit or None)
+    except ValueError as exc:
+        # name the flag: a settings field f is the flag --f with dashes
+        msg = str(exc)
+        for field in ("continuous_samples", "continuous_t_final", "converge_tol", "radius_directions",
+                      "radius_steps", "radius_t_final", "radius_iters", "radius_low", "radius_high",
+                      "radius_grid", "radius_controller_settings", "torque_limit"):
+            if msg.startswith(field):
+                flag = "--radius-set" if field == "radius_controller_settings" else "--" + field.replace("_", "-")
+                msg = flag + msg[len(field):]
+                break
+        raise ValueError(msg) from None
     t0 = time.perf_counter()
     # workers of a pool or cluster run one Numba thread each: the pool already uses the cores
     with executor_from_args(args) as ex:
@@ -76,4 +139,9 @@ def run(args):
         print(f"  closed {c:9s} ok {100 * row['ok']:5.1f}%  tol {r['tol']:g}: {r['verdict']['code']}")
     for surf, r in S["reduced"].items():
         print(f"  reduced {surf:9s} max time to 0 {r['max_zero']:.3f} s vs {r['bound_name']} {r['bound']:.3f} s")
+    if "continuous" in S:
+        print(f"  continuous time: {S['continuous']['verdict']} ({S['continuous']['counts']})")
+    if "sampled" in S:
+        for r in S["sampled"]["rows"]:
+            print(f"  sampled {r['label']:26s} survivable radius min {r['min']:.3g} median {r['median']:.3g}")
     return 0

@@ -18,13 +18,16 @@ def _paper_setup():
     return paper.paper_case(1)
 
 
-def _controller(config, model, theta_switch):
+def _controller(config, model, theta_switch, extra=None):
+    """The controller of a configuration; ``extra``: more settings for make_controller
+    (they override the configuration's own)."""
     from ...controllers.factory import make_controller
 
     name, sets = CLOSED_LOOP_CONFIGS[config]
     sets = dict(sets)
     if name == "ftnsm" and sets.get("surface") == "ftnsm":
         sets["theta_switch"] = theta_switch
+    sets.update(extra or {})
     return make_controller(name, model, sets)
 
 
@@ -47,6 +50,10 @@ def _run_chunk(spec):
         T, T0 = reduced_times(spec["e0"], tolerances=s["tolerances"], surface=spec["name"],
                               theta_switch=s["theta_switch"])
         return dict(time=T, time_zero=T0, wall=time.perf_counter() - t_start)
+    if kind in ("radius", "grid"):
+        return dict(_run_radius_chunk(spec), wall=time.perf_counter() - t_start)
+    if kind == "continuous":
+        return dict(_run_continuous_chunk(spec), wall=time.perf_counter() - t_start)
     from ...batch import simulate_batch
 
     setup = _paper_setup()
@@ -63,6 +70,45 @@ def _run_chunk(spec):
                 conv=r.convergence_time.max(axis=2), sigma_time=r.sigma_time,
                 peak_tau=r.peak_tau.max(axis=1), max_error=r.max_error.max(axis=1),
                 wall=time.perf_counter() - t_start)
+
+
+def radius_grid(s):
+    """The radii of the peak-torque runs: ``radius_grid`` values log-spaced over the bracket."""
+    return np.logspace(np.log10(s["radius_low"]), np.log10(s["radius_high"]), s["radius_grid"])
+
+
+def _run_radius_chunk(spec):
+    """One rung of the step ladder: the survivable radius (kind "radius", with or
+    without the torque limit) or the peak-torque grid (kind "grid"), all directions."""
+    from .sampled import ladder_run, peak_torque_grid, survivable_radius
+
+    s = spec["settings"]
+    dt, hold = ladder_run(spec["step"], s["dt"])
+    common = dict(dt=dt, hold=hold, config="ftnsm", theta_switch=s["theta_switch"],
+                  controller_settings=dict(s["radius_controller_settings"]) or None, t_final=s["radius_t_final"],
+                  tol=s["converge_tol"], bound=s["bound"])
+    if spec["kind"] == "radius":
+        r = survivable_radius(spec["directions"], r_lo=s["radius_low"], r_hi=s["radius_high"],
+                              iters=s["radius_iters"], torque_limit=s["torque_limit"] if spec["limit"] else None,
+                              **common)
+        return {k: r[k] for k in ("radius", "bracket", "lo", "hi", "peak_torque")}
+    g = peak_torque_grid(spec["directions"], radius_grid(s), **common)
+    return dict(converged=g["converged"], peak_torque=g["peak_torque"], settle_time=g["settle_time"])
+
+
+def _run_continuous_chunk(spec):
+    """Continuous-time verdicts of a slice of the sampled starts (error-controlled integration)."""
+    from .continuous import continuous_certificate
+
+    s = spec["settings"]
+    r = continuous_certificate(spec["e0"], spec["de0"], config="ftnsm", theta_switch=s["theta_switch"],
+                               t_final=s["continuous_t_final"], tol=s["converge_tol"], bound=s["bound"])
+    rows = spec["e0"].shape[0]
+    out = {k: np.asarray(r[k]) for k in ("settle_time", "peak_torque", "min_step", "steps")}
+    out["verdict"] = np.asarray(r["verdict"]).astype("<U12")
+    out["status"] = np.asarray(r["status"]).astype("<U12")
+    out["bound_time"] = np.broadcast_to(np.asarray(r["bound_time"], dtype=float), (rows,)).copy()
+    return out
 
 
 def _calibrate_band(config, settings):

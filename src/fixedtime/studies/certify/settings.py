@@ -46,6 +46,26 @@ class CertifySettings:
     theta_switch       Theta switching of the ftnsm surface ("norm" as printed, or "element")
     chunk_size         closed-loop runs per chunk; reduced_chunk_size likewise
     dt_check_runs      diverged runs per configuration re-run at dt/10 (0: none)
+
+    The three-part verdict (continuous time, sampled, physical):
+
+    continuous_samples how many of the samples (the first ones) the continuous-time
+                       check integrates with error control (0: skip that part)
+    continuous_t_final its horizon [s]
+    converge_tol       tolerance [rad] of "converges" in the sampled and physical parts
+                       (max over the last quarter of the horizon and over the joints of
+                       |e_i|) and of the continuous-time settling time
+    radius_directions  unit directions of (e0, de0) along which the survivable radius
+                       is bisected (0: skip the sampled and physical parts)
+    radius_steps       the step ladder: sampled steps [s] (zoh, control period = step),
+                       and "paper" for RK4 at ``dt`` with the controller at every stage
+    radius_t_final     horizon of each run of the radius search [s]
+    radius_iters       bisection levels in log r (each halves the bracket's log width)
+    radius_low, radius_high  the bracket of the radius search [rad, rad/s stacked]
+    radius_grid        radii (log-spaced over the bracket) of the peak-torque runs
+    radius_controller_settings  extra make_controller settings of the radius search
+                       (pairs or a dict, e.g. another discretisation option)
+    torque_limit       actuator limit of the physical radius [N m] (None: skip it)
     """
 
     samples: int = 10_000
@@ -63,6 +83,18 @@ class CertifySettings:
     chunk_size: int = 250
     reduced_chunk_size: int = 2_500
     dt_check_runs: int = 40
+    continuous_samples: int = 20
+    continuous_t_final: float = 10.0
+    converge_tol: float = 0.1
+    radius_directions: int = 8
+    radius_steps: tuple = (1e-3, 1e-4, 1e-5, "paper")
+    radius_t_final: float = 2.0
+    radius_iters: int = 8
+    radius_low: float = 1e-2
+    radius_high: float = 1e2
+    radius_grid: int = 13
+    radius_controller_settings: tuple = ()
+    torque_limit: float | None = 300.0
 
     def __post_init__(self):
         def _int(name, v, minimum):
@@ -107,6 +139,68 @@ class CertifySettings:
         object.__setattr__(self, "configs", configs)
         if self.theta_switch not in ("norm", "element"):
             raise ValueError(f"theta_switch must be 'norm' or 'element', got {self.theta_switch!r}")
+        self._check_parts(_int)
+
+    def _check_parts(self, _int):
+        _int("continuous_samples", self.continuous_samples, 0)
+        if self.continuous_samples > self.samples:
+            raise ValueError(f"continuous_samples ({self.continuous_samples}) must not exceed samples "
+                             f"({self.samples})")
+        _int("radius_directions", self.radius_directions, 0)
+        _int("radius_iters", self.radius_iters, 0)
+        _int("radius_grid", self.radius_grid, 1)
+        for name in ("continuous_t_final", "converge_tol", "radius_t_final", "radius_low", "radius_high"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
+                    or not math.isfinite(v) or not v > 0:
+                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+            object.__setattr__(self, name, float(v))
+        if not self.radius_low < self.radius_high:
+            raise ValueError(f"radius_low must be smaller than radius_high, got radius_low={self.radius_low}, "
+                             f"radius_high={self.radius_high}")
+        if self.torque_limit is not None:
+            v = self.torque_limit
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
+                    or not math.isfinite(v) or not v > 0:
+                raise ValueError(f"torque_limit must be a positive finite number [N m] or None, got {v!r}")
+            object.__setattr__(self, "torque_limit", float(v))
+        steps = (self.radius_steps,) if isinstance(self.radius_steps, (str, int, float)) else self.radius_steps
+        try:
+            steps = tuple(steps)
+        except TypeError:
+            raise ValueError(f"radius_steps must be a sequence of steps [s] and/or 'paper', got "
+                             f"{self.radius_steps!r}") from None
+        out = []
+        for x in steps:
+            if isinstance(x, str) and x.strip().lower() == "paper":
+                out.append("paper")
+                continue
+            if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)) \
+                    or not math.isfinite(x) or not x > 0 or not x < self.radius_t_final:
+                raise ValueError(f"radius_steps entries must be positive steps [s] below radius_t_final "
+                                 f"({self.radius_t_final:g}) or 'paper', got {x!r}")
+            out.append(float(x))
+        if len(set(out)) != len(out):
+            raise ValueError(f"radius_steps must be distinct, got {tuple(out)!r}")
+        if self.radius_directions and not out:
+            raise ValueError("radius_steps must name at least one step when radius_directions > 0")
+        object.__setattr__(self, "radius_steps", tuple(out))
+        cs = self.radius_controller_settings
+        pairs = cs.items() if isinstance(cs, dict) else cs
+        try:
+            pairs = tuple(sorted((str(k), v) for k, v in pairs))
+        except (TypeError, ValueError):
+            raise ValueError(f"radius_controller_settings must be a dict or (name, value) pairs, got {cs!r}") \
+                from None
+        if pairs:
+            from ...controllers.factory import make_controller
+
+            name, base = CLOSED_LOOP_CONFIGS["ftnsm"]
+            try:
+                make_controller(name, None, dict(base, **dict(pairs)))
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"radius_controller_settings: {exc}") from None
+        object.__setattr__(self, "radius_controller_settings", pairs)
 
     def fingerprint(self) -> str:
         return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]

@@ -11,8 +11,9 @@ import numpy as np
 
 from ...executors import map_chunks
 from ..._io import ensure_writable_dir, write_text
-from .chunks import _calibrate_band, _load_chunk, _run_chunk, _save_chunk
+from .chunks import _calibrate_band, _load_chunk, _run_chunk, _save_chunk, radius_grid
 from .reduced import reduced_times
+from .sampled import ladder_label, ray_directions
 from .settings import SURFACES, CertifySettings, sample_initial_errors
 from .verdicts import summarize
 
@@ -105,6 +106,7 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
     for surf in SURFACES:
         for a in range(0, s.samples, s.reduced_chunk_size):
             specs.append(dict(kind="reduced", name=surf, a=a, b=min(a + s.reduced_chunk_size, s.samples)))
+    specs += _part_specs(s)
     results = {}
     counters = {"computed": 0, "reused": 0, "done": 0}
     t0 = time.perf_counter()
@@ -139,8 +141,7 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
             counters["computed"] += 1
             counters["done"] += 1
             if progress:
-                progress(counters["done"], total, f"{sp['kind']} {sp['name']} runs {sp['a']}-{sp['b'] - 1}",
-                         time.perf_counter() - t0)
+                progress(counters["done"], total, _label(sp, s), time.perf_counter() - t0)
 
         # in this process or on any executor; a chunk whose worker died is resubmitted
         map_chunks(executor, _run_chunk, [(full,) for _, _, full in pending],
@@ -163,6 +164,8 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
         parts = [results[key(sp)] for sp in specs if sp["kind"] == "reduced" and sp["name"] == surf]
         data[f"reduced_{surf}/time"] = np.concatenate([p["time"] for p in parts])
         data[f"reduced_{surf}/time_zero"] = np.concatenate([p["time_zero"] for p in parts])
+
+    data.update(_part_data(s, specs, results, key))
 
     # re-run a few diverged runs at dt/10: numerical or real?
     if n_check:
@@ -219,6 +222,60 @@ def certify(out=None, *, settings=None, executor=None, resume=False, progress=No
     if out is not None:
         write(cert, out, figures=figures)
     return cert
+
+
+#: starts per chunk of the continuous-time part (each start is one adaptive integration)
+CONTINUOUS_CHUNK = 4
+
+
+def _part_specs(s):
+    """Chunks of the three-part verdict: continuous-time starts, and per rung of the
+    step ladder the survivable radius (unlimited and under the torque limit) and the
+    peak-torque grid. Their results are saved and resumed like the closed-loop chunks."""
+    out = []
+    if s.radius_directions:
+        dirs = ray_directions(s.radius_directions, seed=s.seed)
+        D = s.radius_directions
+        for i, step in enumerate(s.radius_steps):
+            base = dict(step=step, a=0, b=D, directions=dirs, limit=False)
+            out.append(dict(base, kind="radius", name=f"step{i}"))
+            if s.torque_limit is not None:
+                out.append(dict(base, kind="radius", name=f"step{i}_limited", limit=True))
+            out.append(dict(base, kind="grid", name=f"step{i}"))
+    for a in range(0, s.continuous_samples, CONTINUOUS_CHUNK):
+        out.append(dict(kind="continuous", name="ftnsm", a=a, b=min(a + CONTINUOUS_CHUNK, s.continuous_samples)))
+    return out
+
+
+def _label(sp, s):
+    if sp["kind"] in ("radius", "grid"):
+        what = "peak-torque grid" if sp["kind"] == "grid" else (
+            f"radius under {s.torque_limit:g} N m" if sp.get("limit") else "survivable radius")
+        return f"{what}, {ladder_label(sp['step'], s.dt)}, {sp['b']} directions"
+    return f"{sp['kind']} {sp['name']} runs {sp['a']}-{sp['b'] - 1}"
+
+
+def _part_data(s, specs, results, key):
+    """The per-run arrays of the three-part verdict, named for certificate.npz."""
+    data = {}
+    if s.radius_directions:
+        data["radius/directions"] = ray_directions(s.radius_directions, seed=s.seed)
+        data["radius/steps"] = np.array([str(x) for x in s.radius_steps])
+        data["radius/grid"] = radius_grid(asdict(s))
+        for sp in specs:
+            if sp["kind"] not in ("radius", "grid"):
+                continue
+            i = sp["name"].split("_")[0][4:]
+            prefix = {"grid": "grid", "radius": "limited" if sp["limit"] else "sampled"}[sp["kind"]]
+            for k, v in results[key(sp)].items():
+                if k != "wall":
+                    data[f"{prefix}_{i}/{k}"] = v
+    parts = [results[key(sp)] for sp in specs if sp["kind"] == "continuous"]
+    if parts:
+        for k in parts[0]:
+            if k != "wall":
+                data[f"continuous/{k}"] = np.concatenate([p[k] for p in parts])
+    return data
 
 
 def _extreme_starts(s):

@@ -232,6 +232,90 @@ def summarize(data, s, bl, bands, extremes):
                     row["median"] = {x: float(np.median(Ts[i, both])) for i, x in enumerate(surf_cl)}
             cmp[label] = row
         out["remark2_closed"] = cmp
+    out.update(summarize_parts(data, s, bl))
     return out
 
 
+
+
+# ---- the three-part verdict: continuous time, sampled, physical ----------------------------------
+
+def _order_value(radius, bracket, r_hi):
+    """Radii as numbers that sort: "below" -> 0, "above" -> inf."""
+    return np.where(bracket == "below", 0.0, np.where(bracket == "above", math.inf, radius))
+
+
+def _lower_median(v):
+    """The lower median (always one of the values, so it keeps "below" / "above" meaning)."""
+    return float(np.sort(v)[(v.size - 1) // 2]) if v.size else math.nan
+
+
+def _radius_row(data, prefix, r_hi):
+    rad, br = data[f"{prefix}/radius"], data[f"{prefix}/bracket"]
+    v = _order_value(rad, br, r_hi)
+    return {"min": float(v.min()), "median": _lower_median(v), "max": float(v.max()),
+            "below": int((br == "below").sum()), "above": int((br == "above").sum()),
+            "inside": int((br == "inside").sum()), "directions": int(br.size),
+            "argmin": int(np.argmin(v)),
+            "peak_torque_max": float(np.nanmax(data[f"{prefix}/peak_torque"]))
+            if np.isfinite(data[f"{prefix}/peak_torque"]).any() else math.nan}
+
+
+def summarize_parts(data, s, bl):
+    """The numbers of the three verdicts (continuous time, sampled, physical)."""
+    from .sampled import PAPER, ladder_label
+
+    out = {}
+    if "continuous/verdict" in data:
+        from .continuous import aggregate
+
+        v = data["continuous/verdict"]
+        verdict, counts = aggregate(v)
+        st = data["continuous/settle_time"]
+        fin = np.isfinite(st)
+        B = v.size
+        mag = initial_magnitude(data["e0"][:B], data["de0"][:B])
+        statuses = {str(k): int((data["continuous/status"] == k).sum()) for k in np.unique(data["continuous/status"])}
+        out["continuous"] = {
+            "verdict": str(verdict), "counts": {str(k): int(c) for k, c in dict(counts).items()}, "starts": int(B),
+            "bound_time": float(data["continuous/bound_time"][0]) if B else math.nan,
+            "settle_max": float(st[fin].max()) if fin.any() else math.inf,
+            "settle_argmax": int(np.argmax(np.where(fin, st, -1.0))) if fin.any() else -1,
+            "settle_median": float(np.median(st[fin])) if fin.any() else math.inf,
+            "min_step": float(np.min(data["continuous/min_step"])) if B else math.nan,
+            "peak_torque_max": float(np.max(data["continuous/peak_torque"][fin])) if fin.any() else math.nan,
+            "magnitude": (float(mag.min()), float(mag.max())) if B else (math.nan, math.nan),
+            "statuses": statuses, "tol": s.converge_tol, "horizon": s.continuous_t_final}
+    if "radius/steps" not in data:
+        return out
+    r_hi = s.radius_high
+    rows, phys = [], []
+    grid = data["radius/grid"]
+    for i, step in enumerate(s.radius_steps):
+        label = ladder_label(step, s.dt)
+        row = {"step": step, "label": label, **_radius_row(data, f"sampled_{i}", r_hi)}
+        rows.append(row)
+        conv = data[f"grid_{i}/converged"]
+        pk = data[f"grid_{i}/peak_torque"]
+        pr = {"step": step, "label": label, "runs": int(conv.size), "converged": int(conv.sum())}
+        if conv.any():
+            j = np.unravel_index(int(np.argmax(np.where(conv, pk, -1.0))), pk.shape)
+            pr.update(peak_max=float(pk[j]), peak_max_radius=float(grid[j[1]]),
+                      peak_small=float(np.median(pk[:, 0][conv[:, 0]])) if conv[:, 0].any() else math.nan)
+            # smallest grid radius where a converging run needs more than the torque limit
+            if s.torque_limit is not None:
+                over = np.nonzero((conv & (pk > s.torque_limit)).any(axis=0))[0]
+                pr["over_limit_radius"] = float(grid[over[0]]) if over.size else math.inf
+        else:
+            pr.update(peak_max=math.nan, peak_max_radius=math.nan, peak_small=math.nan)
+        if s.torque_limit is not None:
+            pr["limited"] = _radius_row(data, f"limited_{i}", r_hi)
+        phys.append(pr)
+    sampled_steps = [r for r in rows if r["step"] != PAPER]
+    finite = [r for r in rows if r["above"] < r["directions"]]
+    out["sampled"] = {"rows": rows, "r_lo": s.radius_low, "r_hi": r_hi, "tol": s.converge_tol,
+                      "horizon": s.radius_t_final, "finite_steps": len(finite), "steps": len(rows),
+                      "verdict": "fails" if finite else "not refuted",
+                      "smallest_step_row": (min(sampled_steps, key=lambda r: r["step"]) if sampled_steps else None)}
+    out["physical"] = {"rows": phys, "torque_limit": s.torque_limit, "grid": grid.tolist()}
+    return out

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -58,6 +59,7 @@ def render_markdown(cert: Certificate) -> str:
     L.append("\nBounds [s] (fixedtime.bounds, Section 4 gains):\n")
     L.append(md_table(["bound", "value"], [[k, f"{v:.4g}"] for k, v in bl.items()]))
     L.append("")
+    L.extend(_three_parts(cert))
     L.append("## Reduced sliding dynamics (Theorem 1)\n")
     rows = []
     for surf in SURFACES:
@@ -89,9 +91,12 @@ def render_markdown(cert: Certificate) -> str:
                      f"{100 * r['non-finite']:.1f}%", dtxt, _fmt(r["peak_tau_median"])])
     L.append(md_table(["configuration", "runs", "ok", "diverged", "non-finite", "failed runs still failing at dt/10",
                        "median peak torque of ok runs [N m]"], rows))
-    L.append("\n(dt/10 check: up to %d failed runs per configuration re-run at dt = %g s over %g s; a run that no "
-             "longer fails there failed because of the 1 ms step, not the control law.)\n"
-             % (s.dt_check_runs, s.dt / 10, min(s.t_final, 2.0)))
+    L.append("\n(dt/10 check: up to %d failed runs per configuration re-run at dt = %g s over %g s. A run that no "
+             "longer fails there failed because of the %g s step. One that still fails may fail at dt/10 as well: "
+             "every step has its own survivable radius, so this check cannot tell the law from its "
+             "discretisation. The three verdicts above do: the continuous-time law, the law sampled at each step "
+             "of a ladder, and the torque it needs.)\n"
+             % (s.dt_check_runs, s.dt / 10, min(s.t_final, 2.0), s.dt))
     rows = []
     for c in s.configs:
         for r in S["closed"][c]["tolerances"]:
@@ -163,6 +168,129 @@ def render_markdown(cert: Certificate) -> str:
     if cert.files:
         L.append("Figures: " + ", ".join(f"`{Path(f).name}`" for f in cert.files if str(f).endswith(".png")) + ".\n")
     return "\n".join(L) + "\n"
+
+
+def _radius(v, r_lo, r_hi):
+    """A survivable radius of the report: "< r_lo" below the bracket, "> r_hi" above it."""
+    if v <= 0:
+        return f"< {r_lo:g}"
+    if math.isinf(v):
+        return f"> {r_hi:g}"
+    return f"{v:.3g}"
+
+
+def _three_parts(cert):
+    """The continuous-time, sampled and physical verdicts (lines of CERTIFICATE.md)."""
+    s, d, S = cert.settings, cert.data, cert.summary
+    L = ["## Three verdicts: continuous time, sampled, physical\n",
+         "'Settling time independent of the initial state' is a property of the continuous-time law. A "
+         "fixed-step run tests the law as sampled at that step, and a run that converges only with a huge "
+         "torque tests an actuator nobody has. The three are decided separately here.\n"]
+    L.append("### Continuous time\n")
+    C = S.get("continuous")
+    if C is None:
+        L.append("* not run (continuous_samples = 0).\n")
+    else:
+        cnt = ", ".join(f"{k} {v}" for k, v in C["counts"].items())
+        sts = ", ".join(f"{k} {v}" for k, v in C["statuses"].items())
+        L.append(f"* The first {C['starts']} starts (||(e0, de0)|| from {C['magnitude'][0]:.3g} to "
+                 f"{C['magnitude'][1]:.3g}), FTNSM with the Section 4 gains, integrated by an error-controlled "
+                 f"adaptive Runge-Kutta pair (no fixed step) over {C['horizon']:g} s. Settling: the time after "
+                 f"which ||q - q_ref|| stays <= {C['tol']:g} rad. A start holds when it settles before the bound "
+                 f"{_fmt(C['bound_time'], 4)} s; it is inconclusive when the integrator reached its minimum step "
+                 f"or step budget (it could not decide), and fails otherwise.")
+        L.append(f"* Per start: {cnt} (integrator outcomes: {sts}). Slowest settling {_fmt(C['settle_max'])} s, "
+                 f"median {_fmt(C['settle_median'])} s; smallest accepted step {_fmt(C['min_step'])} s; largest "
+                 f"peak torque of a settled start {_fmt(C['peak_torque_max'])} N m.")
+        word = {"holds": "HOLDS on these starts", "fails": "FAILS", "inconclusive": "INCONCLUSIVE"}.get(
+            C["verdict"], C["verdict"].upper())
+        L.append(f"* **Verdict (continuous time): {word}.** (fails if any start fails; inconclusive if none "
+                 "fails but some could not be decided; holds otherwise.)")
+        if C["settle_argmax"] >= 0:
+            L.append(f"* Slowest start: {_state(d, C['settle_argmax'])}.")
+        L.append("")
+    L.append("### Sampled\n")
+    Sm = S.get("sampled")
+    if Sm is None:
+        L.append("* not run (radius_directions = 0).\n")
+        L.append("### Physical\n")
+        L.append("* not run (radius_directions = 0).\n")
+        return L
+    lo, hi = Sm["r_lo"], Sm["r_hi"]
+    D = Sm["rows"][0]["directions"]
+    L.append(f"* Survivable radius: along each of {D} random unit directions d of the stacked error (e0 [rad], "
+             f"de0 [rad/s]) (seed {s.seed}), the largest r = ||(e0, de0)|| from which the loop started at "
+             f"(e0, de0) = r d converges, by bisection in log r over [{lo:g}, {hi:g}] ({s.radius_iters} levels, "
+             f"bracket ratio {(hi / lo) ** (0.5 ** s.radius_iters):.3g}). Converges: status ok and "
+             f"max_i |e_i| <= {Sm['tol']:g} rad over the last quarter of a {Sm['horizon']:g} s run. The "
+             "bisection assumes the converging radii along a ray form an interval [0, R).")
+    L.append("* Sampled = zero-order hold: the torque is computed once per step and held while RK4 integrates "
+             "the plant (control period = step). The paper's setting evaluates the controller at every RK4 "
+             "stage instead.")
+    rows = []
+    for r in Sm["rows"]:
+        rows.append([r["label"], r["directions"], _radius(r["min"], lo, hi), _radius(r["median"], lo, hi),
+                     _radius(r["max"], lo, hi), r["below"], r["above"]])
+    L.append("")
+    L.append(md_table(["step", "directions", "min radius", "median radius", "max radius",
+                       f"fail at {lo:g} (below)", f"converge at {hi:g} (above)"], rows))
+    L.append("")
+    fin = [r for r in Sm["rows"] if r["above"] < r["directions"]]
+    if fin:
+        parts = "; ".join(f"{r['label']}: min {_radius(r['min'], lo, hi)}, median {_radius(r['median'], lo, hi)}"
+                          for r in fin)
+        L.append(f"* **Verdict (sampled): NO.** A law whose settling time does not depend on the initial state "
+                 f"converges from every initial error. Sampled, the FTNSM loop has a finite survivable radius at "
+                 f"{len(fin)} of the {len(Sm['rows'])} settings of the ladder ({parts}). Beyond that radius it "
+                 f"diverges or does not settle, whatever the settling-time bound says. A smaller step moves "
+                 f"the radius out, but no fixed step removes it.")
+        worst = min(fin, key=lambda r: r["min"])
+        j = worst["argmin"]
+        dd = d["radius/directions"][j]
+        L.append(f"* Smallest radius: {worst['label']}, direction {j} = [{', '.join(f'{x:.4g}' for x in dd)}].")
+    else:
+        L.append(f"* **Verdict (sampled): not refuted** within radius {hi:g}: every direction converged at "
+                 f"every step from r = {hi:g}.")
+    L.append("")
+    L.append("### Physical\n")
+    P = S["physical"]
+    lim = P["torque_limit"]
+    rows = []
+    for r in P["rows"]:
+        row = [r["label"], f"{r['converged']} of {r['runs']}", _fmt(r["peak_small"]), _fmt(r["peak_max"]),
+               _fmt(r["peak_max_radius"])]
+        if lim is not None:
+            row += [_fmt(r.get("over_limit_radius")) if r.get("over_limit_radius") is not None else "-",
+                    _radius(r["limited"]["min"], lo, hi), _radius(r["limited"]["median"], lo, hi)]
+        rows.append(row)
+    g = P["grid"]
+    head = ["step", "grid runs converged", f"median peak torque from r = {g[0]:g} [N m]",
+            "largest peak torque of a converging run [N m]", "from r ="]
+    if lim is not None:
+        head += [f"smallest r whose converging run exceeds {lim:g} N m", f"min radius under {lim:g} N m",
+                 f"median radius under {lim:g} N m"]
+    L.append(f"* Peak torque max_t max_i |tau_i| of runs along the same directions at {len(g)} radii from "
+             f"{g[0]:g} to {g[-1]:g} (log-spaced), per step; the survivable radius again with the actuator "
+             + (f"saturated at |tau_i| <= {lim:g} N m (the peak-torque limit of `fixedtime tune`)." if lim is not None
+                else "unlimited (torque_limit = None)."))
+    L.append("")
+    L.append(md_table(head, rows))
+    L.append("")
+    worst = max((r for r in P["rows"] if math.isfinite(r["peak_max"])), key=lambda r: r["peak_max"], default=None)
+    if worst is not None:
+        txt = (f"* **Verdict (physical):** converging from a large initial error costs torque that grows with "
+               f"it: up to {_fmt(worst['peak_max'])} N m ({worst['label']}, r = {_fmt(worst['peak_max_radius'])})"
+               f" against about {_fmt(worst['peak_small'])} N m from r = {g[0]:g}.")
+        if lim is not None:
+            lr = [r["limited"] for r in P["rows"]]
+            txt += (f" Under the {lim:g} N m limit the survivable radius is "
+                    + "; ".join(f"{r['label']}: min {_radius(x['min'], lo, hi)}, median "
+                                f"{_radius(x['median'], lo, hi)}" for r, x in zip(P["rows"], lr)) + ".")
+        L.append(txt)
+    else:
+        L.append("* **Verdict (physical):** no grid run converged.")
+    L.append("")
+    return L
 
 
 def _remark2_line(frac):
