@@ -11,7 +11,8 @@ import numpy as np
 
 from .._report import color_of
 
-__all__ = ["plot_certify_closed_loop", "plot_certify_reduced", "plot_certify_remark2", "quantile_curves"]
+__all__ = ["plot_certify_closed_loop", "plot_certify_reduced", "plot_certify_remark2", "quantile_curves",
+           "plot_certify_continuous", "plot_certify_sampled", "plot_certify_physical"]
 
 _BOUND_STYLE = {
     "Theorem 1 (15)": dict(color="k", ls="-"),
@@ -41,6 +42,18 @@ def quantile_curves(x, y, edges, qs=(0.5, 0.9, 1.0)):
 
 
 _FLOOR = 5e-3  # s: runs already within tolerance at t = 0 are drawn here on the log axis
+
+
+def _log_xlim(ax, x):
+    """Limits of a log x-axis from the positive values of ``x``: a log axis with no positive
+    data (too few runs to draw a curve, only lines across the axes) cannot place its ticks."""
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x) & (x > 0)]
+    if x.size:
+        lo, hi = float(x.min()), float(x.max())
+        ax.set_xlim(lo / 1.5, hi * 1.5)
+    else:
+        ax.set_xlim(1e-3, 1e2)
 
 
 def _panel(ax, x, y, horizon, bl, title, xlabel, show_bounds=True, color="tab:blue", logy=False):
@@ -160,13 +173,18 @@ def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds,
     sc = {surf: color_of(surf, k) for k, surf in enumerate(SURFACES)}
     ax = axes[0, 0]
     edges = np.logspace(math.log10(mag_r.min()), math.log10(mag_r.max()) + 1e-9, 16)
+    drew = False
     for surf in SURFACES:
         c, cur = quantile_curves(mag_r, d[f"reduced_{surf}/time_zero"], edges)
+        drew = drew or bool(c.size)
         ax.plot(c, cur[0.5], "-", color=sc[surf], label=f"{surf} median")  # noqa: E501
         ax.plot(c, cur[1.0], ":", color=sc[surf], label=f"{surf} max")
     for name in ("Theorem 1 (15)", "Remark 2 T_a", "Remark 2 T_b printed"):
         ax.axhline(bl[name], lw=0.8, label=f"{name} = {bl[name]:.3g} s", **_BOUND_STYLE[name])
     ax.set_xscale("log")
+    _log_xlim(ax, mag_r)
+    if not drew:
+        ax.text(0.5, 0.5, "too few starts per bin (5 needed)", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel("||e0|| [rad]")
     ax.set_ylabel("time to z1 = 0 [s]")
     ax.set_title("Reduced dynamics (on the surface)", fontsize=10)
@@ -193,15 +211,233 @@ def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds,
             ax.plot([], [], " ", label=f"{surf}: {100 * np.isfinite(y).mean():.1f}% settled before "
                                        f"{LATE_FRACTION * t_final:g} s")
         ax.set_xscale("log")
+        _log_xlim(ax, mag)
         ax.set_xlabel("||(e0, de0)||")
         ax.set_ylabel(ylab)
         if drew:  # a log axis needs a positive value: with nothing settled there is none
             ax.set_yscale("log")
         else:
-            ax.text(0.5, 0.5, "no bin settled", ha="center", va="center", transform=ax.transAxes)
+            ax.text(0.5, 0.5, "no bin of 5 or more runs settled", ha="center", va="center", transform=ax.transAxes)
         ax.set_title(title + "\n(median / max per bin, drawn while half / all of the bin settled)", fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle("Remark 2: which sliding variable converges fastest under the same gains?", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.94))
+    return fig, axes
+
+
+# ---- the three-part verdict --------------------------------------------------------------------
+
+_VERDICT_COLORS = {"holds": "tab:green", "fails": "tab:red", "inconclusive": "tab:orange"}
+_THEOREM1 = "Theorem 1 (15)"
+
+
+def _theorem1_line(ax, bounds, **kw):
+    if _THEOREM1 in bounds:
+        v = bounds[_THEOREM1]
+        ax.axhline(v, lw=1.0, label=f"{_THEOREM1} = {v:.3g} s", **{**_BOUND_STYLE[_THEOREM1], **kw})
+
+
+def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, horizon, bound_time=None):
+    """Continuous-time part: settling time (error-controlled integration) against
+    ||(e0, de0)|| coloured by verdict, beside the Theorem 1 bound, and the smallest
+    accepted step of each start. Returns (fig, axes)."""
+    mag = np.asarray(mag, dtype=float)
+    settle_time = np.asarray(settle_time, dtype=float)
+    verdict = np.asarray(verdict).astype(str)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), squeeze=False)
+    ax = axes[0, 0]
+    top = horizon * 1.25
+    for v, col in _VERDICT_COLORS.items():
+        m = verdict == v
+        if not m.any():
+            continue
+        y = np.where(np.isfinite(settle_time[m]), np.maximum(settle_time[m], _FLOOR), top)
+        ax.scatter(mag[m], y, s=18, color=col, label=f"{v}: {int(m.sum())}", zorder=3)
+    _theorem1_line(ax, bounds)
+    if bound_time is not None and not (_THEOREM1 in bounds and abs(bounds[_THEOREM1] - bound_time) < 1e-12):
+        ax.axhline(bound_time, color="tab:gray", lw=1.0, ls="--", label=f"bound tested = {bound_time:.3g} s")
+    ax.axhline(horizon, color="0.6", lw=0.6)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _log_xlim(ax, mag)
+    ax.set_ylim(_FLOOR * 0.7, top * 1.6)
+    ax.set_xlabel("||(e0, de0)||")
+    ax.set_ylabel(f"time to ||q - q_ref|| <= {tol:g} rad for good [s]")
+    ax.set_title(f"Continuous time: settling time per start (not settled: drawn above the {horizon:g} s horizon; "
+                 f"settled at t = 0: at {_FLOOR * 1e3:g} ms)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax = axes[0, 1]
+    ms = np.asarray(min_step, dtype=float)
+    ok = np.isfinite(ms) & (ms > 0)
+    for v, col in _VERDICT_COLORS.items():
+        m = (verdict == v) & ok
+        if m.any():
+            ax.scatter(mag[m], ms[m], s=18, color=col, label=v, zorder=3)
+    ax.set_xscale("log")
+    _log_xlim(ax, mag)
+    if ok.any():
+        ax.set_yscale("log")
+    ax.set_xlabel("||(e0, de0)||")
+    ax.set_ylabel("smallest accepted step [s]")
+    ax.set_title("Continuous time: how small the error control had to step", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig, axes
+
+
+def _ladder_x(steps, dt_paper):
+    """x positions [s] of the ladder's rungs: the step, and for the paper's setting its RK4 step."""
+    return np.array([dt_paper if st == "paper" else float(st) for st in steps])
+
+
+def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_settle, grid_converged, bounds,
+                         horizon, tol, dt_paper=1e-3, limited=None, torque_limit=None):
+    """Sampled part. Left: survivable radius against the step (log-log), one line per
+    direction, "below" / "above" the bracket drawn at its ends with triangles; the
+    paper's setting (controller at every RK4 stage) as stars. Right: the settling time
+    of the grid runs against ||(e0, de0)|| per step, beside the Theorem 1 bound, with the
+    median survivable radius of each step as a vertical line.
+
+    ``radius``, ``bracket``: (S, D) per rung and direction; ``grid`` (G,);
+    ``grid_settle``, ``grid_converged``: (S, D, G); ``limited``: (S, D) radii under the
+    torque limit (optional). Returns (fig, axes)."""
+    radius = np.asarray(radius, dtype=float)
+    bracket = np.asarray(bracket).astype(str)
+    S, D = radius.shape
+    x = _ladder_x(steps, dt_paper)
+    zoh = np.array([st != "paper" for st in steps])
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.0), squeeze=False)
+    ax = axes[0, 0]
+    shown = np.where(bracket == "below", r_lo, np.where(bracket == "above", r_hi, radius))
+    order = np.argsort(x)
+    zo = order[zoh[order]]
+    for j in range(D):
+        col = plt.cm.tab10(j % 10)
+        if zo.size:
+            ax.plot(x[zo], shown[zo, j], "-o", color=col, lw=1.0, ms=4, alpha=0.8,
+                    label="survivable radius, one line per direction (zoh)" if j == 0 else None)
+        for i in np.flatnonzero(~zoh):
+            ax.plot(x[i] * 1.15, shown[i, j], "*", color=col, ms=9,
+                    label="paper's setting (RK4, controller at every stage)" if j == 0 else None)
+    for i in range(S):
+        for j in range(D):
+            if bracket[i, j] != "inside":
+                ax.plot(x[i] * (1.15 if not zoh[i] else 1.0), shown[i, j], "v" if bracket[i, j] == "below" else "^",
+                        color="k", ms=8, mfc="none")
+    if limited is not None:
+        lim = np.asarray(limited, dtype=float)
+        med = np.array([np.sort(lim[i])[(D - 1) // 2] for i in range(S)])
+        if zo.size:
+            ax.plot(x[zo], med[zo], "--", color="k", lw=1.5,
+                    label=f"median radius under |tau| <= {torque_limit:g} N m" if torque_limit else "median, limited")
+    ylo, yhi = float(np.nanmin(shown)) / 2.0, float(np.nanmax(shown)) * 2.0
+    if limited is not None:
+        ylo, yhi = min(ylo, float(np.nanmin(lim)) / 2.0), max(yhi, float(np.nanmax(lim)) * 2.0)
+    for r, name in ((r_lo, "lower"), (r_hi, "upper")):
+        if ylo <= r <= yhi:
+            ax.axhline(r, color="0.6", lw=0.8, ls=":", label=f"{name} end of the bracket {r:g} (triangles: outside it)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_ylim(ylo, yhi)
+    ax.set_xlim(x.min() / 3, x.max() * 3)
+    ax.set_xlabel("step = control period [s]")
+    ax.set_ylabel("survivable radius ||(e0, de0)||")
+    ax.set_title(f"Sampled: largest initial error that converges (max_i |e_i| <= {tol:g} rad over the last quarter "
+                 f"of {horizon:g} s)", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="upper right")
+    ax = axes[0, 1]
+    grid = np.asarray(grid, dtype=float)
+    top = horizon * 1.25
+    for i in range(S):
+        col = color_of(labels[i], i)
+        st = np.asarray(grid_settle[i], dtype=float)
+        cv = np.asarray(grid_converged[i], dtype=bool)
+        rr = np.broadcast_to(grid, st.shape) * (1.0 + 0.04 * (i - (S - 1) / 2))
+        ax.scatter(rr[cv], np.maximum(st[cv], _FLOOR), s=12, color=col, label=f"{labels[i]}: converged")
+        if (~cv).any():
+            ax.scatter(rr[~cv], np.full((~cv).sum(), top), s=14, marker="x", color=col, lw=0.8)
+        med = np.sort(shown[i])[(D - 1) // 2]
+        ax.axvline(med, color=col, lw=0.8, ls="--")
+    ax.plot([], [], "x", color="0.3", label="did not converge (drawn above the horizon)")
+    ax.plot([], [], "--", color="0.3", label="median survivable radius of the step")
+    _theorem1_line(ax, bounds)
+    ax.axhline(horizon, color="0.6", lw=0.6)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _log_xlim(ax, grid)
+    ax.set_ylim(_FLOOR * 0.7, max(top * 1.6, bounds.get(_THEOREM1, 0) * 1.3))
+    ax.set_xlabel("||(e0, de0)|| (runs along the same directions, a grid of radii)")
+    ax.set_ylabel(f"time to max_i |e_i| <= {tol:g} rad for good [s]")
+    ax.set_title("Sampled: settling time against the initial error, per step", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return fig, axes
+
+
+def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radius=None, limited=None,
+                          r_lo=None, r_hi=None):
+    """Physical part. Left: peak torque max_t max_i |tau_i| against ||(e0, de0)|| per
+    step (log-log; converging runs, with the median per radius), with the torque
+    limit. Right (when ``radius`` and ``limited`` are given, (S, D)): the median
+    survivable radius of each step without and with the torque limit.
+    Returns (fig, axes)."""
+    grid = np.asarray(grid, dtype=float)
+    S = len(labels)
+    right = radius is not None and limited is not None
+    fig, axes = plt.subplots(1, 2 if right else 1, figsize=(13 if right else 7, 5.0), squeeze=False)
+    ax = axes[0, 0]
+    drew = False
+    for i in range(S):
+        col = color_of(labels[i], i)
+        pk = np.asarray(peak[i], dtype=float)
+        cv = np.asarray(converged[i], dtype=bool) & np.isfinite(pk) & (pk > 0)
+        rr = np.broadcast_to(grid, pk.shape)
+        if cv.any():
+            drew = True
+            ax.scatter(rr[cv], pk[cv], s=10, color=col, alpha=0.6)
+            med = np.array([np.median(pk[:, g][cv[:, g]]) if cv[:, g].any() else np.nan for g in range(grid.size)])
+            ok = np.isfinite(med)
+            ax.plot(grid[ok], med[ok], "-", color=col, lw=1.4, label=f"{labels[i]} (median of converging runs)")
+    if torque_limit is not None:
+        ax.axhline(torque_limit, color="k", lw=1.2, ls="--", label=f"torque limit {torque_limit:g} N m")
+    ax.set_xscale("log")
+    if drew or torque_limit is not None:
+        ax.set_yscale("log")
+    _log_xlim(ax, grid)
+    ax.set_xlabel("||(e0, de0)||")
+    ax.set_ylabel("peak torque max_t max_i |tau_i| [N m]")
+    ax.set_title("Physical: the torque a converging run needs (runs that do not converge are left out)", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="upper left")
+    if right:
+        ax = axes[0, 1]
+        rad = np.asarray(radius, dtype=float)
+        lim = np.asarray(limited, dtype=float)
+        D = rad.shape[1]
+        xs = np.arange(S)
+        for arr, off, name, col in ((rad, -0.12, "unlimited", "tab:blue"),
+                                    (lim, 0.12, f"|tau_i| <= {torque_limit:g} N m", "k")):
+            med = np.array([np.sort(arr[i])[(D - 1) // 2] for i in range(S)])
+            for i in range(S):
+                ax.plot(np.full(D, xs[i] + off), arr[i], "o", color=col, ms=3, alpha=0.5)
+            ax.plot(xs + off, med, "s", color=col, ms=8, label=f"{name} (median; dots: each direction)")
+        ylo = min(float(np.nanmin(rad)), float(np.nanmin(lim))) / 2.0
+        yhi = max(float(np.nanmax(rad)), float(np.nanmax(lim))) * 2.0
+        for r in (r_lo, r_hi):
+            if r is not None and ylo <= r <= yhi:
+                ax.axhline(r, color="0.6", lw=0.8, ls=":")
+        ax.set_yscale("log")
+        ax.set_ylim(ylo, yhi)
+        ax.set_xticks(xs)
+        ax.set_xticklabels(labels, fontsize=7, rotation=15, ha="right")
+        ax.set_ylabel("survivable radius ||(e0, de0)||")
+        ax.set_title("Physical: survivable radius with the actuator limited", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
     return fig, axes

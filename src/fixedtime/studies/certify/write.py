@@ -319,6 +319,48 @@ def make_figures(cert, folder):
     files.append(save_figure(fig, folder / "certify_reduced.png"))
     fig, _ = P.plot_certify_remark2(mag, mag_r, d, s.configs, s.tolerances, s.t_final, bl, SURFACES, LATE_FRACTION)
     files.append(save_figure(fig, folder / "certify_remark2.png"))
+    files.extend(_part_figures(cert, folder))
+    return files
+
+
+def _part_figures(cert, folder):
+    """The figures of the three verdicts (those whose part ran)."""
+    from ...plotting import certify as P
+    from .sampled import ladder_label
+
+    s, d, bl = cert.settings, cert.data, cert.bounds
+    files = []
+    if "continuous/verdict" in d:
+        m = d["continuous/verdict"].size
+        fig, _ = P.plot_certify_continuous(initial_magnitude(d["e0"][:m], d["de0"][:m]), d["continuous/settle_time"],
+                                           d["continuous/verdict"], d["continuous/min_step"], bl, s.converge_tol,
+                                           s.continuous_t_final, float(d["continuous/bound_time"][0]))
+        files.append(save_figure(fig, folder / "certify_continuous.png"))
+    if "radius/steps" in d:
+        steps = s.radius_steps
+        labels = [ladder_label(x, s.dt) for x in steps]
+        S = len(steps)
+        radius = np.stack([d[f"sampled_{i}/radius"] for i in range(S)])
+        bracket = np.stack([d[f"sampled_{i}/bracket"] for i in range(S)])
+        limited = None
+        if s.torque_limit is not None:
+            lb = np.stack([d[f"limited_{i}/bracket"] for i in range(S)])
+            limited = np.where(lb == "below", s.radius_low, np.where(lb == "above", s.radius_high,
+                                                                     np.stack([d[f"limited_{i}/radius"]
+                                                                               for i in range(S)])))
+        fig, _ = P.plot_certify_sampled(steps, labels, radius, bracket, s.radius_low, s.radius_high, d["radius/grid"],
+                                        np.stack([d[f"grid_{i}/settle_time"] for i in range(S)]),
+                                        np.stack([d[f"grid_{i}/converged"] for i in range(S)]), bl,
+                                        s.radius_t_final, s.converge_tol, dt_paper=s.dt, limited=limited,
+                                        torque_limit=s.torque_limit)
+        files.append(save_figure(fig, folder / "certify_sampled.png"))
+        shown = np.where(bracket == "below", s.radius_low, np.where(bracket == "above", s.radius_high, radius))
+        fig, _ = P.plot_certify_physical(labels, d["radius/grid"], np.stack([d[f"grid_{i}/peak_torque"]
+                                                                            for i in range(S)]),
+                                         np.stack([d[f"grid_{i}/converged"] for i in range(S)]), s.torque_limit,
+                                         radius=shown if limited is not None else None, limited=limited,
+                                         r_lo=s.radius_low, r_hi=s.radius_high)
+        files.append(save_figure(fig, folder / "certify_physical.png"))
     return files
 
 
