@@ -178,3 +178,23 @@ def test_cli_flags_and_bad_values(tmp_path, capsys):
         assert main(base + bad) == 2, bad
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and flag in err and "Traceback" not in err, err
+
+
+def test_remark2_figure_draws_with_too_few_starts_for_a_curve():
+    # 3 starts: no bin holds the 5 runs a quantile curve needs, so the log axes get no curve;
+    # drawing used to fail with "Data cannot be log-scaled because all values are <= 0"
+    import io
+
+    from fixedtime.plotting.certify import plot_certify_remark2
+    from fixedtime.studies.certify import SURFACES, bound_lines
+
+    mag = np.array([1e-3, 1.5e-3, 2e-3])
+    d = {}
+    for surf in SURFACES:
+        d[f"reduced_{surf}/time_zero"] = np.array([0.1, 0.2, 0.3])
+        d[f"{surf}/conv"] = np.array([[0.0], [0.0], [np.inf]])
+        d[f"{surf}/sigma_time"] = np.array([0.0, np.inf, 0.0])
+    fig, axes = plot_certify_remark2(mag, mag, d, SURFACES, (0.1,), 1.0, bound_lines(), SURFACES, 0.75)
+    fig.savefig(io.BytesIO(), format="png")
+    lo, hi = axes[0, 1].get_xlim()
+    assert 0 < lo < mag.min() and hi > mag.max()
