@@ -242,8 +242,7 @@ def _three_parts(cert):
         L.append(f"* **Verdict (sampled): NO.** A law whose settling time does not depend on the initial state "
                  f"converges from every initial error. Sampled, the FTNSM loop has a finite survivable radius at "
                  f"{len(fin)} of the {len(Sm['rows'])} settings of the ladder ({parts}). Beyond that radius it "
-                 f"diverges or does not settle, whatever the settling-time bound says. A smaller step moves "
-                 f"the radius out, but no fixed step removes it.")
+                 f"diverges or does not settle, whatever the settling-time bound says.{_step_trend(Sm)}")
         worst = min(fin, key=lambda r: r["min"])
         j = worst["argmin"]
         dd = d["radius/directions"][j]
@@ -278,9 +277,16 @@ def _three_parts(cert):
     L.append("")
     worst = max((r for r in P["rows"] if math.isfinite(r["peak_max"])), key=lambda r: r["peak_max"], default=None)
     if worst is not None:
-        txt = (f"* **Verdict (physical):** converging from a large initial error costs torque that grows with "
-               f"it: up to {_fmt(worst['peak_max'])} N m ({worst['label']}, r = {_fmt(worst['peak_max_radius'])})"
-               f" against about {_fmt(worst['peak_small'])} N m from r = {g[0]:g}.")
+        grows = worst["peak_max"] > 3.0 * worst["peak_small"] if math.isfinite(worst["peak_small"]) else False
+        txt = (f"* **Verdict (physical):** the largest peak torque of a converging run is "
+               f"{_fmt(worst['peak_max'])} N m ({worst['label']}, from r = {_fmt(worst['peak_max_radius'])}), "
+               f"against {_fmt(worst['peak_small'])} N m from r = {g[0]:g}"
+               + (": converging from a larger initial error costs a torque that grows with it." if grows else "."))
+        if lim is not None:
+            over = [r for r in P["rows"] if math.isfinite(r.get("over_limit_radius", math.inf))]
+            if over:
+                txt += (f" A converging run needs more than {lim:g} N m from r = "
+                        + ", ".join(f"{_fmt(r['over_limit_radius'])} ({r['label']})" for r in over) + ".")
         if lim is not None:
             lr = [r["limited"] for r in P["rows"]]
             txt += (f" Under the {lim:g} N m limit the survivable radius is "
@@ -291,6 +297,27 @@ def _three_parts(cert):
         L.append("* **Verdict (physical):** no grid run converged.")
     L.append("")
     return L
+
+
+def _step_trend(Sm):
+    """How the median survivable radius moves with the sampled step (a power-law fit over the
+    zero-order-hold rungs whose median is a number), as a sentence; "" if it cannot be fitted."""
+    rows = sorted((r for r in Sm["rows"] if r["step"] != "paper" and 0 < r["median"] < math.inf),
+                  key=lambda r: r["step"])
+    if len(rows) < 2 or rows[0]["step"] == rows[-1]["step"]:
+        return ""
+    x = np.log10([r["step"] for r in rows])
+    y = np.log10([r["median"] for r in rows])
+    slope = float(np.polyfit(x, y, 1)[0])
+    a, b = rows[-1], rows[0]
+    txt = (f" Shrinking the step from {a['step']:g} s to {b['step']:g} s moves the median radius from "
+           f"{a['median']:.3g} to {b['median']:.3g} (a power-law fit over the sampled steps gives radius ~ "
+           f"step^{slope:.2f}).")
+    if slope < -1e-3 and b["median"] < Sm["r_hi"]:
+        need = b["step"] * (Sm["r_hi"] / b["median"]) ** (1.0 / slope)
+        txt += (f" Extrapolated, a median radius of {Sm['r_hi']:g} would need a step of about {need:.1g} s: "
+                "no practical fixed step removes the radius.")
+    return txt
 
 
 def _remark2_line(frac):
