@@ -57,7 +57,8 @@ SUBS: dict[str, list[tuple[int, str, str]]] = {
     "docs/certify.md": [
         (0, "CertifySettings(samples=2000)",
          ('CertifySettings(samples=10, closed_loop_samples=10, seed=3, t_final=2.0, chunk_size=4, '
-          'reduced_chunk_size=4, configs=("ftnsm", "ni", "ctc"), sigma_band=0.5, dt_check_runs=0)')),
+          'reduced_chunk_size=4, configs=("ftnsm", "ni", "ctc"), sigma_band=0.5, dt_check_runs=0, '
+          'continuous_samples=0, radius_directions=2, radius_steps=(1e-3,), radius_iters=2, radius_grid=3)')),
         (0, "executor=my_executor", "executor=None, figures=False"),  # figures: see the report (tiny runs)
     ],
     "docs/robots.md": [
