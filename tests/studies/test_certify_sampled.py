@@ -198,3 +198,24 @@ def test_remark2_figure_draws_with_too_few_starts_for_a_curve():
     fig.savefig(io.BytesIO(), format="png")
     lo, hi = axes[0, 1].get_xlim()
     assert 0 < lo < mag.min() and hi > mag.max()
+
+
+def test_continuous_part_in_the_certificate(tmp_path):
+    # two small starts (|e0|, |de0| <= 1e-2): the continuous closed loop settles at once
+    s = _tiny(samples=2, closed_loop_samples=0, configs=(), low=1e-3, high=1e-2, continuous_samples=2,
+              continuous_t_final=1.0, radius_directions=0)
+    cert = certify(tmp_path / "c", settings=s, figures=False)
+    d = cert.data
+    from fixedtime.studies.certify.continuous import aggregate, continuous_certificate
+
+    # the chunks hold what the continuous-time API gives for the same starts
+    want = continuous_certificate(d["e0"][:2], d["de0"][:2], t_final=1.0, tol=s.converge_tol, norm="max")
+    np.testing.assert_array_equal(d["continuous/verdict"], want["verdict"])
+    np.testing.assert_array_equal(d["continuous/settle_time"], want["settle_time"])
+    verdict, counts = aggregate(want["verdict"])
+    text = (tmp_path / "c" / "CERTIFICATE.md").read_text()
+    assert f"**Verdict (continuous time): {verdict.upper()}" in text.replace("HOLDS on these starts", "HOLDS")
+    assert ", ".join(f"{k} {v}" for k, v in counts.items()) in text
+    assert "### Sampled" in text and "not run (radius_directions = 0)" in text
+    files = _part_figures(cert, tmp_path / "c")
+    assert [f.name for f in files] == ["certify_continuous.png"]

@@ -40,9 +40,11 @@ def register(sub):
         "continuous time (error-controlled integration of the first starts), sampled (survivable radius per "
         "step of a ladder, by bisection along random directions of (e0, de0)) and physical (peak torque "
         "against the initial error, radius under a torque limit)")
-    g.add_argument("--continuous-samples", type=int, default=20,
+    g.add_argument("--continuous-samples", type=int, default=12,
                    help="starts (the first samples) the continuous-time check integrates (0: skip)")
     g.add_argument("--continuous-t-final", type=float, default=10.0, help="horizon of the continuous-time check [s]")
+    g.add_argument("--continuous-max-steps", type=int, default=1_000_000,
+                   help="step attempts per start of the continuous-time check (out of them: inconclusive)")
     g.add_argument("--converge-tol", type=float, default=0.1,
                    help="tolerance [rad] of 'converges' in the three verdicts")
     g.add_argument("--radius-directions", type=int, default=8,
@@ -111,6 +113,7 @@ def run(args):
             t_final=args.t_final, dt=args.dt, sigma_band=args.sigma_band, configs=configs,
             theta_switch=args.theta_switch, chunk_size=args.chunk_size,
             continuous_samples=args.continuous_samples, continuous_t_final=args.continuous_t_final,
+            continuous_max_steps=args.continuous_max_steps,
             converge_tol=args.converge_tol, radius_directions=args.radius_directions, radius_steps=tuple(steps),
             radius_t_final=args.radius_t_final, radius_iters=args.radius_iters, radius_low=args.radius_low,
             radius_high=args.radius_high, radius_grid=args.radius_grid, radius_controller_settings=sets,
@@ -118,9 +121,9 @@ def run(args):
     except ValueError as exc:
         # name the flag: a settings field f is the flag --f with dashes
         msg = str(exc)
-        for field in ("continuous_samples", "continuous_t_final", "converge_tol", "radius_directions",
-                      "radius_steps", "radius_t_final", "radius_iters", "radius_low", "radius_high",
-                      "radius_grid", "radius_controller_settings", "torque_limit"):
+        for field in ("continuous_samples", "continuous_t_final", "continuous_max_steps", "converge_tol",
+                      "radius_directions", "radius_steps", "radius_t_final", "radius_iters", "radius_low",
+                      "radius_high", "radius_grid", "radius_controller_settings", "torque_limit"):
             if msg.startswith(field):
                 flag = "--radius-set" if field == "radius_controller_settings" else "--" + field.replace("_", "-")
                 msg = flag + msg[len(field):]

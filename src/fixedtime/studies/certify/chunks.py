@@ -102,9 +102,11 @@ def _run_continuous_chunk(spec):
 
     s = spec["settings"]
     r = continuous_certificate(spec["e0"], spec["de0"], config="ftnsm", theta_switch=s["theta_switch"],
-                               t_final=s["continuous_t_final"], tol=s["converge_tol"], bound=s["bound"])
+                               t_final=s["continuous_t_final"], tol=s["converge_tol"], bound=s["bound"], norm="max",
+                               max_steps=s["continuous_max_steps"])
     rows = spec["e0"].shape[0]
     out = {k: np.asarray(r[k]) for k in ("settle_time", "peak_torque", "min_step", "steps")}
+    out["wall_start"] = np.asarray(r["wall"], dtype=float)
     out["verdict"] = np.asarray(r["verdict"]).astype("<U12")
     out["status"] = np.asarray(r["status"]).astype("<U12")
     out["bound_time"] = np.broadcast_to(np.asarray(r["bound_time"], dtype=float), (rows,)).copy()

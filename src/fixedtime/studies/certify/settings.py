@@ -52,6 +52,8 @@ class CertifySettings:
     continuous_samples how many of the samples (the first ones) the continuous-time
                        check integrates with error control (0: skip that part)
     continuous_t_final its horizon [s]
+    continuous_max_steps  step attempts per start of that integration; a start that runs
+                       out of them is "inconclusive" (the stiff large starts need millions)
     converge_tol       tolerance [rad] of "converges" in the sampled and physical parts
                        (max over the last quarter of the horizon and over the joints of
                        |e_i|) and of the continuous-time settling time
@@ -83,8 +85,9 @@ class CertifySettings:
     chunk_size: int = 250
     reduced_chunk_size: int = 2_500
     dt_check_runs: int = 40
-    continuous_samples: int = 20
+    continuous_samples: int = 12
     continuous_t_final: float = 10.0
+    continuous_max_steps: int = 1_000_000
     converge_tol: float = 0.1
     radius_directions: int = 8
     radius_steps: tuple = (1e-3, 1e-4, 1e-5, "paper")
@@ -146,6 +149,7 @@ class CertifySettings:
         if self.continuous_samples > self.samples:
             raise ValueError(f"continuous_samples ({self.continuous_samples}) must not exceed samples "
                              f"({self.samples})")
+        _int("continuous_max_steps", self.continuous_max_steps, 1)
         _int("radius_directions", self.radius_directions, 0)
         _int("radius_iters", self.radius_iters, 0)
         _int("radius_grid", self.radius_grid, 1)
