@@ -145,6 +145,10 @@ def run(args):
     if "continuous" in S:
         print(f"  continuous time: {S['continuous']['verdict']} ({S['continuous']['counts']})")
     if "sampled" in S:
+        from ..studies.certify.write import _radius
+
+        lo, hi = S["sampled"]["r_lo"], S["sampled"]["r_hi"]
         for r in S["sampled"]["rows"]:
-            print(f"  sampled {r['label']:26s} survivable radius min {r['min']:.3g} median {r['median']:.3g}")
+            print(f"  sampled {r['label']:26s} survivable radius min {_radius(r['min'], lo, hi)} "
+                  f"median {_radius(r['median'], lo, hi)}")
     return 0

@@ -238,7 +238,8 @@ def _theorem1_line(ax, bounds, **kw):
         ax.axhline(v, lw=1.0, label=f"{_THEOREM1} = {v:.3g} s", **{**_BOUND_STYLE[_THEOREM1], **kw})
 
 
-def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, horizon, bound_time=None):
+def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, horizon, bound_time=None,
+                            error_label="max_i |e_i|"):
     """Continuous-time part: settling time (error-controlled integration) against
     ||(e0, de0)|| coloured by verdict, beside the Theorem 1 bound, and the smallest
     accepted step of each start. Returns (fig, axes)."""
@@ -263,9 +264,9 @@ def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, ho
     _log_xlim(ax, mag)
     ax.set_ylim(_FLOOR * 0.7, top * 1.6)
     ax.set_xlabel("||(e0, de0)||")
-    ax.set_ylabel(f"time to ||q - q_ref|| <= {tol:g} rad for good [s]")
-    ax.set_title(f"Continuous time: settling time per start (not settled: drawn above the {horizon:g} s horizon; "
-                 f"settled at t = 0: at {_FLOOR * 1e3:g} ms)", fontsize=9)
+    ax.set_ylabel(f"time to {error_label} <= {tol:g} rad for good [s]")
+    ax.set_title(f"Continuous time: settling time per start\n(not settled: drawn above the {horizon:g} s horizon "
+                 f"(grey); settled at t = 0: drawn at {_FLOOR * 1e3:g} ms)", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax = axes[0, 1]
@@ -281,7 +282,8 @@ def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, ho
         ax.set_yscale("log")
     ax.set_xlabel("||(e0, de0)||")
     ax.set_ylabel("smallest accepted step [s]")
-    ax.set_title("Continuous time: how small the error control had to step", fontsize=9)
+    ax.set_title("Continuous time: how small the error control had to step\n(inconclusive: the minimum step "
+                 "or the step budget was reached)", fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()

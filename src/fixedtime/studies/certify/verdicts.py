@@ -285,7 +285,9 @@ def summarize_parts(data, s, bl):
             "min_step": float(np.min(data["continuous/min_step"])) if B else math.nan,
             "peak_torque_max": float(np.max(data["continuous/peak_torque"][fin])) if fin.any() else math.nan,
             "magnitude": (float(mag.min()), float(mag.max())) if B else (math.nan, math.nan),
-            "statuses": statuses, "tol": s.converge_tol, "horizon": s.continuous_t_final}
+            "statuses": statuses, "tol": s.converge_tol, "horizon": s.continuous_t_final,
+            "magnitudes": {k: sorted(float(x) for x in mag[v == k]) for k in ("holds", "fails", "inconclusive")},
+            "largest_holds": float(mag[v == "holds"].max()) if (v == "holds").any() else None}
     if "radius/steps" not in data:
         return out
     r_hi = s.radius_high

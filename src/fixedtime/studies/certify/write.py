@@ -196,7 +196,7 @@ def _three_parts(cert):
         L.append(f"* The first {C['starts']} starts (||(e0, de0)|| from {C['magnitude'][0]:.3g} to "
                  f"{C['magnitude'][1]:.3g}), FTNSM with the Section 4 gains, integrated by an error-controlled "
                  f"adaptive Runge-Kutta pair (no fixed step) over {C['horizon']:g} s. Settling: the time after "
-                 f"which ||q - q_ref|| stays <= {C['tol']:g} rad. A start holds when it settles before the bound "
+                 f"which max_i |e_i| stays <= {C['tol']:g} rad. A start holds when it settles before the bound "
                  f"{_fmt(C['bound_time'], 4)} s; it is inconclusive when the integrator reached its minimum step "
                  f"or step budget (it could not decide), and fails otherwise.")
         L.append(f"* Per start: {cnt} (integrator outcomes: {sts}). Slowest settling {_fmt(C['settle_max'])} s, "
@@ -206,6 +206,11 @@ def _three_parts(cert):
             C["verdict"], C["verdict"].upper())
         L.append(f"* **Verdict (continuous time): {word}.** (fails if any start fails; inconclusive if none "
                  "fails but some could not be decided; holds otherwise.)")
+        for v in ("fails", "inconclusive"):
+            if C["magnitudes"].get(v):
+                L.append(f"* The starts that {'fail' if v == 'fails' else 'are inconclusive'} have ||(e0, de0)|| = "
+                         + ", ".join(f"{x:.3g}" for x in C["magnitudes"][v])
+                         + (f"; the largest that holds has {C['largest_holds']:.3g}." if C["largest_holds"] else "."))
         if C["settle_argmax"] >= 0:
             L.append(f"* Slowest start: {_state(d, C['settle_argmax'])}.")
         L.append("")
