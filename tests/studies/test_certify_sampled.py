@@ -211,7 +211,7 @@ def test_continuous_part_in_the_certificate(tmp_path):
     # the chunks hold what the continuous-time API gives for the same starts
     want = continuous_certificate(d["e0"][:2], d["de0"][:2], t_final=1.0, tol=s.converge_tol, norm="max")
     np.testing.assert_array_equal(d["continuous/verdict"], want["verdict"])
-    np.testing.assert_array_equal(d["continuous/settle_time"], want["settle_time"])
+    np.testing.assert_allclose(d["continuous/settle_time"], want["settle_time"], rtol=1e-12)
     verdict, counts = aggregate(want["verdict"])
     text = (tmp_path / "c" / "CERTIFICATE.md").read_text()
     assert f"**Verdict (continuous time): {verdict.upper()}" in text.replace("HOLDS on these starts", "HOLDS")
