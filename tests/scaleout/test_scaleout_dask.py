@@ -30,7 +30,8 @@ def test_certify_through_dask_equals_in_process(dask_executor):
     from fixedtime.certify import CertifySettings, certify
 
     s = CertifySettings(samples=6, closed_loop_samples=6, seed=3, t_final=1.0, chunk_size=2, reduced_chunk_size=3,
-                        configs=("ftnsm", "ctc"), sigma_band=0.5, dt_check_runs=0)
+                        configs=("ftnsm", "ctc"), sigma_band=0.5, dt_check_runs=0, continuous_samples=0,
+                        radius_directions=0)
     here = certify(settings=s, figures=False)
     there = certify(settings=s, executor=dask_executor, threads=1, figures=False)
     assert there.computed_chunks == here.computed_chunks == 2 * 3 + 3 * 2

@@ -219,3 +219,9 @@ def test_continuous_part_in_the_certificate(tmp_path):
     assert "### Sampled" in text and "not run (radius_directions = 0)" in text
     files = _part_figures(cert, tmp_path / "c")
     assert [f.name for f in files] == ["certify_continuous.png"]
+
+
+def test_default_continuous_samples_fit_small_sample_counts():
+    assert CertifySettings().continuous_samples == 12
+    assert CertifySettings(samples=5, closed_loop_samples=5).continuous_samples == 5
+    assert CertifySettings(samples=5, closed_loop_samples=5, continuous_samples=0).continuous_samples == 0

@@ -40,8 +40,9 @@ def register(sub):
         "continuous time (error-controlled integration of the first starts), sampled (survivable radius per "
         "step of a ladder, by bisection along random directions of (e0, de0)) and physical (peak torque "
         "against the initial error, radius under a torque limit)")
-    g.add_argument("--continuous-samples", type=int, default=12,
-                   help="starts (the first samples) the continuous-time check integrates (0: skip)")
+    g.add_argument("--continuous-samples", type=int, default=None,
+                   help="starts (the first samples) the continuous-time check integrates (0: skip; default: 12, "
+                        "or --samples when that is smaller)")
     g.add_argument("--continuous-t-final", type=float, default=10.0, help="horizon of the continuous-time check [s]")
     g.add_argument("--continuous-max-steps", type=int, default=1_000_000,
                    help="step attempts per start of the continuous-time check (out of them: inconclusive)")
@@ -100,10 +101,9 @@ def run(args):
     if args.torque_limit is not None and args.torque_limit < 0:
         raise ValueError(f"--torque-limit must be a positive number [N m] (0: none), got {args.torque_limit}")
     for flag in ("continuous_samples", "radius_directions", "radius_iters"):
-        if getattr(args, flag) < 0:
-            raise ValueError(f"--{flag.replace('_', '-')} must be a non-negative integer, got {getattr(args, flag)}")
-    if args.continuous_samples > args.samples:
-        args.continuous_samples = args.samples
+        v = getattr(args, flag)
+        if v is not None and v < 0:
+            raise ValueError(f"--{flag.replace('_', '-')} must be a non-negative integer, got {v}")
     from ._run_options import parse_sets
 
     sets = parse_sets(args.radius_set, "ftnsm")

@@ -27,6 +27,11 @@ STATUS_CODES = {s.value: s.code for s in Status}
 STATUS_NAMES = STATUS_VALUES
 
 
+#: default number of starts of the continuous-time check (each is one adaptive integration,
+#: seconds to minutes for the stiff large starts)
+CONTINUOUS_SAMPLES = 12
+
+
 @dataclass(frozen=True)
 class CertifySettings:
     """Everything that determines a certificate (its fingerprint guards ``resume``).
@@ -50,7 +55,8 @@ class CertifySettings:
     The three-part verdict (continuous time, sampled, physical):
 
     continuous_samples how many of the samples (the first ones) the continuous-time
-                       check integrates with error control (0: skip that part)
+                       check integrates with error control (0: skip that part; None:
+                       12, or ``samples`` when that is smaller)
     continuous_t_final its horizon [s]
     continuous_max_steps  step attempts per start of that integration; a start that runs
                        out of them is "inconclusive" (the stiff large starts need millions)
@@ -85,7 +91,7 @@ class CertifySettings:
     chunk_size: int = 250
     reduced_chunk_size: int = 2_500
     dt_check_runs: int = 40
-    continuous_samples: int = 12
+    continuous_samples: int | None = None
     continuous_t_final: float = 10.0
     continuous_max_steps: int = 1_000_000
     converge_tol: float = 0.1
@@ -145,6 +151,8 @@ class CertifySettings:
         self._check_parts(_int)
 
     def _check_parts(self, _int):
+        if self.continuous_samples is None:
+            object.__setattr__(self, "continuous_samples", min(CONTINUOUS_SAMPLES, self.samples))
         _int("continuous_samples", self.continuous_samples, 0)
         if self.continuous_samples > self.samples:
             raise ValueError(f"continuous_samples ({self.continuous_samples}) must not exceed samples "
