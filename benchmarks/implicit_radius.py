@@ -6,7 +6,7 @@ ok and max_i |e_i| <= tol over the last quarter of a 2 s run, log bisection on t
 radius of the stacked initial error (e0, de0) along each direction) once with
 ``discretization="explicit"`` and once with ``"implicit"``, without a torque limit
 and under the certificate's 300 N m, and prints per setting the min / median / max
-radius over the directions, how many directions converge from the top of the
+radius over the directions (the lower median, as CERTIFICATE.md reports it), how many directions converge from the top of the
 bracket ("above"), and the largest peak torque of a converging run.
 
     python benchmarks/implicit_radius.py                 # 8 directions (the certificate's), 1 ms
@@ -22,6 +22,7 @@ import sys
 import numpy as np
 
 from fixedtime.studies.certify.sampled import DEFAULT_R_HI, ray_directions, survivable_radius
+from fixedtime.studies.certify.verdicts import lower_median
 
 
 def search(directions, dt, discretization, torque_limit, iters):
@@ -51,7 +52,7 @@ def main(argv=None):
     for r in rows:
         x = np.asarray(r["radius"])
         lim = "none" if r["torque_limit"] is None else f"{r['torque_limit']:g} N m"
-        print(f"| {r['discretization']} | {lim} | {x.min():.3g} | {np.median(x):.3g} | {x.max():.3g} | "
+        print(f"| {r['discretization']} | {lim} | {x.min():.3g} | {lower_median(x):.3g} | {x.max():.3g} | "
               f"{sum(b == 'above' for b in r['bracket'])}/{len(x)} | {max(r['peak_torque']):.3g} N m | "
               f"{r['runs']} | {r['wall']:.0f} s |")
     if a.json:

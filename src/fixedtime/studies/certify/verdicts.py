@@ -245,7 +245,7 @@ def _order_value(radius, bracket, r_hi):
     return np.where(bracket == "below", 0.0, np.where(bracket == "above", math.inf, radius))
 
 
-def _lower_median(v):
+def lower_median(v):
     """The lower median (always one of the values, so it keeps "below" / "above" meaning)."""
     return float(np.sort(v)[(v.size - 1) // 2]) if v.size else math.nan
 
@@ -253,7 +253,7 @@ def _lower_median(v):
 def _radius_row(data, prefix, r_hi):
     rad, br = data[f"{prefix}/radius"], data[f"{prefix}/bracket"]
     v = _order_value(rad, br, r_hi)
-    return {"min": float(v.min()), "median": _lower_median(v), "max": float(v.max()),
+    return {"min": float(v.min()), "median": lower_median(v), "max": float(v.max()),
             "below": int((br == "below").sum()), "above": int((br == "above").sum()),
             "inside": int((br == "inside").sum()), "directions": int(br.size),
             "argmin": int(np.argmin(v)),
