@@ -25,22 +25,57 @@ def _in_cache(dispatcher) -> bool:
 
 
 def test_batch_kernels_have_their_own_cache_entries():
-    from fixedtime._kernels.batch import simulate_many, simulate_many_serial
+    from fixedtime._kernels.batch import batch_kernel
 
-    assert _in_cache(simulate_many) and _in_cache(simulate_many_serial)
+    par, ser = batch_kernel(0, 0, 1), batch_kernel(0, 0, 1, serial=True)
+    assert _in_cache(par) and _in_cache(ser)
     # separate index files (the cache names them by qualified name and first line)
-    assert simulate_many._cache._impl.filename_base != simulate_many_serial._cache._impl.filename_base
-    assert simulate_many.targetoptions.get("parallel") and not simulate_many_serial.targetoptions.get("parallel")
-    assert simulate_many_serial.targetoptions.get("nogil")
+    assert par._cache._impl.filename_base != ser._cache._impl.filename_base
+    assert par.targetoptions.get("parallel") and not ser.targetoptions.get("parallel")
+    assert ser.targetoptions.get("nogil")
     # one source: the same bytecode
-    assert simulate_many.py_func.__code__.co_code == simulate_many_serial.py_func.__code__.co_code
+    assert par.py_func.__code__.co_code == ser.py_func.__code__.co_code
 
 
 def test_loop_tree_and_tick_kernels_share_the_cache():
     from fixedtime._kernels import loop, tree
 
-    for k in (loop.simulate_one, loop.control_tick, tree.tree_mb, tree.tree_forward):
+    for k in (loop.run_kernel(0, 0, 1), loop.run_kernel(2, 2, 0), loop.tick_kernel(0, 2),
+              tree.tree_mb, tree.tree_forward):
         assert _in_cache(k)
+
+
+def test_each_family_gets_its_own_kernel_and_cache_entry():
+    """One compiled copy per (plant family, model family, law), each under its own
+    name (own cache index), binding only that family's functions."""
+    from fixedtime._kernels import families, loop
+
+    kernels = {(p, m, c): loop.run_kernel(p, m, c) for p in families.PLANTS for m in (p,) for c in families.LAWS}
+    names = {k: v.py_func.__name__ for k, v in kernels.items()}
+    assert len(set(names.values())) == len(kernels)
+    assert len({v._cache._impl.filename_base for v in kernels.values()}) == len(kernels)
+    for (p, m, c), k in kernels.items():
+        g = k.py_func.__globals__
+        assert g["_PLANT_ACCEL"] is families.PLANTS[p][1]
+        assert g["_MODEL_BIAS"] is families.PLANTS[m][2]
+        assert g["_LAW"] is families.LAWS[c][1]
+        assert k.py_func.__code__.co_code == loop._run.__code__.co_code  # one source
+    # asking for a kernel compiles nothing: compile on first use (no run uses an n-link
+    # plant with a two-link model under ANFTSMC)
+    assert loop.run_kernel(1, 0, 2).signatures == []
+    # the module's own template is untouched
+    assert loop._PLANT_ACCEL is None and loop._LAW is None
+
+
+def test_unknown_family_codes_are_refused():
+    import pytest
+
+    from fixedtime._kernels import loop
+
+    with pytest.raises(ValueError, match="plant family"):
+        loop.run_kernel(7, 0, 1)
+    with pytest.raises(ValueError, match="control law"):
+        loop.tick_kernel(0, 9)
 
 
 def test_cached_njit_puts_a_late_module_into_the_cache(tmp_path, monkeypatch):
@@ -69,6 +104,7 @@ def test_source_hash_sees_every_way_of_compiling():
                       (b"k = njit(cache=True, parallel=True)(_body)\n", True),
                       (b"the loop is compiled with numba njit\n", False)]:
         assert bool(_cache._DECORATOR.search(text)) is hit, text
-    # the batch module compiles by call, not by decorator: it must still count
+    assert _cache._DECORATOR.search(b"    return specialise(_many, name)\n")
+    # the batch module compiles by specialising a template, not by decorator: it must still count
     batch = Path(_cache.__file__).parent / "_kernels" / "batch.py"
     assert _cache._DECORATOR.search(batch.read_bytes())

@@ -90,10 +90,11 @@ def _peak_bytes_over_calls(fn, calls=2000):
 
 
 def test_a_step_allocates_nothing():
-    from fixedtime._kernels.loop import control_tick
+    from fixedtime._kernels.loop import tick_kernel
 
-    assert control_tick.targetoptions.get("_nrt") is False  # compiled without the allocating runtime
     c = make_controller("ftnsm", S.model, {})
+    # compiled without the allocating runtime
+    assert tick_kernel(c.model.kernel_spec()[0], c.kernel_spec()[0]).targetoptions.get("_nrt") is False
     rt = ft.RealTimeController(c, S.reference, 1e-3, block=100000)
     q, dq = S.q0.copy(), np.zeros(2)
     times = [k * 1e-3 for k in range(2000)]

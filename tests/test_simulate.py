@@ -101,8 +101,8 @@ _SCRIPT = textwrap.dedent("""
     import numpy as np
     import numba
     assert numba.config.DISABLE_JIT, "the reference run must be plain Python"
-    from fixedtime._kernels.loop import simulate_one
-    assert not hasattr(simulate_one, "signatures"), "simulate_one is still a compiled dispatcher"
+    from fixedtime._kernels.loop import run_kernel
+    assert not hasattr(run_kernel(0, 0, 1), "signatures"), "the loop is still a compiled dispatcher"
     import fixedtime as ft
     sys.path.insert(0, sys.argv[2])
     from test_simulate import equivalence_runs

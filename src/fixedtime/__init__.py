@@ -17,7 +17,7 @@ with kernel_cache():
     # every module with compiled kernels is imported here, inside the cache context
     from . import _kernels  # noqa: F401
     from ._kernels import loop as _loop  # noqa: F401
-    from .controllers import _compiled as _ccompiled  # noqa: F401
+    from ._kernels import families as _families  # noqa: F401
     from ._kernels import batch as _batch  # noqa: F401
 
 from .controllers import (ANFTSMC, ANFTSMCGains, AdaptiveFTNSM, ComputedTorque, CTCGains,

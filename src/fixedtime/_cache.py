@@ -17,14 +17,16 @@ import re
 from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
-# "@njit", "@numba.jit", "@cached_njit" decorators, and "njit(...)(func)" calls
-_DECORATOR = re.compile(rb"^[ \t]*@[\w.]*jit\b|\bn?jit\([^)]*\)\(", re.MULTILINE)
+# "@njit", "@numba.jit", "@cached_njit" decorators, "njit(...)(func)" calls, and
+# "specialise(template, ...)" calls (a template compiles only through them)
+_DECORATOR = re.compile(rb"^[ \t]*@[\w.]*jit\b|\bn?jit\([^)]*\)\(|\bspecialise\(\w", re.MULTILINE)
 
 
 def source_hash() -> str:
     """Hash of every module that defines compiled code (has an ``@njit`` or
-    ``@cached_njit`` decorator, or compiles with ``njit(...)(func)``); a module
-    that only mentions Numba in prose does not count."""
+    ``@cached_njit`` decorator, compiles with ``njit(...)(func)``, or compiles a
+    template with ``specialise(func, ...)``); a module that only mentions Numba
+    in prose does not count."""
     h = hashlib.sha256()
     for path in sorted(_PKG.rglob("*.py")):
         data = path.read_bytes()
@@ -87,3 +89,40 @@ def cached_njit(func=None, **options):
             return njit(cache=True, **options)(f)
 
     return wrap if func is None else wrap(func)
+
+
+def bind_globals(template, name, **subs):
+    """A plain-Python copy of ``template`` named ``name`` in which the module
+    globals named in ``subs`` are replaced (see :func:`specialise`)."""
+    import types
+
+    for key in subs:
+        if key not in template.__globals__:
+            raise KeyError(f"{template.__name__} has no global {key!r} to specialise")
+    env = dict(template.__globals__)
+    env.update(subs)
+    code = template.__code__.replace(co_name=name, co_qualname=name)
+    func = types.FunctionType(code, env, name, template.__defaults__, template.__closure__)
+    func.__qualname__ = name
+    func.__module__ = template.__module__
+    func.__doc__ = template.__doc__
+    return func
+
+
+def specialise(template, name, options=None, **subs):
+    """A compiled copy of the plain function ``template`` in which the module
+    globals named in ``subs`` are replaced, cached in :func:`cache_dir` under
+    its own ``name``.
+
+    This is how one loop body becomes a kernel per plant family and control
+    law: the body calls ``_PLANT_ACCEL(...)``, ``_LAW(...)`` and so on, and each
+    copy binds those names to one family's compiled functions. Numba then types
+    and compiles only what that copy calls, and the copy caches like any
+    module-level kernel: its calls are direct calls to other cached functions,
+    not function pointers. The cache files a function under its qualified name
+    (and its index keys the bytecode, which the copies share), so every copy
+    gets a name of its own. ``options`` are the ``njit`` options (``cache`` is
+    always on). Under ``NUMBA_DISABLE_JIT=1`` the copy is the plain Python
+    function, with the same substitutions.
+    """
+    return cached_njit(**(options or {}))(bind_globals(template, name, **subs))

@@ -25,7 +25,7 @@ The step has one definition: the stage states (``_stage``), measurement
 (``_apply``) and the RK4 / forward-Euler update (``_advance``) are the compiled
 loop's own helpers, called here from Python; only the dynamics differ (Python
 methods instead of the compiled plant). The
-control law is the compiled :func:`fixedtime.controllers._compiled.control_law`,
+control law is the controller's compiled law (:mod:`fixedtime._kernels.families`),
 fed with M0 and b0 = C0 dq + G0 from the nominal model's Python methods; the plant
 acceleration comes from the plant's ``forward_dynamics``. One difference remains:
 the compiled loop solves with a Cholesky factorisation and reports a mass matrix
@@ -52,7 +52,7 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     """Run one closed loop of ``plant`` under ``controller`` with the validated
     ``setup`` (from :func:`fixedtime.simulate.prepare`); returns a Result."""
     from ._kernels.loop import _advance, _apply, _measure, _stage
-    from .controllers._compiled import control_law
+    from ._kernels.families import control_law
     from .results import make_result
 
     n, N, dt, t0 = setup.n, setup.N, setup.dt, setup.t0
@@ -63,6 +63,7 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     Rq, Rdq, Rddq, dist = setup.ref_q, setup.ref_dq, setup.ref_ddq, setup.dist
     model = controller.model
     ccode, cg, co = controller.kernel_spec()
+    compiled_law = control_law(ccode)[1]
     nx = controller.n_state
     nxb = max(nx, 1)
 
@@ -105,7 +106,7 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
             cmd[:] = np.nan
             dxc[:] = np.nan
             return -1.0
-        return control_law(ccode, cg, co, n, t, hc, qm, dqm, Rq, Rdq, Rddq, gs, xcs, M0, b0, cmd, dxc, W)
+        return compiled_law(cg, co, n, t, hc, qm, dqm, Rq, Rdq, Rddq, gs, xcs, M0, b0, cmd, dxc, W)
 
     # compile (or load from the cache) the law for Python arguments before timing
     xcs[:] = xc

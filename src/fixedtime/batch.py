@@ -383,9 +383,9 @@ def _check_gains(tmpl, CG):
 
 def _run_chunk(job, arrays):
     """Run one chunk of a batch (top level, so process pools can pickle it)."""
-    from ._kernels.batch import simulate_many, simulate_many_serial
+    from ._kernels.batch import batch_kernel
 
-    kernel = simulate_many_serial if job.get("serial") else simulate_many
+    kernel = batch_kernel(job["pcode"], job["mcode"], job["ccode"], serial=bool(job.get("serial")))
 
     setup = job["setup"]
     n, nx, N = job["n"], job["nx"], setup.N

@@ -26,8 +26,10 @@ Which right-hand side: a code switch on a few built-in systems (SYS_*), not a
 function passed as an argument. A Numba dispatcher passed as an argument
 makes the caller's cache key a per-process type (the cache misses in every new
 process), and a cached wrapper that passes a global dispatcher on is refused
-by the cache ("uses dynamic globals"); both were tried. A code switch keeps
-one cached machine code per kernel, as the closed loop's ``control_law`` does.
+by the cache ("uses dynamic globals"); both were tried. The closed loop inside
+the switch is bound per plant family, model family and law by compiling a copy
+of the templates with those names bound (:func:`kernels`), as the fixed-step
+loop is: a direct call, which caches.
 
 Systems and their arrays (p float64, ip int64, w float64 scratch; w[0] is the
 right-hand side's report slot, whose maximum over accepted points the
@@ -44,13 +46,14 @@ SYS_CLOSED_LOOP the paper's closed loop, x = (q, dq, xc): true plant with the
 
 from __future__ import annotations
 
+import functools
 import math
+from types import SimpleNamespace
 
 import numpy as np
 
-from .._cache import cached_njit
-from .linalg import spd_solve  # noqa: F401  (used through _accel)
-from .loop import _accel, _control
+from .._cache import cached_njit, specialise
+from .families import loop_bindings
 
 ADAPT_OK = 0
 ADAPT_MIN_STEP = 1
@@ -137,11 +140,9 @@ def paper_disturbance(p, t, d):
     d[1] = p[_NREF + 1] * math.cos(p[_NREF + 2] * t) + hf
 
 
-@cached_njit(inline="always")
 def _closed_loop_rhs(t, x, p, ip, w, dx):
-    pcode = ip[0]
-    mcode = ip[1]
-    ccode = ip[2]
+    """The closed loop's right-hand side; a template bound per plant family,
+    model family and law like the fixed-step loop (fixedtime._kernels.families)."""
     n = ip[3]
     nx = ip[4]
     P1 = ip[5]
@@ -179,7 +180,8 @@ def _closed_loop_rhs(t, x, p, ip, w, dx):
     xc = x[2 * n:2 * n + max(nx, 1)]
     paper_reference(p, t, Rq[0], Rdq[0], Rddq[0])
     paper_disturbance(p, t, dist[0])
-    _control(mcode, mp, ccode, cg, co, n, t, 0.0, q, dq, Rq, Rdq, Rddq, 0, xc, M0, C0, G0, b0, cmd, dxc, W, tw)
+    _MODEL_BIAS(mp, n, q, dq, M0, C0, G0, b0, tw)
+    _LAW(cg, co, n, t, 0.0, q, dq, Rq, Rdq, Rddq, 0, xc, M0, b0, cmd, dxc, W)
     peak = 0.0
     for i in range(n):
         c = cmd[i]
@@ -188,7 +190,7 @@ def _closed_loop_rhs(t, x, p, ip, w, dx):
         if abs(c) > peak:
             peak = abs(c)
     w[0] = peak
-    if not _accel(pcode, pp, n, q, dq, cmd, dist, 0, M, C, G, rhs, acc, work, tw):
+    if not _PLANT_ACCEL(pp, n, q, dq, cmd, dist, 0, M, C, G, rhs, acc, work, tw):
         return False
     for i in range(n):
         dx[i] = dq[i]
@@ -201,18 +203,17 @@ def _closed_loop_rhs(t, x, p, ip, w, dx):
     return True
 
 
-@cached_njit(_nrt=False)
 def _rhs(code, t, x, p, ip, w, dx):
     """dx = f(t, x) of system ``code``; False when it cannot be evaluated
     (non-finite, or a mass matrix that is not positive definite).
 
-    Compiled as a function of its own, not inlined: the integrator calls it
-    from several places, and inlining the closed loop (plant, three control
-    laws) at each of them multiplied the compile time beyond minutes. Without
+    A template (see :func:`kernels`), compiled as a function of its own, not
+    inlined: the integrator calls it from several places, and inlining the
+    closed loop at each of them multiplied the compile time. Without
     Numba's reference counting (it allocates nothing): each of its array views
     would otherwise cost an atomic increment and decrement per call."""
     if code == SYS_CLOSED_LOOP:
-        return _closed_loop_rhs(t, x, p, ip, w, dx)
+        return _CL_RHS(t, x, p, ip, w, dx)
     if code == SYS_FIXED_TIME:
         m = p[0]
         y = x[0]
@@ -310,7 +311,6 @@ def _dense(y0, y1, h, K, theta, out, dim):
         out[i] = y0[i] + theta * (ydiff + th1 * (bspl + theta * (r4 + th1 * r5)))
 
 
-@cached_njit(_nrt=False)
 def _integrate(code, p, ip, w, t0, t1, x, rtol, atol, h_min, h_max, max_steps, bound, nb, level,
                K, xs, xn, xi, res, path, save_every):
     """The loop of :func:`integrate` on caller-provided buffers (x holds the
@@ -324,7 +324,7 @@ def _integrate(code, p, ip, w, t0, t1, x, rtol, atol, h_min, h_max, max_steps, b
     min_h = math.inf
     max_h = 0.0
     # derivative at the start (stage 1 of the first step)
-    if not _rhs(code, t, x, p, ip, w, K[0]):
+    if not _RHS(code, t, x, p, ip, w, K[0]):
         status = ADAPT_NONFINITE
     peak = w[0]
     g = _monitor(code, t, x, p, ip)
@@ -351,7 +351,7 @@ def _integrate(code, p, ip, w, t0, t1, x, rtol, atol, h_min, h_max, max_steps, b
         h0 = min(h0, h_max, t1 - t0)
         for i in range(dim):
             xs[i] = x[i] + h0 * K[0, i]
-        if not _rhs(code, t + h0, xs, p, ip, w, K[1]):
+        if not _RHS(code, t + h0, xs, p, ip, w, K[1]):
             h = max(h0 * 1e-3, h_min)
         else:
             d2 = 0.0
@@ -380,29 +380,29 @@ def _integrate(code, p, ip, w, t0, t1, x, rtol, atol, h_min, h_max, max_steps, b
         ok = True
         for i in range(dim):
             xs[i] = x[i] + h * _A21 * K[0, i]
-        ok = _rhs(code, t + _C2 * h, xs, p, ip, w, K[1])
+        ok = _RHS(code, t + _C2 * h, xs, p, ip, w, K[1])
         if ok:
             for i in range(dim):
                 xs[i] = x[i] + h * (_A31 * K[0, i] + _A32 * K[1, i])
-            ok = _rhs(code, t + _C3 * h, xs, p, ip, w, K[2])
+            ok = _RHS(code, t + _C3 * h, xs, p, ip, w, K[2])
         if ok:
             for i in range(dim):
                 xs[i] = x[i] + h * (_A41 * K[0, i] + _A42 * K[1, i] + _A43 * K[2, i])
-            ok = _rhs(code, t + _C4 * h, xs, p, ip, w, K[3])
+            ok = _RHS(code, t + _C4 * h, xs, p, ip, w, K[3])
         if ok:
             for i in range(dim):
                 xs[i] = x[i] + h * (_A51 * K[0, i] + _A52 * K[1, i] + _A53 * K[2, i] + _A54 * K[3, i])
-            ok = _rhs(code, t + _C5 * h, xs, p, ip, w, K[4])
+            ok = _RHS(code, t + _C5 * h, xs, p, ip, w, K[4])
         if ok:
             for i in range(dim):
                 xs[i] = x[i] + h * (_A61 * K[0, i] + _A62 * K[1, i] + _A63 * K[2, i] + _A64 * K[3, i]
                                     + _A65 * K[4, i])
-            ok = _rhs(code, t + h, xs, p, ip, w, K[5])
+            ok = _RHS(code, t + h, xs, p, ip, w, K[5])
         if ok:
             for i in range(dim):
                 xn[i] = x[i] + h * (_A71 * K[0, i] + _A73 * K[2, i] + _A74 * K[3, i] + _A75 * K[4, i]
                                     + _A76 * K[5, i])
-            ok = _rhs(code, t + h, xn, p, ip, w, K[6])
+            ok = _RHS(code, t + h, xn, p, ip, w, K[6])
         err = math.inf
         if ok:
             e2 = 0.0
@@ -496,7 +496,71 @@ def _integrate(code, p, ip, w, t0, t1, x, rtol, atol, h_min, h_max, max_steps, b
     return status
 
 
+def _integrate_from(code, p, ip, w, t0, t1, x0, rtol, atol, h_min, h_max, max_steps, bound, nb, level,
+                    save_every, max_saved):
+    """The allocating entry point of :func:`integrate` (a template, see :func:`kernels`)."""
+    dim = x0.shape[0]
+    x = x0.copy()
+    K = np.zeros((7, dim))
+    xs = np.empty(dim)
+    xn = np.empty(dim)
+    xi = np.empty(dim)
+    res = np.zeros(10)
+    path = np.zeros((max(max_saved, 0), 3))
+    _INTEGRATE(code, p, ip, w, t0, t1, x, rtol, atol, h_min, h_max, max_steps, bound, nb, level,
+               K, xs, xn, xi, res, path, save_every)
+    return res, x, path[:int(res[9])]
+
+
+def _rhs_once(code, t, x, p, ip, w):
+    dx = np.zeros(x.shape[0])
+    ok = _RHS(code, t, x, p, ip, w, dx)
+    return ok, dx, w[0]
+
+
 @cached_njit
+def dense_once(y0, y1, h, K, theta):
+    """The dense output of one step (for tests)."""
+    out = np.empty(y0.shape[0])
+    _dense(y0, y1, h, K, theta, out, y0.shape[0])
+    return out
+
+
+# ---- the specialisations ---------------------------------------------------------
+# The integrator is a template over its right-hand side, the right-hand side over
+# the closed loop, and the closed loop over the plant family, model family and law
+# (as the fixed-step loop is, see fixedtime._kernels.families): a certificate of
+# the paper's arm compiles the two-link arm and FTNSM only.
+_PLANT_ACCEL = _MODEL_BIAS = _LAW = _CL_RHS = _RHS = _INTEGRATE = None
+
+
+@cached_njit(inline="always")
+def _no_closed_loop(t, x, p, ip, w, dx):
+    return False
+
+
+@functools.cache
+def kernels(pcode=None, mcode=None, ccode=None):
+    """The compiled ``integrate`` and ``rhs_once`` for the closed loop of one
+    plant family, model family and law; without codes, for the scalar test
+    systems only (SYS_FIXED_TIME, SYS_OSCILLATOR)."""
+    if pcode is None:
+        suffix, cl = "scalar", _no_closed_loop
+    else:
+        suffix, subs = loop_bindings(pcode, mcode, ccode)
+        cl = specialise(_closed_loop_rhs, "_closed_loop_rhs__" + suffix, {"inline": "always"}, **subs)
+    rhs = specialise(_rhs, "_rhs__" + suffix, {"_nrt": False}, _CL_RHS=cl)
+    core = specialise(_integrate, "_integrate__" + suffix, {"_nrt": False}, _RHS=rhs)
+    return SimpleNamespace(integrate=specialise(_integrate_from, "integrate__" + suffix, _INTEGRATE=core),
+                           rhs_once=specialise(_rhs_once, "rhs_once__" + suffix, _RHS=rhs))
+
+
+def _kernels_for(code, ip):
+    if code == SYS_CLOSED_LOOP:
+        return kernels(int(ip[0]), int(ip[1]), int(ip[2]))
+    return kernels()
+
+
 def integrate(code, p, ip, w, t0, t1, x0, rtol, atol, h_min, h_max, max_steps, bound, nb, level,
               save_every, max_saved):
     """Integrate system ``code`` from (t0, x0) to t1 with DOPRI5 at (rtol,
@@ -509,31 +573,13 @@ def integrate(code, p, ip, w, t0, t1, x0, rtol, atol, h_min, h_max, max_steps, b
     above at t_end), peak of the report slot over accepted points, last
     accepted time above the level, largest accepted step, saved rows];
     path holds (t, monitored value, report slot) every ``save_every``
-    accepted steps (0: none), at most ``max_saved`` rows."""
-    dim = x0.shape[0]
-    x = x0.copy()
-    K = np.zeros((7, dim))
-    xs = np.empty(dim)
-    xn = np.empty(dim)
-    xi = np.empty(dim)
-    res = np.zeros(10)
-    path = np.zeros((max(max_saved, 0), 3))
-    _integrate(code, p, ip, w, t0, t1, x, rtol, atol, h_min, h_max, max_steps, bound, nb, level,
-               K, xs, xn, xi, res, path, save_every)
-    return res, x, path[:int(res[9])]
+    accepted steps (0: none), at most ``max_saved`` rows. The closed loop
+    (``SYS_CLOSED_LOOP``) runs the kernel compiled for its families
+    (ip[0], ip[1], ip[2]), compiled on first use."""
+    return _kernels_for(code, ip).integrate(code, p, ip, w, t0, t1, x0, rtol, atol, h_min, h_max, max_steps,
+                                            bound, nb, level, save_every, max_saved)
 
 
-@cached_njit
 def rhs_once(code, t, x, p, ip, w):
     """f(t, x) of system ``code`` (for tests and checks): (ok, dx, report slot)."""
-    dx = np.zeros(x.shape[0])
-    ok = _rhs(code, t, x, p, ip, w, dx)
-    return ok, dx, w[0]
-
-
-@cached_njit
-def dense_once(y0, y1, h, K, theta):
-    """The dense output of one step (for tests)."""
-    out = np.empty(y0.shape[0])
-    _dense(y0, y1, h, K, theta, out, y0.shape[0])
-    return out
+    return _kernels_for(code, ip).rhs_once(code, t, x, p, ip, w)

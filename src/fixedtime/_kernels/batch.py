@@ -1,33 +1,37 @@
-"""Batches of closed-loop runs: one loop over samples, compiled twice.
+"""Batches of closed-loop runs: one loop over samples, compiled per family, twice.
 
 Every run shares the reference/disturbance grid (time-only terms are computed
 once for the whole batch) and differs in its rows of the parameter arrays.
 
-The loop has one source, :func:`_many`, compiled into two kernels:
+The loop has one source, the template :func:`_many`, compiled per plant family,
+model family and control law (like the single-run loop, see
+:mod:`fixedtime._kernels.families`) into two kernels by :func:`batch_kernel`:
 
-* ``simulate_many`` with ``parallel=True``: ``prange`` spreads the samples over
-  Numba's threads;
-* ``simulate_many_serial`` without the threading layer and with the GIL
-  released (``prange`` is plain ``range`` when ``parallel`` is off). Chunks
-  handed to an executor run it, because each worker (process or thread) is
-  already one unit of parallelism, because a forked worker must not touch GNU
-  OpenMP that its parent already used (libgomp aborts the child), and because
-  ``nogil`` lets a thread pool run chunks truly in parallel.
+* ``parallel=True``: ``prange`` spreads the samples over Numba's threads;
+* serial, without the threading layer and with the GIL released (``prange`` is
+  plain ``range`` when ``parallel`` is off). Chunks handed to an executor run
+  it, because each worker (process or thread) is already one unit of
+  parallelism, because a forked worker must not touch GNU OpenMP that its
+  parent already used (libgomp aborts the child), and because ``nogil`` lets a
+  thread pool run chunks truly in parallel.
 
 Numba's on-disk cache files a function under its qualified name and first line,
 and its index key holds the signature and the bytecode but not the compile
-flags: ``njit`` applied twice to one function object would make the two kernels
-overwrite and serve each other's machine code. The serial kernel is therefore
-compiled from a renamed copy of the function (same code, its own cache entry).
+flags or the bound globals: every kernel is therefore a copy under its own name
+(``simulate_many__<family>`` and ``simulate_many_serial__<family>``).
 """
 
 from __future__ import annotations
 
-import types
+import functools
 
-from numba import njit, prange
+from numba import prange
 
-from .loop import simulate_one
+from .._cache import specialise
+from .families import loop_bindings
+from .loop import simulate_one_kernel
+
+_SIMULATE_ONE = None  # bound per specialisation
 
 
 def _many(pcode, PP, mcode, MP, ccode, CG, CO, n, nx,
@@ -39,26 +43,23 @@ def _many(pcode, PP, mcode, MP, ccode, CG, CO, n, nx,
           do_metrics, w0, w1, tols, sig_band, OM, status, klast):
     B = Q0.shape[0]
     for b in prange(B):
-        st, kl = simulate_one(pcode, PP[b], mcode, MP[b], ccode, CG[b], CO[b], n, nx,
-                              ref_q, ref_dq, ref_ddq, dist,
-                              Q0[b], DQ0[b], XC0[b], t0, dt, N,
-                              hold, every, delay, tau_lim, anti_windup,
-                              std_q, std_dq, quant, seeds[b], noisy, bound,
-                              save_every, OQ[b], ODQ[b], OTAU[b], OXC[b], OSIG[b],
-                              do_metrics, w0, w1, tols, sig_band, OM[b])
+        st, kl = _SIMULATE_ONE(pcode, PP[b], mcode, MP[b], ccode, CG[b], CO[b], n, nx,
+                               ref_q, ref_dq, ref_ddq, dist,
+                               Q0[b], DQ0[b], XC0[b], t0, dt, N,
+                               hold, every, delay, tau_lim, anti_windup,
+                               std_q, std_dq, quant, seeds[b], noisy, bound,
+                               save_every, OQ[b], ODQ[b], OTAU[b], OXC[b], OSIG[b],
+                               do_metrics, w0, w1, tols, sig_band, OM[b])
         status[b] = st
         klast[b] = kl
 
 
-def _renamed(func, name):
-    """A copy of ``func`` under another name (so another cache entry)."""
-    code = func.__code__.replace(co_name=name, co_qualname=name)
-    copy = types.FunctionType(code, func.__globals__, name, func.__defaults__, func.__closure__)
-    copy.__qualname__ = name
-    copy.__module__ = func.__module__
-    copy.__doc__ = func.__doc__
-    return copy
-
-
-simulate_many = njit(cache=True, parallel=True)(_renamed(_many, "simulate_many"))
-simulate_many_serial = njit(cache=True, nogil=True)(_renamed(_many, "simulate_many_serial"))
+@functools.cache
+def batch_kernel(pcode, mcode, ccode, serial=False):
+    """The compiled :func:`_many` for one plant family, model family and law:
+    parallel over samples, or (``serial``) one thread with the GIL released."""
+    suffix, _ = loop_bindings(pcode, mcode, ccode)
+    one = simulate_one_kernel(pcode, mcode, ccode, compiled=True)
+    if serial:
+        return specialise(_many, "simulate_many_serial__" + suffix, {"nogil": True}, _SIMULATE_ONE=one)
+    return specialise(_many, "simulate_many__" + suffix, {"parallel": True}, _SIMULATE_ONE=one)

@@ -12,7 +12,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def spd_solve(A, b, out, work):
     """Solve ``A x = b`` for symmetric positive definite ``A`` (n x n).
 

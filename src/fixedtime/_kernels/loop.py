@@ -19,16 +19,16 @@ stops at the first such event and keeps every sample before it.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 from numba import njit
 
-from ..controllers._compiled import control_law
-from ..plants._compiled import PLANT_TREE, plant_mcg
-from .linalg import spd_solve
+from .._cache import bind_globals, specialise
+from .families import control_law, loop_bindings, plant_family
 from .rng import gaussian
-from .tree import tree_mb, tree_work_size
+from .tree import tree_work_size
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -40,37 +40,6 @@ STATUS_NONFINITE = 2
 
 def metric_size(n, K):
     return 5 * n + K * n + 2
-
-
-@njit(cache=True, inline="always")
-def _accel(pcode, pp, n, q, dq, tau, dist, gs, M, C, G, rhs, out, work, tw):
-    if pcode == PLANT_TREE:
-        tree_mb(pp, q, dq, M, rhs, tw)
-        for i in range(n):
-            rhs[i] = tau[i] + dist[gs, i] - rhs[i]
-        return spd_solve(M, rhs, out, work)
-    plant_mcg(pcode, pp, q, dq, M, C, G)
-    for i in range(n):
-        s = tau[i] + dist[gs, i] - G[i]
-        for j in range(n):
-            s -= C[i, j] * dq[j]
-        rhs[i] = s
-    return spd_solve(M, rhs, out, work)
-
-
-@njit(cache=True, inline="always")
-def _control(mcode, mp, ccode, cg, co, n, t, hc, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, C0, G0, b0,
-             cmd, dxc, W, tw):
-    if mcode == PLANT_TREE:
-        tree_mb(mp, qm, dqm, M0, b0, tw)
-    else:
-        plant_mcg(mcode, mp, qm, dqm, M0, C0, G0)
-        for i in range(n):
-            s = G0[i]
-            for j in range(n):
-                s += C0[i, j] * dqm[j]
-            b0[i] = s
-    return control_law(ccode, cg, co, n, t, hc, qm, dqm, Rq, Rdq, Rddq, gi, xc, M0, b0, cmd, dxc, W)
 
 
 @njit(cache=True, inline="always")
@@ -90,7 +59,7 @@ def _saturate(n, cmd, lim, app):
     return sat
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _measure(n, k, q, dq, std_q, std_dq, quant, seed, noisy, qm, dqm):
     for i in range(n):
         if noisy:
@@ -116,7 +85,7 @@ def _finite(v, m):
 # ---- the pieces of one step, shared by the compiled loop, the real-time tick and
 # the Python-object loop (fixedtime._pyloop calls them compiled, from Python) -------
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _stage(st, n, nx, hold, dt, gi, q, dq, xc, kq, kdq, kxc, qs, dqs, xcs):
     """State of RK stage ``st`` (0..3) of the step from (q, dq, xc) into
     (qs, dqs, xcs); returns (time offset h, grid index). Under a sampled
@@ -139,7 +108,7 @@ def _stage(st, n, nx, hold, dt, gi, q, dq, xc, kq, kdq, kxc, qs, dqs, xcs):
     return h, gs
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _apply(n, nx, delayed, lim, anti_windup, cmd, prev_cmd, dxc, app, check):
     """The command as the plant receives it: with ``delayed`` the previous
     tick's command (and ``cmd`` is kept for the next), saturated to ``lim`` into
@@ -166,7 +135,7 @@ def _euler(nx, xc, period, dxc):
         xc[i] += period * dxc[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _advance(n, nx, hold, tick, period, dt, q, dq, xc, kq, kdq, kxc, dxc_tick):
     """Close the step: RK4 combination of the stage slopes for (q, dq) and, for
     a stage controller (hold 0), for xc; a sampled controller (hold 1) whose
@@ -184,7 +153,6 @@ def _advance(n, nx, hold, tick, period, dt, q, dq, xc, kq, kdq, kxc, dxc_tick):
     return _finite(q, n) and _finite(dq, n) and _finite(xc, nx)
 
 
-@njit(cache=True, _nrt=False)
 def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
          ref_q, ref_dq, ref_ddq, dist, t0, dt, N,
          hold, every, delay, tau_lim, anti_windup,
@@ -197,12 +165,17 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
     """The loop of :func:`simulate_one` on caller-provided buffers (q, dq, xc
     hold the initial state and are advanced in place).
 
-    Compiled without Numba's reference counting (``_nrt=False``): every helper
-    is inlined at the Numba IR level, and each inlined array argument is a new
-    variable whose incref/decref pair (an atomic instruction each) the refcount
-    pruner does not remove inside loops and branches. Measured here, those
-    atomics took 25 % of a 30 s FTNSM run and two thirds of a CTC run. Nothing
-    in this function allocates, so it needs no runtime.
+    A template: :func:`run_kernel` compiles it per plant family, model family
+    and control law (``_PLANT_ACCEL``, ``_MODEL_BIAS``, ``_LAW``, see
+    :mod:`fixedtime._kernels.families`); the codes stay in the signature so
+    that every specialisation takes the same arguments, and are not read.
+
+    Compiled without Numba's reference counting (``_nrt=False``): every small
+    helper is inlined at the Numba IR level, and each inlined array argument is
+    a new variable whose incref/decref pair (an atomic instruction each) the
+    refcount pruner does not remove inside loops and branches. Measured here,
+    those atomics took 25 % of a 30 s FTNSM run and two thirds of a CTC run.
+    Nothing in this function allocates, so it needs no runtime.
     """
     K = tols.shape[0]
     cnt = 0
@@ -226,8 +199,9 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                 _measure(n, k, qs, dqs, std_q, std_dq, quant, seed, noisy, qm, dqm)
                 # the law's control period: the tick spacing of a sampled controller (the
                 # period _advance moves its state over), 0 for a continuous one
-                sn = _control(mcode, mp, ccode, cg, co, n, t + h, every * dt if hold == 1 else 0.0,
-                              qm, dqm, ref_q, ref_dq, ref_ddq, gs, xcs, M0, C0, G0, b0, cmd, dxc, W, tw)
+                _MODEL_BIAS(mp, n, qm, dqm, M0, C0, G0, b0, tw)
+                sn = _LAW(cg, co, n, t + h, every * dt if hold == 1 else 0.0,
+                          qm, dqm, ref_q, ref_dq, ref_ddq, gs, xcs, M0, b0, cmd, dxc, W)
                 if st == 0:
                     signorm = sn
                 ok = _apply(n, nx, hold == 1 and delay == 1, tau_lim, anti_windup,
@@ -284,7 +258,7 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                     for i in range(nx):
                         dxc_tick[i] = dxc[i]
             # ---- plant acceleration -----------------------------------------------
-            if not _accel(pcode, pp, n, qs, dqs, app, dist, gs, M, C, G, rhs, acc, work, tw):
+            if not _PLANT_ACCEL(pp, n, qs, dqs, app, dist, gs, M, C, G, rhs, acc, work, tw):
                 status = STATUS_NONFINITE
                 break
             for i in range(n):
@@ -338,7 +312,6 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
     return status, klast
 
 
-@njit(cache=True)
 def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                  ref_q, ref_dq, ref_ddq, dist,
                  q0, dq0, xc0, t0, dt, N,
@@ -346,7 +319,10 @@ def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                  std_q, std_dq, quant, seed, noisy, bound,
                  save_every, out_q, out_dq, out_tau, out_xc, out_sig,
                  do_metrics, w0, w1, tols, sig_band, out_m):
-    """Run one closed loop; returns (status, index of the last kept sample)."""
+    """Run one closed loop; returns (status, index of the last kept sample).
+
+    A template, compiled per family by :func:`simulate_one_kernel` (it
+    allocates the work buffers, then calls that family's :func:`_run`)."""
     # --- buffers -------------------------------------------------------------
     q = q0.copy()
     dq = dq0.copy()
@@ -387,7 +363,7 @@ def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
     prev_tau = np.zeros(n)
     tw = np.zeros(max(tree_work_size(n), 1))  # scratch of the tree plant family
 
-    return _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
+    return _RUN(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                 ref_q, ref_dq, ref_ddq, dist, t0, dt, N,
                 hold, every, delay, tau_lim, anti_windup,
                 std_q, std_dq, quant, seed, noisy, bound,
@@ -436,12 +412,13 @@ def rt_offsets(n, nx, P, G):
     return o_lim, o_mp, o_cg, o_xc, o_dxc, o_M0, o_C0, o_G0, o_b0, o_cmd, o_tau, o_W, size
 
 
-@njit(cache=True, _nrt=False)
 def control_tick(t, q, dq, gi, R, F, I):
     """One controller tick at time t from the measured q, dq; the applied
     torque is left in F (see the layout above). ``gi`` >= 0 takes reference row
     gi of R; gi < 0 finds the tick k of t and uses row k - k_lo. Returns an
-    RT_* code; the state advances only on RT_OK."""
+    RT_* code; the state advances only on RT_OK.
+
+    A template, compiled per model family and law by :func:`tick_kernel`."""
     mcode = I[0]
     ccode = I[1]
     n = I[2]
@@ -478,11 +455,54 @@ def control_tick(t, q, dq, gi, R, F, I):
     app = F[o_tau:o_tau + n]
     W = F[o_W:o_W + 8 * n].reshape((8, n))
     tw = F[o_W + 8 * n:size]
-    sn = _control(mcode, mp, ccode, cg, co, n, t, period, q, dq, R[0], R[1], R[2], gi,
-                  xc, M0, C0, G0, b0, cmd, dxc, W, tw)
+    _MODEL_BIAS(mp, n, q, dq, M0, C0, G0, b0, tw)
+    sn = _LAW(cg, co, n, t, period, q, dq, R[0], R[1], R[2], gi, xc, M0, b0, cmd, dxc, W)
     # the loop's own command application (no delay here) and Euler update
     if not _apply(n, nx, False, lim, aw, cmd, cmd, dxc, app, True):
         return RT_NONFINITE
     F[2] = sn
     _euler(nx, xc, period, dxc)
     return RT_OK
+
+
+# ---- the specialisations ---------------------------------------------------------
+# The templates above call these names; each compiled copy binds them to one plant
+# family, model family and control law (fixedtime._kernels.families). Compiled on
+# first use, cached on disk like every kernel, and kept here for the process.
+_PLANT_ACCEL = _MODEL_BIAS = _LAW = _RUN = None
+
+
+@functools.cache
+def run_kernel(pcode, mcode, ccode):
+    """The compiled :func:`_run` for plant family ``pcode``, model family
+    ``mcode`` and control law ``ccode``."""
+    suffix, subs = loop_bindings(pcode, mcode, ccode)
+    return specialise(_run, "_run__" + suffix, {"_nrt": False}, **subs)
+
+
+@functools.cache
+def simulate_one_kernel(pcode, mcode, ccode, compiled=False):
+    """:func:`simulate_one` for one family (see :func:`run_kernel`).
+
+    By default a plain Python copy: it allocates the buffers with NumPy and
+    calls the compiled loop, so a single run compiles that loop and nothing
+    around it (a compiled wrapper would make LLVM optimise and emit the whole
+    loop a second time, for nothing but a handful of allocations). The buffers
+    have one definition, this function's body. ``compiled=True`` gives the
+    compiled copy that a batch kernel calls once per run. (Inlining it into the
+    batch kernel at the Numba level is not possible: the Numba inliner refuses
+    a function whose globals are bound this way.)"""
+    suffix, _ = loop_bindings(pcode, mcode, ccode)
+    run = run_kernel(pcode, mcode, ccode)
+    if compiled:
+        return specialise(simulate_one, "simulate_one__" + suffix, None, _RUN=run)
+    return bind_globals(simulate_one, "simulate_one_py__" + suffix, _RUN=run)
+
+
+@functools.cache
+def tick_kernel(mcode, ccode):
+    """The compiled :func:`control_tick` for model family ``mcode`` and law ``ccode``."""
+    mname, _, bias = plant_family(mcode)
+    lname, law = control_law(ccode)
+    return specialise(control_tick, f"control_tick__{mname}_{lname}", {"_nrt": False},
+                      _MODEL_BIAS=bias, _LAW=law)

@@ -8,7 +8,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def sign(x):
     if x > 0.0:
         return 1.0
@@ -17,7 +17,7 @@ def sign(x):
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def sigpow(x, a):
     """sig^a(x) = |x|^a sign(x); exactly x when a == 1 and 0 at x == 0."""
     if a == 1.0:
@@ -29,7 +29,7 @@ def sigpow(x, a):
     return -((-x) ** a)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def abspow(x, a):
     """|x|^a, exactly 1 when a == 0 (also at x == 0); small whole exponents
     (2, 3, 4: the paper's Lambda_c and mu) by multiplication instead of pow."""
@@ -48,7 +48,7 @@ def abspow(x, a):
     return ax ** a
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def switch_exponent(arg, high):
     """The paper's switching exponent 1/2 + h/2 + (h/2 - 1/2) sign(arg - 1)
     evaluated exactly: 1 below the switch, ``high`` above, the midpoint on it.
@@ -62,7 +62,7 @@ def switch_exponent(arg, high):
     return 0.5 + 0.5 * high
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def dsigpow(z, a, dz):
     """d/dt sig^a(z) = a |z|^(a-1) dz for a >= 1 (exact a == 1 -> dz)."""
     if a == 1.0:
@@ -72,7 +72,7 @@ def dsigpow(z, a, dz):
     return a * abs(z) ** (a - 1.0) * dz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def norm(v):
     s = 0.0
     for i in range(v.shape[0]):

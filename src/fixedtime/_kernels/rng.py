@@ -17,7 +17,7 @@ from numba import njit
 _M32 = 0xFFFFFFFF
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _mix32(x):
     x = x & _M32
     x = (((x >> 16) ^ x) * 0x45D9F3B) & _M32
@@ -26,7 +26,7 @@ def _mix32(x):
     return x
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _hash(seed, k, j, stream):
     h = _mix32(seed ^ 0x9E3779B9)
     h = _mix32(h ^ (seed >> 32))
@@ -36,7 +36,7 @@ def _hash(seed, k, j, stream):
     return h
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def gaussian(seed, k, j, stream):
     """Standard normal draw for (seed, sample k, joint j, stream) by Box-Muller."""
     u1 = (_hash(seed, k, j, 2 * stream) + 0.5) / 4294967296.0

@@ -141,7 +141,7 @@ class ANFTSMC(ControllerBase):
         return z2 + a1 * g.alpha * np.abs(z1) ** (g.alpha - 1) * z2 + a2 * g.beta * np.abs(z2) ** (g.beta - 1) * dz2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def anftsmc_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
     """Law (29) with adaptation (30); returns ||sigma||. The control period ``h`` is unused."""
     alpha = g[7 * n]

@@ -78,8 +78,8 @@ class ControllerBase:
         return {"controller": self.name, "gains": g, "options": self.option_values(),
                 "model": repr(self.model)}
 
-    #: the compiled law of this controller, with the signature of
-    #: ``fixedtime.controllers._compiled.control_law`` less its code (set by each subclass)
+    #: the compiled law of this controller, (n, gains, options, h, q, dq, Rq, Rdq, Rddq, gi,
+    #: xc, M0, b0, tau, dxc, W) -> ||sigma|| (set by each subclass; see fixedtime._kernels.families)
     _law = None
 
     def output(self, t, q, dq, ref, xc=None, *, period=None):

@@ -82,7 +82,7 @@ class ComputedTorque(ControllerBase):
         return np.zeros(0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def ctc_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W):
     """Computed torque; reference rows ``gi`` of Rq/Rdq/Rddq. Returns -1 (no sliding variable).
     The control period ``h`` is unused."""

@@ -303,7 +303,7 @@ _LA, _LB, _LC, _T1, _T2, _T3, _T4, _P1, _P2, _VPHI, _PSI, _NU, _MU, _A3, _A4, _A
 _Z_FLOOR = 1e-12  # rad; guards |z1|^(r-1) when sbar_switch='tol' picks the power branch near 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def ftnsm_surface(n, g, o, W):
     """From z1 = W[0], z2 = W[1] compute sigma = z2 + chi S into W[2], with
     S = a1 sig^Theta(z1) + a2 sigma_d(z1) into W[3] and S_dot into W[4];
@@ -392,7 +392,7 @@ def ftnsm_surface(n, g, o, W):
     return chi, chid
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def ftnsm_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
     """Control law (19)-(23) and adaptation (24). Returns ||sigma||.
 
@@ -557,7 +557,7 @@ def implicit_joint(sg, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv,
     return r if sg > 0.0 else -r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def _impl_sweep(n, g, o, h, rho, phi_norm, K, W):
     """s(Omega(rho)) of every joint into W[6]; returns ||s||."""
     s = 3 * n
@@ -576,7 +576,7 @@ def _impl_sweep(n, g, o, h, rho, phi_norm, K, W):
     return math.sqrt(acc)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def implicit_update(n, g, o, h, nsig, phi_norm, K, W):
     """sigma_{k+1} of the implicit step from sigma_k = W[2] into W[6]; returns
     ||sigma_{k+1}||. The scalar fixed point rho = ||s(Omega(rho))|| is bracketed
@@ -619,7 +619,7 @@ def implicit_update(n, g, o, h, nsig, phi_norm, K, W):
     return rho
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False)
 def _ftnsm_implicit(n, g, o, h, Rddq, gi, xc, M0, b0, tau, dxc, W, chi, chid, nsig, Gm, phi_norm, K):
     """The torque and adaptation of the implicit law at a tick of period h > 0."""
     s = 3 * n

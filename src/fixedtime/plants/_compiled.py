@@ -1,8 +1,10 @@
 """Compiled plant models, dispatched on an integer plant code.
 
 A compiled plant is ``(code, params)``: an integer and a float64 parameter
-array (its layout is documented by the Python class that produces it). One
-compiled closed loop serves every plant family and every parameter value.
+array (its layout is documented by the Python class that produces it). The
+code picks the family, and with it the compiled closed loop specialised to that
+family (:mod:`fixedtime._kernels.families`); one loop serves every parameter
+value of its family.
 
 Codes:
     0  two-link planar arm (:class:`~fixedtime.plants.TwoLinkArm`)
@@ -10,7 +12,7 @@ Codes:
     2  fixed-base kinematic tree of revolute/prismatic joints
        (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`; layout in
        :mod:`fixedtime._kernels.tree`), which yields M and the bias C dq + G
-       directly instead of the C matrix (the loop branches on the code)
+       directly instead of the C matrix
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ def twolink_mcg(p, q, dq, M, C, G):
     G[1] = m2 * g * l2 * c12
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True, _nrt=False)
 def nlink_mcg(p, q, dq, M, C, G):
     """n-link planar arm, point mass m_k at the end of link k, rotor inertia J_k
     on the diagonal; p = [n, g, m_1..m_n, l_1..l_n, J_1..J_n].
@@ -117,13 +119,3 @@ def nlink_mcg(p, q, dq, M, C, G):
         G[j] = g * p[2 + n + j] * mu * math.cos(G[j])
     for j in range(n - 2, -1, -1):
         G[j] += G[j + 1]
-
-
-@njit(cache=True, inline="always")
-def plant_mcg(code, p, q, dq, M, C, G):
-    """Fill M(q), C(q, dq) (Christoffel) and G(q) for plant ``code``."""
-    if code == PLANT_TWOLINK:
-        twolink_mcg(p, q, dq, M, C, G)
-    else:
-        nlink_mcg(p, q, dq, M, C, G)
-
