@@ -419,9 +419,7 @@ def control_tick(t, q, dq, gi, R, F, I):
     RT_* code; the state advances only on RT_OK.
 
     A template, compiled per model family and law by :func:`tick_kernel`."""
-    mcode = I[0]
-    ccode = I[1]
-    n = I[2]
+    n = I[2]  # I[0], I[1]: the model family and law codes this copy was compiled for
     nx = I[3]
     aw = I[4]
     P = I[5]
