@@ -10,7 +10,7 @@ from fixedtime.studies.bench import TARGETS, evaluate_targets, format_report
 from fixedtime.cli import main
 
 
-def _fake(ftnsm_call_s, speedup, batch_ns, rt_us, warm_s, mem_mib, t_final=30.0):
+def _fake(ftnsm_call_s, speedup, batch_ns, rt_us, warm_s, mem_mib, t_final=30.0, cold_s=9.9):
     c = {"call_s": ftnsm_call_s, "kernel_s": ftnsm_call_s, "python_scaled_s": speedup * ftnsm_call_s,
          "python_measured_s": 1.0, "python_horizon_s": 1.0, "speedup": speedup, "matlab_s": 3.51}
     return {"quick": False,
@@ -24,7 +24,7 @@ def _fake(ftnsm_call_s, speedup, batch_ns, rt_us, warm_s, mem_mib, t_final=30.0)
                                 "ns_per_sample_step_per_core": batch_ns, "cpu_ns_per_sample_step": batch_ns}]},
             "realtime": {"controller": "ftnsm", "calls": 10, "median_us": rt_us, "p99_us": rt_us, "max_us": rt_us,
                          "mean_in_loop_us": rt_us},
-            "startup": {"warm_s": warm_s, "cold_s": 30.0},
+            "startup": {"warm_s": warm_s, "cold_s": cold_s},
             "memory": {"B": 10000, "peak_rss_mib": mem_mib, "baseline_rss_mib": 100.0},
             "elapsed_s": 1.0}
 
@@ -34,8 +34,39 @@ def test_target_verdicts_follow_the_issue_limits():
     verdicts = {r["target"]: r["met"] for r in evaluate_targets(good)}
     assert sum(verdicts.values()) == len(verdicts) - 1  # all but the 0.5 us stretch goal
     assert not verdicts["batch FTNSM, stretch"]
-    bad = _fake(0.051, 99.0, 1001.0, 2.1, 1.1, 1100.0)
+    bad = _fake(0.051, 99.0, 1001.0, 2.1, 1.1, 1100.0, cold_s=10.1)
     assert not any(r["met"] for r in evaluate_targets(bad))
+
+
+def _robot(kernel_s, ratio, fd_us, batch_us):
+    return {"robot": "panda", "n_dof": 7, "t_final": 30.0, "kernel_s": kernel_s, "us_per_step": kernel_s / 3e-2,
+            "paper_kernel_s": kernel_s / ratio, "ratio_to_paper": ratio, "python_t_final": 2.0, "python_s": 2.0,
+            "python_us_per_step": 1000.0, "compiled_speedup": 50.0, "forward_us": fd_us,
+            "batch": [{"B": 100, "steps": 1000, "threads": 1, "wall_s": 1.0, "us_per_sample_step": batch_us,
+                       "us_per_sample_step_per_core": batch_us, "ok": 100}]}
+
+
+def test_robot_and_cold_start_targets_follow_the_issue_limits():
+    """Panda 30 s <= 0.6 s and <= 30 x the paper's arm, forward dynamics <= 3 us, batch
+    <= 15 us per sample-step per core; first result in a cold cache <= 10 s (paper) and
+    <= 15 s (Panda)."""
+    def judged(robot, cold, robot_cold):
+        res = _fake(0.049, 101.0, 999.0, 1.9, 0.9, 500.0, cold_s=cold)
+        res["startup"].update(robot="panda", robot_cold_s=robot_cold)
+        res["robot"] = robot
+        return {r["target"]: r["met"] for r in evaluate_targets(res)}
+
+    good = judged(_robot(0.599, 29.9, 2.99, 14.9), 9.9, 14.9)
+    bad = judged(_robot(0.601, 30.1, 3.01, 15.1), 10.1, 15.1)
+    new = [k for k in good if "panda" in k or "cold cache" in k]
+    assert len(new) == 6
+    assert all(good[k] for k in new) and not any(bad[k] for k in new)
+    # a skipped robot adds no row, and the report says why
+    res = _fake(0.049, 101.0, 999.0, 1.9, 0.9, 500.0)
+    res["robot"] = {"robot": "panda", "skipped": "No module named 'pinocchio'"}
+    res["targets"] = evaluate_targets(res)
+    assert not any("panda" in r["target"] for r in res["targets"])
+    assert "Robot (panda): skipped (No module named 'pinocchio')" in format_report(res)
     # a shorter horizon scales the 50 ms limit
     rows = evaluate_targets(_fake(0.004, 150.0, 400.0, 1.0, 0.5, 200.0, t_final=3.0))
     assert rows[0]["limit"] == pytest.approx(TARGETS["ftnsm_run_ms"] / 10) and rows[0]["met"]
@@ -61,9 +92,16 @@ def test_bench_quick_runs_end_to_end_and_writes_json(tmp_path, capsys):
     assert 0 < res["realtime"]["median_us"] <= res["realtime"]["p99_us"]
     assert res["startup"]["warm_s"] > 0 and res["startup"]["cold_s"] is None
     assert res["memory"]["peak_rss_mib"] >= res["memory"]["baseline_rss_mib"] > 0
-    # the seven targets of the Python core, and the exported C step (a C compiler is on every CI machine)
-    assert len(res["targets"]) == 8
+    # the seven targets of the Python core, four of the Panda (Pinocchio is installed on every CI
+    # machine; a quick run measures no cold start) and the exported C step (so is a C compiler)
+    assert len(res["targets"]) == 12
     assert res["c_step"]["median_ns"] > 0 and "C step" in res["targets"][-1]["target"]
+    rb = res["robot"]
+    assert rb["robot"] == "panda" and rb["n_dof"] == 7 and rb["status"] == "ok"
+    assert 0 < rb["kernel_s"] and 0 < rb["paper_kernel_s"] and rb["python_status"] == "ok"
+    assert rb["compiled_speedup"] > 1.0 and rb["forward_us"] > 0
+    assert [r["ok"] for r in rb["batch"]] == [r["B"] for r in rb["batch"]]
+    assert sum("panda" in r["target"] for r in res["targets"]) == 4
     assert md.read_text().strip() in printed
     assert "QUICK MODE" in printed
 

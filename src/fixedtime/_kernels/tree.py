@@ -429,3 +429,16 @@ def tree_forward(p, q, dq, tau, out, M, b, L, w):
     for i in range(n):
         b[i] = tau[i] - b[i]
     return spd_solve(M, b, out, L)
+
+
+@njit(cache=True)
+def tree_forward_many(p, Q, DQ, TAU, out, M, b, L, w):
+    """:func:`tree_forward` at every row of (Q, DQ, TAU), the last result left in
+    ``out``; returns the sum of the first joint's accelerations (so that nothing
+    is optimised away). The benchmark times the forward dynamics with it, free of
+    Python call overhead."""
+    s = 0.0
+    for k in range(Q.shape[0]):
+        tree_forward(p, Q[k], DQ[k], TAU[k], out, M, b, L, w)
+        s += out[0]
+    return s

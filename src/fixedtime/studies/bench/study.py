@@ -35,12 +35,19 @@ print("BENCH-JSON " + json.dumps(out))
 """
 
 _CHILD_FIRST = r"""
+import sys
 from fixedtime.controllers.factory import make_controller
-from fixedtime.paper import paper_case
 from fixedtime.simulate import simulate
-s = paper_case(1)
-r = simulate(s.plant, make_controller("ftnsm", s.model, {}), s.reference, q0=s.q0, t_final=1.0,
-             disturbance=s.disturbance)
+if sys.argv[1] == "paper":
+    from fixedtime.paper import paper_case
+    s = paper_case(1)
+    r = simulate(s.plant, make_controller("ftnsm", s.model, {}), s.reference, q0=s.q0, t_final=1.0,
+                 disturbance=s.disturbance)
+else:
+    from fixedtime.robots import robot_case
+    c = robot_case(sys.argv[1], mass_error=0.1, disturbance_scale=1.0)
+    r = simulate(c.plant, make_controller("ftnsm", c.model), c.reference, q0=c.q0, dq0=c.dq0, t_final=1.0,
+                 disturbance=c.disturbance)
 print("first result", r.status, float(r.q[-1, 0]))
 """
 
@@ -246,11 +253,25 @@ def bench_realtime(calls=100_000, controller="ftnsm", log=print) -> dict:
     return out
 
 
-def bench_startup(cold=True, repeats=3, log=print) -> dict:
-    """New process -> first result (1 s FTNSM run), warm cache and cold cache."""
-    def once(env):
+def _have_pinocchio(robot="panda"):
+    """None when ``robot`` can be loaded (Pinocchio and its URDF installed), else why not."""
+    try:
+        import pinocchio  # noqa: F401
+
+        from ...plants.pinocchio import PinocchioRobot
+        PinocchioRobot(robot)
+    except (ImportError, OSError, ValueError) as exc:
+        return str(exc)
+    return None
+
+
+def bench_startup(cold=True, repeats=3, robot="panda", log=print) -> dict:
+    """New process -> first result (a 1 s FTNSM run), warm cache and cold cache:
+    the paper's arm, and (cold, with Pinocchio installed) ``robot``, each in a
+    fresh empty cache (a new environment: everything that run needs compiles)."""
+    def once(env, case="paper"):
         t = time.perf_counter()
-        p = subprocess.run([sys.executable, "-c", _CHILD_FIRST], env=env, capture_output=True, text=True,
+        p = subprocess.run([sys.executable, "-c", _CHILD_FIRST, case], env=env, capture_output=True, text=True,
                            timeout=3600)
         dt = time.perf_counter() - t
         if p.returncode != 0:
@@ -260,12 +281,121 @@ def bench_startup(cold=True, repeats=3, log=print) -> dict:
     env = _child_env()
     once(env)  # make sure the cache is warm
     warm = statistics.median([once(env) for _ in range(repeats)])
-    out = {"warm_s": warm, "cold_s": None}
+    out = {"warm_s": warm, "cold_s": None, "robot": robot, "robot_cold_s": None}
     log(f"[bench] new process to first result, warm cache: {warm:.2f} s")
     if cold:
         with tempfile.TemporaryDirectory(prefix="fixedtime-bench-cache-") as d:
             out["cold_s"] = once(_child_env(NUMBA_CACHE_DIR=d))
         log(f"[bench] new process to first result, cold cache: {out['cold_s']:.1f} s")
+        missing = _have_pinocchio(robot)
+        if missing is None:
+            with tempfile.TemporaryDirectory(prefix="fixedtime-bench-cache-") as d:
+                out["robot_cold_s"] = once(_child_env(NUMBA_CACHE_DIR=d), robot)
+            log(f"[bench] new process to first {robot} result, cold cache: {out['robot_cold_s']:.1f} s")
+        else:
+            out["robot_skipped"] = missing
+    return out
+
+
+def bench_robot(robot="panda", t_final=30.0, repeats=3, py_t_final=2.0, batch_runs=100, batch_t=1.0,
+                fd_calls=20_000, log=print) -> dict:
+    """A URDF robot (FTNSM, the robot's case of :func:`fixedtime.robots.robot_case`)
+    beside the paper's arm in the same process: a ``t_final`` run compiled (the
+    paper's arm timed alternately with it, for the ratio), the Python-object loop
+    over ``py_t_final``, the compiled forward dynamics alone, and a batch of
+    ``batch_runs`` runs of ``batch_t`` on one thread and on all."""
+    missing = _have_pinocchio(robot)
+    if missing is not None:
+        log(f"[bench] {robot}: skipped ({missing})")
+        return {"robot": robot, "skipped": missing}
+    import numba
+
+    from ..._kernels.tree import tree_forward_many, tree_work_size
+    from ..._pyloop import simulate_python
+    from ...batch import simulate_batch
+    from ...controllers.factory import make_controller
+    from ...paper import paper_case
+    from ...robots import robot_case
+    from ...simulate import prepare, simulate
+
+    c = robot_case(robot, mass_error=0.1, disturbance_scale=1.0)
+    ctrl = make_controller("ftnsm", c.model)
+    s = paper_case(1)
+    pctrl = make_controller("ftnsm", s.model, {})
+    n = c.plant.n_dof
+    kw = dict(q0=c.q0, dq0=c.dq0, disturbance=c.disturbance)
+    rob = lambda T: simulate(c.plant, ctrl, c.reference, t_final=T, **kw)  # noqa: E731
+    arm = lambda T: simulate(s.plant, pctrl, s.reference, q0=s.q0, t_final=T,  # noqa: E731
+                             disturbance=s.disturbance)
+    rob(0.01)
+    arm(0.01)
+    r_k, a_k = [], []
+    for _ in range(repeats):
+        r = rob(t_final)
+        r_k.append(r.wall_time)
+        a_k.append(arm(t_final).wall_time)
+    steps = int(round(t_final / 1e-3))
+    out = {"robot": robot, "n_dof": n, "t_final": t_final, "status": r.status,
+           "kernel_s": statistics.median(r_k), "kernel_all_s": r_k,
+           "paper_kernel_s": statistics.median(a_k), "paper_kernel_all_s": a_k}
+    out["us_per_step"] = out["kernel_s"] / steps * 1e6
+    out["ratio_to_paper"] = out["kernel_s"] / out["paper_kernel_s"]
+    log(f"[bench] {robot} ({n} joints), {t_final:g} s compiled: {out['kernel_s']:.3f} s "
+        f"({out['us_per_step']:.1f} us per step, {out['ratio_to_paper']:.1f} x the paper's arm "
+        f"{1e3 * out['paper_kernel_s']:.1f} ms in the same run)")
+    # the Python-object loop (Pinocchio called from Python), same case, shorter horizon
+    setup = prepare(c.plant, ctrl, c.reference, t_final=py_t_final, disturbance=c.disturbance)
+    rp = simulate_python(c.plant, ctrl, setup, np.asarray(c.q0, float), np.asarray(c.dq0, float),
+                         ctrl.initial_state())
+    py_s = rp.wall_time  # the loop alone (the law is compiled or loaded before its clock starts)
+    py_steps = int(round(py_t_final / 1e-3))
+    out.update(python_t_final=py_t_final, python_s=py_s, python_status=rp.status,
+               python_us_per_step=py_s / py_steps * 1e6)
+    out["compiled_speedup"] = out["python_us_per_step"] / out["us_per_step"]
+    log(f"[bench] {robot}, Python-object loop over {py_t_final:g} s: {py_s:.2f} s "
+        f"({out['python_us_per_step']:.0f} us per step; compiled is {out['compiled_speedup']:.0f} x faster)")
+    # forward dynamics alone, compiled, at random states
+    rng = np.random.default_rng(3)
+    lo, hi = c.plant.position_limits
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    Q = rng.uniform(lo, hi, (fd_calls, n))
+    DQ = rng.uniform(-1.0, 1.0, (fd_calls, n))
+    TAU = rng.uniform(-5.0, 5.0, (fd_calls, n))
+    _, pp = c.plant.kernel_spec()
+    bufs = (np.empty(n), np.empty((n, n)), np.empty(n), np.empty((n, n)), np.zeros(max(tree_work_size(n), 1)))
+    timer = tree_forward_many
+    timer(pp, Q[:10], DQ[:10], TAU[:10], *bufs)
+    fd = []
+    for _ in range(5):
+        t = time.perf_counter()
+        timer(pp, Q, DQ, TAU, *bufs)
+        fd.append((time.perf_counter() - t) / fd_calls)
+    out["forward_us"] = statistics.median(fd) * 1e6
+    log(f"[bench] {robot}, forward dynamics alone (compiled, {n} joints): {out['forward_us']:.2f} us per evaluation")
+    # a batch of runs (parameter rows identical: the cost per sample-step is what is measured)
+    q0 = np.tile(np.asarray(c.q0, float), (batch_runs, 1)) + rng.uniform(-0.05, 0.05, (batch_runs, n))
+    dq0 = np.tile(np.asarray(c.dq0, float), (batch_runs, 1))
+    simulate_batch(c.plant, ctrl, c.reference, q0=q0[:2], dq0=dq0[:2], t_final=0.01, window=(0.0, 0.01),
+                   disturbance=c.disturbance)
+    all_threads = numba.config.NUMBA_NUM_THREADS
+    old = numba.get_num_threads()
+    rows = []
+    bsteps = int(round(batch_t / 1e-3))
+    try:
+        for nt in sorted({1, all_threads}):
+            numba.set_num_threads(nt)
+            res = simulate_batch(c.plant, ctrl, c.reference, q0=q0, dq0=dq0, t_final=batch_t,
+                                 window=(0.0, batch_t), disturbance=c.disturbance)
+            us = res.wall_time / (batch_runs * bsteps) * 1e6
+            rows.append({"B": batch_runs, "steps": bsteps, "threads": nt, "wall_s": res.wall_time,
+                         "us_per_sample_step": us, "us_per_sample_step_per_core": us * nt,
+                         "ok": int((res.status == "ok").sum())})
+            log(f"[bench] {robot} batch B={batch_runs} x {bsteps} steps, {nt} thread(s): {us:.1f} us per "
+                f"sample-step ({us * nt:.1f} us per core)")
+    finally:
+        numba.set_num_threads(old)
+    out["batch"] = rows
     return out
 
 
@@ -313,12 +443,15 @@ def run_benchmark(quick=False, log=print) -> dict:
         res["memory"] = bench_memory(B=200, log=log)
         res["realtime"] = bench_realtime(calls=2000, log=log)
         res["startup"] = bench_startup(cold=False, repeats=1, log=log)
+        res["robot"] = bench_robot(t_final=0.2, repeats=1, py_t_final=0.02, batch_runs=4, batch_t=0.02,
+                                   fd_calls=200, log=log)
     else:
         res["single"] = bench_single(log=log)
         res["batch"] = bench_batch(log=log)
         res["memory"] = bench_memory(log=log)
         res["realtime"] = bench_realtime(log=log)
         res["startup"] = bench_startup(log=log)
+        res["robot"] = bench_robot(log=log)
     res["c_step"] = bench_c_step(reps=31 if quick else 301, log=log)
     res["targets"] = evaluate_targets(res)
     res["elapsed_s"] = time.perf_counter() - t0

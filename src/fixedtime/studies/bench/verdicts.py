@@ -12,6 +12,13 @@ TARGETS = {
     "warm_start_s": 1.0,
     "memory_10k_runs_mib": 1024.0,
     "c_step_median_us": 0.3,
+    # a robot from a URDF (the Panda), compiled kinematic tree, and the cold start
+    "robot_run_s": 0.6,
+    "robot_ratio_to_paper": 30.0,
+    "robot_forward_us": 3.0,
+    "robot_batch_us_per_core": 15.0,
+    "cold_start_paper_s": 10.0,
+    "cold_start_robot_s": 15.0,
 }
 
 
@@ -37,6 +44,25 @@ def evaluate_targets(res) -> list:
     m = res["memory"]
     rows.append({"target": f"peak memory, {m['B']} runs x 30 s, metrics mode", "value": m["peak_rss_mib"],
                  "unit": "MiB", "limit": TARGETS["memory_10k_runs_mib"], "le": True})
+    st = res["startup"]
+    if st.get("cold_s") is not None:
+        rows.append({"target": "new process to first paper-case result, cold cache", "value": st["cold_s"],
+                     "unit": "s", "limit": TARGETS["cold_start_paper_s"], "le": True})
+    if st.get("robot_cold_s") is not None:
+        rows.append({"target": f"new process to first {st['robot']} result, cold cache",
+                     "value": st["robot_cold_s"], "unit": "s", "limit": TARGETS["cold_start_robot_s"], "le": True})
+    rb = res.get("robot")
+    if rb and not rb.get("skipped"):
+        T = rb["t_final"]
+        rows.append({"target": f"{rb['robot']} FTNSM {T:g} s run, compiled (kernel)", "value": 1e3 * rb["kernel_s"],
+                     "unit": "ms", "limit": 1e3 * TARGETS["robot_run_s"] * T / 30.0, "le": True})
+        rows.append({"target": f"{rb['robot']} run / paper's arm run, same process", "value": rb["ratio_to_paper"],
+                     "unit": "x", "limit": TARGETS["robot_ratio_to_paper"], "le": True})
+        rows.append({"target": f"{rb['robot']} forward dynamics alone ({rb['n_dof']} joints)",
+                     "value": rb["forward_us"], "unit": "us", "limit": TARGETS["robot_forward_us"], "le": True})
+        best = min(r["us_per_sample_step_per_core"] for r in rb["batch"])
+        rows.append({"target": f"{rb['robot']} batch, best us per sample-step per core", "value": best,
+                     "unit": "us", "limit": TARGETS["robot_batch_us_per_core"], "le": True})
     c = res.get("c_step")
     if c and c.get("median_ns") is not None:
         rows.append({"target": "C step median, FTNSM (C timing loop)", "value": c["median_ns"] / 1e3,

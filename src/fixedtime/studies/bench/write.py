@@ -18,6 +18,29 @@ def _c_line(c):
             f"median {c['median_ns']:.0f} ns, min {c['min_ns']:.0f} ns.")
 
 
+def _robot_lines(rb):
+    if not rb:
+        return []
+    if rb.get("skipped"):
+        return [f"Robot ({rb['robot']}): skipped ({rb['skipped']}).", ""]
+    T = rb["t_final"]
+    rows = [[f"{rb['robot']} ({rb['n_dof']} joints), {T:g} s, compiled tree", f"{rb['kernel_s']:.3f} s",
+             f"{rb['us_per_step']:.1f} us", f"{rb['ratio_to_paper']:.1f} x the paper's arm "
+             f"({1e3 * rb['paper_kernel_s']:.1f} ms)"],
+            [f"{rb['robot']}, Python-object loop (Pinocchio from Python), {rb['python_t_final']:g} s",
+             f"{rb['python_s']:.2f} s", f"{rb['python_us_per_step']:.0f} us",
+             f"compiled is {rb['compiled_speedup']:.0f} x faster per step"],
+            [f"forward dynamics alone ({rb['n_dof']} joints), compiled", "",
+             f"{rb['forward_us']:.2f} us per evaluation", ""]]
+    for r in rb["batch"]:
+        rows.append([f"batch of {r['B']} runs x {r['steps']} steps, {r['threads']} thread(s)", f"{r['wall_s']:.2f} s",
+                     f"{r['us_per_sample_step']:.1f} us per sample-step",
+                     f"{r['us_per_sample_step_per_core']:.1f} us per sample-step per core"])
+    return [f"A robot from a URDF ({rb['robot']}, FTNSM, RK4 at 1 ms, medians of the runs; the paper's arm "
+            "timed alternately with it in the same process):", "",
+            md_table(["measurement", "time", "per step", "ratio"], rows), ""]
+
+
 def _value(r):
     return f"{r['value']:.0f}" if r["value"] >= 100 else f"{r['value']:.2f}"
 
@@ -52,6 +75,10 @@ def format_report(res) -> str:
     rt = res["realtime"]
     st = res["startup"]
     cold = "skipped (--quick)" if st["cold_s"] is None else f"{st['cold_s']:.1f} s"
+    if st.get("robot_cold_s") is not None:
+        cold += f"; first {st['robot']} result, cold cache {st['robot_cold_s']:.1f} s"
+    elif st.get("robot_skipped"):
+        cold += f"; {st['robot']} skipped ({st['robot_skipped']})"
     lines += ["",
               f"Memory: {mm['B']:,} runs x 30 s at 1 ms, metrics mode: peak RSS {mm['peak_rss_mib']:.0f} MiB "
               f"(the process held {mm['baseline_rss_mib']:.0f} MiB before the batch; runs stopped after "
@@ -63,6 +90,7 @@ def format_report(res) -> str:
               "",
               f"New process to first result (1 s FTNSM run): warm cache {st['warm_s']:.2f} s, cold cache {cold}.",
               "",
+              *_robot_lines(res.get("robot")),
               _c_line(res.get("c_step")),
               "",
               md_table(["target", "measured", "limit", ""],
