@@ -16,9 +16,11 @@ S = paper_case(2)
 LIM = [60.0, 20.0]
 
 
-@pytest.mark.parametrize("name", ["ctc", "anftsmc", "ftnsm"])
-def test_real_time_step_reproduces_the_zoh_simulation_on_its_recorded_trajectory(name):
-    c = make_controller(name, S.model, {})
+@pytest.mark.parametrize("name,opts", [("ctc", {}), ("anftsmc", {}), ("ftnsm", {}),
+                                       ("ftnsm", {"discretization": "implicit"})],
+                         ids=["ctc", "anftsmc", "ftnsm", "ftnsm-implicit"])
+def test_real_time_step_reproduces_the_zoh_simulation_on_its_recorded_trajectory(name, opts):
+    c = make_controller(name, S.model, opts)
     kw = dict(torque_limit=LIM, anti_windup="freeze")
     r = ft.simulate(S.plant, c, S.reference, q0=S.q0, t_final=3.0, disturbance=S.disturbance, hold="zoh", **kw)
     assert r.status == "ok"
@@ -34,6 +36,10 @@ def test_real_time_step_reproduces_the_zoh_simulation_on_its_recorded_trajectory
         assert (np.abs(r.tau) >= np.array(LIM) - 1e-12).any()  # saturation was exercised
     if name != "ctc":
         assert r.controller_state[-1].any()  # the adaptive state moved
+    if opts:  # the implicit law is a law of its own, not the explicit one under another name
+        re = ft.simulate(S.plant, make_controller(name, S.model, {}), S.reference, q0=S.q0, t_final=3.0,
+                         disturbance=S.disturbance, hold="zoh", **kw)
+        assert not np.array_equal(re.tau, r.tau)
 
 
 def test_a_control_period_of_two_steps_matches_the_zoh_simulation_at_its_ticks():

@@ -273,26 +273,6 @@ def test_implicit_minus_explicit_is_first_order_in_h_on_the_paper_case_1():
     assert diffs[-1] < 1e-4
 
 
-def test_real_time_implicit_reproduces_the_zoh_simulation_on_its_recorded_trajectory():
-    S = paper_case(2)
-    c = make_controller("ftnsm", S.model, {"discretization": "implicit"})
-    kw = dict(torque_limit=[60.0, 20.0], anti_windup="freeze")
-    r = ft.simulate(S.plant, c, S.reference, q0=S.q0, t_final=2.0, disturbance=S.disturbance, hold="zoh", **kw)
-    assert r.ok
-    rt = ft.RealTimeController(c, S.reference, 1e-3, block=700, **kw)
-    tau = np.empty_like(r.tau)
-    for k, (t, q, dq) in enumerate(zip(r.t, r.q, r.dq)):
-        tau[k] = rt.step(t, q, dq)
-        if k == 1000:
-            assert np.array_equal(rt.state, r.controller_state[k + 1])
-    assert np.array_equal(tau, r.tau)
-    assert r.controller_state[-1].any()
-    # and it is a different law from the explicit one
-    re = ft.simulate(S.plant, make_controller("ftnsm", S.model, {}), S.reference, q0=S.q0, t_final=2.0,
-                     disturbance=S.disturbance, hold="zoh", **kw)
-    assert not np.array_equal(re.tau, r.tau)
-
-
 def test_a_two_step_control_period_uses_the_period_not_the_step():
     # the law's h is the control period (every * dt): the real-time tick at period 2 ms agrees
     c = make_controller("ftnsm", S1.model, {"discretization": "implicit"})
@@ -395,23 +375,7 @@ def test_a_gains_file_carries_the_discretization(tmp_path):
 
 
 def test_the_python_object_loop_runs_the_implicit_law_as_the_compiled_loop():
-    from fixedtime.plants.base import PlantBase
-
-    class NoKernel(PlantBase):
-        """The plant through its Python methods only (no kernel_spec): the Python loop."""
-
-        def __init__(self, plant):
-            self.p = plant
-            self.n_dof = plant.n_dof
-
-        def mass_matrix(self, q):
-            return self.p.mass_matrix(q)
-
-        def coriolis(self, q, dq):
-            return self.p.coriolis(q, dq)
-
-        def gravity(self, q):
-            return self.p.gravity(q)
+    from python_loop import NoKernel
 
     kw = dict(q0=S1.q0, t_final=0.3, disturbance=S1.disturbance, control_period=2e-3)
     a = ft.simulate(S1.plant, make_controller("ftnsm", S1.model, {"discretization": "implicit"}), S1.reference, **kw)

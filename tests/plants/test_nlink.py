@@ -15,24 +15,7 @@ from fixedtime import (ANFTSMC, ANFTSMCGains, AdaptiveFTNSM, ComputedTorque, CTC
 from fixedtime.controllers.factory import make_controller
 from fixedtime.disturbances import SinusoidalDisturbance
 from fixedtime.plants import NLinkPlanarArm
-from fixedtime.plants.base import PlantBase
-
-
-class NoKernel(PlantBase):
-    """A plant seen only through its Python methods (no kernel_spec)."""
-
-    def __init__(self, plant):
-        self.p = plant
-        self.n_dof = plant.n_dof
-
-    def mass_matrix(self, q):
-        return self.p.mass_matrix(q)
-
-    def coriolis(self, q, dq):
-        return self.p.coriolis(q, dq)
-
-    def gravity(self, q):
-        return self.p.gravity(q)
+from python_loop import NoKernel
 
 
 def assert_same_run(a, b, tol=1e-12):
