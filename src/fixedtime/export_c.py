@@ -5,7 +5,8 @@ API): one step function per controller (``ft_ftnsm_step``, ``ft_anftsmc_step``,
 ``ft_ctc_step``) that computes the torque from the measured state, the
 reference and the caller's nominal model, saturates it and advances the
 adaptive state by forward Euler over the control period, as
-:class:`fixedtime.RealTimeController` does.
+:class:`fixedtime.RealTimeController` does. Every option value is there,
+the FTNSM's ``discretization="implicit"`` included.
 
 * :func:`export_c` writes the sources, a header ``ft_export.h`` with a
   controller's gains and options as const initialisers, a Makefile, a
@@ -54,6 +55,8 @@ BUILD_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off")
 
 N_DOF = 2
 EXPORT_PERIOD = 1e-3
+#: return codes of the C step functions (ft.h)
+C_OK, C_NONFINITE, C_BAD_OPTION = 0, 3, 4
 
 _C_NAMES = {"ftnsm": AdaptiveFTNSM, "anftsmc": ANFTSMC, "ctc": ComputedTorque}
 # the order of the option fields in the C options structs (ft.h)
@@ -62,9 +65,11 @@ _C_OPTION_FIELDS = {
     "anftsmc": ("sign_convention",),
     "ctc": ("form",),
 }
-#: options of the Python law that the C code does not have (only their first
-#: value, the default, can be exported)
-PYTHON_ONLY_OPTIONS = {"ftnsm": ("discretization",)}
+#: options after h0 in the FTNSM options struct (appended there, as in the Python option list)
+_C_OPTION_FIELDS_AFTER_H0 = {"ftnsm": ("discretization",)}
+#: options of the Python laws that the C code does not have (none at present:
+#: every option value of every controller is exported)
+PYTHON_ONLY_OPTIONS: dict = {}
 _ANTI_WINDUP = ("none", "freeze")
 
 
@@ -88,9 +93,6 @@ def _name_of(controller) -> str:
     if controller.n_dof != N_DOF:
         raise ValueError(f"the C export is for {N_DOF}-joint controllers (the paper's arm); "
                          f"this one has {controller.n_dof} joints")
-    if getattr(controller, "discretization", "explicit") != "explicit":
-        raise ValueError("the C export has the explicit law only: discretization='implicit' is not "
-                         "available in C; export the controller with discretization='explicit'")
     return controller.name
 
 
@@ -127,6 +129,7 @@ def option_fields(controller) -> list[CField]:
     out = [CField(k, "enum", getattr(controller, k)) for k in _C_OPTION_FIELDS[name]]
     if name == "ftnsm":
         out.append(CField("h0", "array", tuple(float(v) for v in controller.h0)))
+    out += [CField(k, "enum", getattr(controller, k)) for k in _C_OPTION_FIELDS_AFTER_H0.get(name, ())]
     return out
 
 
@@ -398,7 +401,8 @@ class CController:
 
     def step(self, q, dq, ref):
         """Applied torque for the measurement (q, dq) and reference (q_d, dq_d,
-        ddq_d); raises FloatingPointError (state unchanged) on a non-finite result."""
+        ddq_d); raises FloatingPointError (state unchanged) on a non-finite result
+        and ValueError (state unchanged) when the C step refuses the options."""
         inp = self.input
         qd, dqd, ddqd = ref
         for i in range(N_DOF):
@@ -410,6 +414,8 @@ class CController:
         self._lib.lib.ft_twolink_input(ctypes.byref(self.model), ctypes.byref(inp))
         code = self._step(ctypes.byref(self.gains), ctypes.byref(self.options), ctypes.byref(self.loop),
                           ctypes.byref(inp), ctypes.byref(self.state), ctypes.byref(self.output))
+        if code == C_BAD_OPTION:
+            raise ValueError(f"the C step returned {code} (FT_BAD_OPTION): it refuses these options")
         if code != 0:
             raise FloatingPointError(f"the C step returned {code} (non-finite torque or state derivative)")
         return np.array(self.output.tau[:])

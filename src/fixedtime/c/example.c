@@ -62,7 +62,7 @@ int main(int argc, char **argv) {
     ft_output out;
     FILE *f;
     long k;
-    int st, i;
+    int st, i, rc;
 
     f = fopen(path, "w");
     if (!f) {
@@ -80,8 +80,10 @@ int main(int argc, char **argv) {
         }
         reference(t, &in);
         ft_twolink_input(&model, &in);
-        if (ft_export_step(&ft_export_gains, &ft_export_options, &ft_export_loop, &in, &state, &out) != FT_OK) {
-            fprintf(stderr, "example: non-finite torque at t = %g\n", t);
+        rc = ft_export_step(&ft_export_gains, &ft_export_options, &ft_export_loop, &in, &state, &out);
+        if (rc != FT_OK) {
+            fprintf(stderr, "example: %s at t = %g\n",
+                    rc == FT_BAD_OPTION ? "the step refuses the options in ft_export.h" : "non-finite torque", t);
             fclose(f);
             return 1;
         }

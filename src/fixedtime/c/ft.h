@@ -19,7 +19,8 @@
  * The step computes the command and the adaptive-state derivative from the
  * current state, saturates, then advances the state by forward Euler over
  * loop.period: the same sequence as fixedtime.RealTimeController and the
- * simulator's hold="zoh" mode.
+ * simulator's hold="zoh" mode. (The FTNSM with discretization = IMPLICIT chooses
+ * the derivative so that this Euler step lands on the implicit-Euler estimate.)
  *
  * The option enums carry the option names of the Python package and their
  * values are the positions of the values in its option lists (the defaults are 0).
@@ -42,6 +43,9 @@ extern "C" {
 /* ---- return codes of the step functions -------------------------------------- */
 #define FT_OK 0
 #define FT_NONFINITE 3 /* command or state derivative not finite: state left unchanged */
+#define FT_BAD_OPTION 4 /* an option value or combination the law refuses (the FTNSM: discretization
+                         * not EXPLICIT/IMPLICIT, or IMPLICIT with uv = PRINTED): nothing computed,
+                         * state and output left unchanged */
 
 /* ---- options of the FTNSM ------------------------------------------------------ */
 typedef enum { FT_J_COEFF_DERIVED = 0, FT_J_COEFF_PRINTED = 1 } ft_j_coeff;
@@ -51,6 +55,11 @@ typedef enum { FT_PHI_SWITCH_NORM = 0, FT_PHI_SWITCH_ELEMENT = 1 } ft_phi_switch
 typedef enum { FT_UV_LINEAR = 0, FT_UV_PRINTED = 1, FT_UV_CORLESS = 2 } ft_uv;
 typedef enum { FT_SECOND_EXPONENT_VARPHI = 0, FT_SECOND_EXPONENT_PHI = 1 } ft_second_exponent;
 typedef enum { FT_SURFACE_FTNSM = 0, FT_SURFACE_HUANG_JIA = 1, FT_SURFACE_NI = 2 } ft_surface;
+/* how the sampled law evaluates the reaching term over the period h = loop.period:
+ * EXPLICIT at the sample sigma_k (forward Euler); IMPLICIT solves
+ * sigma_{k+1} = sigma_k - h R(sigma_{k+1}), uses (sigma_k - sigma_{k+1}) / h in the
+ * command and advances h1_hat, h2_hat by implicit Euler (needs uv LINEAR or CORLESS) */
+typedef enum { FT_DISCRETIZATION_EXPLICIT = 0, FT_DISCRETIZATION_IMPLICIT = 1 } ft_discretization;
 /* ---- option of the computed-torque controller ---------------------------------- */
 typedef enum { FT_FORM_STANDARD = 0, FT_FORM_TORQUE_PD = 1 } ft_form;
 /* ---- option of the ANFTSMC ------------------------------------------------------ */
@@ -112,6 +121,7 @@ typedef struct {
     ft_second_exponent second_exponent;
     ft_surface surface;
     double h0[2];  /* initial (h1_hat, h2_hat) */
+    ft_discretization discretization; /* appended last: initialisers without it get EXPLICIT */
 } ft_ftnsm_options;
 
 typedef struct {

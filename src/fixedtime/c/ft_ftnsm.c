@@ -6,7 +6,9 @@
  * tau = C0 dq + G0 + M0 (ddq_d - chi_dot S - chi S_dot
  *                        - Omega (alpha3 sig^phi(s) + alpha4 sig^e(s) + alpha5 s) - u_v),
  * dh1 = ell1 (||sigma|| - d1 h1),  dh2 = ell2 (||sigma|| Gm - d2 h2),
- * Gm = ||q|| + ||dq||^2.  The options select the readings of the printed paper. */
+ * Gm = ||q|| + ||dq||^2.  The options select the readings of the printed paper;
+ * discretization = IMPLICIT replaces the reaching term and (24) by their implicit
+ * (consistent) discretisation over loop.period (below). */
 #include "ft_math.h"
 
 #define FT_Z_FLOOR 1e-12 /* rad; guards |z1|^(r-1) when sbar_switch = TOL picks the power branch near 0 */
@@ -47,6 +49,214 @@ static void ftnsm_j_coefficients(const ft_ftnsm_gains *g, int jcode, double r, f
     state->jkey_code = jcode;
 }
 
+/* ---- implicit (consistent) discretisation of the reaching law --------------------------
+ * At a tick of period h the sample sigma_k gives sigma_{k+1} = s, the solution of
+ *     s = sigma_k - h R(s),  R(s) = Omega(||s||) (a3 sig^phi(s) + a4 sig^e(s) + a5 s) + u_v(s; K),
+ * and the command uses (sigma_k - s) / h in place of R(sigma_k). Per joint, for a fixed
+ * value w of Omega, a + h (w F(a) + U(a)) = |sigma_k,i| is strictly increasing in
+ * a = |s_i| >= 0, so its root lies in [0, |sigma_k,i|] and s_i has the sign of sigma_k,i.
+ * Omega couples the joints through rho = ||s||: rho - ||s(Omega(rho))|| is strictly
+ * increasing on [0, ||sigma_k||]. The functions below are those of the Python package
+ * (fixedtime.controllers.ftnsm: _impl_residual, implicit_joint, _impl_sweep,
+ * implicit_update, _ftnsm_implicit), with the same caps, tolerances and order of
+ * operations. */
+
+#define FT_IMPL_MAXIT 400 /* Newton steps per joint (bisection alone needs ~60 + log2(|sigma| / |s|)) */
+#define FT_IMPL_RFIT 200  /* regula falsi steps on rho */
+#define FT_IMPL_RTOL (4.0 * 2.220446049250313e-16)
+
+/* the fixed parameters of one joint's equation */
+typedef struct {
+    double h, w, a3, a4, a5, ph, phi_hi, e2, K, Gam;
+    int phi_el, second_phi, uv;
+} ftnsm_impl_eq;
+
+/* G(a) = a + h (w F(a) + U(a)) - b on a >= 0, and G'(a) into *dG */
+static double ftnsm_impl_residual(double a, double b, const ftnsm_impl_eq *p, double *dG) {
+    double ph = p->ph, e2 = p->e2, p1, d1, p2, d2, F, dF, U, dU;
+    const double K = p->K, Gam = p->Gam;
+    if (p->phi_el) {
+        ph = ft_switch_exponent(a, p->phi_hi);
+        if (p->second_phi) e2 = ph;
+    }
+    if (a == 0.0) {
+        *dG = HUGE_VAL;
+        return -b;
+    }
+    if (ph == 1.0) {
+        p1 = a;
+        d1 = 1.0;
+    } else {
+        p1 = pow(a, ph);
+        d1 = ph * p1 / a;
+    }
+    if (e2 == 1.0) {
+        p2 = a;
+        d2 = 1.0;
+    } else {
+        p2 = pow(a, e2);
+        d2 = e2 * p2 / a;
+    }
+    F = p->a3 * p1 + p->a4 * p2 + p->a5 * a;
+    dF = p->a3 * d1 + p->a4 * d2 + p->a5;
+    if (p->uv == FT_UV_CORLESS) {
+        if (K * a >= Gam) {
+            U = K;
+            dU = 0.0;
+        } else {
+            U = a * K * K / Gam;
+            dU = K * K / Gam;
+        }
+    } else if (a >= Gam) {
+        U = K;
+        dU = 0.0;
+    } else if (p->uv == FT_UV_LINEAR) {
+        U = a * K / Gam;
+        dU = K / Gam;
+    } else { /* printed: refused by the step, kept so that the function stays total */
+        U = a * K * K / (Gam * Gam);
+        dU = K * K / (Gam * Gam);
+    }
+    *dG = 1.0 + p->h * (p->w * dF + dU);
+    return a + p->h * (p->w * F + U) - b;
+}
+
+/* the root s of s + h (w f(s) + u_v(s)) = sg for one joint: safeguarded Newton on
+ * the bracket [0, |sg|] (bisection whenever a Newton step leaves it or is not
+ * finite), to round-off */
+static double ftnsm_impl_joint(double sg, const ftnsm_impl_eq *p) {
+    double b, lo, hi, x, G, dG, xn, r;
+    int it;
+    if (sg == 0.0) return 0.0;
+    b = fabs(sg);
+    lo = 0.0;
+    hi = b;
+    x = b;
+    for (it = 0; it < FT_IMPL_MAXIT; ++it) {
+        G = ftnsm_impl_residual(x, b, p, &dG);
+        if (G == 0.0) {
+            lo = x;
+            hi = x;
+            break;
+        }
+        if (G > 0.0 || !isfinite(G))
+            hi = x;
+        else
+            lo = x;
+        if (hi - lo <= FT_IMPL_RTOL * hi) break;
+        xn = isfinite(G) && isfinite(dG) && dG > 0.0 ? x - G / dG : -1.0;
+        if (!(lo < xn && xn < hi)) {
+            xn = 0.5 * (lo + hi);
+        } else if (fabs(xn - x) <= FT_IMPL_RTOL * x) {
+            /* a converged Newton step: one more evaluation tightens the bracket onto it */
+            x = xn;
+            G = ftnsm_impl_residual(x, b, p, &dG);
+            if (G >= 0.0)
+                hi = x;
+            else
+                lo = x;
+            break;
+        }
+        x = xn;
+    }
+    /* of the bracket ends (within round-off of the root) the one with the smaller residual */
+    r = hi;
+    if (lo != hi && lo > 0.0) {
+        const double Gl = ftnsm_impl_residual(lo, b, p, &dG);
+        const double Gh = ftnsm_impl_residual(hi, b, p, &dG);
+        if (fabs(Gl) <= fabs(Gh)) r = lo;
+    }
+    return sg > 0.0 ? r : -r;
+}
+
+/* s(Omega(rho)) of every joint into snew; returns ||s|| */
+static double ftnsm_impl_sweep(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, double h, double rho,
+                               double phi_norm, double K, const double sig[FT_NDOF], double snew[FT_NDOF]) {
+    ftnsm_impl_eq p;
+    double acc = 0.0;
+    int i;
+    p.h = h;
+    p.w = 1.0 + g->Psi - g->Psi * exp(-g->nu * ft_abspow(rho, g->mu));
+    p.a3 = g->alpha3;
+    p.a4 = g->alpha4;
+    p.a5 = g->alpha5;
+    p.ph = phi_norm;
+    p.phi_hi = (double)g->phi1 / (double)g->phi2;
+    p.phi_el = o->phi_switch == FT_PHI_SWITCH_ELEMENT;
+    p.second_phi = o->second_exponent == FT_SECOND_EXPONENT_PHI;
+    p.e2 = p.second_phi ? phi_norm : g->varphi;
+    p.uv = (int)o->uv;
+    p.K = K;
+    p.Gam = g->Gamma;
+    for (i = 0; i < FT_NDOF; ++i) {
+        const double si = ftnsm_impl_joint(sig[i], &p);
+        snew[i] = si;
+        acc += si * si;
+    }
+    return sqrt(acc);
+}
+
+/* sigma_{k+1} of the implicit step from sigma_k = sig into snew; returns
+ * ||sigma_{k+1}||. The scalar fixed point rho = ||s(Omega(rho))|| is bracketed by
+ * [0, ||sigma_k||] and found by regula falsi with the Illinois modification
+ * (bisection when a step leaves the bracket), to round-off. */
+static double ftnsm_impl_update(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, double h, double nsig,
+                                double phi_norm, double K, const double sig[FT_NDOF], double snew[FT_NDOF]) {
+    double lo, flo, hi, fhi, rho, x, fx;
+    int i, it, side;
+    if (nsig == 0.0) {
+        for (i = 0; i < FT_NDOF; ++i) snew[i] = 0.0;
+        return 0.0;
+    }
+    lo = 0.0;
+    flo = -ftnsm_impl_sweep(g, o, h, 0.0, phi_norm, K, sig, snew);
+    hi = nsig;
+    fhi = nsig - ftnsm_impl_sweep(g, o, h, nsig, phi_norm, K, sig, snew);
+    if (fhi <= 0.0) return nsig - fhi;
+    side = 0;
+    rho = hi;
+    for (it = 0; it < FT_IMPL_RFIT; ++it) {
+        x = (lo * fhi - hi * flo) / (fhi - flo);
+        if (!(lo < x && x < hi)) x = 0.5 * (lo + hi);
+        rho = ftnsm_impl_sweep(g, o, h, x, phi_norm, K, sig, snew);
+        fx = x - rho;
+        if (fx == 0.0 || fabs(fx) <= FT_IMPL_RTOL * x) break;
+        if (fx < 0.0) {
+            lo = x;
+            flo = fx;
+            if (side == -1) fhi *= 0.5;
+            side = -1;
+        } else {
+            hi = x;
+            fhi = fx;
+            if (side == 1) flo *= 0.5;
+            side = 1;
+        }
+        if (hi - lo <= FT_IMPL_RTOL * hi) break;
+    }
+    return rho;
+}
+
+/* the command's acceleration w and the adaptation derivative dxc of the implicit law
+ * at a tick of period h > 0: implicit Euler of (24) with the leakage at the new
+ * estimate and sigma_{k+1}, written as the derivative that the step's forward-Euler
+ * update h + period dxc turns into the new estimate */
+static void ftnsm_implicit_law(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, double h, const ft_input *in,
+                               const double S[FT_NDOF], const double Sd[FT_NDOF], const double sig[FT_NDOF],
+                               double chi, double chid, double nsig, double Gm, double phi_norm, double K,
+                               double h1, double h2, double w[FT_NDOF], double dxc[2]) {
+    double snew[FT_NDOF], rho, e1, e2, h1n, h2n;
+    int i;
+    rho = ftnsm_impl_update(g, o, h, nsig, phi_norm, K, sig, snew);
+    for (i = 0; i < FT_NDOF; ++i) w[i] = in->ddq_d[i] - chid * S[i] - chi * Sd[i] - (sig[i] - snew[i]) / h;
+    e1 = h * g->ell1;
+    e2 = h * g->ell2;
+    h1n = (h1 + e1 * rho) / (1.0 + e1 * g->d1);
+    h2n = (h2 + e2 * rho * Gm) / (1.0 + e2 * g->d2);
+    dxc[0] = (h1n - h1) / h;
+    dxc[1] = (h2n - h2) / h;
+}
+
 int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_loop *loop,
                   const ft_input *in, ft_ftnsm_state *state, ft_output *out) {
     double z1[FT_NDOF], z2[FT_NDOF], S[FT_NDOF], Sd[FT_NDOF], sig[FT_NDOF], w[FT_NDOF];
@@ -55,6 +265,9 @@ int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_l
     int i, theta_el = o->theta_switch == FT_THETA_SWITCH_ELEMENT;
     const int surf = o->surface;
 
+    if (o->discretization != FT_DISCRETIZATION_EXPLICIT &&
+        (o->discretization != FT_DISCRETIZATION_IMPLICIT || o->uv == FT_UV_PRINTED))
+        return FT_BAD_OPTION; /* what the Python law refuses, before anything is touched */
     hi = (double)g->Theta1 / (double)g->Theta2;
     r = (double)g->Theta3 / (double)g->Theta4;
     for (i = 0; i < FT_NDOF; ++i) {
@@ -146,29 +359,35 @@ int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_l
     h2 = state->h[1];
     K = h1 + h2 * Gm;
     Gam = g->Gamma;
-    for (i = 0; i < FT_NDOF; ++i) {
-        const double si = sig[i], asi = fabs(si);
-        const double ph = o->phi_switch == FT_PHI_SWITCH_ELEMENT ? ft_switch_exponent(asi, phi_hi) : phi_norm;
-        const double e2 = o->second_exponent == FT_SECOND_EXPONENT_PHI ? ph : g->varphi;
-        const double reach = Omega * (g->alpha3 * ft_sigpow(si, ph) + g->alpha4 * ft_sigpow(si, e2) + g->alpha5 * si);
-        double u_v;
-        if (o->uv == FT_UV_CORLESS) {
-            if (K * asi >= Gam)
+    if (o->discretization == FT_DISCRETIZATION_IMPLICIT && loop->period > 0.0) {
+        ftnsm_implicit_law(g, o, loop->period, in, S, Sd, sig, chi, chid, nsig, Gm, phi_norm, K, h1, h2, w, dxc);
+        ft_model_torque(in, w, 0, out->command);
+    } else {
+        for (i = 0; i < FT_NDOF; ++i) {
+            const double si = sig[i], asi = fabs(si);
+            const double ph = o->phi_switch == FT_PHI_SWITCH_ELEMENT ? ft_switch_exponent(asi, phi_hi) : phi_norm;
+            const double e2 = o->second_exponent == FT_SECOND_EXPONENT_PHI ? ph : g->varphi;
+            const double reach =
+                Omega * (g->alpha3 * ft_sigpow(si, ph) + g->alpha4 * ft_sigpow(si, e2) + g->alpha5 * si);
+            double u_v;
+            if (o->uv == FT_UV_CORLESS) {
+                if (K * asi >= Gam)
+                    u_v = ft_sign(si) * K;
+                else
+                    u_v = si * K * K / Gam;
+            } else if (asi >= Gam) {
                 u_v = ft_sign(si) * K;
-            else
-                u_v = si * K * K / Gam;
-        } else if (asi >= Gam) {
-            u_v = ft_sign(si) * K;
-        } else if (o->uv == FT_UV_LINEAR) {
-            u_v = si * K / Gam;
-        } else {
-            u_v = si / (Gam * Gam) * K * K;
+            } else if (o->uv == FT_UV_LINEAR) {
+                u_v = si * K / Gam;
+            } else {
+                u_v = si / (Gam * Gam) * K * K;
+            }
+            w[i] = in->ddq_d[i] - chid * S[i] - chi * Sd[i] - reach - u_v;
         }
-        w[i] = in->ddq_d[i] - chid * S[i] - chi * Sd[i] - reach - u_v;
+        ft_model_torque(in, w, 0, out->command);
+        dxc[0] = g->ell1 * (nsig - g->d1 * h1);
+        dxc[1] = g->ell2 * (nsig * Gm - g->d2 * h2);
     }
-    ft_model_torque(in, w, 0, out->command);
-    dxc[0] = g->ell1 * (nsig - g->d1 * h1);
-    dxc[1] = g->ell2 * (nsig * Gm - g->d2 * h2);
     out->sigma_norm = nsig;
     if (!ft_finish(loop, out, dxc, 2)) return FT_NONFINITE;
     state->h[0] = h1 + loop->period * dxc[0];
