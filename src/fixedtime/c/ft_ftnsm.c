@@ -29,7 +29,8 @@ void ft_ftnsm_init(ft_ftnsm_state *state, const ft_ftnsm_options *options) {
 
 /* j1, j2 of (13) per joint for the gains' Delta and r = Theta3/Theta4: two pow
  * calls per joint that depend on the gains only, so they are kept in the state */
-static void ftnsm_j_coefficients(const ft_ftnsm_gains *g, int jcode, double r, ft_ftnsm_state *state) {
+static inline FT_ALWAYS_INLINE void ftnsm_j_coefficients(const ft_ftnsm_gains *g, int jcode, double r,
+                                                         ft_ftnsm_state *state) {
     int i, same = state->jkey_code == jcode && state->jkey_r == r;
     for (i = 0; i < FT_NDOF && same; ++i) same = state->jkey_Delta[i] == g->Delta[i];
     if (same) return;
@@ -237,37 +238,20 @@ static double ftnsm_impl_update(const ft_ftnsm_gains *g, const ft_ftnsm_options 
     return rho;
 }
 
-/* the command's acceleration w and the adaptation derivative dxc of the implicit law
- * at a tick of period h > 0: implicit Euler of (24) with the leakage at the new
- * estimate and sigma_{k+1}, written as the derivative that the step's forward-Euler
- * update h + period dxc turns into the new estimate */
-static void ftnsm_implicit_law(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, double h, const ft_input *in,
-                               const double S[FT_NDOF], const double Sd[FT_NDOF], const double sig[FT_NDOF],
-                               double chi, double chid, double nsig, double Gm, double phi_norm, double K,
-                               double h1, double h2, double w[FT_NDOF], double dxc[2]) {
-    double snew[FT_NDOF], rho, e1, e2, h1n, h2n;
-    int i;
-    rho = ftnsm_impl_update(g, o, h, nsig, phi_norm, K, sig, snew);
-    for (i = 0; i < FT_NDOF; ++i) w[i] = in->ddq_d[i] - chid * S[i] - chi * Sd[i] - (sig[i] - snew[i]) / h;
-    e1 = h * g->ell1;
-    e2 = h * g->ell2;
-    h1n = (h1 + e1 * rho) / (1.0 + e1 * g->d1);
-    h2n = (h2 + e2 * rho * Gm) / (1.0 + e2 * g->d2);
-    dxc[0] = (h1n - h1) / h;
-    dxc[1] = (h2n - h2) / h;
-}
+/* ---- the step ------------------------------------------------------------------------ */
 
-int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_loop *loop,
-                  const ft_input *in, ft_ftnsm_state *state, ft_output *out) {
-    double z1[FT_NDOF], z2[FT_NDOF], S[FT_NDOF], Sd[FT_NDOF], sig[FT_NDOF], w[FT_NDOF];
-    double acc = 0.0, nrm1, chi, chid, th_norm, hi, r;
-    double nsig, Gq, ndq2, Gm, phi_hi, phi_norm, Omega, h1, h2, K, Gam, dxc[2];
+/* what both discretisations share: S, S_dot and sigma per joint, chi and chi_dot,
+ * ||sigma|| and Gm = ||q|| + ||dq||^2. Always inlined, so that each step keeps its
+ * arrays in registers. */
+static inline FT_ALWAYS_INLINE void ftnsm_sliding(const ft_ftnsm_gains *g, const ft_ftnsm_options *o,
+                                                  const ft_input *in, ft_ftnsm_state *state, double S[FT_NDOF],
+                                                  double Sd[FT_NDOF], double sig[FT_NDOF], double *chi_out,
+                                                  double *chid_out, double *nsig_out, double *Gm_out) {
+    double z1[FT_NDOF], z2[FT_NDOF];
+    double acc = 0.0, nrm1, chi, chid, th_norm, hi, r, nsig, Gq, ndq2;
     int i, theta_el = o->theta_switch == FT_THETA_SWITCH_ELEMENT;
     const int surf = o->surface;
 
-    if (o->discretization != FT_DISCRETIZATION_EXPLICIT &&
-        (o->discretization != FT_DISCRETIZATION_IMPLICIT || o->uv == FT_UV_PRINTED))
-        return FT_BAD_OPTION; /* what the Python law refuses, before anything is touched */
     hi = (double)g->Theta1 / (double)g->Theta2;
     r = (double)g->Theta3 / (double)g->Theta4;
     for (i = 0; i < FT_NDOF; ++i) {
@@ -341,7 +325,7 @@ int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_l
         Sd[i] = a1 * dT + a2 * sdd;
         sig[i] = dz + chi * S[i];
     }
-    /* ---- reaching law, adaptive term, command ------------------------------------ */
+    /* ---- ||sigma|| and Gm ---------------------------------------------------------- */
     nsig = 0.0;
     Gq = 0.0;
     ndq2 = 0.0;
@@ -350,8 +334,67 @@ int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_l
         Gq += in->q[i] * in->q[i];
         ndq2 += in->dq[i] * in->dq[i];
     }
-    nsig = sqrt(nsig);
-    Gm = sqrt(Gq) + ndq2;
+    *chi_out = chi;
+    *chid_out = chid;
+    *nsig_out = sqrt(nsig);
+    *Gm_out = sqrt(Gq) + ndq2;
+}
+
+/* saturate, check, and advance the state by forward Euler over loop.period */
+static inline FT_ALWAYS_INLINE int ftnsm_commit(const ft_loop *loop, double nsig, double h1, double h2,
+                                                double dxc[2], ft_ftnsm_state *state, ft_output *out) {
+    out->sigma_norm = nsig;
+    if (!ft_finish(loop, out, dxc, 2)) return FT_NONFINITE;
+    state->h[0] = h1 + loop->period * dxc[0];
+    state->h[1] = h2 + loop->period * dxc[1];
+    state->ticks += 1;
+    return FT_OK;
+}
+
+/* the step of the implicit law (loop.period > 0): (sigma_k - sigma_{k+1}) / h in
+ * place of the reaching term, and implicit Euler of (24) with the leakage at the
+ * new estimate and sigma_{k+1}, written as the derivative that the forward-Euler
+ * update turns into the new estimate. Out of line: the explicit step stays as
+ * compact and fast as without it. */
+static FT_NOINLINE int ftnsm_step_implicit(const ft_ftnsm_gains *g, const ft_ftnsm_options *o,
+                                           const ft_loop *loop, const ft_input *in, ft_ftnsm_state *state,
+                                           ft_output *out) {
+    double S[FT_NDOF], Sd[FT_NDOF], sig[FT_NDOF], snew[FT_NDOF], w[FT_NDOF];
+    double chi, chid, nsig, Gm, phi_norm, h1, h2, K, rho, e1, e2, h1n, h2n, dxc[2];
+    const double h = loop->period;
+    int i;
+
+    ftnsm_sliding(g, o, in, state, S, Sd, sig, &chi, &chid, &nsig, &Gm);
+    phi_norm = ft_switch_exponent(nsig, (double)g->phi1 / (double)g->phi2);
+    h1 = state->h[0];
+    h2 = state->h[1];
+    K = h1 + h2 * Gm;
+    rho = ftnsm_impl_update(g, o, h, nsig, phi_norm, K, sig, snew);
+    for (i = 0; i < FT_NDOF; ++i) w[i] = in->ddq_d[i] - chid * S[i] - chi * Sd[i] - (sig[i] - snew[i]) / h;
+    ft_model_torque(in, w, 0, out->command);
+    e1 = h * g->ell1;
+    e2 = h * g->ell2;
+    h1n = (h1 + e1 * rho) / (1.0 + e1 * g->d1);
+    h2n = (h2 + e2 * rho * Gm) / (1.0 + e2 * g->d2);
+    dxc[0] = (h1n - h1) / h;
+    dxc[1] = (h2n - h2) / h;
+    return ftnsm_commit(loop, nsig, h1, h2, dxc, state, out);
+}
+
+int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_loop *loop,
+                  const ft_input *in, ft_ftnsm_state *state, ft_output *out) {
+    double S[FT_NDOF], Sd[FT_NDOF], sig[FT_NDOF], w[FT_NDOF];
+    double chi, chid, nsig, Gm, phi_hi, phi_norm, Omega, h1, h2, K, Gam, dxc[2];
+    int i;
+
+    if (FT_UNLIKELY(o->discretization != FT_DISCRETIZATION_EXPLICIT)) {
+        /* what the Python law refuses, before anything is touched */
+        if (o->discretization != FT_DISCRETIZATION_IMPLICIT || o->uv == FT_UV_PRINTED) return FT_BAD_OPTION;
+        /* a zero period is the implicit law's h -> 0 limit, the explicit law (as in Python) */
+        if (loop->period > 0.0) return ftnsm_step_implicit(g, o, loop, in, state, out);
+    }
+    ftnsm_sliding(g, o, in, state, S, Sd, sig, &chi, &chid, &nsig, &Gm);
+    /* ---- reaching law, adaptive term, command ------------------------------------ */
     phi_hi = (double)g->phi1 / (double)g->phi2;
     phi_norm = ft_switch_exponent(nsig, phi_hi);
     Omega = 1.0 + g->Psi - g->Psi * exp(-g->nu * ft_abspow(nsig, g->mu));
@@ -359,39 +402,28 @@ int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_l
     h2 = state->h[1];
     K = h1 + h2 * Gm;
     Gam = g->Gamma;
-    if (o->discretization == FT_DISCRETIZATION_IMPLICIT && loop->period > 0.0) {
-        ftnsm_implicit_law(g, o, loop->period, in, S, Sd, sig, chi, chid, nsig, Gm, phi_norm, K, h1, h2, w, dxc);
-        ft_model_torque(in, w, 0, out->command);
-    } else {
-        for (i = 0; i < FT_NDOF; ++i) {
-            const double si = sig[i], asi = fabs(si);
-            const double ph = o->phi_switch == FT_PHI_SWITCH_ELEMENT ? ft_switch_exponent(asi, phi_hi) : phi_norm;
-            const double e2 = o->second_exponent == FT_SECOND_EXPONENT_PHI ? ph : g->varphi;
-            const double reach =
-                Omega * (g->alpha3 * ft_sigpow(si, ph) + g->alpha4 * ft_sigpow(si, e2) + g->alpha5 * si);
-            double u_v;
-            if (o->uv == FT_UV_CORLESS) {
-                if (K * asi >= Gam)
-                    u_v = ft_sign(si) * K;
-                else
-                    u_v = si * K * K / Gam;
-            } else if (asi >= Gam) {
+    for (i = 0; i < FT_NDOF; ++i) {
+        const double si = sig[i], asi = fabs(si);
+        const double ph = o->phi_switch == FT_PHI_SWITCH_ELEMENT ? ft_switch_exponent(asi, phi_hi) : phi_norm;
+        const double e2 = o->second_exponent == FT_SECOND_EXPONENT_PHI ? ph : g->varphi;
+        const double reach = Omega * (g->alpha3 * ft_sigpow(si, ph) + g->alpha4 * ft_sigpow(si, e2) + g->alpha5 * si);
+        double u_v;
+        if (o->uv == FT_UV_CORLESS) {
+            if (K * asi >= Gam)
                 u_v = ft_sign(si) * K;
-            } else if (o->uv == FT_UV_LINEAR) {
-                u_v = si * K / Gam;
-            } else {
-                u_v = si / (Gam * Gam) * K * K;
-            }
-            w[i] = in->ddq_d[i] - chid * S[i] - chi * Sd[i] - reach - u_v;
+            else
+                u_v = si * K * K / Gam;
+        } else if (asi >= Gam) {
+            u_v = ft_sign(si) * K;
+        } else if (o->uv == FT_UV_LINEAR) {
+            u_v = si * K / Gam;
+        } else {
+            u_v = si / (Gam * Gam) * K * K;
         }
-        ft_model_torque(in, w, 0, out->command);
-        dxc[0] = g->ell1 * (nsig - g->d1 * h1);
-        dxc[1] = g->ell2 * (nsig * Gm - g->d2 * h2);
+        w[i] = in->ddq_d[i] - chid * S[i] - chi * Sd[i] - reach - u_v;
     }
-    out->sigma_norm = nsig;
-    if (!ft_finish(loop, out, dxc, 2)) return FT_NONFINITE;
-    state->h[0] = h1 + loop->period * dxc[0];
-    state->h[1] = h2 + loop->period * dxc[1];
-    state->ticks += 1;
-    return FT_OK;
+    ft_model_torque(in, w, 0, out->command);
+    dxc[0] = g->ell1 * (nsig - g->d1 * h1);
+    dxc[1] = g->ell2 * (nsig * Gm - g->d2 * h2);
+    return ftnsm_commit(loop, nsig, h1, h2, dxc, state, out);
 }
