@@ -37,16 +37,27 @@ S2 = paper_case(2)
 LIM = [60.0, 20.0]
 
 
+IMPLICIT = {"discretization": "implicit"}
+#: a start far from the surface: ||sigma|| ~ 65 at t = 0, so that the implicit step's
+#: Newton iterations and its iteration on ||sigma_{k+1}|| (through Omega) do real work
+FAR_Q0 = np.array([3.0, -2.5])
+
+
 def _option_cases():
-    """(controller, {option: value}) for the defaults and for every other value of every option."""
+    """(controller, {option: value}) for the defaults, for every other value of every
+    option, and for the implicit FTNSM with every other value of every option it allows."""
     out = []
     for name, cls in CLASSES.items():
         out.append((name, {}))
         for opt, allowed in cls.OPTIONS.items():
-            if opt in PYTHON_ONLY_OPTIONS.get(name, ()):
-                continue  # the C export refuses these (test_the_implicit_law_is_not_exported)
             out += [(name, {opt: v}) for v in allowed[1:]]
+    out += [("ftnsm", {**IMPLICIT, opt: v}) for opt, allowed in AdaptiveFTNSM.OPTIONS.items()
+            if opt != "discretization" for v in allowed[1:] if (opt, v) != ("uv", "printed")]
     return out
+
+
+def _case_id(v):
+    return v if isinstance(v, str) else "-".join(f"{k}={x}" for k, x in v.items()) or "default"
 
 
 @pytest.fixture(scope="module")
@@ -54,11 +65,12 @@ def lib(tmp_path_factory):
     return CLibrary(tmp_path_factory.mktemp("clib"), cc=CC)
 
 
-def _compare_on_recording(lib, ctrl, setup, t_final, **loop):
-    """Record a zoh simulation, replay its measurements through
-    RealTimeController and the C step; return the worst relative torque and
-    state differences per tick and the number of ticks."""
-    r = ft.simulate(setup.plant, ctrl, setup.reference, q0=setup.q0, t_final=t_final,
+def _compare_on_recording(lib, ctrl, setup, t_final, q0=None, sigma_norms=None, **loop):
+    """Record a zoh simulation (from ``q0``, default the case's), replay its
+    measurements through RealTimeController and the C step; return the worst
+    relative torque and state differences per tick, the number of ticks and the
+    recording. ``sigma_norms``: a list that receives the C step's ||sigma|| per tick."""
+    r = ft.simulate(setup.plant, ctrl, setup.reference, q0=setup.q0 if q0 is None else q0, t_final=t_final,
                     disturbance=setup.disturbance, hold="zoh", **loop)
     # the printed ANFTSMC signs are positive feedback: compare on the samples before it diverges
     assert r.status == "ok" or (getattr(ctrl, "sign_convention", "") == "printed" and len(r.t) > 300)
@@ -69,6 +81,8 @@ def _compare_on_recording(lib, ctrl, setup, t_final, **loop):
     for k, (t, q, dq) in enumerate(zip(r.t, r.q, r.dq)):
         tp = rt.step(t, q, dq)
         tc = c.step(q, dq, (qd[k], dqd[k], ddqd[k]))
+        if sigma_norms is not None:
+            sigma_norms.append(c.output.sigma_norm)
         worst_tau = max(worst_tau, np.max(np.abs(tc - tp)) / np.max(np.abs(tp)))
         sp, sc = rt.state, c.state_vector()
         if sp.size and np.max(np.abs(sp)) > 0:
@@ -76,8 +90,7 @@ def _compare_on_recording(lib, ctrl, setup, t_final, **loop):
     return worst_tau, worst_state, len(r.t), r
 
 
-@pytest.mark.parametrize("name,opts", _option_cases(),
-                         ids=lambda v: v if isinstance(v, str) else "-".join(f"{k}={x}" for k, x in v.items()) or "default")
+@pytest.mark.parametrize("name,opts", _option_cases(), ids=_case_id)
 def test_c_step_equals_the_real_time_step_on_a_recorded_trajectory(lib, name, opts):
     ctrl = make_controller(name, S1.model, opts)
     wt, ws, n, r = _compare_on_recording(lib, ctrl, S1, 1.5)
@@ -88,9 +101,25 @@ def test_c_step_equals_the_real_time_step_on_a_recorded_trajectory(lib, name, op
         assert r.controller_state[-1].any()  # the adaptive state moved
 
 
-@pytest.mark.parametrize("name", list(CLASSES))
-def test_c_step_saturation_and_anti_windup_match_the_real_time_step(lib, name):
-    ctrl = make_controller(name, S2.model, {})
+@pytest.mark.parametrize("opts", [IMPLICIT, {**IMPLICIT, "phi_switch": "element", "second_exponent": "phi"},
+                                  {**IMPLICIT, "uv": "corless", "theta_switch": "element"},
+                                  {**IMPLICIT, "surface": "ni", "sbar_switch": "exact", "h0": (0.5, 0.1)}],
+                         ids=_case_id)
+def test_the_implicit_c_step_equals_the_real_time_step_from_far_off_the_surface(lib, opts):
+    """From an initial error of 3.9 rad (||sigma|| 11 to 65) the implicit step solves a
+    stiff equation at every tick; C and Python must still agree to round-off."""
+    ctrl = make_controller("ftnsm", S1.model, opts)
+    sn = []
+    wt, ws, n, r = _compare_on_recording(lib, ctrl, S1, 1.0, q0=FAR_Q0, sigma_norms=sn)
+    assert n == 1001 and r.status == "ok"
+    assert max(sn) > 5.0 and sn[-1] < 1.0  # far off the surface (phi switched, Omega ~ 1 + Psi), then near it
+    assert wt <= 1e-12, f"torque differs by {wt:.3g} (relative)"
+    assert ws <= 1e-12, f"state differs by {ws:.3g} (relative)"
+
+
+@pytest.mark.parametrize("name,opts", [(name, {}) for name in CLASSES] + [("ftnsm", IMPLICIT)], ids=_case_id)
+def test_c_step_saturation_and_anti_windup_match_the_real_time_step(lib, name, opts):
+    ctrl = make_controller(name, S2.model, opts)
     wt, ws, _, r = _compare_on_recording(lib, ctrl, S2, 1.5, torque_limit=LIM, anti_windup="freeze")
     assert (np.abs(r.tau) >= np.array(LIM) - 1e-12).any()  # saturation was exercised
     assert wt <= 1e-12 and ws <= 1e-12
@@ -98,12 +127,12 @@ def test_c_step_saturation_and_anti_windup_match_the_real_time_step(lib, name):
 
 def test_the_ftnsm_quadratic_branch_and_the_tolerance_switch_are_exercised(lib):
     """A longer recording reaches |z1| < Delta, where sbar_switch and j_coeff act."""
-    for opts in ({}, {"sbar_switch": "tol"}, {"j_coeff": "printed"}):
+    for opts in ({}, {"sbar_switch": "tol"}, {"j_coeff": "printed"}, {**IMPLICIT, "sbar_switch": "tol"}):
         ctrl = make_controller("ftnsm", S1.model, opts)
         wt, ws, _, r = _compare_on_recording(lib, ctrl, S1, 4.0)
         assert wt <= 1e-12 and ws <= 1e-12
-    err = np.abs(r.q - S1.reference.evaluate(r.t)[0])
-    assert (err.max(axis=1) < ctrl.gains.Delta).any()
+        err = np.abs(r.q - S1.reference.evaluate(r.t)[0])
+        assert (err < ctrl.gains.Delta).any(), opts  # the branch is chosen per joint
 
 
 def test_c_controllers_are_re_entrant(lib):
@@ -165,9 +194,9 @@ def _strict_compile(cwd, sources, *extra):
     assert r.stderr == ""
 
 
-@pytest.mark.parametrize("name", list(CLASSES))
-def test_exported_sources_compile_cleanly_with_strict_flags(tmp_path, name):
-    export_c(make_controller(name, TwoLinkArm.paper_nominal(), {}), tmp_path)
+@pytest.mark.parametrize("name,opts", [(name, {}) for name in CLASSES] + [("ftnsm", IMPLICIT)], ids=_case_id)
+def test_exported_sources_compile_cleanly_with_strict_flags(tmp_path, name, opts):
+    export_c(make_controller(name, TwoLinkArm.paper_nominal(), opts), tmp_path)
     _strict_compile(tmp_path, [*LIBRARY_SOURCES, "example.c"], "-O2")
     _strict_compile(tmp_path, ["ft_bench.c"], "-O2")
 
@@ -243,21 +272,22 @@ def test_c_enums_mirror_the_python_option_names_and_values():
     text = (C_DIR / "ft.h").read_text()
     consts = {m: int(v) for m, v in re.findall(r"\b(FT_[A-Z0-9_]+) = (\d+)", text)}
     expected = {}
+    assert PYTHON_ONLY_OPTIONS == {}  # every option of every controller is in C
     for name, cls in CLASSES.items():
         for opt, allowed in cls.OPTIONS.items():
-            if opt in PYTHON_ONLY_OPTIONS.get(name, ()):
-                continue
             for i, v in enumerate(allowed):
                 expected[enum_constant(opt, v)] = i
     for i, v in enumerate(("none", "freeze")):
         expected[enum_constant("anti_windup", v)] = i
     assert consts == expected
+    assert consts["FT_DISCRETIZATION_IMPLICIT"] == 1
     for name, cls in CLASSES.items():  # each option is a member of its C options struct
         for opt in cls.OPTIONS:
-            if opt in PYTHON_ONLY_OPTIONS.get(name, ()):
-                assert not re.search(rf"\bft_{opt} {opt};", text), opt
-                continue
             assert re.search(rf"\bft_{opt} {opt};", text), opt
+    # discretization is appended last, after h0, as in the Python option list
+    body = re.search(r"typedef struct \{([^}]*)\} ft_ftnsm_options;", text).group(1)
+    members = re.findall(r"^\s*\w+ (\w+)(?:\[\d\])?;", body, flags=re.M)
+    assert members == [*(k for k in AdaptiveFTNSM.OPTIONS if k != "discretization"), "h0", "discretization"]
 
 
 def _make(folder, *args):
@@ -267,17 +297,18 @@ def _make(folder, *args):
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="no make")
-@pytest.mark.parametrize("name", list(CLASSES))
-def test_the_exported_example_reproduces_simulate_zoh_for_30_s(tmp_path, name):
+@pytest.mark.parametrize("name,opts", [(name, {}) for name in CLASSES] + [("ftnsm", IMPLICIT)], ids=_case_id)
+def test_the_exported_example_reproduces_simulate_zoh_for_30_s(tmp_path, name, opts):
     out = tmp_path / "c"
-    assert main(["export-c", "--controller", name, "--out", str(out)]) == 0
+    sets = [a for k, v in opts.items() for a in ("--set", f"{k}={v}")]
+    assert main(["export-c", "--controller", name, *sets, "--out", str(out)]) == 0
     _make(out)  # a plain make builds the example
     r = subprocess.run(["./example", "run.csv"], cwd=out, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     lines = (out / "run.csv").read_text().splitlines()
     assert lines[0] == "t,q1,q2,dq1,dq2,tau1,tau2"
     data = np.loadtxt(out / "run.csv", delimiter=",", skiprows=1)
-    ctrl = make_controller(name, S1.model, {})
+    ctrl = make_controller(name, S1.model, opts)
     res = ft.simulate(S1.plant, ctrl, S1.reference, q0=S1.q0, dq0=S1.dq0, t_final=30.0, dt=1e-3,
                       disturbance=S1.disturbance, hold="zoh")
     assert res.status == "ok" and data.shape == (30001, 7)
@@ -314,11 +345,12 @@ def _sanitizers_work(tmp_path):
     return subprocess.run([str(exe)], capture_output=True).returncode == 0
 
 
-def test_the_example_runs_clean_under_address_and_undefined_sanitizers(tmp_path):
+@pytest.mark.parametrize("opts", [{}, IMPLICIT], ids=_case_id)
+def test_the_example_runs_clean_under_address_and_undefined_sanitizers(tmp_path, opts):
     if not _sanitizers_work(tmp_path):
         pytest.skip("the C compiler has no working -fsanitize=address,undefined")
     out = tmp_path / "c"
-    export_c(make_controller("ftnsm", TwoLinkArm.paper_nominal(), {}), out)
+    export_c(make_controller("ftnsm", TwoLinkArm.paper_nominal(), opts), out)
     flags = ["-std=c99", "-O1", "-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
              "-fno-sanitize-recover=all"]
     r = subprocess.run([CC, *flags, "-o", "example_san", "example.c", *LIBRARY_SOURCES, "-lm"], cwd=out,
@@ -395,10 +427,12 @@ def test_the_exported_header_round_trips_the_gains_of_a_tune_result(tmp_path, na
 def test_the_header_holds_the_options_and_h0(tmp_path):
     out = tmp_path / "c"
     assert main(["export-c", "--controller", "ftnsm", "--set", "uv=corless", "--set", "surface=ni",
-                 "--set", "h0=0.25,0.5", "--set", "a1=1.5", "--out", str(out)]) == 0
+                 "--set", "h0=0.25,0.5", "--set", "a1=1.5", "--set", "discretization=implicit",
+                 "--out", str(out)]) == 0
     h = parse_header((out / "ft_export.h").read_text())
     o = h["ft_export_options"]
     assert o["uv"] == "FT_UV_CORLESS" and o["surface"] == "FT_SURFACE_NI" and o["j_coeff"] == "FT_J_COEFF_DERIVED"
+    assert o["discretization"] == "FT_DISCRETIZATION_IMPLICIT" and list(o)[-1] == "discretization"
     assert o["h0"] == (0.25, 0.5)
     assert h["ft_export_gains"]["a1"] == (1.5, 1.5) and h["ft_export_gains"]["a2"] == (0.7, 1.3)
     assert h["ft_export_loop"]["period"] == 1e-3
@@ -444,9 +478,41 @@ def test_the_c_timing_loop_reports_a_time():
     assert 0 < ns < 1e6
 
 
-def test_the_implicit_law_is_not_exported(tmp_path):
-    # the C step has the explicit law only: exporting the implicit one would silently change the law
-    c = AdaptiveFTNSM(discretization="implicit")
-    with pytest.raises(ValueError, match="discretization='implicit' is not available in C"):
-        export_c(c, tmp_path / "out")
-    assert not (tmp_path / "out").exists()
+def test_the_c_step_refuses_the_implicit_law_with_printed_uv_and_leaves_everything_unchanged(lib):
+    """Python refuses uv='printed' with the implicit law (its boundary layer is not
+    monotone); the C step returns FT_BAD_OPTION (4) for it and for a discretization
+    value outside the enum, before touching the state or the output."""
+    import ctypes
+
+    with pytest.raises(ValueError, match="uv='printed'"):
+        AdaptiveFTNSM(uv="printed", discretization="implicit")
+    c = lib.controller(make_controller("ftnsm", S1.model, {"uv": "printed", "h0": (0.3, 0.2)}))
+    ref = S1.reference(0.0)
+    c.step(S1.q0, np.zeros(2), ref)  # the explicit law with printed u_v runs
+    before, ticks, out = c.state_vector(), c.state.ticks, bytes(c.output)
+    for value in (1, 2, -1):
+        c.options.discretization = value
+        with pytest.raises(ValueError, match="FT_BAD_OPTION"):
+            c.step(S1.q0, np.zeros(2), ref)
+        code = c._step(ctypes.byref(c.gains), ctypes.byref(c.options), ctypes.byref(c.loop),
+                       ctypes.byref(c.input), ctypes.byref(c.state), ctypes.byref(c.output))
+        assert code == 4
+        assert np.array_equal(c.state_vector(), before) and c.state.ticks == ticks and bytes(c.output) == out
+    c.options.uv = 0  # linear: the implicit law runs
+    c.options.discretization = 1
+    c.step(S1.q0, np.zeros(2), ref)
+    assert c.state.ticks == ticks + 1
+    c2 = lib.controller(make_controller("ftnsm", S1.model, {"discretization": "implicit", "h0": (0.3, 0.2)}))
+    c2.step(S1.q0, np.zeros(2), ref)
+    c2.state.h[0], c2.state.h[1] = before  # same state: the same step as c's
+    assert np.array_equal(c2.step(S1.q0, np.zeros(2), ref), np.array(c.output.tau[:]))
+
+
+def test_export_c_refuses_the_implicit_law_with_printed_uv_in_one_line(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["export-c", "--controller", "ftnsm", "--set", "uv=printed", "--set", "discretization=implicit",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "discretization" in err and "uv" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()
