@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import fixedtime  # noqa: F401  (imports the kernels inside the cache context)
+import fixedtime as ft
 from fixedtime import _cache
 
 
@@ -65,6 +66,33 @@ def test_each_family_gets_its_own_kernel_and_cache_entry():
     assert loop.run_kernel(1, 0, 2).signatures == []
     # the module's own template is untouched
     assert loop._PLANT_ACCEL is None and loop._LAW is None
+
+
+def test_the_implicit_solver_is_compiled_only_for_runs_that_ask_for_it():
+    from fixedtime._kernels import families, loop
+    from fixedtime.controllers.ftnsm import FTNSM_CODE, _ftnsm_implicit
+
+    ex = loop.run_kernel(0, 0, FTNSM_CODE)
+    im = loop.run_kernel(0, 0, FTNSM_CODE, implicit=True)
+    assert ex is not im and ex.py_func.__name__ != im.py_func.__name__
+    explicit_law = families.ftnsm_law_explicit.py_func.__globals__["_ftnsm_implicit"]
+    assert explicit_law is families._implicit_not_compiled and explicit_law is not _ftnsm_implicit
+    # the choice follows the option rows: one implicit row in a batch picks the full law
+    c = ft.make_controller("ftnsm", ft.paper_case(1).model, {})
+    ci = ft.make_controller("ftnsm", ft.paper_case(1).model, {"discretization": "implicit"})
+    co, coi = c.kernel_spec()[2], ci.kernel_spec()[2]
+    assert not families.needs_implicit(FTNSM_CODE, co) and families.needs_implicit(FTNSM_CODE, coi)
+    assert families.needs_implicit(FTNSM_CODE, np.stack([co, coi, co]))
+    assert not families.needs_implicit(0, coi)  # CTC has no such option
+    # the explicit-only copy, were it ever handed an implicit row, gives a non-finite command
+    # (the run stops, status non-finite) instead of running the explicit law under that name
+    _, g, _ = ci.kernel_spec()
+    R = np.zeros((1, 2))
+    M0 = np.eye(2)
+    tau, dxc, W = np.zeros(2), np.zeros(2), np.zeros((8, 2))
+    args = (g, coi, 2, 0.0, 1e-3, np.array([0.3, -0.2]), np.zeros(2), R, R, R, 0, np.zeros(2), M0, np.zeros(2))
+    assert np.isnan(families.law_ftnsm(*args, tau, dxc, W)) and np.isnan(tau).all()
+    assert np.isfinite(families.law_ftnsm_implicit(*args, tau, dxc, W)) and np.isfinite(tau).all()
 
 
 def test_unknown_family_codes_are_refused():

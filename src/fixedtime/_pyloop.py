@@ -52,7 +52,7 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     """Run one closed loop of ``plant`` under ``controller`` with the validated
     ``setup`` (from :func:`fixedtime.simulate.prepare`); returns a Result."""
     from ._kernels.loop import _advance, _apply, _measure, _stage
-    from ._kernels.families import control_law
+    from ._kernels.families import control_law, needs_implicit
     from .results import make_result
 
     n, N, dt, t0 = setup.n, setup.N, setup.dt, setup.t0
@@ -63,7 +63,7 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     Rq, Rdq, Rddq, dist = setup.ref_q, setup.ref_dq, setup.ref_ddq, setup.dist
     model = controller.model
     ccode, cg, co = controller.kernel_spec()
-    compiled_law = control_law(ccode)[1]
+    compiled_law = control_law(ccode, needs_implicit(ccode, co))[1]
     nx = controller.n_state
     nxb = max(nx, 1)
 

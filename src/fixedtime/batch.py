@@ -384,8 +384,10 @@ def _check_gains(tmpl, CG):
 def _run_chunk(job, arrays):
     """Run one chunk of a batch (top level, so process pools can pickle it)."""
     from ._kernels.batch import batch_kernel
+    from ._kernels.families import needs_implicit
 
-    kernel = batch_kernel(job["pcode"], job["mcode"], job["ccode"], serial=bool(job.get("serial")))
+    kernel = batch_kernel(job["pcode"], job["mcode"], job["ccode"], serial=bool(job.get("serial")),
+                          implicit=needs_implicit(job["ccode"], arrays["CO"]))
 
     setup = job["setup"]
     n, nx, N = job["n"], job["nx"], setup.N

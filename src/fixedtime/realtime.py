@@ -68,6 +68,7 @@ class RealTimeController:
 
     def __init__(self, controller, reference, period=None, *, block=4096, xc0=None, options=None,
                  **run_options):
+        from ._kernels.families import needs_implicit
         from ._kernels.loop import RT_OK, rt_offsets, tick_kernel
 
         if not isinstance(controller, ControllerBase):
@@ -136,7 +137,8 @@ class RealTimeController:
         self._block = int(block)
         self._R = np.zeros((3, self._block, n))
         self._R1 = np.zeros((3, 1, n))
-        self._tick = tick_kernel(mcode, ccode)  # compiled for this model family and law only
+        # compiled for this model family and law only
+        self._tick = tick_kernel(mcode, ccode, needs_implicit(ccode, co))
         self._OK = RT_OK
         self.reset()
         # compile (or load) now, so that the first real tick is not the slow one

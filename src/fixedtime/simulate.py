@@ -173,13 +173,15 @@ def simulate(plant, controller, reference, *, q0, dq0=None, disturbance=None, xc
 
 
 def _run_compiled(plant, controller, setup, q0, dq0, xc0):
+    from ._kernels.families import needs_implicit
     from ._kernels.loop import run_kernel, simulate_one_kernel
 
     n, N, nx = setup.n, setup.N, controller.n_state
     pcode, pp = plant.kernel_spec()
     mcode, mp = controller.model.kernel_spec()
     ccode, cg, co = controller.kernel_spec()
-    simulate_one = simulate_one_kernel(pcode, mcode, ccode)  # compiled for these families only
+    implicit = needs_implicit(ccode, co)
+    simulate_one = simulate_one_kernel(pcode, mcode, ccode, implicit=implicit)  # these families only
     S = N + 1
     out_q = np.empty((S, n))
     out_dq = np.empty((S, n))
@@ -193,7 +195,7 @@ def _run_compiled(plant, controller, setup, q0, dq0, xc0):
             setup.std_q, setup.std_dq, setup.quant, setup.seed, setup.noisy, setup.bound,
             1, out_q, out_dq, out_tau, out_xc, out_sig,
             False, 0.0, 0.0, np.zeros(0), 0.0, np.zeros(0)]
-    if not getattr(run_kernel(pcode, mcode, ccode), "signatures", True):  # plain Python: no JIT
+    if not getattr(run_kernel(pcode, mcode, ccode, implicit), "signatures", True):  # plain Python: no JIT
         # compile (or load from cache) first, so wall_time measures the run alone
         warm = list(args)
         warm[18] = 0

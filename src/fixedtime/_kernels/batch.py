@@ -55,11 +55,12 @@ def _many(pcode, PP, mcode, MP, ccode, CG, CO, n, nx,
 
 
 @functools.cache
-def batch_kernel(pcode, mcode, ccode, serial=False):
+def batch_kernel(pcode, mcode, ccode, serial=False, implicit=False):
     """The compiled :func:`_many` for one plant family, model family and law:
-    parallel over samples, or (``serial``) one thread with the GIL released."""
-    suffix, _ = loop_bindings(pcode, mcode, ccode)
-    one = simulate_one_kernel(pcode, mcode, ccode, compiled=True)
+    parallel over samples, or (``serial``) one thread with the GIL released;
+    ``implicit``: the law's copy with its implicit discretisation."""
+    suffix, _ = loop_bindings(pcode, mcode, ccode, implicit)
+    one = simulate_one_kernel(pcode, mcode, ccode, compiled=True, implicit=implicit)
     if serial:
         return specialise(_many, "simulate_many_serial__" + suffix, {"nogil": True}, _SIMULATE_ONE=one)
     return specialise(_many, "simulate_many__" + suffix, {"parallel": True}, _SIMULATE_ONE=one)

@@ -18,7 +18,8 @@ calls three module globals:
 :func:`fixedtime._cache.specialise` makes one compiled copy of a body per
 (plant family, model family, law) with those names bound, on first use, and
 caches it. A paper-case FTNSM run therefore compiles the two-link arm and the
-FTNSM law and nothing else; a Panda run compiles the tree family. Before,
+FTNSM law and nothing else (and FTNSM's implicit discretisation only when an
+option row asks for it); a Panda run compiles the tree family. Before,
 one kernel switched on integer codes at run time, so every run compiled every
 family and every law: minutes on a new machine, growing with each family.
 
@@ -32,11 +33,15 @@ code is typed once however many kernels use them.
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 from numba import njit
 
+from .._cache import specialise
 from ..controllers.anftsmc import ANFTSMC_CODE, anftsmc_law
 from ..controllers.ctc import CTC_CODE, ctc_law
-from ..controllers.ftnsm import FTNSM_CODE, ftnsm_law
+from ..controllers.ftnsm import FTNSM_CODE, AdaptiveFTNSM, ftnsm_law
 from ..plants._compiled import PLANT_NLINK, PLANT_TREE, PLANT_TWOLINK, nlink_mcg, twolink_mcg
 from .linalg import spd_solve
 from .tree import tree_mb
@@ -108,8 +113,32 @@ def bias_tree(mp, n, q, dq, M0, C0, G0, b0, tw):
 # ---- control laws ---------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
-def law_ftnsm(cg, co, n, t, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
+def law_ftnsm_implicit(cg, co, n, t, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
     return ftnsm_law(n, cg, co, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W)
+
+
+@njit(cache=True, inline="always")
+def _implicit_not_compiled(n, g, o, h, Rddq, gi, xc, M0, b0, tau, dxc, W, chi, chid, nsig, Gm, phi_norm, K):
+    """Stands for the implicit update in the explicit-only copy of the law; the
+    kernels pick the copy with the update whenever an option row asks for it,
+    so this is never reached. Were it reached, the command is not finite and
+    the run stops with status non-finite instead of silently running explicit."""
+    for i in range(n):
+        tau[i] = math.nan
+    dxc[0] = math.nan
+    dxc[1] = math.nan
+    return math.nan
+
+
+# FTNSM without its implicit discretisation: the law most runs use, compiled without the
+# implicit solver (a fifth of the law's compile time)
+ftnsm_law_explicit = specialise(getattr(ftnsm_law, "py_func", ftnsm_law), "ftnsm_law_explicit",
+                                {"forceinline": True, "_nrt": False}, _ftnsm_implicit=_implicit_not_compiled)
+
+
+@njit(cache=True, inline="always")
+def law_ftnsm(cg, co, n, t, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
+    return ftnsm_law_explicit(n, cg, co, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W)
 
 
 @njit(cache=True, inline="always")
@@ -128,6 +157,19 @@ PLANTS = {PLANT_TWOLINK: ("twolink", accel_twolink, bias_twolink),
 LAWS = {FTNSM_CODE: ("ftnsm", law_ftnsm),
         ANFTSMC_CODE: ("anftsmc", law_anftsmc),
         CTC_CODE: ("ctc", law_ctc)}
+#: the laws with an implicit discretisation: the copy that has it
+IMPLICIT_LAWS = {FTNSM_CODE: ("ftnsm_implicit", law_ftnsm_implicit)}
+_DISC = list(AdaptiveFTNSM.OPTIONS).index("discretization")
+_IMPLICIT = AdaptiveFTNSM.OPTIONS["discretization"].index("implicit")
+
+
+def needs_implicit(ccode, co) -> bool:
+    """Whether law ``ccode`` with option codes ``co`` (one row, or one row per
+    run of a batch) needs the copy with the implicit discretisation."""
+    if int(ccode) not in IMPLICIT_LAWS:
+        return False
+    co = np.asarray(co)
+    return co.shape[-1] > _DISC and bool((co[..., _DISC] == _IMPLICIT).any())
 
 
 def plant_family(code):
@@ -138,17 +180,20 @@ def plant_family(code):
         raise ValueError(f"unknown compiled plant family code {code!r}; known: {sorted(PLANTS)}") from None
 
 
-def control_law(code):
-    """(name, law) of the compiled control law ``code``; ValueError for an unknown code."""
+def control_law(code, implicit=False):
+    """(name, law) of the compiled control law ``code`` (with ``implicit``, the
+    copy that has the implicit discretisation); ValueError for an unknown code."""
     try:
+        if implicit and int(code) in IMPLICIT_LAWS:
+            return IMPLICIT_LAWS[int(code)]
         return LAWS[int(code)]
     except (KeyError, TypeError, ValueError):
         raise ValueError(f"unknown compiled control law code {code!r}; known: {sorted(LAWS)}") from None
 
 
-def loop_bindings(pcode, mcode, ccode):
+def loop_bindings(pcode, mcode, ccode, implicit=False):
     """The suffix naming one specialisation and the globals it binds."""
     pname, accel, _ = plant_family(pcode)
     mname, _, bias = plant_family(mcode)
-    lname, law = control_law(ccode)
+    lname, law = control_law(ccode, implicit)
     return f"{pname}_{mname}_{lname}", {"_PLANT_ACCEL": accel, "_MODEL_BIAS": bias, "_LAW": law}

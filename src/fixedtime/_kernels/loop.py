@@ -471,15 +471,16 @@ _PLANT_ACCEL = _MODEL_BIAS = _LAW = _RUN = None
 
 
 @functools.cache
-def run_kernel(pcode, mcode, ccode):
+def run_kernel(pcode, mcode, ccode, implicit=False):
     """The compiled :func:`_run` for plant family ``pcode``, model family
-    ``mcode`` and control law ``ccode``."""
-    suffix, subs = loop_bindings(pcode, mcode, ccode)
+    ``mcode`` and control law ``ccode`` (``implicit``: the law's copy with its
+    implicit discretisation, see :func:`~fixedtime._kernels.families.needs_implicit`)."""
+    suffix, subs = loop_bindings(pcode, mcode, ccode, implicit)
     return specialise(_run, "_run__" + suffix, {"_nrt": False}, **subs)
 
 
 @functools.cache
-def simulate_one_kernel(pcode, mcode, ccode, compiled=False):
+def simulate_one_kernel(pcode, mcode, ccode, compiled=False, implicit=False):
     """:func:`simulate_one` for one family (see :func:`run_kernel`).
 
     By default a plain Python copy: it allocates the buffers with NumPy and
@@ -490,17 +491,17 @@ def simulate_one_kernel(pcode, mcode, ccode, compiled=False):
     compiled copy that a batch kernel calls once per run. (Inlining it into the
     batch kernel at the Numba level is not possible: the Numba inliner refuses
     a function whose globals are bound this way.)"""
-    suffix, _ = loop_bindings(pcode, mcode, ccode)
-    run = run_kernel(pcode, mcode, ccode)
+    suffix, _ = loop_bindings(pcode, mcode, ccode, implicit)
+    run = run_kernel(pcode, mcode, ccode, implicit)
     if compiled:
         return specialise(simulate_one, "simulate_one__" + suffix, None, _RUN=run)
     return bind_globals(simulate_one, "simulate_one_py__" + suffix, _RUN=run)
 
 
 @functools.cache
-def tick_kernel(mcode, ccode):
+def tick_kernel(mcode, ccode, implicit=False):
     """The compiled :func:`control_tick` for model family ``mcode`` and law ``ccode``."""
     mname, _, bias = plant_family(mcode)
-    lname, law = control_law(ccode)
+    lname, law = control_law(ccode, implicit)
     return specialise(control_tick, f"control_tick__{mname}_{lname}", {"_nrt": False},
                       _MODEL_BIAS=bias, _LAW=law)
