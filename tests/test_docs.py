@@ -218,8 +218,9 @@ def test_doc_blocks_compile():
 
 EXAMPLES = sorted(p.name for p in (ROOT / "examples").glob("*.py"))
 EXAMPLE_ARGS = {"panda_tracking.py": ["--t-final", "0.2"],
-                # kappa gains only: a tuned folder would need a tuning study first
-                "tuned_vs_kappa.py": ["--robot", "ur5", "--t-final", "0.2"]}
+                # the UR5 gains that docs/robots.md's table comes from
+                "tuned_vs_kappa.py": ["--robot", "ur5", "--tuned", str(ROOT / "docs" / "tuning" / "ur5"),
+                                      "--t-final", "0.2"]}
 
 
 def test_every_example_has_short_args():
