@@ -85,6 +85,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if not (np.isfinite(args.t_final) and args.t_final > 0):
         ap.error(f"--t-final must be a positive number of seconds, got {args.t_final!r}")
+    if not (np.isfinite(args.dt) and 0 < args.dt <= args.t_final / 4):
+        ap.error(f"--dt must be a positive step of at most a quarter of --t-final, got {args.dt!r}")
     tuned = {}
     if args.tuned is not None:
         for c in CONTROLLERS:
@@ -96,9 +98,11 @@ def main(argv=None):
                 tuned[c] = read_gains_toml(f, c)[1]
             except ValueError as exc:
                 ap.error(f"--tuned: {exc}")
+    try:
+        case = robot_case(args.robot, disturbance_scale=1.0)
+    except (ValueError, FileNotFoundError) as exc:
+        ap.error(f"--robot: {exc}")
     args.out.mkdir(parents=True, exist_ok=True)
-
-    case = robot_case(args.robot, disturbance_scale=1.0)
     kappa = robust_gain_scale(case.plant, case.model, case.disturbance)
     effort = np.asarray(case.plant.effort_limits, dtype=float)
     window = (args.t_final / 2, args.t_final)

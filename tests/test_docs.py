@@ -240,6 +240,35 @@ def test_example_runs(script, tmp_path):
     assert out.is_dir() and any(out.iterdir()), f"{script} wrote nothing into --out"
 
 
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_tuned_vs_kappa_runs_the_studys_first_trial(robot):
+    """The example's kappa gains are the set a tuning study on the robot evaluates first
+    (its own code path: the study's start coordinates decoded by the robot search space),
+    and they differ from plain scaled_gain_settings only where the paper has a per-joint pair."""
+    pytest.importorskip("pinocchio")
+    import importlib.util
+
+    from fixedtime.controllers.spaces import robot_space
+    from fixedtime.robots import robust_gain_scale, scaled_gain_settings
+    from fixedtime.studies.tuning.objective import ObjectiveSpec, robot_setup
+    from fixedtime.studies.tuning.study import _start_coordinates
+
+    spec_ = importlib.util.spec_from_file_location("tuned_vs_kappa", ROOT / "examples" / "tuned_vs_kappa.py")
+    example = importlib.util.module_from_spec(spec_)
+    spec_.loader.exec_module(example)
+    case = robot_setup(robot)
+    kappa = robust_gain_scale(case.plant, case.model, case.disturbance)
+    assert kappa > 1.0
+    for c in example.CONTROLLERS:
+        space = robot_space(c)
+        study_first = space.gain_settings(_start_coordinates(space, ObjectiveSpec(robot=robot)))
+        mine = example.kappa_gains(c, kappa)
+        assert mine == study_first, c
+        for k, v in scaled_gain_settings(c, kappa).items():  # the robust terms: scaled as documented
+            assert mine[k] == pytest.approx(v, rel=1e-12), (c, k)
+    assert example.kappa_gains("ftnsm", kappa)["a1"] == pytest.approx(0.5 * (1.6 + 1.7))
+
+
 def test_testing_md_names_every_test_file():
     text = (ROOT / "docs" / "testing.md").read_text(encoding="utf-8")
     tests = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "tests").rglob("test_*.py"))
