@@ -45,7 +45,7 @@ class RealTimeController:
     Parameters
     ----------
     controller : a fixedtime controller (ComputedTorque, AdaptiveFTNSM, ANFTSMC)
-        with a compiled nominal model (TwoLinkArm, NLinkPlanarArm).
+        with a compiled nominal model (TwoLinkArm, NLinkPlanarArm, PinocchioRobot).
     reference : the desired trajectory.
     period : control period [s] (> 0); may instead come from
         ``options.control_period``.
@@ -77,7 +77,7 @@ class RealTimeController:
             raise TypeError(f"reference must be a fixedtime Reference, got {type(reference).__name__}")
         if not hasattr(controller.model, "kernel_spec"):
             raise TypeError("RealTimeController needs a controller whose nominal model is compiled "
-                            "(TwoLinkArm, NLinkPlanarArm)")
+                            "(TwoLinkArm, NLinkPlanarArm, PinocchioRobot)")
         n = controller.n_dof
         if reference.n_dof != n:
             raise ValueError(f"reference has {reference.n_dof} degrees of freedom but the controller has {n}")
