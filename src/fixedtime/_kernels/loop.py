@@ -170,9 +170,10 @@ def _run(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
     :mod:`fixedtime._kernels.families`); the codes stay in the signature so
     that every specialisation takes the same arguments, and are not read.
 
-    Compiled without Numba's reference counting (``_nrt=False``): every small
-    helper is inlined at the Numba IR level, and each inlined array argument is
-    a new variable whose incref/decref pair (an atomic instruction each) the
+    Compiled without Numba's reference counting (``_nrt=False``), as are the
+    helpers it calls (inlined by LLVM, or at the Numba level for the small
+    adapters): with reference counting, each array argument of an inlined helper
+    is a new variable whose incref/decref pair (an atomic instruction each) the
     refcount pruner does not remove inside loops and branches. Measured here,
     those atomics took 25 % of a 30 s FTNSM run and two thirds of a CTC run.
     Nothing in this function allocates, so it needs no runtime.
@@ -321,8 +322,9 @@ def simulate_one(pcode, pp, mcode, mp, ccode, cg, co, n, nx,
                  do_metrics, w0, w1, tols, sig_band, out_m):
     """Run one closed loop; returns (status, index of the last kept sample).
 
-    A template, compiled per family by :func:`simulate_one_kernel` (it
-    allocates the work buffers, then calls that family's :func:`_run`)."""
+    A template bound per family by :func:`simulate_one_kernel`: it allocates the
+    work buffers, then calls that family's compiled :func:`_run` (a plain Python
+    copy for a single run, a compiled one inside the batch kernels)."""
     # --- buffers -------------------------------------------------------------
     q = q0.copy()
     dq = dq0.copy()
