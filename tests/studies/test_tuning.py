@@ -162,6 +162,58 @@ def test_resume_continues_the_trial_count_and_never_worsens(tmp_path):
                                                                              transient=0.5), progress=None)
 
 
+def test_a_joining_worker_waits_until_the_creator_has_queued_the_paper_gains(tmp_path, monkeypatch):
+    """The creator is held up between creating the study and queueing the paper's gains; a
+    second worker that joins in that gap waits for it instead of drawing trial 0 itself."""
+    import threading
+    import time
+
+    from fixedtime.studies.tuning import study as study_mod
+
+    url = f"sqlite:///{tmp_path / 'shared.db'}"
+    real_enqueue = optuna.Study.enqueue_trial
+    held = threading.Event()
+
+    def slow_enqueue(self, *a, **k):
+        held.set()
+        time.sleep(1.5)
+        return real_enqueue(self, *a, **k)
+
+    monkeypatch.setattr(optuna.Study, "enqueue_trial", slow_enqueue)
+    results = {}
+
+    def work(key, out):
+        results[key] = tuning.tune("ctc", trials=4, out=out, storage=url, study_name="s", spec=TINY, progress=None)
+
+    creator = threading.Thread(target=work, args=("creator", tmp_path / "a"))
+    creator.start()
+    assert held.wait(60)  # the study exists, its paper gains are not queued yet
+    joiner = threading.Thread(target=work, args=("joiner", tmp_path / "b"))
+    joiner.start()
+    creator.join(300)
+    joiner.join(300)
+    assert set(results) == {"creator", "joiner"}
+    trials = optuna.load_study(study_name="s", storage=url).get_trials(deepcopy=False)
+    first = min(trials, key=lambda t: t.number)
+    assert first.number == 0 and first.user_attrs.get("start") == "paper gains"
+    assert first.params == search_space("ctc").encode(CTCGains_paper())
+    assert len([t for t in trials if t.user_attrs.get("start") == "paper gains"]) == 1
+    assert study_mod.READY_WAIT_S >= 10  # the wait covers far more than the creator's few writes
+
+
+def test_a_study_made_outside_fixedtime_is_adopted_and_seeded(tmp_path, monkeypatch):
+    from fixedtime.studies.tuning import study as study_mod
+
+    monkeypatch.setattr(study_mod, "READY_WAIT_S", 0.3)
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    optuna.create_study(study_name="tune-ctc", storage=url)  # e.g. `optuna create-study`: no settings, no trials
+    r = tuning.tune("ctc", trials=2, out=tmp_path, storage=url, spec=TINY, progress=None)
+    assert r.n_complete == 2
+    st = optuna.load_study(study_name="tune-ctc", storage=url)
+    assert st.trials[0].user_attrs.get("start") == "paper gains"
+    assert st.user_attrs["controller"] == "ctc" and st.user_attrs["objective"] == TINY.as_stored()
+
+
 def CTCGains_paper():
     from fixedtime import CTCGains
 

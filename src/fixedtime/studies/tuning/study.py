@@ -209,8 +209,18 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
                              f"({type(exc).__name__}: {msg})") from None
     url = mask_url(url)
     out = ensure_writable_dir(out)
-    attrs = study.user_attrs
     want = {"controller": controller, "objective": spec.as_stored()}
+    start = {"start": "paper gains" if spec.robot is None else "paper gains, robust terms scaled by kappa"}
+    if created:
+        # The creator seeds the study before it marks it ready: the paper's gains go in first
+        # (trial 0), then the settings, "objective" last. A joining worker waits for that mark
+        # (below), so it cannot draw a trial of its own before the paper's start is queued.
+        study.enqueue_trial(x0, user_attrs=start, skip_if_exists=True)
+        for k, v in want.items():
+            study.set_user_attr(k, v)
+        attrs = want
+    else:
+        attrs = _wait_until_ready(study, READY_WAIT_S)
     if "objective" in attrs:
         diff = [k for k in want["objective"] if attrs["objective"].get(k) != want["objective"][k]]
         if attrs.get("controller") != controller:
@@ -220,16 +230,15 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
             raise ValueError(f"study {name!r} in {url} was created with other objective settings ({', '.join(diff)}: "
                              f"{ {k: attrs['objective'].get(k) for k in diff} }); rerun with those or give another study_name")
     else:
+        # A study made outside fixedtime (e.g. `optuna create-study`), or one whose creator stopped
+        # before it was seeded: this worker adopts it, seeding it if it holds no trial yet.
+        if not study.get_trials(deepcopy=False):
+            study.enqueue_trial(x0, user_attrs=start, skip_if_exists=True)
         for k, v in want.items():
             study.set_user_attr(k, v)
     ens = objective_ensemble(spec)
     COMPLETE = optuna.trial.TrialState.COMPLETE
     done = len(study.get_trials(deepcopy=False, states=(COMPLETE,)))
-    if created and done == 0 and not study.get_trials(deepcopy=False):
-        # skip_if_exists: a second guard; the creator is the only worker that gets here
-        study.enqueue_trial(x0, user_attrs={"start": "paper gains" if spec.robot is None
-                                            else "paper gains, robust terms scaled by kappa"},
-                            skip_if_exists=True)
     times = []
 
     def objective(trial):
@@ -278,6 +287,20 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
     elif progress is not None:
         progress(f"[{controller}] study {name!r} already holds {done} complete trials (>= {trials}); nothing to run")
     return _write_study_outputs(study, controller, space, spec, out, url, times)
+
+
+READY_WAIT_S = 30.0  # how long a joining worker waits for the creator to seed a new study
+
+
+def _wait_until_ready(study, timeout):
+    """The study's settings once its creator has written them (the "objective" attribute is
+    written last); after ``timeout`` seconds, whatever is there (possibly nothing)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        attrs = study.user_attrs
+        if "objective" in attrs or time.monotonic() >= deadline:
+            return attrs
+        time.sleep(0.05)
 
 
 def _write_study_outputs(study, controller, space, spec, out, url, times):
