@@ -53,6 +53,23 @@ def test_cli_huge_run_refused_with_size(argv, capsys, tmp_path, monkeypatch):
     assert "--t-final" in err or "t_final" in err
 
 
+@pytest.mark.parametrize("argv,words", [
+    (["simulate", "--dt", "1e-320"], ["--t-final / --dt", "inf steps", "larger --dt"]),
+    (["simulate", "--t-final", "1", "--control-period", "99999999999999999999"], ["--control-period / --dt", "steps"]),
+])
+def test_cli_step_counts_that_overflow_are_refused(argv, words, capsys, tmp_path, monkeypatch):
+    """A ratio of two floats too large for an integer step count: an error naming both, not an OverflowError."""
+    _bad_cli(argv, words, capsys, tmp_path, monkeypatch)
+
+
+def test_api_step_counts_that_overflow_are_refused():
+    with pytest.raises(ValueError, match="t_final / dt"):
+        RunOptions(t_final=1.0, dt=5e-324)
+    with pytest.raises(ValueError, match="control_period / dt"):
+        RunOptions(t_final=1.0, control_period=1e300)
+    assert RunOptions(t_final=1.0, control_period=1e12).steps_per_control == 10**15  # large but countable
+
+
 def test_size_estimate_matches_the_buffers():
     # independent count: 2N+1 grid points x (t + 4 arrays of n) x 8 bytes, evaluated twice; S samples of
     # q, dq, tau (n each), xc (nx), sigma (1), copied once into the Result; plus the per-run metrics
@@ -257,6 +274,13 @@ def test_certify_closed_loop_samples_follow_samples():
     (["simulate", "--anti-windup", "freeze"], ["anti-windup", "torque-limit"]),
     (["certify", "--configs", ","], ["--configs", "no closed-loop"]),
     (["tune", "--controller", "ctc", "--study", ""], ["--study", "non-empty"]),
+    # robot-only flags on the paper's arm would be ignored without a word
+    (["simulate", "--amplitude", "nan"], ["--amplitude", "--robot runs only"]),
+    (["simulate", "--mass-error", "0.3", "--omega", "2"], ["--mass-error, --omega", "--robot runs only"]),
+    (["simulate", "--disturbance", "1"], ["--disturbance", "--robot runs only"]),
+    (["explore", "--no-browser", "--amplitude", "0.1"], ["--amplitude", "--robot runs only"]),
+    (["simulate", "--scenario", ""], ["scenario file ''", "not found"]),
+    (["simulate", "--scenario", "section_4_1", "--robot", "panda"], ["--robot", "--scenario"]),
 ])
 def test_cli_silent_surprises(argv, words, capsys, tmp_path, monkeypatch):
     _bad_cli(argv, words, capsys, tmp_path, monkeypatch)

@@ -26,6 +26,21 @@ def finite_float(name: str, value, *, positive: bool = False, nonnegative: bool 
     return x
 
 
+#: the most steps a count taken from the ratio of two user floats may hold (a float
+#: holds every integer exactly below 2**53; the kernels count in int64)
+MAX_STEPS = 2**53
+
+
+def whole_steps(span_name: str, span: float, step_name: str, step: float) -> int:
+    """``round(span / step)`` as an int, for two finite floats, step > 0: an error naming both
+    when the ratio overflows or passes :data:`MAX_STEPS` (e.g. dt = 1e-320)."""
+    ratio = span / step
+    if not abs(ratio) <= MAX_STEPS:  # also inf and nan
+        raise ValueError(f"{span_name} / {step_name} = {span!r} / {step!r} is {ratio:.3g} steps, more than "
+                         f"{float(MAX_STEPS):.3g}: give a larger {step_name} or a shorter {span_name}")
+    return int(round(ratio))
+
+
 def vector(name: str, value, n: int, *, positive: bool = False, nonnegative: bool = False,
            allow_inf: bool = False) -> np.ndarray:
     """Return ``value`` as a float64 vector of length ``n``.

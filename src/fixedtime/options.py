@@ -23,7 +23,7 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 
 import numpy as np
 
-from ._validate import choice, finite_float
+from ._validate import choice, finite_float, whole_steps
 
 __all__ = ["RunOptions", "HOLDS", "ANTI_WINDUP", "resolve", "option_names"]
 
@@ -116,14 +116,14 @@ class RunOptions:
             t_final = finite_float("t_final", self.t_final)
             if not t_final >= dt:
                 raise ValueError(f"t_final must be >= dt ({dt!r}), got {t_final!r}")
-            n_steps = int(round(t_final / dt))
+            n_steps = whole_steps("t_final", t_final, "dt", dt)
             if abs(n_steps * dt - t_final) > 1e-9 * max(1.0, t_final):
                 raise ValueError(f"t_final ({t_final!r}) must be a whole number of steps dt ({dt!r})")
             put("t_final", t_final)
         put("hold", choice("hold", self.hold, HOLDS))
         if self.control_period is not None:
             cp = finite_float("control_period", self.control_period, positive=True)
-            every = int(round(cp / dt))
+            every = whole_steps("control_period", cp, "dt", dt)
             if every < 1 or abs(every * dt - cp) > 1e-9 * cp:
                 raise ValueError(f"control_period ({cp!r}) must be a positive whole multiple of dt ({dt!r}), "
                                  f"e.g. {max(every, 1) * dt:g}")

@@ -261,7 +261,7 @@ def test_explore_robot_errors_are_one_line(capsys):
     assert cli.main(["explore", "--robot", "panda", "--mass-error", "1.5", "--no-browser"]) == 2
     assert "mass_error must be in (-1, 1)" in capsys.readouterr().err
     assert cli.main(["explore", "--lock", "panda_joint7", "--no-browser"]) == 2
-    assert "--robot only" in capsys.readouterr().err
+    assert "--lock applies to --robot runs only" in capsys.readouterr().err
 
 
 def test_explore_robot_without_pinocchio_is_one_line(capsys, monkeypatch):

@@ -147,6 +147,32 @@ def add_robot_arguments(parser, robot_help=None):
     return r
 
 
+#: the robot-only flags of :func:`add_robot_arguments` and their defaults
+ROBOT_ONLY_FLAGS = {"mass_error": ("--mass-error", 0.1), "lock": ("--lock", None), "amplitude": ("--amplitude", 0.2),
+                    "omega": ("--omega", 1.0), "disturbance": ("--disturbance", 0.0),
+                    "scale_gains": ("--scale-gains", False)}
+
+
+def refuse_robot_only_flags(args):
+    """Without ``--robot``, a robot-only flag given with another value than its default is an
+    error naming it (the paper's arm takes its model error, reference and disturbance from the
+    paper's setup, so the flag would be ignored without a word)."""
+    if getattr(args, "robot", None) is not None:
+        return
+    given = []
+    for dest, (name, default) in ROBOT_ONLY_FLAGS.items():
+        if not hasattr(args, dest):
+            continue
+        v = getattr(args, dest)
+        same = v == default if not isinstance(v, float) else (v == default and not math.isnan(v))
+        if not same:
+            given.append(name)
+    if given:
+        raise ValueError(f"{', '.join(given)} appl{'ies' if len(given) == 1 else 'y'} to --robot runs only (the "
+                         "paper's arm takes its model error, reference and disturbance from the paper); "
+                         "give --robot NAME|URDF or drop " + ("it" if len(given) == 1 else "them"))
+
+
 def parse_sets(items, controller):
     """['NAME=VALUE', ...] -> dict; a malformed item is an error naming it."""
     out = {}
@@ -188,5 +214,5 @@ def scaled_true_plant(plant, model, items):
         raise ValueError(f"--scale: {exc}") from None
 
 
-__all__ = ["add_run_option_arguments", "run_options_from_args", "given_run_option_flags", "flag",
+__all__ = ["add_run_option_arguments", "refuse_robot_only_flags", "run_options_from_args", "given_run_option_flags", "flag",
            "to_flags", "numbers", "add_scale_argument", "parse_sets", "parse_scale", "scaled_true_plant"]

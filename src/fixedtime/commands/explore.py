@@ -6,7 +6,7 @@ import argparse
 import math
 
 from .. import paper
-from ._run_options import add_robot_arguments
+from ._run_options import add_robot_arguments, refuse_robot_only_flags
 
 
 def register(sub):
@@ -46,8 +46,7 @@ def base_config(args):
         raise ValueError(f"--t-final must be a finite number > 0 [s], got {args.t_final!r}")
     spec = RobotSpec.from_args(args)
     if spec is None:
-        if args.lock or args.scale_gains:  # robot-only flags that would otherwise be ignored
-            raise ValueError("--lock and --scale-gains apply to --robot only")
+        refuse_robot_only_flags(args)  # flags that would otherwise be ignored
         return ExploreConfig(t_final=args.t_final)
     cfg = ExploreConfig(robot=spec, disturbance_scale=args.disturbance, t_final=args.t_final)
     cfg.robot_setup()  # reads the URDF; checks mass error, amplitude, disturbance

@@ -10,6 +10,7 @@ from .._io import check_output, ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller
 from ..simulate import simulate
 from ._run_options import (add_robot_arguments, add_run_option_arguments, add_scale_argument,
+                           refuse_robot_only_flags,
                            given_run_option_flags, parse_sets, run_options_from_args, scaled_true_plant, to_flags)
 
 
@@ -63,9 +64,10 @@ def run_scenario(args):
 
 def reject_with_scenario(args):
     """The run options are per-run settings; with --scenario they belong in the file."""
-    if not getattr(args, "scenario", None):
+    if getattr(args, "scenario", None) is None:
         return
-    given = given_run_option_flags(args) + (["--scale"] if args.scale else [])
+    given = (given_run_option_flags(args) + (["--scale"] if args.scale else [])
+             + (["--robot"] if getattr(args, "robot", None) is not None else []))
     if given:
         raise ValueError(f"{', '.join(given)} cannot be combined with --scenario: put the settings in the "
                          "scenario file")
@@ -73,9 +75,10 @@ def reject_with_scenario(args):
 
 def run(args):
     if args.out is not None:  # before any work: a folder with --scenario, else a file
-        args.out = check_output(args.out, kind="dir" if getattr(args, "scenario", None) else "file", flag="--out")
+        args.out = check_output(args.out, kind="dir" if getattr(args, "scenario", None) is not None else "file", flag="--out")
     reject_with_scenario(args)
-    if getattr(args, "scenario", None):
+    refuse_robot_only_flags(args)
+    if getattr(args, "scenario", None) is not None:
         return run_scenario(args)
     options = run_options_from_args(args)
     sets = parse_sets(args.set, args.controller)
