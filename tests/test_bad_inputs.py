@@ -320,3 +320,28 @@ def test_a_missing_optional_extra_is_one_line_not_a_traceback(capsys, monkeypatc
     assert main(["simulate", "--robot", "panda", "--t-final", "0.01"]) == 2
     err = capsys.readouterr().err
     assert "fixedtime[robots]" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_simulate_refuses_the_batch_keywords(s):
+    """save_every / runs belong to simulate_batch: simulate() used to pass them to its size check and
+    ignore them."""
+    from fixedtime.controllers.factory import make_controller
+
+    ctrl = make_controller("ftnsm", s.model)
+    for kw in ({"save_every": 5}, {"runs": 3}):
+        with pytest.raises(TypeError, match="unexpected keyword.*simulate_batch"):
+            simulate(s.plant, ctrl, s.reference, q0=s.q0, t_final=0.1, **kw)
+
+
+@pytest.mark.parametrize("t", ["0", None, True, [0.0]])
+def test_realtime_step_time_of_the_wrong_kind_names_t(s, t):
+    from fixedtime.controllers.factory import make_controller
+    from fixedtime.realtime import RealTimeController
+
+    rt = RealTimeController(make_controller("ftnsm", s.model), s.reference, period=1e-3)
+    with pytest.raises(TypeError, match="t must be a real number"):
+        rt.step(t, np.array([0.5, 0.2]), np.zeros(2))
+    # an int or a numpy scalar is a time like any other, and gives the float's torque
+    a = rt.step(0, np.array([0.5, 0.2]), np.zeros(2)).copy()
+    rt2 = RealTimeController(make_controller("ftnsm", s.model), s.reference, period=1e-3)
+    np.testing.assert_array_equal(a, rt2.step(0.0, np.array([0.5, 0.2]), np.zeros(2)))

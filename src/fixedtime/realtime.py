@@ -183,7 +183,7 @@ class RealTimeController:
         q, dq: float64 arrays of length n (anything else is converted, slower).
         Returns a read-only view of the torque buffer, overwritten by the next call.
         """
-        if q.__class__ is not np.ndarray or dq.__class__ is not np.ndarray:
+        if q.__class__ is not np.ndarray or dq.__class__ is not np.ndarray or t.__class__ is not float:
             return self._slow(t, q, dq, None)
         code = self._tick(t, q, dq, -1, self._R, self._F, self._I)
         if code != self._OK:
@@ -192,6 +192,9 @@ class RealTimeController:
 
     def _slow(self, t, q, dq, code):
         from ._kernels.loop import RT_BAD_SIZE, RT_NEED_REFERENCE, RT_NONFINITE, RT_OFF_GRID
+
+        if t.__class__ is not float:  # an int, numpy scalar, ... (a string or None: TypeError naming t)
+            t = finite_float("t", t)
 
         if code is None or code == RT_BAD_SIZE:
             q = vector("q", q, self.n)

@@ -19,7 +19,7 @@ from ._limits import check_run_size
 from ._validate import vector
 from .controllers.base import ControllerBase
 from .disturbances import Disturbance, ZeroDisturbance
-from .options import ANTI_WINDUP, HOLDS, RunOptions, resolve
+from .options import ANTI_WINDUP, HOLDS, RunOptions, option_names, resolve
 from .references import Reference
 from .results import Result, make_result  # noqa: F401 (make_result: old import path)
 
@@ -160,6 +160,10 @@ def simulate(plant, controller, reference, *, q0, dq0=None, disturbance=None, xc
 
     Returns a :class:`Result`; a diverging run returns normally with its status.
     """
+    internal = sorted(set(run_options) & {"runs", "save_every", "check_only"})
+    if internal:  # prepare()'s own keywords: simulate keeps every sample of one run
+        raise TypeError(f"simulate() got unexpected keyword(s) {internal}; its run options are "
+                        f"{', '.join(option_names())} (save_every belongs to simulate_batch)")
     setup = prepare(plant, controller, reference, disturbance=disturbance, options=options, **run_options)
     n = setup.n
     q0 = vector("q0", q0, n)
