@@ -98,6 +98,8 @@ def _resolve(robot) -> tuple:
     if not isinstance(robot, (str, os.PathLike)):
         raise TypeError(f"robot must be a robot name or a URDF path, got {type(robot).__name__}")
     s = os.fspath(robot)
+    if not s.strip():
+        raise ValueError(f"robot must be a robot name ({', '.join(ROBOTS)}) or a URDF path, got {s!r}")
     if s in ROBOTS:
         rel, locked, home = ROBOTS[s]
         path = robots_dir() / rel
@@ -107,7 +109,8 @@ def _resolve(robot) -> tuple:
     path = Path(s)
     if path.suffix.lower() in (".urdf", ".xml") or path.exists() or os.sep in s:
         if not path.is_file():
-            raise FileNotFoundError(f"URDF file {s!r} does not exist")
+            what = "is a folder, not a URDF file" if path.is_dir() else "does not exist"
+            raise FileNotFoundError(f"URDF file {s!r} {what}")
         return path, (), None
     raise ValueError(f"unknown robot {s!r}; available: {', '.join(ROBOTS)} (or the path of a .urdf file)")
 
