@@ -236,6 +236,12 @@ def test_gains_file_errors(tmp_path):
     assert tuning.read_gains_toml(p, "ctc") == ("ctc", {"Kp": 100.0})
     with pytest.raises(FileNotFoundError):
         tuning.read_gains_toml(tmp_path / "missing.toml")
+    p.write_text("# nothing here\n")  # an empty file is a mistake, not "the paper's gains"
+    for controller in (None, "ctc"):
+        with pytest.raises(ValueError, match="is empty"):
+            tuning.read_gains_toml(p, controller)
+    p.write_text('controller = "ctc"\n')  # the controller alone: its default gains
+    assert tuning.read_gains_toml(p) == ("ctc", {})
 
 
 def test_bad_arguments(tmp_path):

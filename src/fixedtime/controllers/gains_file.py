@@ -57,6 +57,9 @@ def read_gains_toml(path, controller: str | None = None):
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"gains file {str(path)!r} is not valid TOML: {exc}") from exc
+    if not data:
+        raise ValueError(f"gains file {str(path)!r} is empty: it needs a controller = \"...\" line and "
+                         "gain = value lines (fixedtime tune writes such files)")
     name = data.pop("controller", controller)
     names = controller_names()
     if name is None:
