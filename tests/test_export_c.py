@@ -465,6 +465,18 @@ def test_bad_arguments_exit_2_naming_the_argument_and_write_nothing(tmp_path, ca
     assert not out.exists()
 
 
+def test_a_robot_gains_file_is_named_as_the_source_of_the_error(tmp_path, capsys):
+    """Seven per-joint gains (a Panda's tuned file) do not fit the exported two-link arm: the
+    message names --gains, not --set, and says why."""
+    g = tmp_path / "best_gains_ftnsm.toml"
+    g.write_text('controller = "ftnsm"\na1 = [1.5, 1.5, 1.5, 1.5, 1.5, 1.5, 1.5]\n')
+    out = tmp_path / "out"
+    assert main(["export-c", "--gains", str(g), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("fixedtime export-c: error: --gains:") and "two-link arm" in err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()
+
+
 def test_an_output_path_that_is_a_file_is_refused_before_any_work(tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")

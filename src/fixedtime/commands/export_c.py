@@ -64,7 +64,11 @@ def run(args):
     try:
         ctrl = make_controller(args.controller, TwoLinkArm.paper_nominal(), {**file_gains, **sets})
     except (ValueError, TypeError) as exc:
-        raise ValueError(f"--set: {exc}") from None
+        # the gain may come from the file or from --set; the exported loop is the paper's two-link arm
+        where = "--gains/--set" if file_gains and sets else ("--gains" if file_gains else "--set")
+        hint = (" (export-c writes the paper's two-link arm: a robot's per-joint gains do not fit it)"
+                if "length 2" in str(exc) else "")
+        raise ValueError(f"{where}: {exc}{hint}") from None
     limit = _torque_limit(args.torque_limit)
     ensure_writable_dir(args.out)
     written = export_c(ctrl, args.out, source=source, torque_limit=limit, anti_windup=args.anti_windup)
