@@ -345,3 +345,22 @@ def test_realtime_step_time_of_the_wrong_kind_names_t(s, t):
     a = rt.step(0, np.array([0.5, 0.2]), np.zeros(2)).copy()
     rt2 = RealTimeController(make_controller("ftnsm", s.model), s.reference, period=1e-3)
     np.testing.assert_array_equal(a, rt2.step(0.0, np.array([0.5, 0.2]), np.zeros(2)))
+
+
+@pytest.mark.parametrize("cmd", ["certify", "robustness"])
+@pytest.mark.parametrize("workers", ["0", "5000", "99999999999999999999"])
+def test_cli_worker_counts_out_of_range(cmd, workers, capsys, tmp_path, monkeypatch):
+    """--workers far above any machine (a typo) is refused up front: it overflowed a semaphore in
+    the pool before, after the first progress line."""
+    err = _bad_cli([cmd, "--workers", workers], ["--workers", "1..4096", workers], capsys, tmp_path, monkeypatch)
+    assert err.startswith(f"fixedtime {cmd}: error:")
+
+
+def test_api_worker_counts_out_of_range():
+    from fixedtime.executors import MAX_WORKERS, ProcessPool, open_executor
+
+    with pytest.raises(ValueError, match="workers must be at most 4096"):
+        with open_executor("process", workers=MAX_WORKERS + 1):
+            pass
+    with pytest.raises(ValueError, match="max_workers must be at most"):
+        ProcessPool(10**20)

@@ -244,6 +244,18 @@ def _positive_int_or_none(name, v):
     return v
 
 
+#: the most worker processes (or local-cluster workers) one executor starts: far above any
+#: machine's cores, low enough that a typo is an error rather than a fork bomb or an overflow
+MAX_WORKERS = 4096
+
+
+def _worker_count(name, v):
+    v = _positive_int_or_none(name, v)
+    if v is not None and v > MAX_WORKERS:
+        raise ValueError(f"{name} must be at most {MAX_WORKERS} (this machine has {os.cpu_count()} CPUs), got {v}")
+    return v
+
+
 class ProcessPool(Executor):
     """A process pool (spawned processes) that starts a fresh pool when a worker
     died and broke the old one, so :func:`map_chunks` can resubmit the chunks it
@@ -254,7 +266,7 @@ class ProcessPool(Executor):
 
         from ._workers import _die_with_parent
 
-        self._max_workers = _positive_int_or_none("max_workers", max_workers) or (os.cpu_count() or 1)
+        self._max_workers = _worker_count("max_workers", max_workers) or (os.cpu_count() or 1)
         self._ctx = multiprocessing.get_context("spawn")
         # the package's one worker-lifetime rule: workers die with this process (fixedtime._workers);
         # a caller's own initializer runs after it
@@ -408,7 +420,7 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
     """
     if name not in EXECUTORS:
         raise ValueError(f"executor must be one of {'|'.join(EXECUTORS)}, got {name!r}")
-    workers = _positive_int_or_none("workers", workers)
+    workers = _worker_count("workers", workers)
     if address is not None:
         if not isinstance(address, str) or not address.strip():
             raise ValueError(f"address must be a non-empty string, got {address!r}")

@@ -39,8 +39,10 @@ def executor_from_args(args):
     if name not in EXECUTORS:
         raise ValueError(f"--executor must be one of {'|'.join(EXECUTORS)}, got {name!r}")
     workers = getattr(args, "workers", None)
-    if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+    from ..executors import MAX_WORKERS
+
+    if workers is not None and not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"--workers must be in 1..{MAX_WORKERS}, got {workers}")
     scheduler, address = getattr(args, "scheduler", None), getattr(args, "address", None)
     if scheduler is not None and name != "dask":
         raise ValueError(f"--scheduler is the Dask scheduler's address: use it with --executor dask, not {name}")

@@ -51,9 +51,9 @@ def run(args):
         changes["robot"] = args.robot
     if changes:
         cfg = replace(cfg, **changes)
-    _say(f"writing to {out}; horizon {cfg.t_final:g} s, factors: {', '.join(cfg.factors)}")
     t0 = time.perf_counter()
-    with executor_from_args(args) as ex:
+    with executor_from_args(args) as ex:  # its flags checked before the first line is printed
+        _say(f"writing to {out}; horizon {cfg.t_final:g} s, factors: {', '.join(cfg.factors)}")
         data = R.run(cfg, executor=ex, progress=lambda m: _say(f"{time.perf_counter() - t0:6.1f} s  {m}"))
     cmd = "fixedtime robustness" + (" --quick" if args.quick else "") \
         + "".join(f" --factor {f}" for f in (args.factor or [])) \
