@@ -364,3 +364,33 @@ def test_api_worker_counts_out_of_range():
             pass
     with pytest.raises(ValueError, match="max_workers must be at most"):
         ProcessPool(10**20)
+
+
+def test_cli_tune_storage_without_its_driver_names_the_storage_not_the_password(capsys, tmp_path, monkeypatch):
+    """A MySQL URL without the driver installed (or, where it is, a server that does not answer):
+    one line naming the storage with the password masked, exit 2."""
+    pytest.importorskip("optuna")
+    import importlib.util
+
+    code, err = _cli(["tune", "--controller", "ctc", "--trials", "1", "--storage",
+                      "mysql://user:s3cret@127.0.0.1:1/db"], capsys, tmp_path, monkeypatch)
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "s3cret" not in err and "'mysql://user:***@127.0.0.1:1/db'" in err
+    if importlib.util.find_spec("MySQLdb") is None:
+        assert "driver is not installed" in err and "pymysql" in err
+
+
+def test_explore_a_host_or_port_it_cannot_listen_on_is_one_line():
+    pytest.importorskip("bokeh")
+    import socket
+
+    from fixedtime.explore.server import make_server
+
+    with pytest.raises(ValueError, match="cannot listen on host 'nonsense.invalid'.*--host"):
+        make_server(0, "nonsense.invalid")
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with pytest.raises(ValueError, match=f"port {port}: .*in use.*--port"):
+            make_server(port, "127.0.0.1")

@@ -29,8 +29,14 @@ def make_server(port: int = 5006, host: str = "127.0.0.1", base=None):
 
     origins = [f"{host}:{port}", f"localhost:{port}", f"127.0.0.1:{port}"]
     # resources="server": BokehJS and its CSS come from this server's /static (the installed package), no CDN
-    return Server({"/": Application(FunctionHandler(partial(make_document, base=base)))}, port=port, address=host,
-                  allow_websocket_origin=origins, num_procs=1)
+    try:
+        return Server({"/": Application(FunctionHandler(partial(make_document, base=base)))}, port=port,
+                      address=host, allow_websocket_origin=origins, num_procs=1)
+    except OSError as exc:  # an unknown host name, a port in use or reserved: say which, in one line
+        why = exc.strerror or str(exc)
+        hint = "; give another --port (0 picks a free one)" if exc.errno in (13, 98) else \
+            "; --host takes an address of this machine, e.g. 127.0.0.1"
+        raise ValueError(f"cannot listen on host {host!r}, port {port}: {why}{hint}") from None
 
 
 def warm_up(base=None):

@@ -201,8 +201,15 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
                 study = optuna.load_study(study_name=name, storage=store,
                                           sampler=_make_sampler(optuna, sampler, space, own, x0))
                 created = False
-        except (ValueError, ImportError):
+        except ValueError:
             raise
+        except ImportError as exc:  # the database's driver (Optuna's message names none)
+            scheme = url.split(":", 1)[0]
+            hint = ("pip install 'fixedtime[postgres]'" if scheme.startswith("postgresql") else
+                    "pip install pymysql and use mysql+pymysql://..." if scheme.startswith("mysql") else
+                    "install the driver SQLAlchemy names for it")
+            raise ImportError(f"storage {mask_url(url)!r}: the database driver is not installed ({hint}); "
+                              f"{str(exc).splitlines()[0][:200]}") from None
         except Exception as exc:  # the database library's own errors: say which storage, without a password
             msg = str(exc).replace(url, mask_url(url)).splitlines()[0][:300]
             raise ValueError(f"storage {mask_url(url)!r}: cannot open the study database "
