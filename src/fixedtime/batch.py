@@ -197,7 +197,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     shape = np.shape(q0) if not isinstance(q0, (str, bytes)) else ()
     runs = shape[0] if len(shape) == 2 else 1
     setup = prepare(p_tmpl, c_tmpl, reference, disturbance=disturbance, options=run_opts, runs=max(runs, 1),
-                    save_every=int(save_every), **run_options)
+                    save_every=int(save_every), caller="simulate_batch", **run_options)
     n, N = setup.n, setup.N
     Q0 = np.asarray(q0, dtype=np.float64)
     if Q0.ndim != 2 or Q0.shape[1] != n:

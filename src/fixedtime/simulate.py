@@ -76,7 +76,7 @@ def _check_parts(plant, controller, reference, disturbance):
 
 
 def prepare(plant, controller, reference, *, disturbance=None, options=None, runs=1, save_every=1,
-            check_only=False, **run_options) -> LoopSetup | None:
+            check_only=False, caller="simulate", **run_options) -> LoopSetup | None:
     """Check the run and evaluate the time-only terms on the grid.
 
     ``run_options`` are :class:`~fixedtime.options.RunOptions` fields (``t_final``
@@ -90,7 +90,7 @@ def prepare(plant, controller, reference, *, disturbance=None, options=None, run
             raise TypeError(f"plant must be a plant (fixedtime.plants), got {type(plant).__name__}")
         disturbance = ZeroDisturbance(plant.n_dof)
     n = _check_parts(plant, controller, reference, disturbance)
-    opts = resolve(options, run_options, caller="simulate")
+    opts = resolve(options, run_options, caller=caller)
     if opts.t_final is None:
         raise TypeError("simulate() needs the horizon t_final [s] (a keyword or in options=)")
     dt, t0, N = opts.dt, opts.t0, opts.n_steps
@@ -160,7 +160,7 @@ def simulate(plant, controller, reference, *, q0, dq0=None, disturbance=None, xc
 
     Returns a :class:`Result`; a diverging run returns normally with its status.
     """
-    internal = sorted(set(run_options) & {"runs", "save_every", "check_only"})
+    internal = sorted(set(run_options) & {"runs", "save_every", "check_only", "caller"})
     if internal:  # prepare()'s own keywords: simulate keeps every sample of one run
         raise TypeError(f"simulate() got unexpected keyword(s) {internal}; its run options are "
                         f"{', '.join(option_names())} (save_every belongs to simulate_batch)")
