@@ -35,6 +35,14 @@ def register(sub):
     p.add_argument("--theta-switch", choices=("norm", "element"), default="norm",
                    help="Theta switching of the ftnsm surface")
     p.add_argument("--chunk-size", type=int, default=250, help="closed-loop runs per chunk")
+    p.add_argument("--robot", default=None, metavar="NAME|URDF",
+                   help="certify a URDF robot (an example-robot-data name such as panda, ur5, or a URDF path) "
+                        "instead of the paper's arm: its case as 'robustness --robot' runs it, initial errors in "
+                        "R^n, the torque limit from the URDF's effort limits per joint; the continuous-time part "
+                        "does not run on robots (needs the robots extra: pip install 'fixedtime[robots]')")
+    p.add_argument("--scale-gains", action=argparse.BooleanOptionalAction, default=None,
+                   help="with --robot: the paper's gains with the robust terms scaled by kappa, as 'robustness "
+                        "--robot' runs them (default); --no-scale-gains: the paper's gains unchanged")
     g = p.add_argument_group(
         "the three verdicts",
         "continuous time (error-controlled integration of the first starts), sampled (survivable radius per "
@@ -60,8 +68,9 @@ def register(sub):
     g.add_argument("--radius-grid", type=int, default=13, help="radii of the peak-torque runs (log-spaced)")
     g.add_argument("--radius-set", action="append", metavar="NAME=VALUE", default=[],
                    help="an FTNSM setting of the radius search (repeatable), e.g. theta_switch=element")
-    g.add_argument("--torque-limit", type=float, default=300.0,
-                   help="actuator limit [N m] of the physical radius (0: skip it)")
+    g.add_argument("--torque-limit", type=float, default=None,
+                   help="actuator limit [N m] of the physical radius, every joint (0: skip it; default: 300 on the "
+                        "paper's arm, the URDF's effort limits per joint with --robot)")
     add_executor_arguments(p, default="process", workers_default=2)
     p.add_argument("--resume", action="store_true", help="reuse the chunks already in OUT/chunks")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -100,6 +109,18 @@ def run(args):
             raise ValueError(f"--radius-steps takes steps [s] and 'paper', comma separated; got {x!r}") from None
     if args.torque_limit is not None and args.torque_limit < 0:
         raise ValueError(f"--torque-limit must be a positive number [N m] (0: none), got {args.torque_limit}")
+    robot = getattr(args, "robot", None)
+    if robot is None and args.scale_gains is not None:
+        raise ValueError("--scale-gains / --no-scale-gains apply to --robot only (the paper's arm runs the paper's "
+                         "gains)")
+    if robot is not None and args.continuous_samples:
+        raise ValueError(f"--continuous-samples {args.continuous_samples}: the continuous-time part runs on the "
+                         "paper's arm only (its compiled right-hand side has the paper's reference (27) and "
+                         "disturbance (26) built in); drop it or give 0 with --robot")
+    if args.torque_limit is None:
+        limit = "default"
+    else:
+        limit = args.torque_limit or None
     for flag in ("continuous_samples", "radius_directions", "radius_iters"):
         v = getattr(args, flag)
         if v is not None and v < 0:
@@ -117,13 +138,13 @@ def run(args):
             converge_tol=args.converge_tol, radius_directions=args.radius_directions, radius_steps=tuple(steps),
             radius_t_final=args.radius_t_final, radius_iters=args.radius_iters, radius_low=args.radius_low,
             radius_high=args.radius_high, radius_grid=args.radius_grid, radius_controller_settings=sets,
-            torque_limit=args.torque_limit or None)
+            torque_limit=limit, robot=robot, scale_gains=True if args.scale_gains is None else args.scale_gains)
     except ValueError as exc:
         # name the flag: a settings field f is the flag --f with dashes
         msg = str(exc)
         for field in ("continuous_samples", "continuous_t_final", "continuous_max_steps", "converge_tol",
                       "radius_directions", "radius_steps", "radius_t_final", "radius_iters", "radius_low",
-                      "radius_high", "radius_grid", "radius_controller_settings", "torque_limit"):
+                      "radius_high", "radius_grid", "radius_controller_settings", "torque_limit", "robot"):
             if msg.startswith(field):
                 flag = "--radius-set" if field == "radius_controller_settings" else "--" + field.replace("_", "-")
                 msg = flag + msg[len(field):]

@@ -296,7 +296,7 @@ def _ladder_x(steps, dt_paper):
 
 
 def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_settle, grid_converged, bounds,
-                         horizon, tol, dt_paper=1e-3, limited=None, torque_limit=None):
+                         horizon, tol, dt_paper=1e-3, limited=None, torque_limit=None, limit_label=None):
     """Sampled part. Left: survivable radius against the step (log-log), one line per
     direction, "below" / "above" the bracket drawn at its ends with triangles; the
     paper's setting (controller at every RK4 stage) as stars. Right: the settling time
@@ -305,7 +305,8 @@ def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_
 
     ``radius``, ``bracket``: (S, D) per rung and direction; ``grid`` (G,);
     ``grid_settle``, ``grid_converged``: (S, D, G); ``limited``: (S, D) radii under the
-    torque limit (optional). Returns (fig, axes)."""
+    torque limit (optional); ``limit_label``: how the legend names that limit (default
+    "|tau| <= {torque_limit} N m"). Returns (fig, axes)."""
     radius = np.asarray(radius, dtype=float)
     bracket = np.asarray(bracket).astype(str)
     S, D = radius.shape
@@ -334,7 +335,8 @@ def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_
         med = np.array([np.sort(lim[i])[(D - 1) // 2] for i in range(S)])
         if zo.size:
             ax.plot(x[zo], med[zo], "--", color="k", lw=1.5,
-                    label=f"median radius under |tau| <= {torque_limit:g} N m" if torque_limit else "median, limited")
+                    label=f"median radius under {limit_label}" if limit_label else
+                    f"median radius under |tau| <= {torque_limit:g} N m" if torque_limit else "median, limited")
     ylo, yhi = float(np.nanmin(shown)) / 2.0, float(np.nanmax(shown)) * 2.0
     if limited is not None:
         ylo, yhi = min(ylo, float(np.nanmin(lim)) / 2.0), max(yhi, float(np.nanmax(lim)) * 2.0)
@@ -382,12 +384,13 @@ def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_
 
 
 def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radius=None, limited=None,
-                          r_lo=None, r_hi=None):
+                          r_lo=None, r_hi=None, limit_label=None, ylabel=None):
     """Physical part. Left: peak torque max_t max_i |tau_i| against ||(e0, de0)|| per
     step (log-log; converging runs, with the median per radius), with the torque
     limit. Right (when ``radius`` and ``limited`` are given, (S, D)): the median
     survivable radius of each step without and with the torque limit.
-    Returns (fig, axes)."""
+    ``limit_label`` and ``ylabel`` rename the limit and the left y-axis (per-joint
+    limits are drawn as peak / limit against 1). Returns (fig, axes)."""
     grid = np.asarray(grid, dtype=float)
     S = len(labels)
     right = radius is not None and limited is not None
@@ -406,13 +409,14 @@ def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radi
             ok = np.isfinite(med)
             ax.plot(grid[ok], med[ok], "-", color=col, lw=1.4, label=f"{labels[i]} (median of converging runs)")
     if torque_limit is not None:
-        ax.axhline(torque_limit, color="k", lw=1.2, ls="--", label=f"torque limit {torque_limit:g} N m")
+        ax.axhline(torque_limit, color="k", lw=1.2, ls="--",
+                   label=f"torque limit {limit_label or f'{torque_limit:g} N m'}")
     ax.set_xscale("log")
     if drew or torque_limit is not None:
         ax.set_yscale("log")
     _log_xlim(ax, grid)
     ax.set_xlabel("||(e0, de0)||")
-    ax.set_ylabel("peak torque max_t max_i |tau_i| [N m]")
+    ax.set_ylabel(ylabel or "peak torque max_t max_i |tau_i| [N m]")
     ax.set_title("Physical: the torque a converging run needs (runs that do not converge are left out)", fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, loc="upper left")
@@ -423,7 +427,7 @@ def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radi
         D = rad.shape[1]
         xs = np.arange(S)
         for arr, off, name, col in ((rad, -0.12, "unlimited", "tab:blue"),
-                                    (lim, 0.12, f"|tau_i| <= {torque_limit:g} N m", "k")):
+                                    (lim, 0.12, limit_label or f"|tau_i| <= {torque_limit:g} N m", "k")):
             med = np.array([np.sort(arr[i])[(D - 1) // 2] for i in range(S)])
             for i in range(S):
                 ax.plot(np.full(D, xs[i] + off), arr[i], "o", color=col, ms=3, alpha=0.5)

@@ -18,17 +18,29 @@ def _paper_setup():
     return paper.paper_case(1)
 
 
-def _controller(config, model, theta_switch, extra=None):
-    """The controller of a configuration; ``extra``: more settings for make_controller
-    (they override the configuration's own)."""
-    from ...controllers.factory import make_controller
+def _case(s):
+    """The :class:`~.case.Case` of a settings dict (the paper's arm or its robot)."""
+    from .case import case_of
 
-    name, sets = CLOSED_LOOP_CONFIGS[config]
-    sets = dict(sets)
-    if name == "ftnsm" and sets.get("surface") == "ftnsm":
-        sets["theta_switch"] = theta_switch
-    sets.update(extra or {})
-    return make_controller(name, model, sets)
+    return case_of(s.get("robot"), s.get("scale_gains", True))
+
+
+def _controller(config, model, theta_switch, extra=None, case=None):
+    """The controller of a configuration; ``extra``: more settings for make_controller
+    (they override the configuration's own); ``case``: the robot case whose base
+    gains it starts from (None: the paper's gains on ``model``)."""
+    from .case import Case, controller
+
+    if case is None:
+        case = Case(setup=_Model(model))
+    return controller(case, config, theta_switch, extra)
+
+
+class _Model:
+    """A setup stand-in holding only the controller's model."""
+
+    def __init__(self, model):
+        self.model = model
 
 
 def _initial_states(setup, e0, de0):
@@ -56,8 +68,9 @@ def _run_chunk(spec):
         return dict(_run_continuous_chunk(spec), wall=time.perf_counter() - t_start)
     from ...batch import simulate_batch
 
-    setup = _paper_setup()
-    ctrl = _controller(spec["name"], setup.model, s["theta_switch"])
+    case = _case(s)
+    setup = case.setup
+    ctrl = _controller(spec["name"], setup.model, s["theta_switch"], case=case)
     q0, dq0 = _initial_states(setup, spec["e0"], spec["de0"])
     dt = s["dt"] / 10.0 if kind == "dtcheck" else s["dt"]
     t_final = min(s["t_final"], 2.0) if kind == "dtcheck" else s["t_final"]
@@ -66,10 +79,13 @@ def _run_chunk(spec):
                        disturbance=setup.disturbance, bound=s["bound"], tolerances=s["tolerances"],
                        sigma_band=band, window=(0.5 * t_final, t_final))
     status = np.array([STATUS_CODES[x] for x in r.status], dtype=np.int8)
-    return dict(status=status, t_stop=r.t_stop, conv_joint=r.convergence_time,
-                conv=r.convergence_time.max(axis=2), sigma_time=r.sigma_time,
-                peak_tau=r.peak_tau.max(axis=1), max_error=r.max_error.max(axis=1),
-                wall=time.perf_counter() - t_start)
+    out = dict(status=status, t_stop=r.t_stop, conv_joint=r.convergence_time,
+               conv=r.convergence_time.max(axis=2), sigma_time=r.sigma_time,
+               peak_tau=r.peak_tau.max(axis=1), max_error=r.max_error.max(axis=1),
+               wall=time.perf_counter() - t_start)
+    if s.get("robot") is not None:
+        out["peak_tau_joint"] = r.peak_tau  # (B, n): the physical check against each joint's limit
+    return out
 
 
 def radius_grid(s):
@@ -84,7 +100,8 @@ def _run_radius_chunk(spec):
 
     s = spec["settings"]
     dt, hold = ladder_run(spec["step"], s["dt"])
-    common = dict(dt=dt, hold=hold, config="ftnsm", theta_switch=s["theta_switch"],
+    common = dict(dt=dt, hold=hold, config="ftnsm", theta_switch=s["theta_switch"], robot=s.get("robot"),
+                  scale_gains=s.get("scale_gains", True),
                   controller_settings=dict(s["radius_controller_settings"]) or None, t_final=s["radius_t_final"],
                   tol=s["converge_tol"], bound=s["bound"])
     if spec["kind"] == "radius":
@@ -92,8 +109,13 @@ def _run_radius_chunk(spec):
                               iters=s["radius_iters"], torque_limit=s["torque_limit"] if spec["limit"] else None,
                               **common)
         return {k: r[k] for k in ("radius", "bracket", "lo", "hi", "peak_torque")}
-    g = peak_torque_grid(spec["directions"], radius_grid(s), **common)
-    return dict(converged=g["converged"], peak_torque=g["peak_torque"], settle_time=g["settle_time"])
+    limit = s["torque_limit"]
+    g = peak_torque_grid(spec["directions"], radius_grid(s), usage_of=limit if isinstance(limit, (list, tuple))
+                         else None, **common)
+    out = dict(converged=g["converged"], peak_torque=g["peak_torque"], settle_time=g["settle_time"])
+    if "limit_usage" in g:
+        out["limit_usage"] = g["limit_usage"]
+    return out
 
 
 def _run_continuous_chunk(spec):
@@ -115,11 +137,13 @@ def _run_continuous_chunk(spec):
 
 def _calibrate_band(config, settings):
     """Residual band of ||sigma||: 1.5 x its largest value over the second half of
-    a run from the Table 1 case 1 state (nan for controllers without sigma)."""
+    a run from the Table 1 case 1 state, or on a robot from its case's start (home,
+    at rest); nan for controllers without sigma."""
     from ...simulate import simulate
 
-    setup = _paper_setup()
-    ctrl = _controller(config, setup.model, settings.theta_switch)
+    case = _case(dict(robot=settings.robot, scale_gains=settings.scale_gains))
+    setup = case.setup
+    ctrl = _controller(config, setup.model, settings.theta_switch, case=case)
     res = simulate(setup.plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, t_final=settings.t_final,
                    dt=settings.dt, disturbance=setup.disturbance, bound=settings.bound)
     sig = res.sigma_norm

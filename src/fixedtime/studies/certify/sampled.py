@@ -69,6 +69,19 @@ def _positive(name, v, allow_none=False):
     return float(v)
 
 
+def _limit(name, v, n):
+    """A torque limit: None, a positive number, or n positive numbers (a tuple)."""
+    if v is None or isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):
+        return _positive(name, v, allow_none=True)
+    try:
+        vals = tuple(v)
+    except TypeError:
+        raise ValueError(f"{name} must be a positive number [N m], one per joint, or None, got {v!r}") from None
+    if len(vals) != n:
+        raise ValueError(f"{name} must have one value per joint ({n}), got {len(vals)}")
+    return tuple(_positive(name, x) for x in vals)
+
+
 def ray_directions(count, seed=0, n=2):
     """``count`` unit directions of R^(2n), uniform on the sphere, deterministic in ``seed``."""
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
@@ -110,8 +123,8 @@ class _Loop:
     """The paper's case with one controller, run from stacked initial errors."""
 
     def __init__(self, config, controller_settings, theta_switch, dt, hold, t_final, tol, torque_limit, bound,
-                 executor):
-        from .chunks import _controller, _paper_setup
+                 executor, robot=None, scale_gains=True, usage_of=None):
+        from .case import case_of, controller, limits_array
 
         if config not in CLOSED_LOOP_CONFIGS:
             raise ValueError(f"config must be one of {list(CLOSED_LOOP_CONFIGS)}, got {config!r}")
@@ -125,11 +138,13 @@ class _Loop:
             raise ValueError(f"dt ({self.dt}) must be smaller than t_final ({self.t_final})")
         self.tol = _positive("tol", tol)
         self.bound = _positive("bound", bound)
-        self.torque_limit = _positive("torque_limit", torque_limit, allow_none=True)
+        case = case_of(robot, scale_gains)
+        self.n = case.n
+        self.torque_limit = _limit("torque_limit", torque_limit, self.n)
+        self.usage_of = None if usage_of is None else limits_array(_limit("usage_of", usage_of, self.n), self.n)
         self.hold = hold
-        self.setup = _paper_setup()
-        self.ctrl = _controller(config, self.setup.model, theta_switch, controller_settings)
-        self.n = int(self.setup.model.n_dof)
+        self.setup = case.setup
+        self.ctrl = controller(case, config, theta_switch, controller_settings)
         self.executor = executor
         self.window = ((1.0 - WINDOW_FRACTION) * self.t_final, self.t_final)
         self.runs = 0
@@ -155,12 +170,15 @@ class _Loop:
         ok = r.status == "ok"
         err = r.max_error.max(axis=1)
         conv = ok & (err <= self.tol)
+        if self.usage_of is not None:
+            self.last_usage = (r.peak_tau / self.usage_of).max(axis=1)
         return conv, r.peak_tau.max(axis=1), r.convergence_time[:, 0, :].max(axis=1), r.status
 
 
 def survivable_radius(directions, *, dt, config="ftnsm", controller_settings=None, theta_switch="norm",
                       hold="zoh", t_final=2.0, tol=DEFAULT_TOL, r_lo=DEFAULT_R_LO, r_hi=DEFAULT_R_HI,
-                      iters=DEFAULT_ITERS, torque_limit=None, bound=1e4, executor=None) -> dict:
+                      iters=DEFAULT_ITERS, torque_limit=None, bound=1e4, executor=None, robot=None,
+                      scale_gains=True) -> dict:
     """Largest initial-error radius from which the sampled closed loop converges,
     per direction (module docstring: the setup, "converges", the interval
     assumption).
@@ -171,7 +189,9 @@ def survivable_radius(directions, *, dt, config="ftnsm", controller_settings=Non
     (e.g. another discretisation option) on top of ``config``'s. ``iters``
     bisection levels in log r after the two bracket ends; every level runs all
     undecided directions in one :func:`fixedtime.simulate_batch` call.
-    ``torque_limit``: actuator saturation [N m] (None: unlimited).
+    ``torque_limit``: actuator saturation [N m], a number or one per joint (None:
+    unlimited). ``robot``: a URDF robot's case instead of the paper's
+    (:mod:`.case`; ``scale_gains`` as there), directions then of R^(2n).
 
     Returns a dict: ``radius`` (D,) the largest converging radius found (nan where
     the answer is outside the bracket), ``bracket`` (D,) "inside" | "below" |
@@ -180,7 +200,8 @@ def survivable_radius(directions, *, dt, config="ftnsm", controller_settings=Non
     run at ``lo`` (nan where none converged), the settings, and ``runs`` / ``wall``
     (simulations and seconds spent).
     """
-    loop = _Loop(config, controller_settings, theta_switch, dt, hold, t_final, tol, torque_limit, bound, executor)
+    loop = _Loop(config, controller_settings, theta_switch, dt, hold, t_final, tol, torque_limit, bound, executor,
+                 robot, scale_gains)
     d = _check_directions(directions, loop.n)
     r_lo = _positive("r_lo", r_lo)
     r_hi = _positive("r_hi", r_hi)
@@ -214,13 +235,17 @@ def survivable_radius(directions, *, dt, config="ftnsm", controller_settings=Non
 
 
 def peak_torque_grid(directions, radii, *, dt, config="ftnsm", controller_settings=None, theta_switch="norm",
-                     hold="zoh", t_final=2.0, tol=DEFAULT_TOL, torque_limit=None, bound=1e4, executor=None) -> dict:
+                     hold="zoh", t_final=2.0, tol=DEFAULT_TOL, torque_limit=None, bound=1e4, executor=None,
+                     robot=None, scale_gains=True, usage_of=None) -> dict:
     """Runs along each direction at each radius (one simulate_batch call):
     ``peak_torque`` (D, G) max_t max_i |tau_i| [N m], ``converged`` (D, G)
     (the definition of the module docstring), ``settle_time`` (D, G) the time
     after which max_i |e_i| stays <= tol until the end (inf: never or failed),
-    ``status`` (D, G), ``radii`` (G,)."""
-    loop = _Loop(config, controller_settings, theta_switch, dt, hold, t_final, tol, torque_limit, bound, executor)
+    ``status`` (D, G), ``radii`` (G,). ``robot``, ``scale_gains``: as
+    :func:`survivable_radius`. ``usage_of``: per-joint limits L_i [N m]; adds
+    ``limit_usage`` (D, G) = max_t max_i |tau_i| / L_i (above 1: a joint broke its limit)."""
+    loop = _Loop(config, controller_settings, theta_switch, dt, hold, t_final, tol, torque_limit, bound, executor,
+                 robot, scale_gains, usage_of)
     d = _check_directions(directions, loop.n)
     radii = np.asarray(radii, dtype=float).ravel()
     if radii.size < 1 or not np.isfinite(radii).all() or not (radii > 0).all():
@@ -228,6 +253,9 @@ def peak_torque_grid(directions, radii, *, dt, config="ftnsm", controller_settin
     D, G = d.shape[0], radii.size
     x0 = (radii[None, :, None] * d[:, None, :]).reshape(D * G, -1)
     conv, peak, settle, status = loop.run(x0)
-    return dict(radii=radii, directions=d, converged=conv.reshape(D, G), peak_torque=peak.reshape(D, G),
-                settle_time=settle.reshape(D, G), status=status.reshape(D, G), dt=loop.dt, hold=hold,
-                runs=loop.runs, wall=loop.wall)
+    out = dict(radii=radii, directions=d, converged=conv.reshape(D, G), peak_torque=peak.reshape(D, G),
+               settle_time=settle.reshape(D, G), status=status.reshape(D, G), dt=loop.dt, hold=hold,
+               runs=loop.runs, wall=loop.wall)
+    if loop.usage_of is not None:
+        out["limit_usage"] = loop.last_usage.reshape(D, G)
+    return out

@@ -73,7 +73,24 @@ class CertifySettings:
     radius_grid        radii (log-spaced over the bracket) of the peak-torque runs
     radius_controller_settings  extra make_controller settings of the radius search
                        (pairs or a dict, e.g. another discretisation option)
-    torque_limit       actuator limit of the physical radius [N m] (None: skip it)
+    torque_limit       actuator limit of the physical radius [N m]: a number (every
+                       joint), one number per joint, or None (skip it); default
+                       ("default"): 300 on the paper's arm, the URDF's effort limits on
+                       a robot. A run breaks the limit when any joint exceeds its own.
+
+    The robot (None: the paper's arm):
+
+    robot              a URDF robot instead of the paper's arm: an example-robot-data
+                       name (panda, ur5, ...) or a URDF path; its case is
+                       :func:`fixedtime.robots.robot_case` with its defaults, the
+                       initial errors live in R^n (n = its joints). The continuous-time
+                       part runs on the paper's arm only (its compiled right-hand side
+                       has the paper's reference and disturbance built in):
+                       ``continuous_samples`` must be 0 or None with a robot.
+    scale_gains        robot only: the paper's gains with the robust terms scaled by
+                       kappa (:func:`fixedtime.robots.scaled_gain_settings`), as
+                       ``robustness --robot`` runs them (default); False: the paper's
+                       gains unchanged
     """
 
     samples: int = 10_000
@@ -103,7 +120,9 @@ class CertifySettings:
     radius_high: float = 1e2
     radius_grid: int = 13
     radius_controller_settings: tuple = ()
-    torque_limit: float | None = 300.0
+    torque_limit: float | tuple | str | None = "default"
+    robot: str | None = None
+    scale_gains: bool = True
 
     def __post_init__(self):
         def _int(name, v, minimum):
@@ -148,7 +167,34 @@ class CertifySettings:
         object.__setattr__(self, "configs", configs)
         if self.theta_switch not in ("norm", "element"):
             raise ValueError(f"theta_switch must be 'norm' or 'element', got {self.theta_switch!r}")
+        self._check_robot()
         self._check_parts(_int)
+
+    def _check_robot(self):
+        if self.robot is not None and (not isinstance(self.robot, str) or not self.robot.strip()):
+            raise ValueError(f"robot must be a robot name or URDF path (str) or None, got {self.robot!r}")
+        if not isinstance(self.scale_gains, (bool, np.bool_)):
+            raise ValueError(f"scale_gains must be True or False, got {self.scale_gains!r}")
+        object.__setattr__(self, "scale_gains", bool(self.scale_gains))
+        if self.robot is None:
+            if not self.scale_gains:
+                raise ValueError("scale_gains=False applies to a robot only (the paper's arm runs the paper's "
+                                 "gains); give robot=... or leave scale_gains at True")
+            return
+        if self.continuous_samples not in (None, 0):
+            raise ValueError(f"continuous_samples must be 0 or None with a robot (got {self.continuous_samples!r}): "
+                             "the continuous-time part runs on the paper's arm only (its compiled right-hand "
+                             "side has the paper's reference (27) and disturbance (26) built in)")
+        object.__setattr__(self, "continuous_samples", 0)
+
+    @property
+    def n_joints(self) -> int:
+        """Joints of the certified plant (2 on the paper's arm)."""
+        if self.robot is None:
+            return 2
+        from .case import case_of
+
+        return case_of(self.robot, self.scale_gains).n
 
     def _check_parts(self, _int):
         if self.continuous_samples is None:
@@ -170,12 +216,7 @@ class CertifySettings:
         if not self.radius_low < self.radius_high:
             raise ValueError(f"radius_low must be smaller than radius_high, got radius_low={self.radius_low}, "
                              f"radius_high={self.radius_high}")
-        if self.torque_limit is not None:
-            v = self.torque_limit
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
-                    or not math.isfinite(v) or not v > 0:
-                raise ValueError(f"torque_limit must be a positive finite number [N m] or None, got {v!r}")
-            object.__setattr__(self, "torque_limit", float(v))
+        self._check_torque_limit()
         steps = (self.radius_steps,) if isinstance(self.radius_steps, (str, int, float)) else self.radius_steps
         try:
             steps = tuple(steps)
@@ -214,8 +255,59 @@ class CertifySettings:
                 raise ValueError(f"radius_controller_settings: {exc}") from None
         object.__setattr__(self, "radius_controller_settings", pairs)
 
+    def _check_torque_limit(self):
+        v = self.torque_limit
+        if isinstance(v, str) and v == "default":
+            if self.robot is None:
+                v = 300.0
+            else:
+                from .case import case_of
+
+                case = case_of(self.robot, self.scale_gains)
+                eff = np.asarray(case.effort_limits, dtype=float)
+                if eff.size != case.n or not np.isfinite(eff).all() or not (eff > 0).all():
+                    raise ValueError(f"robot {self.robot!r}: the URDF's effort limits must be positive and finite "
+                                     f"for every joint to be the default torque_limit (got {eff.tolist()}); give "
+                                     "torque_limit (a number [N m], one per joint, or None)")
+                v = tuple(float(x) for x in eff)
+        if v is None:
+            return
+        bad = ValueError(f"torque_limit must be a positive finite number [N m], one per joint, or None, got {v!r}")
+        if isinstance(v, (str, bytes, bool)):
+            raise bad
+        if isinstance(v, (int, float, np.integer, np.floating)):
+            if not math.isfinite(v) or not v > 0:
+                raise bad
+            object.__setattr__(self, "torque_limit", float(v))
+            return
+        try:
+            vals = tuple(v)
+        except TypeError:
+            raise bad from None
+        if not vals or any(isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating))
+                           or not math.isfinite(x) or not x > 0 for x in vals):
+            raise bad
+        n = self.n_joints
+        if len(vals) != n:
+            raise ValueError(f"torque_limit must have one value per joint ({n}), got {len(vals)}")
+        object.__setattr__(self, "torque_limit", tuple(float(x) for x in vals))
+
+    @property
+    def per_joint_limit(self) -> bool:
+        """True when the torque limit is one value per joint (a robot's effort limits)."""
+        return isinstance(self.torque_limit, tuple)
+
+    def as_dict(self) -> dict:
+        """The settings as a dict; without ``robot`` and ``scale_gains`` on the paper's arm,
+        so that a certificate of the paper's arm keeps the fingerprint it had before robots."""
+        d = asdict(self)
+        if self.robot is None:
+            d.pop("robot")
+            d.pop("scale_gains")
+        return d
+
     def fingerprint(self) -> str:
-        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:16]
+        return hashlib.sha256(json.dumps(self.as_dict(), sort_keys=True).encode()).hexdigest()[:16]
 
 
 def sample_initial_errors(samples, seed=0, low=1e-3, high=1e2, n=2):

@@ -17,12 +17,13 @@ from .sampled import ladder_label, ray_directions
 from .settings import SURFACES, CertifySettings, sample_initial_errors
 from .verdicts import summarize
 
-def bound_lines(n=2):
-    """{label: seconds} of the paper's bounds with the Section 4 gains."""
+def bound_lines(n=2, gains=None):
+    """{label: seconds} of the paper's bounds for ``n`` joints with ``gains``
+    (an FTNSMGains; None: the Section 4 gains)."""
     from ... import bounds
     from ...controllers.ftnsm import FTNSMGains
 
-    g = FTNSMGains()
+    g = FTNSMGains() if gains is None else gains
     out = {"Theorem 1 (15)": float(bounds.theorem1_bound(g, n)[1]),
            "Remark 2 T_a": float(bounds.remark2_Ta(g, n)),
            "Remark 2 T_b printed": float(bounds.remark2_Tb(g, n, variant="printed")),
@@ -80,7 +81,8 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
         chunk_dir = ensure_writable_dir(chunk_dir)
     s = settings
     fp = s.fingerprint()
-    e0, de0 = sample_initial_errors(s.samples, s.seed, s.low, s.high)
+    n = s.n_joints
+    e0, de0 = sample_initial_errors(s.samples, s.seed, s.low, s.high, n=n)
     sdict = asdict(s)
 
     # residual bands (cheap, deterministic; cached with the chunks)
@@ -159,6 +161,8 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
                                   else np.zeros((0,) + ((len(s.tolerances),) if fld == "conv" else ())))
         if not math.isfinite(bands[c]):
             data[f"{c}/sigma_time"] = np.full(B, np.nan)
+        if parts and all("peak_tau_joint" in p for p in parts):
+            data[f"{c}/peak_tau_joint"] = np.concatenate([p["peak_tau_joint"] for p in parts])
         data[f"{c}/sigma_band"] = np.array(bands[c])
     for surf in SURFACES:
         parts = [results[key(sp)] for sp in specs if sp["kind"] == "reduced" and sp["name"] == surf]
@@ -195,7 +199,7 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
             data[f"{c}/dtcheck_max_error"] = (got["max_error"] if got is not None else np.zeros(0))
             chk.append(c)
 
-    bl = bound_lines()
+    bl = _bounds_of(s)
     extremes = _extreme_starts(s)
     summary = summarize(data, s, bl, bands, extremes)
     return Certificate(settings=s, data=data, summary=summary, bounds=bl,
@@ -234,7 +238,7 @@ def _part_specs(s):
     peak-torque grid. Their results are saved and resumed like the closed-loop chunks."""
     out = []
     if s.radius_directions:
-        dirs = ray_directions(s.radius_directions, seed=s.seed)
+        dirs = ray_directions(s.radius_directions, seed=s.seed, n=s.n_joints)
         D = s.radius_directions
         for i, step in enumerate(s.radius_steps):
             base = dict(step=step, a=0, b=D, directions=dirs, limit=False)
@@ -250,7 +254,7 @@ def _part_specs(s):
 def _label(sp, s):
     if sp["kind"] in ("radius", "grid"):
         what = "peak-torque grid" if sp["kind"] == "grid" else (
-            f"radius under {s.torque_limit:g} N m" if sp.get("limit") else "survivable radius")
+            f"radius under {limit_text(s.torque_limit)}" if sp.get("limit") else "survivable radius")
         return f"{what}, {ladder_label(sp['step'], s.dt)}, {sp['b']} directions"
     return f"{sp['kind']} {sp['name']} runs {sp['a']}-{sp['b'] - 1}"
 
@@ -259,7 +263,7 @@ def _part_data(s, specs, results, key):
     """The per-run arrays of the three-part verdict, named for certificate.npz."""
     data = {}
     if s.radius_directions:
-        data["radius/directions"] = ray_directions(s.radius_directions, seed=s.seed)
+        data["radius/directions"] = ray_directions(s.radius_directions, seed=s.seed, n=s.n_joints)
         data["radius/steps"] = np.array([str(x) for x in s.radius_steps])
         data["radius/grid"] = radius_grid(asdict(s))
         for sp in specs:
@@ -278,10 +282,28 @@ def _part_data(s, specs, results, key):
     return data
 
 
+def _bounds_of(s):
+    """The bound lines of a certificate: n = its joints, the FTNSM gains it runs."""
+    if s.robot is None:
+        return bound_lines()
+    from .case import case_of, ftnsm_gains
+
+    case = case_of(s.robot, s.scale_gains)
+    return bound_lines(case.n, ftnsm_gains(case, s.theta_switch))
+
+
+def limit_text(limit):
+    """A torque limit as the report names it: "300 N m" or "the per-joint limits [87, ...] N m"."""
+    if isinstance(limit, (tuple, list)):
+        return "|tau_i| <= L_i = [" + ", ".join(f"{x:g}" for x in limit) + "] N m"
+    return f"{limit:g} N m"
+
+
 def _extreme_starts(s):
-    """Reduced dynamics from very large starts along (1, 1)/sqrt(2): does the time saturate?"""
+    """Reduced dynamics from very large starts along (1, ..., 1)/sqrt(n): does the time saturate?"""
     mags = np.array([1e2, 1e4, 1e6, 1e8])
-    z0 = mags[:, None] * np.array([1.0, 1.0]) / math.sqrt(2.0)
+    n = s.n_joints
+    z0 = mags[:, None] * np.ones(n) / math.sqrt(n)
     out = {}
     for surf in SURFACES:
         _, T0 = reduced_times(z0, tolerances=s.tolerances, surface=surf, theta_switch=s.theta_switch)

@@ -184,6 +184,8 @@ def summarize(data, s, bl, bands, extremes):
                             "q50": float(np.median(sg[fin])) if fin.any() else math.inf,
                             "verdict": _verdict(mag, _confirmed(sg, s.t_final), s.t_final, T_rec,
                                                 CLOSED_LOOP_BOUND, s.low, s.high)}
+        if f"{c}/peak_tau_joint" in data and s.torque_limit is not None:
+            row["limit"] = _closed_limit(data[f"{c}/peak_tau_joint"], st, mag, s.torque_limit)
         if f"{c}/dtcheck_status" in data:
             ds = data[f"{c}/dtcheck_status"]
             row["dtcheck"] = {"runs": int(ds.size), "still_failed": int((ds != 0).sum())}
@@ -236,6 +238,22 @@ def summarize(data, s, bl, bands, extremes):
     return out
 
 
+
+
+def _closed_limit(peak_joint, status, mag, limit):
+    """The closed-loop runs against a per-joint torque limit: how many ok runs break it
+    (any joint above its own limit), the smallest ||(e0, de0)|| of one that does, the
+    largest of one that does not, and each joint's largest peak over the ok runs."""
+    L = np.broadcast_to(np.asarray(limit, dtype=float), (peak_joint.shape[1],))
+    ok = status == 0
+    over = ok & (peak_joint > L).any(axis=1)
+    within = ok & ~over
+    return {"ok": int(ok.sum()), "over": int(over.sum()),
+            "smallest_over": float(mag[over].min()) if over.any() else math.inf,
+            "largest_within": float(mag[within].max()) if within.any() else math.nan,
+            "joint_peak": [float(x) for x in (peak_joint[ok].max(axis=0) if ok.any()
+                                              else np.full(L.size, np.nan))],
+            "limits": [float(x) for x in L]}
 
 
 # ---- the three-part verdict: continuous time, sampled, physical ----------------------------------
@@ -305,8 +323,11 @@ def summarize_parts(data, s, bl):
             pr.update(peak_max=float(pk[j]), peak_max_radius=float(grid[j[1]]),
                       peak_small=float(np.median(pk[:, 0][conv[:, 0]])) if conv[:, 0].any() else math.nan)
             # smallest grid radius where a converging run needs more than the torque limit
+            # (per-joint limits: any joint above its own, from max_t max_i |tau_i| / L_i)
             if s.torque_limit is not None:
-                over = np.nonzero((conv & (pk > s.torque_limit)).any(axis=0))[0]
+                usage = data.get(f"grid_{i}/limit_usage")
+                broke = usage > 1.0 if usage is not None else pk > s.torque_limit
+                over = np.nonzero((conv & broke).any(axis=0))[0]
                 pr["over_limit_radius"] = float(grid[over[0]]) if over.size else math.inf
         else:
             pr.update(peak_max=math.nan, peak_max_radius=math.nan, peak_small=math.nan)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -27,8 +26,43 @@ def _fmt(v, nd=3):
 
 def _state(data, i):
     e0, de0 = data["e0"][i], data["de0"][i]
-    return (f"run {i}: e0 = [{float(e0[0])!r}, {float(e0[1])!r}] rad, "
-            f"de0 = [{float(de0[0])!r}, {float(de0[1])!r}] rad/s")
+    return (f"run {i}: e0 = [{', '.join(repr(float(x)) for x in e0)}] rad, "
+            f"de0 = [{', '.join(repr(float(x)) for x in de0)}] rad/s")
+
+
+def _robot_lines(cert):
+    """The Setup lines of a robot certificate: the robot, its joints, the gains, the limits,
+    and which parts ran."""
+    from .case import case_of, ftnsm_gains
+    from .study import limit_text
+
+    s = cert.settings
+    case = case_of(s.robot, s.scale_gains)
+    g = ftnsm_gains(case, s.theta_switch)
+    L = [f"* Robot: **{s.robot}**, {case.n} joints ({', '.join(case.joint_names)}); URDF effort limits "
+         f"[{', '.join(f'{x:g}' for x in case.effort_limits)}] N m. Its case is `fixedtime.robots.robot_case` "
+         "with the defaults: true plant = the URDF, the controller's model with every link mass and inertia "
+         "10 % low, reference = a joint sinusoid of 0.2 rad at 1 rad/s around the home posture, the paper's "
+         "disturbance (26) carried over at the paper's acceleration level (`fixedtime.robots.robot_disturbance`). "
+         f"q0 = q_d(0) + e0, dq0 = dq_d(0) + de0 with e0, de0 in R^{case.n}."]
+    if case.kappa is not None:
+        L.append(f"* Gains: the paper's Section 4 gains with the robust terms scaled by kappa = {case.kappa:.4g} "
+                 f"(`fixedtime.robots.scaled_gain_settings`, as `robustness --robot` runs them): FTNSM alpha3 = "
+                 f"{g.alpha3:.4g}, alpha4 = {g.alpha4:.4g}, alpha5 = {g.alpha5:.4g}, d1 = {g.d1:.4g}, d2 = "
+                 f"{g.d2:.4g}; ANFTSMC xi = {case.base['anftsmc']['xi']:.4g}; CTC unchanged. The sliding-surface "
+                 "gains are the paper's, so the reduced sliding dynamics are those of the paper's gains.")
+    else:
+        L.append("* Gains: the paper's Section 4 gains unchanged (no kappa scaling; `--no-scale-gains`).")
+    lim = "none (the physical radius is skipped)" if s.torque_limit is None else limit_text(s.torque_limit) + (
+        " (the URDF effort limits)" if s.per_joint_limit and tuple(s.torque_limit) == case.effort_limits else "")
+    L.append(f"* Torque limit of the physical part: {lim}; a run breaks it when any joint exceeds its own limit.")
+    L.append("* Parts that ran on this robot: closed loop, reduced sliding dynamics (per joint; they do not "
+             "depend on the plant), sampled and physical"
+             + (" (radius_directions = 0: skipped)" if not s.radius_directions else "")
+             + ". Not run: the continuous-time part (its compiled right-hand side has the paper's reference (27) "
+               "and disturbance (26) built in; it runs on the paper's arm only). The bounds below use n = "
+             f"{case.n} and the FTNSM gains above.")
+    return L
 
 
 def render_markdown(cert: Certificate) -> str:
@@ -41,11 +75,18 @@ def render_markdown(cert: Certificate) -> str:
     L.append("## Setup\n")
     L.append(f"* {s.samples} initial tracking errors, seed {s.seed}: |e0| [rad] and |de0| [rad/s] drawn "
              f"independently log-uniform in [{s.low:g}, {s.high:g}], directions uniform; q0 = q_d(0) + e0, "
-             f"dq0 = dq_d(0) + de0 with the reference (27).")
-    L.append(f"* Closed loop: the first {B} samples for each configuration ({', '.join(s.configs)}); paper plant "
-             f"(true parameters), nominal model, disturbance (26), RK4 at dt = {s.dt:g} s, horizon "
-             f"{s.t_final:g} s, divergence bound |q|, |dq| > {s.bound:g}. FTNSM gains: Section 4, default options "
-             f"(theta_switch = {s.theta_switch}); the three surfaces share every gain.")
+             f"dq0 = dq_d(0) + de0 with the reference "
+             + ("(27)." if s.robot is None else f"of the robot case below; e0, de0 in R^{s.n_joints}."))
+    if s.robot is None:
+        L.append(f"* Closed loop: the first {B} samples for each configuration ({', '.join(s.configs)}); paper "
+                 f"plant (true parameters), nominal model, disturbance (26), RK4 at dt = {s.dt:g} s, horizon "
+                 f"{s.t_final:g} s, divergence bound |q|, |dq| > {s.bound:g}. FTNSM gains: Section 4, default "
+                 f"options (theta_switch = {s.theta_switch}); the three surfaces share every gain.")
+    else:
+        L.extend(_robot_lines(cert))
+        L.append(f"* Closed loop: the first {B} samples for each configuration ({', '.join(s.configs)}), RK4 at "
+                 f"dt = {s.dt:g} s, horizon {s.t_final:g} s, divergence bound |q|, |dq| > {s.bound:g}; FTNSM "
+                 f"options default (theta_switch = {s.theta_switch}); the three surfaces share every gain.")
     L.append("* Reduced sliding dynamics of Theorem 1 (on the surface) from all samples' e0, integrated "
              "adaptively in P = |z|^(1-T3/T4).")
     L.append("* Settling time for a tolerance: first time after which max_i |e_i| stays <= tol until the end of "
@@ -55,8 +96,11 @@ def render_markdown(cert: Certificate) -> str:
     L.append("* ||sigma|| band per configuration: " + ", ".join(
         f"{c} {_fmt(S['bands'][c])}" for c in s.configs)
         + (" (given)" if s.sigma_band is not None else
-           " (1.5 x the largest ||sigma|| over the second half of the Table 1 case 1 run; CTC has no sigma)") + ".")
-    L.append("\nBounds [s] (fixedtime.bounds, Section 4 gains):\n")
+           " (1.5 x the largest ||sigma|| over the second half of the "
+           + ("Table 1 case 1 run" if s.robot is None else "run from the robot case's start (home, at rest)")
+           + "; CTC has no sigma)") + ".")
+    L.append("\nBounds [s] (fixedtime.bounds, Section 4 gains):\n" if s.robot is None else
+             f"\nBounds [s] (fixedtime.bounds, n = {s.n_joints}, the FTNSM gains above):\n")
     L.append(md_table(["bound", "value"], [[k, f"{v:.4g}"] for k, v in bl.items()]))
     L.append("")
     L.extend(_three_parts(cert))
@@ -73,7 +117,8 @@ def render_markdown(cert: Certificate) -> str:
     for surf in SURFACES:
         r = S["reduced"][surf]
         L.append(f"* **{surf}**: {r['verdict']['text']} Slowest start: {_state(d, r['argmax_zero'])}.")
-    L.append("\nTime to z1 = 0 from very large starts along (1, 1) (does it saturate?):\n")
+    L.append("\nTime to z1 = 0 from very large starts along (1, 1) (does it saturate?):\n" if s.robot is None else
+             "\nTime to z1 = 0 from very large starts along (1, ..., 1) (does it saturate?):\n")
     mags = next(iter(S["extremes"].values()))
     L.append(md_table(["surface"] + [f"|z0| = {m:g}" for m in mags],
                       [[surf] + [f"{v:.4g}" for v in row.values()] for surf, row in S["extremes"].items()]))
@@ -91,6 +136,16 @@ def render_markdown(cert: Certificate) -> str:
                      f"{100 * r['non-finite']:.1f}%", dtxt, _fmt(r["peak_tau_median"])])
     L.append(md_table(["configuration", "runs", "ok", "diverged", "non-finite", "failed runs still failing at dt/10",
                        "median peak torque of ok runs [N m]"], rows))
+    lim_rows = [(c, S["closed"][c]["limit"]) for c in s.configs if "limit" in S["closed"][c]]
+    if lim_rows:
+        from .study import limit_text
+
+        L.append(f"\nClosed-loop runs against the torque limit {limit_text(s.torque_limit)} (a run breaks it when "
+                 "any joint's peak |tau_i| exceeds that joint's limit; ok runs only):\n")
+        L.append(md_table(["configuration", "ok runs", "break the limit", "smallest ||(e0, de0)|| that breaks it",
+                           "largest ||(e0, de0)|| within it", "largest peak per joint [N m]"],
+                          [[c, r["ok"], r["over"], _fmt(r["smallest_over"]), _fmt(r["largest_within"]),
+                            "[" + ", ".join(f"{x:.3g}" for x in r["joint_peak"]) + "]"] for c, r in lim_rows]))
     L.append("\n(dt/10 check: up to %d failed runs per configuration re-run at dt = %g s over %g s. A run that no "
              "longer fails there failed because of the %g s step. One that still fails may fail at dt/10 as well: "
              "every step has its own survivable radius, so this check cannot tell the law from its "
@@ -188,7 +243,11 @@ def _three_parts(cert):
          "torque tests an actuator nobody has. The three are decided separately here.\n"]
     L.append("### Continuous time\n")
     C = S.get("continuous")
-    if C is None:
+    if C is None and s.robot is not None:
+        L.append("* not run: the continuous-time check integrates the paper's closed loop, whose compiled "
+                 "right-hand side has the paper's reference (27) and disturbance (26) built in; it runs on the "
+                 "paper's arm only.\n")
+    elif C is None:
         L.append("* not run (continuous_samples = 0).\n")
     else:
         cnt = ", ".join(f"{k} {v}" for k, v in C["counts"].items())
@@ -259,6 +318,11 @@ def _three_parts(cert):
     L.append("### Physical\n")
     P = S["physical"]
     lim = P["torque_limit"]
+    from .study import limit_text
+
+    ltxt = limit_text(lim) if lim is not None else None
+    # per-joint limits are listed once (in the bullet below); the table's headers name them L_i
+    htxt = "L_i" if isinstance(lim, (tuple, list)) else ltxt
     rows = []
     for r in P["rows"]:
         row = [r["label"], f"{r['converged']} of {r['runs']}", _fmt(r["peak_small"]), _fmt(r["peak_max"]),
@@ -271,12 +335,15 @@ def _three_parts(cert):
     head = ["step", "grid runs converged", f"median peak torque from r = {g[0]:g} [N m]",
             "largest peak torque of a converging run [N m]", "from r ="]
     if lim is not None:
-        head += [f"smallest r whose converging run exceeds {lim:g} N m", f"min radius under {lim:g} N m",
-                 f"median radius under {lim:g} N m"]
+        head += [f"smallest r whose converging run exceeds {htxt}", f"min radius under {htxt}",
+                 f"median radius under {htxt}"]
+    sat = (f"saturated at |tau_i| <= {lim:g} N m (the peak-torque limit of `fixedtime tune`)."
+           if lim is not None and not isinstance(lim, (tuple, list)) else
+           f"saturated per joint at {ltxt} (a run exceeds the limit when any joint exceeds its own)."
+           if lim is not None else "unlimited (torque_limit = None).")
     L.append(f"* Peak torque max_t max_i |tau_i| of runs along the same directions at {len(g)} radii from "
              f"{g[0]:g} to {g[-1]:g} (log-spaced), per step; the survivable radius again with the actuator "
-             + (f"saturated at |tau_i| <= {lim:g} N m (the peak-torque limit of `fixedtime tune`)." if lim is not None
-                else "unlimited (torque_limit = None)."))
+             + sat)
     L.append("")
     L.append(md_table(head, rows))
     L.append("")
@@ -290,11 +357,11 @@ def _three_parts(cert):
         if lim is not None:
             over = [r for r in P["rows"] if math.isfinite(r.get("over_limit_radius", math.inf))]
             if over:
-                txt += (f" A converging run needs more than {lim:g} N m from r = "
+                txt += (f" A converging run needs more than {ltxt} from r = "
                         + ", ".join(f"{_fmt(r['over_limit_radius'])} ({r['label']})" for r in over) + ".")
         if lim is not None:
             lr = [r["limited"] for r in P["rows"]]
-            txt += (f" Under the {lim:g} N m limit the survivable radius is "
+            txt += (f" Under the limit {htxt} the survivable radius is "
                     + "; ".join(f"{r['label']}: min {_radius(x['min'], lo, hi)}, median "
                                 f"{_radius(x['median'], lo, hi)}" for r, x in zip(P["rows"], lr)) + ".")
         L.append(txt)
@@ -380,18 +447,29 @@ def _part_figures(cert, folder):
             limited = np.where(lb == "below", s.radius_low, np.where(lb == "above", s.radius_high,
                                                                      np.stack([d[f"limited_{i}/radius"]
                                                                                for i in range(S)])))
+        per_joint = s.per_joint_limit and all(f"grid_{i}/limit_usage" in d for i in range(S))
+        lim_label = "|tau_i| <= L_i (per joint)" if s.per_joint_limit else None
         fig, _ = P.plot_certify_sampled(steps, labels, radius, bracket, s.radius_low, s.radius_high, d["radius/grid"],
                                         np.stack([d[f"grid_{i}/settle_time"] for i in range(S)]),
                                         np.stack([d[f"grid_{i}/converged"] for i in range(S)]), bl,
                                         s.radius_t_final, s.converge_tol, dt_paper=s.dt, limited=limited,
-                                        torque_limit=s.torque_limit)
+                                        torque_limit=None if s.per_joint_limit else s.torque_limit,
+                                        limit_label=lim_label)
         files.append(save_figure(fig, folder / "certify_sampled.png"))
         shown = np.where(bracket == "below", s.radius_low, np.where(bracket == "above", s.radius_high, radius))
-        fig, _ = P.plot_certify_physical(labels, d["radius/grid"], np.stack([d[f"grid_{i}/peak_torque"]
-                                                                            for i in range(S)]),
-                                         np.stack([d[f"grid_{i}/converged"] for i in range(S)]), s.torque_limit,
+        if per_joint:  # peak over each joint's own limit, against 1
+            peak = np.stack([d[f"grid_{i}/limit_usage"] for i in range(S)])
+            extra = dict(limit_label="|tau_i| <= L_i (per joint)", ylabel="max_t max_i |tau_i| / L_i "
+                         "(L_i: joint i's torque limit)")
+            limit_value = 1.0
+        else:
+            peak = np.stack([d[f"grid_{i}/peak_torque"] for i in range(S)])
+            extra = {}
+            limit_value = s.torque_limit
+        fig, _ = P.plot_certify_physical(labels, d["radius/grid"], peak,
+                                         np.stack([d[f"grid_{i}/converged"] for i in range(S)]), limit_value,
                                          radius=shown if limited is not None else None, limited=limited,
-                                         r_lo=s.radius_low, r_hi=s.radius_high)
+                                         r_lo=s.radius_low, r_hi=s.radius_high, **extra)
         files.append(save_figure(fig, folder / "certify_physical.png"))
     return files
 
@@ -401,10 +479,10 @@ def write(cert, out_dir, *, figures=True):
     ``CERTIFICATE.md`` into ``out_dir``; returns the paths (also added to
     ``cert.files``)."""
     folder = Path(out_dir)
-    with writing_folder(folder, settings=asdict(cert.settings), command="fixedtime certify") as written:
+    with writing_folder(folder, settings=cert.settings.as_dict(), command="fixedtime certify") as written:
         files = []
         with atomic_path(folder / "certificate.npz", suffix=".npz") as tmp:
-            np.savez_compressed(tmp, settings=np.array(json.dumps(asdict(cert.settings))),
+            np.savez_compressed(tmp, settings=np.array(json.dumps(cert.settings.as_dict())),
                                 **{k.replace("/", "__"): v for k, v in cert.data.items()})
         files.append(folder / "certificate.npz")
         if figures:

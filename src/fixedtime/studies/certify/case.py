@@ -1,0 +1,88 @@
+"""The closed loop a certificate runs: the paper's arm, or a URDF robot.
+
+On the paper's arm it is :func:`fixedtime.paper.paper_case` (case 1) with the
+Section 4 gains. On a robot (``robot`` = an example-robot-data name or a URDF
+path) it is :func:`fixedtime.robots.robot_case` with its defaults (true plant =
+the URDF, model masses and inertias 10 % low, a joint sinusoid around the home
+posture, the paper's disturbance (26) at the paper's acceleration level), and
+the gains are the paper's with the robust terms scaled by kappa
+(:func:`fixedtime.robots.robust_gain_scale`, as ``robustness --robot`` and trial 0
+of ``tune --robot``) unless ``scale_gains`` is False.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .settings import CLOSED_LOOP_CONFIGS
+
+
+@dataclass(frozen=True)
+class Case:
+    """``setup`` (plant, model, reference, disturbance, q0, dq0), ``base``: gain
+    settings per controller name that every configuration starts from, ``kappa``
+    (None on the paper's arm or without gain scaling), the robot's name (None: the
+    paper's arm), joint names and URDF effort limits."""
+
+    setup: object
+    base: dict = field(default_factory=dict)
+    kappa: float | None = None
+    robot: str | None = None
+    joint_names: tuple = ()
+    effort_limits: tuple = ()
+
+    @property
+    def n(self) -> int:
+        return int(self.setup.model.n_dof)
+
+
+@functools.lru_cache(maxsize=8)
+def _robot_case(robot, scale_gains):
+    from ...robots import robot_case, robust_gain_scale, scaled_gain_settings
+
+    setup = robot_case(robot)
+    kappa = None
+    base = {}
+    if scale_gains:
+        kappa = float(robust_gain_scale(setup.plant, setup.model, setup.disturbance))
+        base = {name: scaled_gain_settings(name, kappa) for name in ("ftnsm", "anftsmc", "ctc")}
+    plant = setup.plant
+    return Case(setup=setup, base=base, kappa=kappa, robot=robot, joint_names=tuple(plant.joint_names),
+                effort_limits=tuple(float(x) for x in plant.effort_limits))
+
+
+def case_of(robot=None, scale_gains=True) -> Case:
+    """The :class:`Case` of a certificate (cached per process: a robot's URDF is read once)."""
+    if robot is None:
+        from ... import paper
+
+        return Case(setup=paper.paper_case(1))
+    return _robot_case(str(robot), bool(scale_gains))
+
+
+def controller(case, config, theta_switch, extra=None):
+    """The controller of a configuration on ``case``: the case's base gains, the
+    configuration's own settings, then ``extra`` (each overrides the one before)."""
+    from ...controllers.factory import make_controller
+
+    name, sets = CLOSED_LOOP_CONFIGS[config]
+    sets = {**case.base.get(name, {}), **sets}
+    if name == "ftnsm" and sets.get("surface") == "ftnsm":
+        sets["theta_switch"] = theta_switch
+    sets.update(extra or {})
+    return make_controller(name, case.setup.model, sets)
+
+
+def ftnsm_gains(case, theta_switch="norm"):
+    """The FTNSM gains the certificate runs on ``case`` (for the bounds)."""
+    return controller(case, "ftnsm", theta_switch).gains
+
+
+def limits_array(torque_limit, n):
+    """A torque limit (a number or one per joint) as an (n,) array; None stays None."""
+    if torque_limit is None:
+        return None
+    return np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
