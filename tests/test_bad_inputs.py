@@ -296,3 +296,29 @@ def test_a_missing_optional_extra_is_one_line_not_a_traceback(capsys, monkeypatc
     assert main(["simulate", "--robot", "panda", "--t-final", "0.01"]) == 2
     err = capsys.readouterr().err
     assert "fixedtime[robots]" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+# ---- certify --robot: one line, exit 2 -------------------------------------------------------------
+@pytest.mark.parametrize("argv,words", [
+    (["certify", "--robot", "nosuch_robot"], ["unknown robot", "nosuch_robot", "panda"]),
+    (["certify", "--robot", "panda", "--continuous-samples", "3"], ["--continuous-samples", "paper's arm only"]),
+    (["certify", "--no-scale-gains"], ["--scale-gains", "--robot only"]),
+    (["certify", "--scale-gains"], ["--scale-gains", "--robot only"]),
+    (["certify", "--robot", "missing.urdf"], ["missing.urdf"]),
+    (["certify", "--robot", "panda", "--radius-set", "a1=1.6,1.7"], ["--radius-set", "a1", "length 7"]),
+])
+def test_cli_certify_robot_bad_inputs(argv, words, capsys, tmp_path, monkeypatch):
+    pytest.importorskip("pinocchio")
+    _bad_cli(argv + ["--samples", "2", "--executor", "none"], words, capsys, tmp_path, monkeypatch)
+
+
+def test_certify_robot_without_pinocchio_is_one_line(capsys, monkeypatch):
+    import sys
+
+    from fixedtime.studies.certify import case
+
+    case._robot_case.cache_clear()  # a robot read earlier in this process would hide the missing extra
+    monkeypatch.setitem(sys.modules, "pinocchio", None)
+    assert main(["certify", "--robot", "panda", "--samples", "2", "--executor", "none"]) == 2
+    err = capsys.readouterr().err
+    assert "fixedtime[robots]" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

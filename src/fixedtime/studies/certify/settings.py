@@ -254,6 +254,13 @@ class CertifySettings:
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"radius_controller_settings: {exc}") from None
         object.__setattr__(self, "radius_controller_settings", pairs)
+        if pairs and self.robot is not None:  # per-joint settings must fit the robot's joints
+            from .case import case_of, controller
+
+            try:
+                controller(case_of(self.robot, self.scale_gains), "ftnsm", self.theta_switch, dict(pairs))
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"radius_controller_settings: {exc}") from None
 
     def _check_torque_limit(self):
         v = self.torque_limit
