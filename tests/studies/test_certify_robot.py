@@ -198,3 +198,50 @@ def test_panda_cli_smoke(tmp_path):
     with np.load(out / "certificate.npz") as f:
         assert f["e0"].shape == (2, 7) and f["ftnsm__peak_tau_joint"].shape == (2, 7)
         assert '"robot": "panda"' in str(f["settings"])
+
+
+def test_paper_arm_as_urdf_gives_the_paper_certificate(tmp_path, monkeypatch):
+    """Second implementation: the paper's arm written as a URDF (compiled tree dynamics),
+    run through the robot path of certify with the paper's own case (model = 5/6 of the
+    true arm, reference (27), disturbance (26), the paper's gains), gives the closed-loop
+    arrays of the paper-arm certificate on the same samples."""
+    from fixedtime import PaperReference, TwoLinkParams, paper
+    from fixedtime.disturbances import PaperDisturbance
+    from fixedtime.plants import PinocchioRobot
+    from fixedtime.studies.certify import case as case_mod
+
+    p = TwoLinkParams()
+    path = tmp_path / "paper_arm.urdf"
+    path.write_text(TWO_LINK_URDF.format(m1=p.m1, m2=p.m2, l1=p.l1, l2=p.l2))
+    robot = PinocchioRobot(path, gravity=(0.0, -p.g, 0.0), armature=(p.J1, p.J2))
+    ref = paper.paper_case(1)
+    setup = paper.PaperSetup(plant=robot, model=robot.nominal(5.0 / 6.0), reference=PaperReference(),
+                             disturbance=PaperDisturbance(), q0=ref.q0, dq0=ref.dq0)
+    urdf_case = case_mod.Case(setup=setup, robot="paper_arm_urdf", joint_names=("q1", "q2"),
+                              effort_limits=(100.0, 100.0))
+    real = case_mod.case_of
+    monkeypatch.setattr(case_mod, "case_of", lambda robot=None, scale_gains=True:
+                        urdf_case if robot == "paper_arm_urdf" else real(robot, scale_gains))
+    kw = dict(samples=6, closed_loop_samples=6, seed=5, t_final=2.0, chunk_size=3, reduced_chunk_size=6,
+              configs=("ftnsm", "huang_jia", "ctc", "anftsmc"), sigma_band=0.5, dt_check_runs=0,
+              continuous_samples=0, radius_directions=0, torque_limit=None)
+    a = certify(settings=CertifySettings(**kw)).data
+    b = certify(settings=CertifySettings(robot="paper_arm_urdf", **kw)).data
+    np.testing.assert_array_equal(a["e0"], b["e0"])
+    statuses = set()
+    for c in kw["configs"]:
+        np.testing.assert_array_equal(a[f"{c}/status"], b[f"{c}/status"], err_msg=c)
+        statuses.update(a[f"{c}/status"].tolist())
+        ok = a[f"{c}/status"] == 0
+        # the tree and the closed form agree to ~1e-12 per evaluation; a stiff run from a large
+        # error (peak torque ~ 800 N m) amplifies that round-off to a few 1e-6 relative
+        np.testing.assert_allclose(b[f"{c}/peak_tau"][ok], a[f"{c}/peak_tau"][ok], rtol=1e-5, err_msg=c)
+        np.testing.assert_allclose(b[f"{c}/max_error"][ok], a[f"{c}/max_error"][ok], rtol=1e-5, atol=1e-10,
+                                   err_msg=c)
+        small = ok & (a[f"{c}/peak_tau"] < 100.0)
+        assert small.any(), c
+        np.testing.assert_allclose(b[f"{c}/peak_tau"][small], a[f"{c}/peak_tau"][small], rtol=1e-9, err_msg=c)
+        # settling times are step times: equal unless a crossing sits within round-off of a tolerance
+        np.testing.assert_allclose(b[f"{c}/conv"], a[f"{c}/conv"], rtol=0, atol=1.5e-3, err_msg=c)
+        np.testing.assert_allclose(b[f"{c}/peak_tau_joint"].max(axis=1), b[f"{c}/peak_tau"], rtol=0, atol=0)
+    assert 0 in statuses
