@@ -17,7 +17,7 @@ def register(sub):
                     "random directions), run the closed loop for each sliding variable (ftnsm, huang_jia, ni) "
                     "and CTC/ANFTSMC, and the reduced sliding dynamics of Theorem 1, measure settling times "
                     "and write figures, certificate.npz and CERTIFICATE.md into --out. Chunks are saved as "
-                    "they finish; --resume continues an interrupted run.",
+                    "they finish; --resume continues an interrupted run. --robot runs it on a URDF robot.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", type=str, default="certify-out", help="output folder")
     p.add_argument("--samples", type=int, default=10_000, help="sampled initial errors (reduced dynamics: all)")

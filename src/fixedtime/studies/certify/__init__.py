@@ -16,6 +16,11 @@ and measures, for each sample,
   time at which max_i |z1_i| first drops to each tolerance and the time at which
   z1 reaches 0 exactly (this dynamics is monotone, so "enter" is "enter and stay").
 
+With ``robot`` (:class:`CertifySettings`) the same parts run on a URDF robot's case
+(:mod:`.case`): initial errors in R^n, the robust gains scaled by kappa, the physical
+part against the URDF's effort limits per joint; the continuous-time part runs on the
+paper's arm only.
+
 Work is split into chunks written to ``DIR/chunks/`` as they finish (atomically),
 so an interrupted run resumes from its partial results, and the chunks run on
 any ``concurrent.futures.Executor``. The outcome is ``DIR/certificate.npz`` (every

@@ -8,7 +8,7 @@ and chi grow with the error), so for every h there is a largest initial error
 the sampled loop survives. This module measures it.
 
 **Setup.** The paper's case (true arm, nominal model, reference (27),
-disturbance (26)); the run starts at q0 = q_d(0) + e0, dq0 = dq_d(0) + de0 with
+disturbance (26)), or with ``robot`` a URDF robot's case (:mod:`.case`); the run starts at q0 = q_d(0) + e0, dq0 = dq_d(0) + de0 with
 the stacked initial error (e0 [rad], de0 [rad/s]) = r d for a unit direction d
 of R^(2n) and a radius r = ||(e0, de0)||.
 
@@ -33,7 +33,8 @@ bracket; if it converges at ``r_hi``, "above"; neither is a number.
 
 **Physical.** The peak torque max_t max_i |tau_i| along the rays at a grid of
 radii, and the survivable radius when the actuator saturates at
-``torque_limit`` (run option ``torque_limit``).
+``torque_limit`` (run option ``torque_limit``: one number for every joint, or one
+per joint, e.g. a robot's URDF effort limits).
 """
 
 from __future__ import annotations
