@@ -361,7 +361,8 @@ def _three_parts(cert):
                         + ", ".join(f"{_fmt(r['over_limit_radius'])} ({r['label']})" for r in over) + ".")
         if lim is not None:
             lr = [r["limited"] for r in P["rows"]]
-            txt += (f" Under the limit {htxt} the survivable radius is "
+            txt += ((f" Under the {lim:g} N m limit" if htxt == ltxt else " Under the per-joint limits L_i")
+                    + " the survivable radius is "
                     + "; ".join(f"{r['label']}: min {_radius(x['min'], lo, hi)}, median "
                                 f"{_radius(x['median'], lo, hi)}" for r, x in zip(P["rows"], lr)) + ".")
         L.append(txt)
