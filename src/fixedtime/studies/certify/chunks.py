@@ -10,7 +10,7 @@ import numpy as np
 
 from ..._io import atomic_path
 from .reduced import reduced_times
-from .settings import CLOSED_LOOP_CONFIGS, STATUS_CODES
+from .settings import STATUS_CODES
 
 def _paper_setup():
     from ... import paper

@@ -8,7 +8,8 @@ and chi grow with the error), so for every h there is a largest initial error
 the sampled loop survives. This module measures it.
 
 **Setup.** The paper's case (true arm, nominal model, reference (27),
-disturbance (26)), or with ``robot`` a URDF robot's case (:mod:`.case`); the run starts at q0 = q_d(0) + e0, dq0 = dq_d(0) + de0 with
+disturbance (26)), or with ``robot`` a URDF robot's case (:mod:`.case`); the
+run starts at q0 = q_d(0) + e0, dq0 = dq_d(0) + de0 with
 the stacked initial error (e0 [rad], de0 [rad/s]) = r d for a unit direction d
 of R^(2n) and a radius r = ||(e0, de0)||.
 
