@@ -19,6 +19,7 @@ from fixedtime.cli import main  # noqa: E402
 from fixedtime.controllers.factory import make_controller  # noqa: E402
 from fixedtime.robots import robot_case, robust_gain_scale, scaled_gain_settings  # noqa: E402
 from fixedtime.studies.certify import CertifySettings, certify, sample_initial_errors  # noqa: E402
+from fixedtime.studies.certify.case import case_of  # noqa: E402
 from fixedtime.studies.certify.sampled import WINDOW_FRACTION, ray_directions  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "plants"))  # the URDF fixtures of tests/plants
@@ -165,6 +166,14 @@ def test_resume_does_not_reuse_another_robots_chunks(three_link, two_link, tmp_p
                  t_final=1.0, disturbance=case.disturbance)
     np.testing.assert_allclose(pg.data["ftnsm/peak_tau_joint"][0], np.abs(r.tau).max(axis=0), rtol=1e-12)
     assert "the paper's Section 4 gains unchanged" in (tmp_path / "pg" / "CERTIFICATE.md").read_text()
+    # an edited URDF at the same path is another robot too
+    edited = tmp_path / "edited.urdf"
+    edited.write_text(THREE_LINK_URDF)
+    fp = _settings(str(edited)).fingerprint()
+    mass = case_of(str(edited)).setup.plant.total_mass()
+    edited.write_text(THREE_LINK_URDF.replace('<mass value="0.8"/>', '<mass value="0.85"/>'))
+    assert _settings(str(edited)).fingerprint() != fp
+    assert case_of(str(edited)).setup.plant.total_mass() == pytest.approx(mass + 0.05, rel=1e-12)  # read again
     # and the paper's arm keeps its own fingerprint (robot fields left out of it)
     assert "robot" not in CertifySettings(samples=3, closed_loop_samples=2).as_dict()
 

@@ -40,7 +40,7 @@ class Case:
 
 
 @functools.lru_cache(maxsize=8)
-def _robot_case(robot, scale_gains):
+def _robot_case(robot, scale_gains, stamp=None):
     from ...robots import robot_case, robust_gain_scale, scaled_gain_settings
 
     setup = robot_case(robot)
@@ -55,12 +55,18 @@ def _robot_case(robot, scale_gains):
 
 
 def case_of(robot=None, scale_gains=True) -> Case:
-    """The :class:`Case` of a certificate (cached per process: a robot's URDF is read once)."""
+    """The :class:`Case` of a certificate (cached per process: a robot's URDF is read once
+    while the file stays unchanged)."""
     if robot is None:
         from ... import paper
 
         return Case(setup=paper.paper_case(1))
-    return _robot_case(str(robot), bool(scale_gains))
+    from pathlib import Path
+
+    path = Path(str(robot))
+    # a URDF file is read again when it changed (its size and modification time are part of the key)
+    stamp = (path.stat().st_mtime_ns, path.stat().st_size) if path.is_file() else None
+    return _robot_case(str(robot), bool(scale_gains), stamp)
 
 
 def controller(case, config, theta_switch, extra=None):

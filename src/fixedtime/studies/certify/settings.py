@@ -314,7 +314,14 @@ class CertifySettings:
         return d
 
     def fingerprint(self) -> str:
-        return hashlib.sha256(json.dumps(self.as_dict(), sort_keys=True).encode()).hexdigest()[:16]
+        d = self.as_dict()
+        if self.robot is not None:  # a URDF path: its contents too, so an edited file is another robot
+            from pathlib import Path
+
+            path = Path(self.robot)
+            if path.is_file():
+                d["robot_file_sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def sample_initial_errors(samples, seed=0, low=1e-3, high=1e2, n=2):
