@@ -394,3 +394,29 @@ def test_explore_a_host_or_port_it_cannot_listen_on_is_one_line():
         port = busy.getsockname()[1]
         with pytest.raises(ValueError, match=f"port {port}: .*in use.*--port"):
             make_server(port, "127.0.0.1")
+
+
+# ---- certify --robot: one line, exit 2 -------------------------------------------------------------
+@pytest.mark.parametrize("argv,words", [
+    (["certify", "--robot", "nosuch_robot"], ["unknown robot", "nosuch_robot", "panda"]),
+    (["certify", "--robot", "panda", "--continuous-samples", "3"], ["--continuous-samples", "paper's arm only"]),
+    (["certify", "--no-scale-gains"], ["--scale-gains", "--robot only"]),
+    (["certify", "--scale-gains"], ["--scale-gains", "--robot only"]),
+    (["certify", "--robot", "missing.urdf"], ["missing.urdf"]),
+    (["certify", "--robot", "panda", "--radius-set", "a1=1.6,1.7"], ["--radius-set", "a1", "length 7"]),
+])
+def test_cli_certify_robot_bad_inputs(argv, words, capsys, tmp_path, monkeypatch):
+    pytest.importorskip("pinocchio")
+    _bad_cli(argv + ["--samples", "2", "--executor", "none"], words, capsys, tmp_path, monkeypatch)
+
+
+def test_certify_robot_without_pinocchio_is_one_line(capsys, monkeypatch):
+    import sys
+
+    from fixedtime.studies.certify import case
+
+    case._robot_case.cache_clear()  # a robot read earlier in this process would hide the missing extra
+    monkeypatch.setitem(sys.modules, "pinocchio", None)
+    assert main(["certify", "--robot", "panda", "--samples", "2", "--executor", "none"]) == 2
+    err = capsys.readouterr().err
+    assert "fixedtime[robots]" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
