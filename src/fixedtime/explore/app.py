@@ -118,12 +118,35 @@ def plot_data(res) -> dict:
     return d
 
 
+#: the fixedtime.metrics function of each summarize key the table shows, and whether it takes
+#: summarize's window (5-30 s, clipped to the run)
+_METRIC_FUNCS = {"rms_error": (metrics.rms_error, True), "max_error": (metrics.max_error, True),
+                 "peak_tau": (metrics.peak_torque, False), "effort": (metrics.control_effort, False),
+                 "tv_rate": (metrics.total_variation_rate, True), "hf_rms": (metrics.high_frequency_rms, True)}
+
+
 def metric_values(res) -> list:
-    """Per METRIC_ROWS row: [joint 1, ..., joint n], from fixedtime.metrics.summarize."""
-    s = metrics.summarize(res)
+    """Per METRIC_ROWS row: [joint 1, ..., joint n], the values fixedtime.metrics.summarize
+    gives, computed for the table's rows only (summarize's other keys, among them a second
+    FFT, would double the time)."""
+    n = res.q.shape[1]
+    w = metrics.clip_window(res, metrics.DEFAULT_WINDOW)
+    tols = [key for _, key in METRIC_ROWS if isinstance(key, float)]
+    conv = dict(zip(tols, metrics.convergence_time(res, tols)))
     out = []
     for _, key in METRIC_ROWS:
-        vals = s["convergence_time"][repr(float(key))] if isinstance(key, float) else s[key]
+        if isinstance(key, float):
+            vals = conv[key]
+        else:
+            fn, windowed = _METRIC_FUNCS[key]
+            if not windowed:
+                vals = fn(res)
+            elif w is None:
+                vals = [float("nan")] * n
+            elif fn is metrics.high_frequency_rms:
+                vals = fn(res, metrics.DEFAULT_CUTOFF, w)
+            else:
+                vals = fn(res, w)
         out.append([float(v) for v in vals])
     return out
 
@@ -153,7 +176,9 @@ def make_document(doc, base: ExploreConfig | None = None):
     blank = [""] * len(METRIC_ROWS)
 
     state = {"gains": {c: base.with_(controller=c).default_gains() for c in controller_names()},
-             "options": {c: {} for c in controller_names()}, "pinned": None, "pending": False, "runs": 0}
+             "options": {c: {} for c in controller_names()}, "pinned": None, "pending": False, "runs": 0,
+             "compared": None,  # (configuration, result, plotted data, metrics) of the last comparison
+             "cmp_on_page": None}  # the comparison's plotted data on the page (None: empty)
     state["gains"][base.controller].update(base.gains)
     state["options"][base.controller].update(base.options)
 
@@ -344,9 +369,16 @@ def make_document(doc, base: ExploreConfig | None = None):
             return None if p is None else p.with_(**scenario_kw())
         return ExploreConfig(controller=which, **scenario_kw())
 
+    def show_compare(data):
+        """Plot the comparison's data (None: none); only a change goes to the page, where each
+        new data source redraws the plots."""
+        if data is not state["cmp_on_page"]:
+            cmp_src.data = empty_data(n) if data is None else data
+            state["cmp_on_page"] = data
+
     def clear(msg):
         src.data = empty_data(n)
-        cmp_src.data = empty_data(n)
+        show_compare(None)
         msrc.data = {**msrc.data, **{c: blank for c in jcols + ccols}}
         mraw.data = {c: np.zeros(0) for c in jcols + ccols}
         table.text = _metrics_html(msrc.data, False)
@@ -374,14 +406,20 @@ def make_document(doc, base: ExploreConfig | None = None):
         cres = None
         cmsg = ""
         if ccfg is not None:
-            try:
-                cres, _ = run_config(ccfg)
-            except (ValueError, TypeError) as exc:
-                cmsg = f"comparison not run: {exc}"
+            last = state["compared"]
+            if last is not None and last[0] == ccfg:  # the same comparison as the last run: reuse it
+                cres, cplot, cvals = last[1:]
+            else:
+                try:
+                    cres, _ = run_config(ccfg)
+                    cplot, cvals = plot_data(cres), metric_values(cres)
+                    state["compared"] = (ccfg, cres, cplot, cvals)
+                except (ValueError, TypeError) as exc:
+                    cmsg = f"comparison not run: {exc}"
         t_both = time.perf_counter() - t_start
         error.text = ""
         src.data = plot_data(res)
-        cmp_src.data = plot_data(cres) if cres is not None else empty_data(n)
+        show_compare(cplot if cres is not None else None)
         for r in cmp_renderers:
             r.visible = cres is not None
         for item, joint in cmp_items:
@@ -397,7 +435,8 @@ def make_document(doc, base: ExploreConfig | None = None):
             item.visible = on
         f_ad.title.text = "adaptive gains" if ctrl.n_state else "adaptive gains (ctc has none)"
         vals = metric_values(res)
-        cvals = metric_values(cres) if cres is not None else [[float("nan")] * n for _ in METRIC_ROWS]
+        if cres is None:
+            cvals = [[float("nan")] * n for _ in METRIC_ROWS]
         msrc.data = {"metric": [r[0] for r in METRIC_ROWS],
                      **{c: [_fmt_num(v[i]) for v in vals] for i, c in enumerate(jcols)},
                      **{c: [_fmt_num(v[i]) for v in cvals] for i, c in enumerate(ccols)}}
@@ -502,18 +541,53 @@ def make_document(doc, base: ExploreConfig | None = None):
                      "rerun on every change</div>", width=300, name="title")
     left = column(title, header("controller"), ctrl_sel, opts_col, header("gains"), gains_col,
                   header("scenario"), case_sel, *[row(*ws) for ws in _pairs(q0_in)], row(dist_in, lim_in),
-                  row(noise_in, period_sel), width=310)
+                  row(noise_in, period_sel), width=310, name="inputs")
     actions = row(cmp_sel, column(Div(text="&nbsp;", height=14), pin_btn),
                   column(Div(text="&nbsp;", height=14), log_toggle))
-    right = column(status, error,
-                   row(column(table, timing), column(bound, actions, cmd_box, cmd_note, row(copy_btn, dl_btn)),
-                       ),
-                   row(column(f_err, f_log), f_tau), row(f_sig, f_ad))
-    doc.add_root(row(left, right, name="root"))
+    # Each part of the page is a root of its own, placed by PAGE_TEMPLATE: BokehJS lays out
+    # each root by itself, so a new text in the status line or the metrics table, or a plot
+    # whose axis labels change width, re-measures that part alone, not the whole page.
+    for part in (left, status, error, table, timing,
+                 bound, column(actions, cmd_box, cmd_note, row(copy_btn, dl_btn), name="actions"),
+                 f_err, f_log, f_tau, f_sig, f_ad):
+        doc.add_root(part)
+    doc.template = _page_template()
     doc.add_root(mraw)  # the metrics as numbers, for scripts and tests (not drawn)
     doc.add_root(msrc)  # the same as shown (strings)
     doc.title = "fixedtime explore"
     update()
+
+
+#: where each root of the page goes (the default Bokeh page with its contents block replaced)
+PAGE_LAYOUT = """{% extends base %}
+{% block contents %}
+<div style="display:flex;flex-direction:row;align-items:flex-start">
+  <div>{{ embed(roots.inputs) }}</div>
+  <div style="display:flex;flex-direction:column">
+    {{ embed(roots.status) }}
+    {{ embed(roots.error) }}
+    <div style="display:flex;flex-direction:row;align-items:flex-start">
+      <div style="display:flex;flex-direction:column">{{ embed(roots.metrics) }}{{ embed(roots.timing) }}</div>
+      <div style="display:flex;flex-direction:column">{{ embed(roots.bound) }}{{ embed(roots.actions) }}</div>
+    </div>
+    <div style="display:flex;flex-direction:row;align-items:flex-start">
+      <div style="display:flex;flex-direction:column">{{ embed(roots.plot_error) }}{{ embed(roots.plot_error_log) }}</div>
+      {{ embed(roots.plot_torque) }}
+    </div>
+    <div style="display:flex;flex-direction:row;align-items:flex-start">
+      {{ embed(roots.plot_sigma) }}{{ embed(roots.plot_adaptive) }}
+    </div>
+  </div>
+</div>
+{{ embed(roots.metrics_values) }}{{ embed(roots.metrics_table) }}
+{% endblock %}
+"""
+
+
+def _page_template():
+    from jinja2 import Template
+
+    return Template(PAGE_LAYOUT)
 
 
 def _compare_name(which, cfg):

@@ -24,7 +24,8 @@ import numpy as np
 
 from .. import paper
 from ..controllers.factory import CONTROLLERS, make_controller
-from ..disturbances import ScaledDisturbance
+from ..disturbances import Disturbance, ScaledDisturbance
+from ..references import Reference
 from ..simulate import simulate
 
 #: control periods offered [s]; None = continuous (controller at every RK stage)
@@ -51,10 +52,23 @@ def gain_specs(controller: str, n: int = N_DOF, base: dict | None = None) -> lis
     n = 2, its first value on every joint otherwise) gets ``n`` inputs; every
     other field one number. ``base`` ({gain: value}) replaces defaults (the
     scaled robust gains of ``--scale-gains``)."""
+    key = tuple(sorted((base or {}).items()))
+    try:
+        return list(_cached_gain_specs(controller, n, key))
+    except TypeError:  # a base value that cannot be a cache key (a list): read the dataclass again
+        return list(_gain_specs(controller, n, dict(key)))
+
+
+@lru_cache(maxsize=64)
+def _cached_gain_specs(controller: str, n: int, base: tuple) -> tuple:
+    """:func:`gain_specs` once per (controller, joints, base gains): the page asks for them several times a run."""
+    return _gain_specs(controller, n, dict(base))
+
+
+def _gain_specs(controller: str, n: int, base: dict) -> tuple:
     _, gcls = CONTROLLERS[controller]
     g0 = gcls()
     odd = set(getattr(gcls, "ODD", ()))
-    base = base or {}
     out = []
     for f in fields(gcls):
         v = base.get(f.name, getattr(g0, f.name))
@@ -71,7 +85,7 @@ def gain_specs(controller: str, n: int = N_DOF, base: dict | None = None) -> lis
     h0 = getattr(cls, "h0", None)
     if isinstance(h0, tuple):
         out += [GainSpec(f"h0[{i}]", "h0", i, float(v), False) for i, v in enumerate(h0)]
-    return out
+    return tuple(out)
 
 
 def default_options(controller: str) -> dict:
@@ -269,9 +283,65 @@ def build(cfg: ExploreConfig):
 
 
 def run_config(cfg: ExploreConfig):
-    """(Result, controller) of one configuration."""
+    """(Result, controller) of one configuration. The reference and the disturbance on the
+    time grid are evaluated once per scenario and reused by the runs after (each run gets
+    its own copy): only the gains or options change between most runs of the page."""
     plant, ctrl, ref, kw = build(cfg)
-    return simulate(plant, ctrl, ref, **kw), ctrl
+    kw["disturbance"] = _memo(kw["disturbance"], _GridMemoDisturbance)
+    return simulate(plant, ctrl, _memo(ref, _GridMemoReference), **kw), ctrl
+
+
+class _GridMemo:
+    """``evaluate`` of ``inner`` (a reference or a disturbance, both functions of time only),
+    kept for the last time grid it was asked about."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self._grid = None
+        self._values = None
+
+    @property
+    def n_dof(self):
+        return self.inner.n_dof
+
+    def evaluate(self, t):
+        t = np.asarray(t)
+        g = self._grid
+        if g is None or g.shape != t.shape or not np.array_equal(g, t):
+            self._values = self.inner.evaluate(t)
+            self._grid = np.array(t, copy=True)
+        v = self._values
+        return tuple(np.array(a, copy=True) for a in v) if isinstance(v, tuple) else np.array(v, copy=True)
+
+    def __repr__(self):  # the run's settings name the term itself
+        return repr(self.inner)
+
+
+class _GridMemoReference(_GridMemo, Reference):
+    pass
+
+
+class _GridMemoDisturbance(_GridMemo, Disturbance):
+    pass
+
+
+_MEMOS: dict = {}
+
+
+def _memo(term, cls):
+    """The memo of ``term``: one per equal term (a hashable one, with the same repr) or per
+    object; the last 8 are kept."""
+    try:
+        key = (cls, term, repr(term))
+        hash(key)
+    except TypeError:
+        key = (cls, id(term))  # the memo holds the term, so its id is not reused
+    m = _MEMOS.get(key)
+    if m is None:
+        m = _MEMOS[key] = cls(term)
+        while len(_MEMOS) > 8:
+            _MEMOS.pop(next(iter(_MEMOS)))
+    return m
 
 
 def _fmt(v):
