@@ -178,12 +178,18 @@ def make_document(doc, base: ExploreConfig | None = None):
     state = {"gains": {c: base.with_(controller=c).default_gains() for c in controller_names()},
              "options": {c: {} for c in controller_names()}, "pinned": None, "pending": False, "runs": 0,
              "compared": None,  # (configuration, result, plotted data, metrics) of the last comparison
-             "cmp_on_page": None}  # the comparison's plotted data on the page (None: empty)
+             "cmp_on_page": None,  # the comparison's plotted data on the page (None: empty)
+             "main_on_page": None, "log_main_on_page": None, "log_cmp_on_page": None}
     state["gains"][base.controller].update(base.gains)
     state["options"][base.controller].update(base.options)
 
     src = ColumnDataSource(empty_data(n), name="main_data")
     cmp_src = ColumnDataSource(empty_data(n), name="compare_data")
+    # the log-scale plot has its own copies of t and |e|, filled only while it is shown: a
+    # hidden plot fed on every run would still lay itself out and redraw its legend
+    log_cols = ["t"] + [f"abs_e{i + 1}" for i in range(n)]
+    log_src = ColumnDataSource({c: np.zeros(0) for c in log_cols}, name="log_data")
+    cmp_log_src = ColumnDataSource({c: np.zeros(0) for c in log_cols}, name="compare_log_data")
     msrc = ColumnDataSource({"metric": [r[0] for r in METRIC_ROWS], **{c: blank for c in jcols + ccols}},
                             name="metrics_table")
     mraw = ColumnDataSource({c: [] for c in jcols + ccols}, name="metrics_values")
@@ -209,7 +215,7 @@ def make_document(doc, base: ExploreConfig | None = None):
 
     for i in range(n):
         f_err.line("t", f"e{i + 1}", source=src, color=jcolor(i), legend_label=f"joint {i + 1}")
-        f_log.line("t", f"abs_e{i + 1}", source=src, color=jcolor(i), legend_label=f"joint {i + 1}")
+        f_log.line("t", f"abs_e{i + 1}", source=log_src, color=jcolor(i), legend_label=f"joint {i + 1}")
         f_tau.line("t", f"tau{i + 1}", source=src, color=jcolor(i), legend_label=f"tau{i + 1}")
     cmp_renderers = []
     cmp_joint = {}
@@ -217,11 +223,13 @@ def make_document(doc, base: ExploreConfig | None = None):
         for i in range(n):
             for fig, col in ((f_err, f"e{i + 1}"), (f_log, f"abs_e{i + 1}"), (f_tau, f"tau{i + 1}")):
                 cmp_joint[len(cmp_renderers)] = i + 1
-                cmp_renderers.append(fig.line("t", col, source=cmp_src, color=CMP_COLORS[i], line_dash="dashed",
+                cmp_renderers.append(fig.line("t", col, source=cmp_log_src if fig is f_log else cmp_src,
+                                              color=CMP_COLORS[i], line_dash="dashed",
                                               line_width=1.5, legend_label=f"compare, joint {i + 1}"))
     else:  # dashed in each joint's colour, one legend entry for all joints
         for fig, prefix in ((f_err, "e"), (f_log, "abs_e"), (f_tau, "tau")):
-            rs = [fig.line("t", f"{prefix}{i + 1}", source=cmp_src, color=jcolor(i), line_dash="dashed",
+            rs = [fig.line("t", f"{prefix}{i + 1}", source=cmp_log_src if fig is f_log else cmp_src,
+                           color=jcolor(i), line_dash="dashed",
                            line_width=1.5) for i in range(n)]
             cmp_renderers += rs
             fig.legend.items.append(LegendItem(label="compare (dashed)", renderers=rs))
@@ -369,15 +377,32 @@ def make_document(doc, base: ExploreConfig | None = None):
             return None if p is None else p.with_(**scenario_kw())
         return ExploreConfig(controller=which, **scenario_kw())
 
+    def show_main(data):
+        """Plot this run's data (None: none)."""
+        src.data = empty_data(n) if data is None else data
+        state["main_on_page"] = data
+        sync_log()
+
     def show_compare(data):
         """Plot the comparison's data (None: none); only a change goes to the page, where each
         new data source redraws the plots."""
         if data is not state["cmp_on_page"]:
             cmp_src.data = empty_data(n) if data is None else data
             state["cmp_on_page"] = data
+        sync_log()
+
+    def sync_log():
+        """While the log-scale plot is shown, give it |e| of the data on the page (a change only)."""
+        if not log_toggle.active:
+            return
+        for key, source in (("main_on_page", log_src), ("cmp_on_page", cmp_log_src)):
+            data = state[key]
+            if state["log_" + key] is not data:
+                source.data = {c: np.zeros(0) if data is None else data[c] for c in log_cols}
+                state["log_" + key] = data
 
     def clear(msg):
-        src.data = empty_data(n)
+        show_main(None)
         show_compare(None)
         msrc.data = {**msrc.data, **{c: blank for c in jcols + ccols}}
         mraw.data = {c: np.zeros(0) for c in jcols + ccols}
@@ -418,7 +443,7 @@ def make_document(doc, base: ExploreConfig | None = None):
                     cmsg = f"comparison not run: {exc}"
         t_both = time.perf_counter() - t_start
         error.text = ""
-        src.data = plot_data(res)
+        show_main(plot_data(res))
         show_compare(cplot if cres is not None else None)
         for r in cmp_renderers:
             r.visible = cres is not None
@@ -502,6 +527,7 @@ def make_document(doc, base: ExploreConfig | None = None):
     def on_log(attr, old, new):
         f_err.visible = not new
         f_log.visible = bool(new)
+        sync_log()
 
     def on_pin():
         cfg = current_cfg()
