@@ -95,6 +95,33 @@ def test_bad_input_clears_everything_and_says_why():
     assert "torque_limit must be &gt; 0 for every joint" in doc.get_model_by_name("error").text
 
 
+def test_log_scale_plot_draws_the_run_while_shown():
+    """The log-scale plot is fed only while it is shown: then it draws |e| of simulate's run (and
+    of the comparison) at the plotted samples, also after a rerun and after it was hidden."""
+    doc = _doc()
+    log, cmp_log = doc.get_model_by_name("log_data"), doc.get_model_by_name("compare_log_data")
+    assert log.data["t"].size == 0  # hidden at first: nothing sent to it
+    doc.get_model_by_name("log_scale").active = True
+    _set(doc, "gain_alpha3", 1.4)
+    _set(doc, "compare", "ctc")
+    doc.get_model_by_name("log_scale").active = False
+    _set(doc, "gain_alpha3", 0.8)  # a run while it is hidden ...
+    doc.get_model_by_name("log_scale").active = True  # ... is there once it is shown again
+    assert doc.get_model_by_name("plot_error_log").visible and not doc.get_model_by_name("plot_error").visible
+    res, ref = _run("ftnsm", {"alpha3": 0.8}), _run("ctc", {})
+    k = doc.get_model_by_name("main_data").data["k"]
+    kc = doc.get_model_by_name("compare_data").data["k"]
+    np.testing.assert_array_equal(log.data["t"], res.t[k])
+    np.testing.assert_array_equal(cmp_log.data["t"], ref.t[kc])
+    for i in range(2):
+        np.testing.assert_array_equal(log.data[f"abs_e{i + 1}"], np.abs(res.error[k, i]))
+        np.testing.assert_array_equal(cmp_log.data[f"abs_e{i + 1}"], np.abs(ref.error[kc, i]))
+    fig = doc.get_model_by_name("plot_error_log")
+    assert {r.data_source.name for r in fig.renderers} == {"log_data", "compare_log_data"}
+    _set(doc, "gain_varphi", 1.5)  # a bad gain empties the log plot too
+    assert log.data["t"].size == 0 and log.data["abs_e1"].size == 0
+
+
 def _click_event(model):
     from bokeh.events import ButtonClick
 

@@ -129,18 +129,44 @@ def _wait_run(drv, after, timeout=120):
     raise AssertionError(f"no new run after #{after} within {timeout} s")
 
 
+#: the page's plots, by model name
+PLOTS = ["plot_error", "plot_error_log", "plot_torque", "plot_sigma", "plot_adaptive"]
+
+
 def _set(drv, name, value):
     """Set a widget's value in the page (as a user's input does) and wait for the rerun; returns
-    (run number, milliseconds from the input to the first animation frame after the new data)."""
+    (run number, milliseconds from the input until the page shows the new run: its status line
+    and the plots drawn with the new data, whichever comes last, then the next animation frame)."""
     before = _run_number(drv)
     ms = drv.execute_async_script(f"""
         const done = arguments[arguments.length - 1];
+        const doc = Bokeh.documents[0];
         const status = {_model('status')};
+        // each plot's view notes when it last drew (once per page; a plot draws in an animation frame
+        // after its data arrives, possibly after the status line)
+        const views = {json.dumps(PLOTS)}.map(n => Bokeh.index.find_one(doc.get_model_by_name(n)));
+        for (const v of views) {{
+            if (!v.__fixedtime_paint) {{
+                const paint = v.paint.bind(v);
+                v.__fixedtime_paint = true;
+                v.paint = () => {{ paint(); v.__fixedtime_painted = performance.now(); }};
+            }}
+        }}
+        const data = {_model('main_data')};
+        let t_data = null;
+        const listen = () => {{ t_data = performance.now(); }};
+        data.change.connect(listen);
         const t0 = performance.now();
         {_model(name)}.value = {json.dumps(value)};
+        function drawn() {{  // every shown plot drew after the new data came (or no data came: an error)
+            return t_data === null || views.every(v => !v.model.visible || (v.__fixedtime_painted || 0) >= t_data);
+        }}
         function poll() {{
             const m = status.text.match(/data-run='(\\d+)'/);
-            if (m && parseInt(m[1]) > {before}) {{ requestAnimationFrame(() => done(performance.now() - t0)); }}
+            if (m && parseInt(m[1]) > {before} && drawn()) {{
+                data.change.disconnect(listen);
+                requestAnimationFrame(() => done(performance.now() - t0));
+            }}
             else {{ setTimeout(poll, 2); }}
         }}
         poll();""")
