@@ -118,12 +118,35 @@ def plot_data(res) -> dict:
     return d
 
 
+#: the fixedtime.metrics function of each summarize key the table shows, and whether it takes
+#: summarize's window (5-30 s, clipped to the run)
+_METRIC_FUNCS = {"rms_error": (metrics.rms_error, True), "max_error": (metrics.max_error, True),
+                 "peak_tau": (metrics.peak_torque, False), "effort": (metrics.control_effort, False),
+                 "tv_rate": (metrics.total_variation_rate, True), "hf_rms": (metrics.high_frequency_rms, True)}
+
+
 def metric_values(res) -> list:
-    """Per METRIC_ROWS row: [joint 1, ..., joint n], from fixedtime.metrics.summarize."""
-    s = metrics.summarize(res)
+    """Per METRIC_ROWS row: [joint 1, ..., joint n], the values fixedtime.metrics.summarize
+    gives, computed for the table's rows only (summarize's other keys, among them a second
+    FFT, would double the time)."""
+    n = res.q.shape[1]
+    w = metrics.clip_window(res, metrics.DEFAULT_WINDOW)
+    tols = [key for _, key in METRIC_ROWS if isinstance(key, float)]
+    conv = dict(zip(tols, metrics.convergence_time(res, tols)))
     out = []
     for _, key in METRIC_ROWS:
-        vals = s["convergence_time"][repr(float(key))] if isinstance(key, float) else s[key]
+        if isinstance(key, float):
+            vals = conv[key]
+        else:
+            fn, windowed = _METRIC_FUNCS[key]
+            if not windowed:
+                vals = fn(res)
+            elif w is None:
+                vals = [float("nan")] * n
+            elif fn is metrics.high_frequency_rms:
+                vals = fn(res, metrics.DEFAULT_CUTOFF, w)
+            else:
+                vals = fn(res, w)
         out.append([float(v) for v in vals])
     return out
 
@@ -153,12 +176,20 @@ def make_document(doc, base: ExploreConfig | None = None):
     blank = [""] * len(METRIC_ROWS)
 
     state = {"gains": {c: base.with_(controller=c).default_gains() for c in controller_names()},
-             "options": {c: {} for c in controller_names()}, "pinned": None, "pending": False, "runs": 0}
+             "options": {c: {} for c in controller_names()}, "pinned": None, "pending": False, "runs": 0,
+             "compared": None,  # (configuration, result, plotted data, metrics) of the last comparison
+             "cmp_on_page": None,  # the comparison's plotted data on the page (None: empty)
+             "main_on_page": None, "log_main_on_page": None, "log_cmp_on_page": None}
     state["gains"][base.controller].update(base.gains)
     state["options"][base.controller].update(base.options)
 
     src = ColumnDataSource(empty_data(n), name="main_data")
     cmp_src = ColumnDataSource(empty_data(n), name="compare_data")
+    # the log-scale plot has its own copies of t and |e|, filled only while it is shown: a
+    # hidden plot fed on every run would still lay itself out and redraw its legend
+    log_cols = ["t"] + [f"abs_e{i + 1}" for i in range(n)]
+    log_src = ColumnDataSource({c: np.zeros(0) for c in log_cols}, name="log_data")
+    cmp_log_src = ColumnDataSource({c: np.zeros(0) for c in log_cols}, name="compare_log_data")
     msrc = ColumnDataSource({"metric": [r[0] for r in METRIC_ROWS], **{c: blank for c in jcols + ccols}},
                             name="metrics_table")
     mraw = ColumnDataSource({c: [] for c in jcols + ccols}, name="metrics_values")
@@ -184,7 +215,7 @@ def make_document(doc, base: ExploreConfig | None = None):
 
     for i in range(n):
         f_err.line("t", f"e{i + 1}", source=src, color=jcolor(i), legend_label=f"joint {i + 1}")
-        f_log.line("t", f"abs_e{i + 1}", source=src, color=jcolor(i), legend_label=f"joint {i + 1}")
+        f_log.line("t", f"abs_e{i + 1}", source=log_src, color=jcolor(i), legend_label=f"joint {i + 1}")
         f_tau.line("t", f"tau{i + 1}", source=src, color=jcolor(i), legend_label=f"tau{i + 1}")
     cmp_renderers = []
     cmp_joint = {}
@@ -192,11 +223,13 @@ def make_document(doc, base: ExploreConfig | None = None):
         for i in range(n):
             for fig, col in ((f_err, f"e{i + 1}"), (f_log, f"abs_e{i + 1}"), (f_tau, f"tau{i + 1}")):
                 cmp_joint[len(cmp_renderers)] = i + 1
-                cmp_renderers.append(fig.line("t", col, source=cmp_src, color=CMP_COLORS[i], line_dash="dashed",
+                cmp_renderers.append(fig.line("t", col, source=cmp_log_src if fig is f_log else cmp_src,
+                                              color=CMP_COLORS[i], line_dash="dashed",
                                               line_width=1.5, legend_label=f"compare, joint {i + 1}"))
     else:  # dashed in each joint's colour, one legend entry for all joints
         for fig, prefix in ((f_err, "e"), (f_log, "abs_e"), (f_tau, "tau")):
-            rs = [fig.line("t", f"{prefix}{i + 1}", source=cmp_src, color=jcolor(i), line_dash="dashed",
+            rs = [fig.line("t", f"{prefix}{i + 1}", source=cmp_log_src if fig is f_log else cmp_src,
+                           color=jcolor(i), line_dash="dashed",
                            line_width=1.5) for i in range(n)]
             cmp_renderers += rs
             fig.legend.items.append(LegendItem(label="compare (dashed)", renderers=rs))
@@ -344,9 +377,33 @@ def make_document(doc, base: ExploreConfig | None = None):
             return None if p is None else p.with_(**scenario_kw())
         return ExploreConfig(controller=which, **scenario_kw())
 
+    def show_main(data):
+        """Plot this run's data (None: none)."""
+        src.data = empty_data(n) if data is None else data
+        state["main_on_page"] = data
+        sync_log()
+
+    def show_compare(data):
+        """Plot the comparison's data (None: none); only a change goes to the page, where each
+        new data source redraws the plots."""
+        if data is not state["cmp_on_page"]:
+            cmp_src.data = empty_data(n) if data is None else data
+            state["cmp_on_page"] = data
+        sync_log()
+
+    def sync_log():
+        """While the log-scale plot is shown, give it |e| of the data on the page (a change only)."""
+        if not log_toggle.active:
+            return
+        for key, source in (("main_on_page", log_src), ("cmp_on_page", cmp_log_src)):
+            data = state[key]
+            if state["log_" + key] is not data:
+                source.data = {c: np.zeros(0) if data is None else data[c] for c in log_cols}
+                state["log_" + key] = data
+
     def clear(msg):
-        src.data = empty_data(n)
-        cmp_src.data = empty_data(n)
+        show_main(None)
+        show_compare(None)
         msrc.data = {**msrc.data, **{c: blank for c in jcols + ccols}}
         mraw.data = {c: np.zeros(0) for c in jcols + ccols}
         table.text = _metrics_html(msrc.data, False)
@@ -374,14 +431,20 @@ def make_document(doc, base: ExploreConfig | None = None):
         cres = None
         cmsg = ""
         if ccfg is not None:
-            try:
-                cres, _ = run_config(ccfg)
-            except (ValueError, TypeError) as exc:
-                cmsg = f"comparison not run: {exc}"
+            last = state["compared"]
+            if last is not None and last[0] == ccfg:  # the same comparison as the last run: reuse it
+                cres, cplot, cvals = last[1:]
+            else:
+                try:
+                    cres, _ = run_config(ccfg)
+                    cplot, cvals = plot_data(cres), metric_values(cres)
+                    state["compared"] = (ccfg, cres, cplot, cvals)
+                except (ValueError, TypeError) as exc:
+                    cmsg = f"comparison not run: {exc}"
         t_both = time.perf_counter() - t_start
         error.text = ""
-        src.data = plot_data(res)
-        cmp_src.data = plot_data(cres) if cres is not None else empty_data(n)
+        show_main(plot_data(res))
+        show_compare(cplot if cres is not None else None)
         for r in cmp_renderers:
             r.visible = cres is not None
         for item, joint in cmp_items:
@@ -397,7 +460,8 @@ def make_document(doc, base: ExploreConfig | None = None):
             item.visible = on
         f_ad.title.text = "adaptive gains" if ctrl.n_state else "adaptive gains (ctc has none)"
         vals = metric_values(res)
-        cvals = metric_values(cres) if cres is not None else [[float("nan")] * n for _ in METRIC_ROWS]
+        if cres is None:
+            cvals = [[float("nan")] * n for _ in METRIC_ROWS]
         msrc.data = {"metric": [r[0] for r in METRIC_ROWS],
                      **{c: [_fmt_num(v[i]) for v in vals] for i, c in enumerate(jcols)},
                      **{c: [_fmt_num(v[i]) for v in cvals] for i, c in enumerate(ccols)}}
@@ -463,6 +527,7 @@ def make_document(doc, base: ExploreConfig | None = None):
     def on_log(attr, old, new):
         f_err.visible = not new
         f_log.visible = bool(new)
+        sync_log()
 
     def on_pin():
         cfg = current_cfg()
@@ -502,18 +567,53 @@ def make_document(doc, base: ExploreConfig | None = None):
                      "rerun on every change</div>", width=300, name="title")
     left = column(title, header("controller"), ctrl_sel, opts_col, header("gains"), gains_col,
                   header("scenario"), case_sel, *[row(*ws) for ws in _pairs(q0_in)], row(dist_in, lim_in),
-                  row(noise_in, period_sel), width=310)
+                  row(noise_in, period_sel), width=310, name="inputs")
     actions = row(cmp_sel, column(Div(text="&nbsp;", height=14), pin_btn),
                   column(Div(text="&nbsp;", height=14), log_toggle))
-    right = column(status, error,
-                   row(column(table, timing), column(bound, actions, cmd_box, cmd_note, row(copy_btn, dl_btn)),
-                       ),
-                   row(column(f_err, f_log), f_tau), row(f_sig, f_ad))
-    doc.add_root(row(left, right, name="root"))
+    # Each part of the page is a root of its own, placed by PAGE_TEMPLATE: BokehJS lays out
+    # each root by itself, so a new text in the status line or the metrics table, or a plot
+    # whose axis labels change width, re-measures that part alone, not the whole page.
+    for part in (left, status, error, table, timing,
+                 bound, column(actions, cmd_box, cmd_note, row(copy_btn, dl_btn), name="actions"),
+                 f_err, f_log, f_tau, f_sig, f_ad):
+        doc.add_root(part)
+    doc.template = _page_template()
     doc.add_root(mraw)  # the metrics as numbers, for scripts and tests (not drawn)
     doc.add_root(msrc)  # the same as shown (strings)
     doc.title = "fixedtime explore"
     update()
+
+
+#: where each root of the page goes (the default Bokeh page with its contents block replaced)
+PAGE_LAYOUT = """{% extends base %}
+{% block contents %}
+<div style="display:flex;flex-direction:row;align-items:flex-start">
+  <div>{{ embed(roots.inputs) }}</div>
+  <div style="display:flex;flex-direction:column">
+    {{ embed(roots.status) }}
+    {{ embed(roots.error) }}
+    <div style="display:flex;flex-direction:row;align-items:flex-start">
+      <div style="display:flex;flex-direction:column">{{ embed(roots.metrics) }}{{ embed(roots.timing) }}</div>
+      <div style="display:flex;flex-direction:column">{{ embed(roots.bound) }}{{ embed(roots.actions) }}</div>
+    </div>
+    <div style="display:flex;flex-direction:row;align-items:flex-start">
+      <div style="display:flex;flex-direction:column">{{ embed(roots.plot_error) }}{{ embed(roots.plot_error_log) }}</div>
+      {{ embed(roots.plot_torque) }}
+    </div>
+    <div style="display:flex;flex-direction:row;align-items:flex-start">
+      {{ embed(roots.plot_sigma) }}{{ embed(roots.plot_adaptive) }}
+    </div>
+  </div>
+</div>
+{{ embed(roots.metrics_values) }}{{ embed(roots.metrics_table) }}
+{% endblock %}
+"""
+
+
+def _page_template():
+    from jinja2 import Template
+
+    return Template(PAGE_LAYOUT)
 
 
 def _compare_name(which, cfg):
