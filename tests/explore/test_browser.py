@@ -136,7 +136,12 @@ PLOTS = ["plot_error", "plot_error_log", "plot_torque", "plot_sigma", "plot_adap
 def _set(drv, name, value):
     """Set a widget's value in the page (as a user's input does) and wait for the rerun; returns
     (run number, milliseconds from the input until the page shows the new run: its status line
-    and the plots drawn with the new data, whichever comes last, then the next animation frame)."""
+    and the plots drawn with the new data, whichever comes last, then the next animation frame).
+    A value the widget already holds triggers no rerun: an error here, so that a test that means
+    to change something cannot wait forever (or pass) on a no-op."""
+    current = drv.execute_script(f"return {_model(name)}.value")
+    if current == value:
+        raise AssertionError(f"{name} already holds {value!r}: setting it reruns nothing; pick another value")
     before = _run_number(drv)
     ms = drv.execute_async_script(f"""
         const done = arguments[arguments.length - 1];
@@ -301,8 +306,10 @@ def test_divergence_is_reported(browser):
 
 
 def test_compare_overlay_and_screenshot(browser, tmp_path):
-    _set(browser, "gain_Theta1", 9)
-    _set(browser, "gain_alpha3", 0.9)
+    # back to the paper's gains where an earlier test moved them (run alone, this test starts there)
+    for name, value in (("gain_Theta1", 9), ("gain_alpha3", 0.9)):
+        if _text(browser, name, "value") != value:
+            _set(browser, name, value)
     _, ms = _set(browser, "compare", "ctc")
     s = paper.paper_case(1)
     ref = simulate(s.plant, make_controller("ctc", s.model, {}), s.reference, q0=s.q0, t_final=paper.T_FINAL,
