@@ -52,13 +52,7 @@ def _settings(robot, **kw):
     return CertifySettings(**base)
 
 
-def _settle_time(t, err, tol):
-    bad = np.nonzero(err > tol)[0]
-    if bad.size == 0:
-        return t[0]
-    if bad[-1] == t.size - 1:
-        return math.inf
-    return t[bad[-1] + 1]
+from test_certify import _settle_time  # noqa: E402  (the paper-arm tests' independent settling rule)
 
 
 def _independent(robot, config, scale=True):
