@@ -159,14 +159,9 @@ def refuse_robot_only_flags(args):
     paper's setup, so the flag would be ignored without a word)."""
     if getattr(args, "robot", None) is not None:
         return
-    given = []
-    for dest, (name, default) in ROBOT_ONLY_FLAGS.items():
-        if not hasattr(args, dest):
-            continue
-        v = getattr(args, dest)
-        same = v == default if not isinstance(v, float) else (v == default and not math.isnan(v))
-        if not same:
-            given.append(name)
+    # a NaN differs from every default, so it is caught too
+    given = [name for dest, (name, default) in ROBOT_ONLY_FLAGS.items()
+             if hasattr(args, dest) and getattr(args, dest) != default]
     if given:
         raise ValueError(f"{', '.join(given)} appl{'ies' if len(given) == 1 else 'y'} to --robot runs only (the "
                          "paper's arm takes its model error, reference and disturbance from the paper); "
