@@ -6,14 +6,16 @@ both build on this module; it imports nothing of theirs.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
+import threading
 
 import numpy as np
 
 from ._io import atomic_path, check_output, ensure_writable_dir, write_text, writing_folder
 
-__all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table", "save_figure",
+__all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table", "save_figure", "FIGURE_LOCK", "figure_maker",
            "COLOR_CYCLE", "STYLE_CYCLE", "CONTROLLER_COLORS", "color_of", "atomic_path", "write_text",
            "ensure_writable_dir", "check_output", "writing_folder"]
 
@@ -118,11 +120,32 @@ def color_of(name, k=0):
     return CONTROLLER_COLORS.get(name, COLOR_CYCLE[k % len(COLOR_CYCLE)])
 
 
+#: Matplotlib is not thread-safe: its pyplot figure registry and its shared text
+#: caches (the mathtext parser among them) break when two threads lay out or render
+#: figures at once, which happens whenever a study runs in threads (two ``tune``
+#: workers in one process, a threaded Dask scheduler). Every figure function of
+#: ``fixedtime.plotting`` and :func:`save_figure` hold this one lock, so figures are
+#: built and written one at a time per process; the simulations around them stay parallel.
+FIGURE_LOCK = threading.RLock()
+
+
+def figure_maker(fn):
+    """Run the figure function ``fn`` under :data:`FIGURE_LOCK`."""
+    @functools.wraps(fn)
+    def locked(*args, **kwargs):
+        with FIGURE_LOCK:
+            return fn(*args, **kwargs)
+
+    locked.holds_figure_lock = True
+    return locked
+
+
 def save_figure(fig, path, dpi=110):
     """Write ``fig`` as PNG to ``path`` atomically and close it; returns ``path``."""
     import matplotlib.pyplot as plt
 
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
-    plt.close(fig)
+    with FIGURE_LOCK:
+        with atomic_path(path, suffix=".png") as tmp:
+            fig.savefig(tmp, format="png", dpi=dpi)
+        plt.close(fig)
     return path

@@ -57,6 +57,47 @@ def test_save_figure_writes_a_png_atomically(tmp_path):
     assert not plt.fignum_exists(fig.number)
 
 
+def test_every_figure_function_holds_the_figure_lock():
+    """Matplotlib breaks when two threads lay out figures at once (its mathtext parser is
+    shared): every public figure function, found by name in the plotting modules, waits
+    for the one lock, and a thread making a figure does wait while another holds it."""
+    import importlib
+    import threading
+
+    names = []
+    for path in sorted((SRC / "plotting").glob("*.py")):
+        mod = importlib.import_module(f"fixedtime.plotting.{path.stem}" if path.stem != "__init__" else
+                                      "fixedtime.plotting")
+        for name, fn in vars(mod).items():
+            if name.startswith("plot_") and callable(fn) and fn.__module__ == mod.__name__:
+                names.append(name)
+                assert getattr(fn, "holds_figure_lock", False), f"{mod.__name__}.{name} does not hold FIGURE_LOCK"
+    assert len(names) >= 13
+
+    from fixedtime.plotting import plot_bounds_check
+
+    done = threading.Event()
+    figs = []
+
+    def make():
+        try:
+            figs.append(plot_bounds_check([{"surface": "ftnsm", "z0_norm": 1.0, "time": 1.0, "bound": 2.0,
+                                            "tol": 1e-3}]))
+        finally:
+            done.set()
+
+    with R.FIGURE_LOCK:
+        worker = threading.Thread(target=make)
+        worker.start()
+        assert not done.wait(0.5)       # held off while this thread holds the lock
+    assert done.wait(60)
+    worker.join()
+    assert len(figs) == 1
+    import matplotlib.pyplot as plt
+
+    plt.close(figs[0][0])
+
+
 @pytest.mark.parametrize("name", ["reproduce", "robustness", "certify", "tuning", "bench"])
 def test_every_study_has_the_same_shape(name):
     import importlib

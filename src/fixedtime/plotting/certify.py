@@ -9,7 +9,7 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .._report import color_of
+from .._report import color_of, figure_maker
 
 __all__ = ["plot_certify_closed_loop", "plot_certify_reduced", "plot_certify_remark2", "quantile_curves",
            "plot_certify_continuous", "plot_certify_sampled", "plot_certify_physical"]
@@ -92,6 +92,7 @@ def _panel(ax, x, y, horizon, bl, title, xlabel, show_bounds=True, color="tab:bl
     ax.grid(alpha=0.3)
 
 
+@figure_maker
 def plot_certify_closed_loop(mag, data, configs, tolerances, t_final, bounds):
     """Closed loop: settling time against the initial error, one row per
     tolerance (+ the ||sigma|| band), one column per configuration.
@@ -129,6 +130,7 @@ def plot_certify_closed_loop(mag, data, configs, tolerances, t_final, bounds):
     return fig, axes
 
 
+@figure_maker
 def plot_certify_reduced(mag_r, data, tolerances, samples, bounds, surfaces, surface_bound):
     """Reduced sliding dynamics: time to each tolerance and to z1 = 0 against
     ||e0||, one panel per surface. Returns (fig, axes)."""
@@ -156,6 +158,7 @@ def plot_certify_reduced(mag_r, data, tolerances, samples, bounds, surfaces, sur
     return fig, axes
 
 
+@figure_maker
 def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds, surfaces, late_fraction):
     """Remark 2: median and max time per bin of every sliding variable, on the
     reduced dynamics and in the closed loop (a run that settles after
@@ -238,6 +241,7 @@ def _theorem1_line(ax, bounds, **kw):
         ax.axhline(v, lw=1.0, label=f"{_THEOREM1} = {v:.3g} s", **{**_BOUND_STYLE[_THEOREM1], **kw})
 
 
+@figure_maker
 def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, horizon, bound_time=None,
                             error_label="max_i |e_i|"):
     """Continuous-time part: settling time (error-controlled integration) against
@@ -295,6 +299,7 @@ def _ladder_x(steps, dt_paper):
     return np.array([dt_paper if st == "paper" else float(st) for st in steps])
 
 
+@figure_maker
 def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_settle, grid_converged, bounds,
                          horizon, tol, dt_paper=1e-3, limited=None, torque_limit=None, limit_label=None):
     """Sampled part. Left: survivable radius against the step (log-log), one line per
@@ -344,8 +349,8 @@ def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_
         if ylo <= r <= yhi:
             ax.axhline(r, color="0.6", lw=0.8, ls=":", label=f"{name} end of the bracket {r:g} (triangles: outside it)")
     ax.set_xscale("log")
+    ax.set_ylim(ylo, yhi)  # limits first: log-scaling an autoscaled one-value axis warns
     ax.set_yscale("log")
-    ax.set_ylim(ylo, yhi)
     ax.set_xlim(x.min() / 3, x.max() * 3)
     ax.set_xlabel("step = control period [s]")
     ax.set_ylabel("survivable radius ||(e0, de0)||")
@@ -383,6 +388,7 @@ def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_
     return fig, axes
 
 
+@figure_maker
 def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radius=None, limited=None,
                           r_lo=None, r_hi=None, limit_label=None, ylabel=None):
     """Physical part. Left: peak torque max_t max_i |tau_i| against ||(e0, de0)|| per
@@ -437,8 +443,8 @@ def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radi
         for r in (r_lo, r_hi):
             if r is not None and ylo <= r <= yhi:
                 ax.axhline(r, color="0.6", lw=0.8, ls=":")
-        ax.set_yscale("log")
         ax.set_ylim(ylo, yhi)
+        ax.set_yscale("log")
         ax.set_xticks(xs)
         ax.set_xticklabels(labels, fontsize=7, rotation=15, ha="right")
         ax.set_ylabel("survivable radius ||(e0, de0)||")

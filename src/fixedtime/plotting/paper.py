@@ -19,6 +19,7 @@ from matplotlib.ticker import MaxNLocator
 
 from .._report import COLOR_CYCLE as _COLORS
 from .._report import STYLE_CYCLE as _STYLES
+from .._report import figure_maker
 
 __all__ = ["plot_tracking", "plot_errors", "plot_control", "plot_bounds_check"]
 
@@ -56,6 +57,7 @@ def _letter(i):
     return "abcdefgh"[i] if i < 8 else str(i + 1)
 
 
+@figure_maker
 def plot_tracking(results, title="Position tracking", zoom=(0.0, 3.0)):
     """q_i(t) of each run against the reference (Fig. 4 / Fig. 9); the right
     column zooms on the first seconds."""
@@ -85,6 +87,7 @@ def plot_tracking(results, title="Position tracking", zoom=(0.0, 3.0)):
     return fig, axes
 
 
+@figure_maker
 def plot_errors(results, title="Tracking errors", floor=1e-7):
     """e_i(t) per joint (left column) and |e_i(t)| on a log scale (right), Fig. 5 / Fig. 10."""
     pairs = _pairs(results)
@@ -114,6 +117,7 @@ def plot_errors(results, title="Tracking errors", floor=1e-7):
     return fig, axes
 
 
+@figure_maker
 def plot_control(res, title="Control input", zoom=None, color=None):
     """tau_i(t) per joint (left) and a 0.2 s zoom in the steady part (right),
     which shows chattering or its absence (Figs. 6-8)."""
@@ -151,6 +155,7 @@ def plot_control(res, title="Control input", zoom=None, color=None):
     return fig, axes
 
 
+@figure_maker
 def plot_bounds_check(rows, title="Theorem 1: reduced sliding dynamics vs bounds"):
     """Time to reach the tolerance from each start (log x) against each surface's bound."""
     fig, ax = plt.subplots(figsize=(8.0, 4.0), constrained_layout=True)

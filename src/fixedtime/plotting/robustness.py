@@ -6,11 +6,12 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 
-from .._report import color_of
+from .._report import color_of, figure_maker
 
 __all__ = ["plot_factor"]
 
 
+@figure_maker
 def plot_factor(factor, curves, baselines, metrics, rms_fail):
     """One row per series of the factor, one column per metric.
 

@@ -7,11 +7,12 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .._report import color_of
+from .._report import color_of, figure_maker
 
 __all__ = ["plot_history", "plot_comparison"]
 
 
+@figure_maker
 def plot_history(trials, controller):
     """Score per trial (feasible / penalised) and the best so far; ``trials``:
     Optuna frozen trials (``number``, ``value``, ``user_attrs``). Returns (fig, ax)."""
@@ -46,6 +47,7 @@ def plot_history(trials, controller):
     return fig, ax
 
 
+@figure_maker
 def plot_comparison(rows, found, spec):
     """Paper vs tuned gains: case 1 error and torque, and the worst-case RMS on
     case 1 and the held-out ensemble. ``rows``: {(controller, "paper"|"tuned"):
