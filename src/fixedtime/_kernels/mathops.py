@@ -73,6 +73,15 @@ def dsigpow(z, a, dz):
 
 
 @njit(cache=True, forceinline=True, _nrt=False)
+def pow_slope(a, e):
+    """(a^e, e a^(e-1)) for a > 0: the power and its derivative, exact for e == 1."""
+    if e == 1.0:
+        return a, 1.0
+    p = a ** e
+    return p, e * p / a
+
+
+@njit(cache=True, forceinline=True, _nrt=False)
 def norm(v):
     s = 0.0
     for i in range(v.shape[0]):

@@ -84,20 +84,8 @@ static double ftnsm_impl_residual(double a, double b, const ftnsm_impl_eq *p, do
         *dG = HUGE_VAL;
         return -b;
     }
-    if (ph == 1.0) {
-        p1 = a;
-        d1 = 1.0;
-    } else {
-        p1 = pow(a, ph);
-        d1 = ph * p1 / a;
-    }
-    if (e2 == 1.0) {
-        p2 = a;
-        d2 = 1.0;
-    } else {
-        p2 = pow(a, e2);
-        d2 = e2 * p2 / a;
-    }
+    ft_pow_slope(a, ph, &p1, &d1);
+    ft_pow_slope(a, e2, &p2, &d2);
     F = p->a3 * p1 + p->a4 * p2 + p->a5 * a;
     dF = p->a3 * d1 + p->a4 * d2 + p->a5;
     if (p->uv == FT_UV_CORLESS) {

@@ -63,6 +63,17 @@ static inline double ft_dsigpow(double z, double a, double dz) {
     return a * pow(fabs(z), a - 1.0) * dz;
 }
 
+/* a^e into *p and its derivative e a^(e-1) into *d, for a > 0; exact for e == 1 */
+static inline void ft_pow_slope(double a, double e, double *p, double *d) {
+    if (e == 1.0) {
+        *p = a;
+        *d = 1.0;
+    } else {
+        *p = pow(a, e);
+        *d = e * *p / a;
+    }
+}
+
 /* tau = b0 + M0 w with b0 = C0 dq + G0 (plus an extra per-joint term) */
 static inline void ft_model_torque(const ft_input *in, const double w[FT_NDOF], const double extra[FT_NDOF],
                                    double cmd[FT_NDOF]) {

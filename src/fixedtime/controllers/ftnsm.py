@@ -54,7 +54,7 @@ import numpy as np
 from numba import njit
 
 from .._validate import finite_float, vector
-from .._kernels.mathops import abspow, dsigpow, sign, sigpow, switch_exponent
+from .._kernels.mathops import abspow, dsigpow, pow_slope, sign, sigpow, switch_exponent
 from ..plants import TwoLinkArm
 from .base import REF_RENAMES, ControllerBase, _gain_array, renamed_keywords
 
@@ -477,18 +477,8 @@ def _impl_residual(a, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, u
             e2 = ph
     if a == 0.0:
         return -b, math.inf
-    if ph == 1.0:
-        p1 = a
-        d1 = 1.0
-    else:
-        p1 = a ** ph
-        d1 = ph * p1 / a
-    if e2 == 1.0:
-        p2 = a
-        d2 = 1.0
-    else:
-        p2 = a ** e2
-        d2 = e2 * p2 / a
+    p1, d1 = pow_slope(a, ph)
+    p2, d2 = pow_slope(a, e2)
     F = a3 * p1 + a4 * p2 + a5 * a
     dF = a3 * d1 + a4 * d2 + a5
     if uv == 2:  # corless
