@@ -274,6 +274,9 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
         raise ValueError(f"chunk_size must be a positive integer or None (sized by the cost of a run), "
                          f"got {chunk_size!r}")
     seeds = setup.seed + np.arange(B, dtype=np.int64)
+    from ._kernels.families import share_tree_model
+
+    pcode, PP, mcode = share_tree_model(pcode, PP, mcode, MP)
     job = dict(pcode=pcode, mcode=mcode, ccode=ccode, n=n, nx=nx, setup=setup, tols=tols,
                w0=w0, w1=w1, sigma_band=sigma_band, save_every=int(save_every))
     arrays = dict(PP=PP, MP=MP, CG=CG, CO=CO, Q0=Q0, DQ0=DQ0, XC0=XC0, seeds=seeds)

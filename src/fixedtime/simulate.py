@@ -177,12 +177,13 @@ def simulate(plant, controller, reference, *, q0, dq0=None, disturbance=None, xc
 
 
 def _run_compiled(plant, controller, setup, q0, dq0, xc0):
-    from ._kernels.families import needs_implicit
+    from ._kernels.families import needs_implicit, share_tree_model
     from ._kernels.loop import run_kernel, simulate_one_kernel
 
     n, N, nx = setup.n, setup.N, controller.n_state
     pcode, pp = plant.kernel_spec()
     mcode, mp = controller.model.kernel_spec()
+    pcode, pp, mcode = share_tree_model(pcode, pp, mcode, mp)
     ccode, cg, co = controller.kernel_spec()
     implicit = needs_implicit(ccode, co)
     simulate_one = simulate_one_kernel(pcode, mcode, ccode, implicit=implicit)  # these families only

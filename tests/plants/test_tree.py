@@ -176,3 +176,103 @@ def test_panda_realtime_tick_equals_compiled_zoh(panda_case):
     for k in range(res.t.size - 1):
         tau = rt.step(res.t[k], res.q[k], res.dq[k])
         np.testing.assert_allclose(tau, res.tau[k], rtol=0, atol=1e-9)
+
+
+# ---- the plant reusing its model's evaluation (family PLANT_TREE_SHARED) ---------------------
+def test_scaled_copy_factor_finds_k_only_for_a_scaled_copy():
+    from fixedtime._kernels.families import share_tree_model
+    from fixedtime._kernels.tree import scaled_copy_factor
+    from fixedtime.plants._compiled import PLANT_TREE_SHARED
+
+    robot = PinocchioRobot("panda")
+    p = robot.tree_params()
+    assert scaled_copy_factor(p, p) == 1.0
+    assert scaled_copy_factor(p, robot.nominal(0.9).tree_params()) == pytest.approx(0.9, rel=1e-14)
+    # masses and inertias scaled differently, the armature alone scaled, the geometry or gravity changed
+    assert scaled_copy_factor(p, robot.nominal(0.9, inertia_scale=0.8).tree_params()) is None
+    assert scaled_copy_factor(p, PinocchioRobot("panda", armature=0.1).tree_params()) is None
+    moved = p.copy()
+    moved[4 + 28 * 3 + 12] += 1e-9          # a placement translation of joint 4
+    assert scaled_copy_factor(p, moved) is None
+    assert scaled_copy_factor(p, PinocchioRobot("panda", gravity=(0, 0, -9.8)).tree_params()) is None
+    assert scaled_copy_factor(p, p[:-28]) is None
+    code, pp, mcode = share_tree_model(PLANT_TREE, p, PLANT_TREE, robot.nominal(0.9).tree_params())
+    assert code == mcode == PLANT_TREE_SHARED and pp.size == p.size + 1
+    assert np.array_equal(pp[:-1], p) and pp[-1] == pytest.approx(0.9, rel=1e-14)
+    other = robot.nominal(0.9, inertia_scale=0.8).tree_params()
+    code, pp, mcode = share_tree_model(PLANT_TREE, p, PLANT_TREE, other)
+    assert code == mcode == PLANT_TREE and pp is not None and pp.size == p.size
+
+
+def test_the_memo_serves_only_the_state_it_was_made_at():
+    from fixedtime._kernels.tree import tree_mb, tree_memo_store, tree_memo_take, tree_work_size
+
+    robot = PinocchioRobot("panda")
+    p = robot.tree_params()
+    n = 7
+    w = np.zeros(tree_work_size(n))
+    rng = np.random.default_rng(5)
+    q, dq = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+    M0, b0, M, b = np.empty((n, n)), np.empty(n), np.full((n, n), 7.0), np.full(n, 7.0)
+    assert not tree_memo_take(n, q, dq, 0.9, M, b, w)          # empty memo
+    assert (M == 7.0).all() and (b == 7.0).all()
+    tree_mb(p, q, dq, M0, b0, w)
+    tree_memo_store(n, q, dq, M0, b0, w)
+    q2 = q.copy()
+    q2[6] = np.nextafter(q2[6], 2.0)
+    assert not tree_memo_take(n, q2, dq, 0.9, M, b, w)         # one ulp off in q: no
+    dq2 = dq.copy()
+    dq2[0] = np.nextafter(dq2[0], 2.0)
+    assert not tree_memo_take(n, q, dq2, 0.9, M, b, w)         # nor in dq
+    tree_mb(p, q2, dq, M, b, w)                                # the kernels' scratch leaves the memo alone
+    assert tree_memo_take(n, q, dq, 0.9, M, b, w)
+    np.testing.assert_array_equal(M, M0 / 0.9)
+    np.testing.assert_array_equal(b, b0 / 0.9)
+
+
+def _unshared(monkeypatch):
+    from fixedtime._kernels import families
+
+    monkeypatch.setattr(families, "share_tree_model", lambda pcode, pp, mcode, mp: (pcode, pp, mcode))
+
+
+@pytest.mark.parametrize("hold, noise", [("stage", 0.0), ("zoh", 0.0), ("stage", 1e-4), ("zoh", 1e-4)])
+def test_sharing_the_model_evaluation_changes_a_run_by_round_off_only(panda_case, monkeypatch, hold, noise):
+    """With the model a scaled copy of the plant (robot_case), the plant reuses the model's
+    tree evaluation; forced off, the run evaluates the tree for both. With measurement noise
+    the model is evaluated at the measured state and the memo does not apply (a miss)."""
+    c = panda_case
+    ctrl = make_controller("ftnsm", c.model)
+    kw = dict(q0=c.q0, dq0=c.dq0, t_final=2.0, disturbance=c.disturbance, hold=hold,
+              noise_q=noise, seed=3)
+    shared = simulate(c.plant, ctrl, c.reference, **kw)
+    _unshared(monkeypatch)
+    plain = simulate(c.plant, ctrl, c.reference, **kw)
+    assert shared.ok and plain.ok
+    np.testing.assert_allclose(shared.q, plain.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(shared.tau, plain.tau, rtol=0, atol=1e-8)
+
+
+def test_a_batch_of_scaled_plants_shares_the_model_row_by_row(panda_case, monkeypatch):
+    from fixedtime import simulate_batch
+
+    c = panda_case
+    ctrl = make_controller("ctc", c.model)
+    plants = [c.plant.scaled(s) for s in (0.8, 1.0, 1.25)]
+    q0 = np.tile(np.asarray(c.q0, float), (3, 1))
+    kw = dict(q0=q0, t_final=1.0, window=(0.0, 1.0), disturbance=c.disturbance, save_every=1)
+    from fixedtime._kernels import families
+    from fixedtime.plants._compiled import PLANT_TREE_SHARED
+
+    chosen = []
+    real = families.share_tree_model
+    monkeypatch.setattr(families, "share_tree_model", lambda *a: chosen.append(real(*a)) or chosen[-1])
+    shared = simulate_batch(plants, ctrl, c.reference, **kw)
+    assert chosen[0][0] == PLANT_TREE_SHARED
+    np.testing.assert_allclose(chosen[0][1][:, -1], [0.9 / 0.8, 0.9, 0.9 / 1.25], rtol=1e-14)
+    _unshared(monkeypatch)
+    plain = simulate_batch(plants, ctrl, c.reference, **kw)
+    assert (shared.status == "ok").all()
+    np.testing.assert_allclose(shared.q, plain.q, rtol=0, atol=1e-12)
+    # and each row is its own plant: the three runs differ
+    assert np.abs(shared.q[0] - shared.q[2]).max() > 1e-4

@@ -42,9 +42,9 @@ from .._cache import specialise
 from ..controllers.anftsmc import ANFTSMC_CODE, anftsmc_law
 from ..controllers.ctc import CTC_CODE, ctc_law
 from ..controllers.ftnsm import FTNSM_CODE, AdaptiveFTNSM, ftnsm_law
-from ..plants._compiled import PLANT_NLINK, PLANT_TREE, PLANT_TWOLINK, nlink_mcg, twolink_mcg
+from ..plants._compiled import PLANT_NLINK, PLANT_TREE, PLANT_TREE_SHARED, PLANT_TWOLINK, nlink_mcg, twolink_mcg
 from .linalg import spd_solve
-from .tree import tree_mb
+from .tree import TREE_HEADER, TREE_STRIDE, tree_mb, tree_memo_store, tree_memo_take
 
 
 @njit(cache=True, inline="always")
@@ -91,6 +91,18 @@ def accel_tree(pp, n, q, dq, tau, dist, gs, M, C, G, rhs, out, work, tw):
     return spd_solve(M, rhs, out, work)
 
 
+@njit(cache=True, inline="always")
+def accel_tree_shared(pp, n, q, dq, tau, dist, gs, M, C, G, rhs, out, work, tw):
+    """The tree plant whose model is itself with its inertial parameters scaled by
+    k = pp[-1] (family PLANT_TREE_SHARED): M and b from the model's evaluation at
+    this state when there was one (the memo), else the tree evaluated here."""
+    if not tree_memo_take(n, q, dq, pp[TREE_HEADER + TREE_STRIDE * n], M, rhs, tw):
+        tree_mb(pp, q, dq, M, rhs, tw)
+    for i in range(n):
+        rhs[i] = tau[i] + dist[gs, i] - rhs[i]
+    return spd_solve(M, rhs, out, work)
+
+
 # ---- nominal model: M0 and b0 = C0 dq + G0 -----------------------------------------
 
 @njit(cache=True, inline="always")
@@ -108,6 +120,14 @@ def bias_nlink(mp, n, q, dq, M0, C0, G0, b0, tw):
 @njit(cache=True, inline="always")
 def bias_tree(mp, n, q, dq, M0, C0, G0, b0, tw):
     tree_mb(mp, q, dq, M0, b0, tw)
+
+
+@njit(cache=True, inline="always")
+def bias_tree_memo(mp, n, q, dq, M0, C0, G0, b0, tw):
+    """The tree model of family PLANT_TREE_SHARED: evaluated, then kept in the memo
+    for the plant's evaluation at the same state."""
+    tree_mb(mp, q, dq, M0, b0, tw)
+    tree_memo_store(n, q, dq, M0, b0, tw)
 
 
 # ---- control laws ---------------------------------------------------------------------
@@ -153,7 +173,8 @@ def law_ctc(cg, co, n, t, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
 
 PLANTS = {PLANT_TWOLINK: ("twolink", accel_twolink, bias_twolink),
           PLANT_NLINK: ("nlink", accel_nlink, bias_nlink),
-          PLANT_TREE: ("tree", accel_tree, bias_tree)}
+          PLANT_TREE: ("tree", accel_tree, bias_tree),
+          PLANT_TREE_SHARED: ("tree_shared", accel_tree_shared, bias_tree_memo)}
 LAWS = {FTNSM_CODE: ("ftnsm", law_ftnsm),
         ANFTSMC_CODE: ("anftsmc", law_anftsmc),
         CTC_CODE: ("ctc", law_ctc)}
@@ -170,6 +191,35 @@ def needs_implicit(ccode, co) -> bool:
         return False
     co = np.asarray(co)
     return co.shape[-1] > _DISC and bool((co[..., _DISC] == _IMPLICIT).any())
+
+
+def share_tree_model(pcode, pp, mcode, mp):
+    """(pcode, pp, mcode) for the loop: a tree plant whose model is the same tree
+    with every inertial parameter scaled by one k (in every row of a batch, each row
+    its own k) becomes family PLANT_TREE_SHARED, its parameters followed by k, the
+    model keeping its own; anything else is returned unchanged.
+
+    With the model evaluated at the plant's state (a continuous controller at every
+    RK stage, a sampled one at its ticks, no measurement noise) the plant then reuses
+    that evaluation: a stage-hold Panda step evaluates the tree four times instead of
+    eight. The plant's M and b become M0 / k and b0 / k, equal to its own to round-off."""
+    from .tree import scaled_copy_factor
+
+    if int(pcode) != PLANT_TREE or int(mcode) != PLANT_TREE:
+        return pcode, pp, mcode
+    pp = np.asarray(pp, dtype=np.float64)
+    mp = np.asarray(mp, dtype=np.float64)
+    if pp.ndim == 1:
+        k = scaled_copy_factor(pp, mp)
+        if k is None:
+            return pcode, pp, mcode
+        return PLANT_TREE_SHARED, np.append(pp, k), PLANT_TREE_SHARED
+    if mp.ndim != 2 or mp.shape[0] != pp.shape[0]:
+        return pcode, pp, mcode
+    ks = [scaled_copy_factor(a, b) for a, b in zip(pp, mp)]
+    if any(k is None for k in ks):
+        return pcode, pp, mcode
+    return PLANT_TREE_SHARED, np.ascontiguousarray(np.column_stack([pp, ks])), PLANT_TREE_SHARED
 
 
 def plant_family(code):

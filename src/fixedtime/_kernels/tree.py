@@ -24,7 +24,12 @@ Parameters are one float64 array (plant code ``PLANT_TREE`` of
      armature]
 
 Scratch lives in a caller-provided float64 array of at least
-``tree_work_size(n)`` values; nothing here allocates.
+``tree_work_size(n)`` values; nothing here allocates. Its tail is the memo of
+the last model evaluation (:func:`tree_memo_store`): a loop whose controller
+model is the plant with every inertial parameter scaled by one factor k (the
+usual nominal model, ``PinocchioRobot.nominal``) evaluates the tree once per
+state instead of twice, the plant taking M = M0 / k and b = b0 / k from the
+model's evaluation at the same state (see :func:`scaled_copy_factor`).
 """
 
 from __future__ import annotations
@@ -48,7 +53,75 @@ def tree_param_size(n):
 
 @njit(cache=True, inline="always")
 def tree_work_size(n):
-    return _WS * n
+    """Scratch of the kernels (43 per joint), then the memo (flag, q, dq, M0, b0)."""
+    return _WS * n + 1 + 3 * n + n * n
+
+
+#: per joint, the inertial parameters (mass, h, I_o, armature) in a joint's 28 values
+TREE_INERTIAL = (17, 28)
+
+
+def scaled_copy_factor(pp, mp, rtol=1e-13):
+    """k > 0 when the tree ``mp`` is the tree ``pp`` with every inertial parameter
+    (mass, first moment, inertia, armature) multiplied by one k, to ``rtol`` of each
+    joint's largest inertial parameter, and all else (structure, placements, axes,
+    gravity) equal; None otherwise. Plain Python: called once per simulation."""
+    import numpy as np
+
+    pp = np.asarray(pp, dtype=np.float64)
+    mp = np.asarray(mp, dtype=np.float64)
+    if pp.ndim != 1 or pp.shape != mp.shape or pp.size < TREE_HEADER or pp[0] < 1:
+        return None
+    n = int(pp[0])
+    if pp.size != tree_param_size(n):
+        return None
+    joints_p = pp[TREE_HEADER:].reshape(n, TREE_STRIDE)
+    joints_m = mp[TREE_HEADER:].reshape(n, TREE_STRIDE)
+    a, b = TREE_INERTIAL
+    if not (np.array_equal(pp[:TREE_HEADER], mp[:TREE_HEADER])
+            and np.array_equal(joints_p[:, :a], joints_m[:, :a])):
+        return None
+    ip, im = joints_p[:, a:b], joints_m[:, a:b]
+    mass_p = ip[:, 0].sum()
+    if not (mass_p > 0.0 and np.isfinite(ip).all() and np.isfinite(im).all()):
+        return None
+    k = float(im[:, 0].sum() / mass_p)
+    if not (k > 0.0 and np.isfinite(k)):
+        return None
+    scale = np.abs(ip).max(axis=1, keepdims=True)
+    if not (np.abs(im - k * ip) <= rtol * scale).all():
+        return None
+    return k
+
+
+@njit(cache=True, inline="always")
+def tree_memo_store(n, q, dq, M0, b0, w):
+    """Keep (q, dq, M0, b0) of a model evaluation in the memo of the scratch ``w``."""
+    o = _WS * n
+    w[o] = 1.0
+    for i in range(n):
+        w[o + 1 + i] = q[i]
+        w[o + 1 + n + i] = dq[i]
+        w[o + 1 + 2 * n + n * n + i] = b0[i]
+        for j in range(n):
+            w[o + 1 + 2 * n + n * i + j] = M0[i, j]
+
+
+@njit(cache=True, inline="always")
+def tree_memo_take(n, q, dq, k, M, b, w):
+    """When the memo holds an evaluation at exactly (q, dq): M = M0 / k and
+    b = b0 / k from it, and True; else False (and M, b untouched)."""
+    o = _WS * n
+    if w[o] != 1.0:
+        return False
+    for i in range(n):
+        if w[o + 1 + i] != q[i] or w[o + 1 + n + i] != dq[i]:
+            return False
+    for i in range(n):
+        b[i] = w[o + 1 + 2 * n + n * n + i] / k
+        for j in range(n):
+            M[i, j] = w[o + 1 + 2 * n + n * i + j] / k
+    return True
 
 
 @njit(cache=True, inline="always")

@@ -13,6 +13,14 @@ Codes:
        (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`; layout in
        :mod:`fixedtime._kernels.tree`), which yields M and the bias C dq + G
        directly instead of the C matrix
+    3  the tree of code 2 run against a controller model that is the same tree
+       with every inertial parameter scaled by one factor k, its parameters the
+       plant's followed by k: the plant takes M and C dq + G from the model's
+       evaluation at the same state (M0 / k, b0 / k) instead of evaluating the
+       tree a second time. No plant reports this code: ``simulate`` and
+       ``simulate_batch`` choose it
+       (:func:`fixedtime._kernels.families.share_tree_model`), and the model
+       keeps code 2's parameters.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ from numba import njit
 PLANT_TWOLINK = 0
 PLANT_NLINK = 1
 PLANT_TREE = 2
+PLANT_TREE_SHARED = 3
 
 
 @njit(cache=True, inline="always")
