@@ -420,3 +420,34 @@ def test_certify_robot_without_pinocchio_is_one_line(capsys, monkeypatch):
     assert main(["certify", "--robot", "panda", "--samples", "2", "--executor", "none"]) == 2
     err = capsys.readouterr().err
     assert "fixedtime[robots]" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["simulate", "--gains", ""], "--gains"),
+    (["export-c", "--gains", " "], "--gains"),
+    (["tune", "--compare", ""], "--compare"),
+])
+def test_cli_an_empty_input_path_is_refused_not_read_as_the_current_folder(argv, flag, capsys, tmp_path,
+                                                                           monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {flag}: the path is empty" in err and "'.'" not in err and "Traceback" not in err
+    assert os.listdir(tmp_path) == []
+
+
+def test_api_an_empty_input_path_is_refused_by_name():
+    from fixedtime.controllers.gains_file import read_gains_toml
+    from fixedtime.results import Result
+    from fixedtime.studies.tuning.compare import compare
+
+    for call, what in ((lambda: read_gains_toml(""), "gains file"), (lambda: Result.load("  "), "result file"),
+                       (lambda: compare(""), "tuning folder")):
+        with pytest.raises(ValueError, match=f"{what}: the path is empty"):
+            call()
+    with pytest.raises(TypeError, match="gains file must be a path, got int"):
+        read_gains_toml(3)
+    with pytest.raises(ValueError, match="NUL"):
+        Result.load("a\x00b")

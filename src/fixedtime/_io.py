@@ -110,6 +110,22 @@ def _why_not_writable(folder: Path) -> str | None:
     return None
 
 
+def input_path(path, what="path") -> Path:
+    """A path the caller reads, as a :class:`Path`: a str, bytes or os.PathLike that is
+    not empty and holds no NUL character (``Path("")`` would silently be the current
+    folder). ``what`` names it in the errors (TypeError, ValueError)."""
+    if isinstance(path, bytes):
+        path = os.fsdecode(path)
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"{what} must be a path, got {type(path).__name__}")
+    text = os.fspath(path)
+    if text.strip() == "":
+        raise ValueError(f"{what}: the path is empty")
+    if "\x00" in text:
+        raise ValueError(f"{what} {text!r}: a path cannot contain a NUL character")
+    return Path(text)
+
+
 def check_output(path, *, kind="file", flag="--out", create=False) -> Path:
     """Check an output path before any work and return it as a :class:`Path`.
 

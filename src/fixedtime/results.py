@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import atomic_path
+from ._io import atomic_path, input_path
 from .status import STATUS_VALUES, Status
 
 ARRAY_NAMES = ("t", "q", "dq", "q_ref", "dq_ref", "tau", "controller_state")
@@ -161,7 +161,7 @@ class ResultFileError(ValueError):
 def _load_result(cls, path) -> Result:
     import zipfile
 
-    path = Path(path)
+    path = input_path(path, "result file")
 
     def bad(problem):
         return ResultFileError(f"{path}: not a fixedtime result file: {problem}")

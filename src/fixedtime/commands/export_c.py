@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from ..controllers.factory import controller_names
+from . import input_path
 
 
 def register(sub):
@@ -22,7 +22,7 @@ def register(sub):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--controller", choices=controller_names(), default="ftnsm",
                    help="ctc: computed torque; ftnsm: the paper's adaptive FTNSM (19)-(24); anftsmc: (28)-(30)")
-    p.add_argument("--gains", type=Path, default=None, metavar="FILE",
+    p.add_argument("--gains", type=input_path, default=None, metavar="FILE",
                    help="gains TOML (e.g. best_gains_ftnsm.toml from 'fixedtime tune'); --set overrides it")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                    help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from .. import paper
 from .._io import check_output, ensure_writable_dir
@@ -12,6 +11,7 @@ from ..simulate import simulate
 from ._run_options import (add_robot_arguments, add_run_option_arguments, add_scale_argument,
                            refuse_robot_only_flags,
                            given_run_option_flags, parse_sets, run_options_from_args, scaled_true_plant, to_flags)
+from . import input_path
 
 
 def register(sub):
@@ -26,7 +26,7 @@ def register(sub):
     p.add_argument("--case", type=int, choices=sorted(paper.CASES), default=1, help="Table 1 initial state")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", default=[],
                    help="controller option or gain, e.g. j_coeff=printed, Gamma=0.02, a1=1.6,1.7 (repeatable)")
-    p.add_argument("--gains", type=Path, default=None, metavar="FILE",
+    p.add_argument("--gains", type=input_path, default=None, metavar="FILE",
                    help="gains TOML (e.g. best_gains_ftnsm.toml from 'fixedtime tune'); --set overrides it")
     p.add_argument("--out", type=str, default=None,
                    help="result file: .npz (arrays and metadata) or .csv (one row per sample, columns "

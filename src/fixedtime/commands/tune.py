@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from .._io import check_output
+from . import input_path
 
 
 def _window_start(text):
@@ -50,7 +50,7 @@ def register(sub):
     p.add_argument("--peak-torque", type=float, default=300.0, help="limit on max |tau_i| over a run [N m]")
     p.add_argument("--chattering", type=float, default=50.0,
                    help="limit on the total variation of tau_i per second over the window [N m/s]")
-    p.add_argument("--compare", type=Path, default=None, metavar="DIR",
+    p.add_argument("--compare", type=input_path, default=None, metavar="DIR",
                    help="write the paper-vs-tuned comparison of the studies in DIR and exit")
     p.add_argument("--heldout", type=int, default=32, help="runs of the held-out ensemble (comparison)")
     p.add_argument("--quiet", action="store_true", help="no per-trial progress lines")

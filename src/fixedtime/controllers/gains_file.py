@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import write_text
+from .._io import input_path, write_text
 from .factory import controller_names, make_controller
 
 __all__ = ["read_gains_toml", "write_gains_toml"]
@@ -50,7 +50,7 @@ def read_gains_toml(path, controller: str | None = None):
     ``controller`` key. Values are checked by building the controller on the
     paper's nominal arm (on an n-joint arm when per-joint lists have n != 2 entries,
     as a robot's gains do)."""
-    path = Path(path)
+    path = input_path(path, "gains file")
     if not path.is_file():
         raise FileNotFoundError(f"gains file {str(path)!r} does not exist")
     try:

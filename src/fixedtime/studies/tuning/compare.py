@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
 from ... import paper
-from ..._io import write_text, writing_folder
+from ..._io import input_path, write_text, writing_folder
 from ..._report import fmt, md_table, save_figure
 from ...controllers.gains_file import read_gains_toml
 from .objective import (REDUCERS, TUNABLE, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble,
@@ -39,7 +38,7 @@ def _case1(controller, gains, limits):
 def compare(out, *, heldout_size: int = 32, heldout_seed_: int | None = None, progress=_print) -> dict:
     """Paper vs tuned gains for every ``best_gains_<c>.toml`` in ``out``; writes
     ``comparison.md``, ``comparison.json``, ``comparison.png`` and ``SUMMARY.md``."""
-    out = Path(out)
+    out = input_path(out, "tuning folder")
     if isinstance(heldout_size, bool) or not isinstance(heldout_size, (int, np.integer)) or heldout_size < 1:
         raise ValueError(f"heldout_size must be a positive number of held-out runs, got {heldout_size!r}")
     if not out.is_dir():
