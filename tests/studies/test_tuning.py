@@ -257,3 +257,30 @@ def test_bad_arguments(tmp_path):
         tuning.Limits(peak_torque=-1.0)
     assert main(["tune"]) == 2
     assert main(["tune", "--compare", str(tmp_path / "nothing")]) == 2
+
+
+def test_a_step_that_does_not_divide_the_horizon_is_refused_before_any_trial(tmp_path, capsys, monkeypatch):
+    with pytest.raises(ValueError, match=r"t_final \(10.0\) must be a whole number of steps dt \(0.3\)"):
+        tuning.ObjectiveSpec(dt=0.3)
+    monkeypatch.chdir(tmp_path)
+    rc = main(["tune", "--controller", "ctc", "--out", str(tmp_path / "o"), "--dt", "3.5"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1
+    assert "--t-final (10.0) must be a whole number of steps --dt (3.5)" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_settings_that_fail_on_the_paper_gains_stop_the_study_instead_of_penalising_every_trial(tmp_path,
+                                                                                              monkeypatch):
+    from fixedtime.studies.tuning import study as study_mod
+
+    calls = []
+
+    def broken(*a, **k):
+        calls.append(1)
+        raise ValueError("window holds no sample")
+
+    monkeypatch.setattr(study_mod, "evaluate", broken)
+    with pytest.raises(ValueError, match="fails on the paper's gains, so every trial would: window holds no sample"):
+        tuning.tune("ctc", trials=5, out=tmp_path, spec=TINY, progress=None)
+    assert len(calls) == 1  # the first trial (the paper's gains) stopped it

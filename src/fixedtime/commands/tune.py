@@ -9,10 +9,28 @@ from . import input_path
 
 
 def _window_start(text):
-    v = float(text)
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expects a number of seconds >= 0, got {text!r}") from None
     if v < 0:
         raise argparse.ArgumentTypeError("must be >= 0")
     return v
+
+
+#: the objective's argument names in its errors, and the flags that set them
+_SPEC_FLAGS = (("ensemble_size", "--ensemble"), ("limit peak_torque", "--peak-torque"),
+               ("limit chattering", "--chattering"), ("t_final", "--t-final"), ("transient", "--transient"),
+               ("seed", "--seed"), ("dt", "--dt"))
+
+
+def _spec_error_to_flags(message: str) -> str:
+    """An ObjectiveSpec error with its argument names replaced by this command's flags."""
+    import re
+
+    for name, flag in _SPEC_FLAGS:
+        message = re.sub(rf"(?<![\w-]){re.escape(name)}(?![\w-])", flag, message)
+    return message
 
 
 def register(sub):
@@ -86,10 +104,13 @@ def _run(args):
     args.out = check_output(args.out, kind="dir", flag="--out")
     if args.storage is not None:
         args.storage = tuning.check_storage(args.storage, flag="--storage")
-    spec = tuning.ObjectiveSpec(ensemble_size=args.ensemble, seed=args.seed, t_final=args.t_final, dt=args.dt,
-                                transient=args.transient,
-                                limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering),
-                                robot=args.robot)
+    try:
+        spec = tuning.ObjectiveSpec(ensemble_size=args.ensemble, seed=args.seed, t_final=args.t_final,
+                                    dt=args.dt, transient=args.transient,
+                                    limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering),
+                                    robot=args.robot)
+    except ValueError as exc:  # the library names its arguments; say the flags here
+        raise ValueError(_spec_error_to_flags(str(exc))) from exc
     names = tuning.TUNABLE if args.controller == "all" else (args.controller,)
     if args.study is not None and len(names) > 1:
         raise ValueError("--study names one study; with --controller all the studies are tune-<controller>")

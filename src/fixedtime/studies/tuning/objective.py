@@ -76,6 +76,9 @@ class ObjectiveSpec:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a positive number of seconds, got {v!r}")
+        from ...options import RunOptions
+
+        RunOptions(dt=self.dt, t_final=self.t_final)  # the simulator's own rule: a whole number of steps
         if not 0 <= self.transient < self.t_final:
             raise ValueError(f"transient must satisfy 0 <= transient < t_final={self.t_final}, got {self.transient!r}")
         if not 0 <= self.q0_spread <= 1.0:

@@ -256,6 +256,9 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
             ev = evaluate(controller, gains, ens, t_final=spec.t_final, dt=spec.dt, window=spec.window,
                           limits=spec.limits, robot=spec.robot)
         except ValueError as exc:  # an invalid gain set is penalised, not fatal
+            if trial.user_attrs.get("start") == "paper gains":
+                # the paper's own gains are valid: the settings fail, and would fail every trial alike
+                raise ValueError(f"the objective fails on the paper's gains, so every trial would: {exc}") from exc
             trial.set_user_attr("error", str(exc))
             return 3 * PENALTY
         times.append(time.perf_counter() - t0)
