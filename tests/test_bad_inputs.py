@@ -451,3 +451,31 @@ def test_api_an_empty_input_path_is_refused_by_name():
         read_gains_toml(3)
     with pytest.raises(ValueError, match="NUL"):
         Result.load("a\x00b")
+
+
+# ---- a step that does not divide a horizon, and library names in CLI errors ----------------------
+@pytest.mark.parametrize("argv,words", [
+    (["certify", "--dt", "0.3"], ["--t-final (25.0) must be a whole number of steps --dt (0.3)"]),
+    (["certify", "--radius-steps", "0.003"], ["--radius-steps", "divide --radius-t-final (2)", "0.003"]),
+    (["certify", "--radius-steps", "1e-300"], ["--radius-t-final / --radius-steps entry", "steps"]),
+    (["certify", "--closed-loop-samples", "-1"], ["--closed-loop-samples must be"]),
+    (["certify", "--radius-high", "1e-300"], ["--radius-low must be smaller than --radius-high"]),
+    (["tune", "--controller", "ctc", "--ensemble", "0"], ["--ensemble must be a positive integer"]),
+    (["tune", "--controller", "ctc", "--t-final", "2"], ["--transient must satisfy", "--t-final=2"]),
+    (["tune", "--controller", "ctc", "--transient", "x"], ["--transient", "expects a number of seconds", "'x'"]),
+])
+def test_cli_settings_errors_name_the_flags_before_any_work(argv, words, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(argv + ["--out", str(tmp_path / "o")])
+    except SystemExit as exc:  # argparse's own refusals: the usage, then one error line
+        code = exc.code
+        err = capsys.readouterr().err
+        assert err.splitlines()[0].startswith("usage: fixedtime")
+        err = err.splitlines()[-1] + "\n"
+    else:
+        err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+    for w in words:
+        assert w in err, (w, err)
+    assert list(tmp_path.iterdir()) == []

@@ -84,10 +84,21 @@ def _one(name, text, **rule):
     return v
 
 
+def names_to_flags(message: str, flags) -> str:
+    """Rewrite the argument names in a library error message as the command's flags:
+    ``flags`` maps a name (a settings field) to its flag, or is a sequence of names whose
+    flag is :func:`flag` of the name. Whole words only (not inside another name or a flag)."""
+    flags = dict(flags) if isinstance(flags, dict) else {n: flag(n) for n in flags}
+    names = sorted(flags, key=len, reverse=True)
+    if not names:
+        return message
+    pattern = r"(?<![\w-])(" + "|".join(re.escape(n) for n in names) + r")(?![\w(-])"
+    return re.sub(pattern, lambda m: flags[m.group(1)], message)
+
+
 def to_flags(message: str) -> str:
     """Rewrite the RunOptions field names in an error message as their flags."""
-    names = sorted((f for f in RunOptions.__dataclass_fields__), key=len, reverse=True)
-    return re.sub(r"(?<![\w-])(" + "|".join(names) + r")(?![\w(])", lambda m: flag(m.group(1)), message)
+    return names_to_flags(message, list(RunOptions.__dataclass_fields__))
 
 
 def run_options_from_args(args) -> RunOptions:

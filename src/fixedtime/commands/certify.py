@@ -10,6 +10,15 @@ from .._io import check_output
 from ._executor import add_executor_arguments, chunk_threads, executor_from_args
 
 
+#: the CertifySettings fields this command sets, and their flags (the field with dashes)
+_SETTINGS_FLAGS = {f: "--" + f.replace("_", "-") for f in (
+    "samples", "closed_loop_samples", "seed", "t_final", "dt", "sigma_band", "configs", "theta_switch",
+    "chunk_size", "continuous_samples", "continuous_t_final", "continuous_max_steps", "converge_tol",
+    "radius_directions", "radius_steps", "radius_t_final", "radius_iters", "radius_low", "radius_high",
+    "radius_grid", "torque_limit")}  # not "robot": a word of the messages' prose too
+_SETTINGS_FLAGS["radius_controller_settings"] = "--radius-set"
+
+
 def register(sub):
     p = sub.add_parser(
         "certify", help="settling time against initial error over many decades; writes CERTIFICATE.md",
@@ -125,7 +134,7 @@ def run(args):
         v = getattr(args, flag)
         if v is not None and v < 0:
             raise ValueError(f"--{flag.replace('_', '-')} must be a non-negative integer, got {v}")
-    from ._run_options import parse_sets
+    from ._run_options import names_to_flags, parse_sets
 
     sets = parse_sets(args.radius_set, "ftnsm")
     try:
@@ -140,16 +149,8 @@ def run(args):
             radius_high=args.radius_high, radius_grid=args.radius_grid, radius_controller_settings=sets,
             torque_limit=limit, robot=robot, scale_gains=True if args.scale_gains is None else args.scale_gains)
     except ValueError as exc:
-        # name the flag: a settings field f is the flag --f with dashes
-        msg = str(exc)
-        for field in ("continuous_samples", "continuous_t_final", "continuous_max_steps", "converge_tol",
-                      "radius_directions", "radius_steps", "radius_t_final", "radius_iters", "radius_low",
-                      "radius_high", "radius_grid", "radius_controller_settings", "torque_limit", "robot"):
-            if msg.startswith(field):
-                flag = "--radius-set" if field == "radius_controller_settings" else "--" + field.replace("_", "-")
-                msg = flag + msg[len(field):]
-                break
-        raise ValueError(msg) from None
+        # name the flags: a settings field f is the flag --f with dashes
+        raise ValueError(names_to_flags(str(exc), _SETTINGS_FLAGS)) from None
     t0 = time.perf_counter()
     # workers of a pool or cluster run one Numba thread each: the pool already uses the cores
     with executor_from_args(args) as ex:

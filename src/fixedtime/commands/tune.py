@@ -6,6 +6,7 @@ import argparse
 
 from .._io import check_output
 from . import input_path
+from ._run_options import names_to_flags
 
 
 def _window_start(text):
@@ -19,18 +20,9 @@ def _window_start(text):
 
 
 #: the objective's argument names in its errors, and the flags that set them
-_SPEC_FLAGS = (("ensemble_size", "--ensemble"), ("limit peak_torque", "--peak-torque"),
-               ("limit chattering", "--chattering"), ("t_final", "--t-final"), ("transient", "--transient"),
-               ("seed", "--seed"), ("dt", "--dt"))
-
-
-def _spec_error_to_flags(message: str) -> str:
-    """An ObjectiveSpec error with its argument names replaced by this command's flags."""
-    import re
-
-    for name, flag in _SPEC_FLAGS:
-        message = re.sub(rf"(?<![\w-]){re.escape(name)}(?![\w-])", flag, message)
-    return message
+_SPEC_FLAGS = {"ensemble_size": "--ensemble", "limit peak_torque": "--peak-torque",
+               "limit chattering": "--chattering", "t_final": "--t-final", "transient": "--transient",
+               "seed": "--seed", "dt": "--dt"}
 
 
 def register(sub):
@@ -110,7 +102,7 @@ def _run(args):
                                     limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering),
                                     robot=args.robot)
     except ValueError as exc:  # the library names its arguments; say the flags here
-        raise ValueError(_spec_error_to_flags(str(exc))) from exc
+        raise ValueError(names_to_flags(str(exc), _SPEC_FLAGS)) from exc
     names = tuning.TUNABLE if args.controller == "all" else (args.controller,)
     if args.study is not None and len(names) > 1:
         raise ValueError("--study names one study; with --controller all the studies are tune-<controller>")

@@ -9,6 +9,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..._validate import whole_steps
 from ...status import STATUS_VALUES, Status
 
 SURFACES = ("ftnsm", "huang_jia", "ni")
@@ -151,6 +152,9 @@ class CertifySettings:
             raise ValueError(f"low must be smaller than high, got low={self.low}, high={self.high}")
         if not self.dt < self.t_final:
             raise ValueError(f"dt ({self.dt}) must be smaller than t_final ({self.t_final})")
+        from ...options import RunOptions
+
+        RunOptions(dt=self.dt, t_final=self.t_final)  # the simulator's rule: a whole number of steps
         tols = tuple(float(x) for x in np.atleast_1d(np.asarray(self.tolerances, dtype=float)))
         if not tols or not all(math.isfinite(x) and x > 0 for x in tols):
             raise ValueError(f"tolerances must be positive finite numbers, got {self.tolerances!r}")
@@ -232,6 +236,10 @@ class CertifySettings:
                     or not math.isfinite(x) or not x > 0 or not x < self.radius_t_final:
                 raise ValueError(f"radius_steps entries must be positive steps [s] below radius_t_final "
                                  f"({self.radius_t_final:g}) or 'paper', got {x!r}")
+            n = whole_steps("radius_t_final", self.radius_t_final, "radius_steps entry", float(x))
+            if abs(n * x - self.radius_t_final) > 1e-9 * max(1.0, self.radius_t_final):
+                raise ValueError(f"radius_steps entries must divide radius_t_final ({self.radius_t_final:g}) into "
+                                 f"a whole number of steps, got {x!r}")
             out.append(float(x))
         if len(set(out)) != len(out):
             raise ValueError(f"radius_steps must be distinct, got {tuple(out)!r}")
