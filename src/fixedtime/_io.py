@@ -110,20 +110,25 @@ def _why_not_writable(folder: Path) -> str | None:
     return None
 
 
-def input_path(path, what="path") -> Path:
-    """A path the caller reads, as a :class:`Path`: a str, bytes or os.PathLike that is
-    not empty and holds no NUL character (``Path("")`` would silently be the current
-    folder). ``what`` names it in the errors (TypeError, ValueError)."""
+def _path_text(path, what, error=ValueError) -> str:
+    """``path`` (str, bytes or os.PathLike) as text: not empty, no NUL character; a
+    TypeError or ``error`` naming ``what`` otherwise."""
     if isinstance(path, bytes):
         path = os.fsdecode(path)
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"{what} must be a path, got {type(path).__name__}")
     text = os.fspath(path)
     if text.strip() == "":
-        raise ValueError(f"{what}: the path is empty")
+        raise error(f"{what}: the path is empty")
     if "\x00" in text:
-        raise ValueError(f"{what} {text!r}: a path cannot contain a NUL character")
-    return Path(text)
+        raise error(f"{what} {text!r}: a path cannot contain a NUL character")
+    return text
+
+
+def input_path(path, what="path") -> Path:
+    """A path the caller reads, as a :class:`Path` (``Path("")`` would silently be the
+    current folder: an empty path is an error). ``what`` names it in the errors."""
+    return Path(_path_text(path, what))
 
 
 def check_output(path, *, kind="file", flag="--out", create=False) -> Path:
@@ -139,15 +144,7 @@ def check_output(path, *, kind="file", flag="--out", create=False) -> Path:
     """
     if kind not in ("file", "dir"):
         raise ValueError(f"kind must be 'file' or 'dir', got {kind!r}")
-    if isinstance(path, bytes):
-        path = os.fsdecode(path)
-    if not isinstance(path, (str, os.PathLike)):
-        raise TypeError(f"{flag} must be a path, got {type(path).__name__}")
-    text = os.fspath(path)
-    if text.strip() == "":
-        raise OutputPathError(f"{flag}: the path is empty")
-    if "\x00" in text:
-        raise OutputPathError(f"{flag} {text!r}: a path cannot contain a NUL character")
+    text = _path_text(path, flag, OutputPathError)
     p = Path(text)
 
     def fail(problem):
