@@ -188,3 +188,24 @@ def test_robot_page_has_a_line_and_a_metrics_column_per_joint_and_reruns():
     res = direct({"alpha3": 2.0}, q0=q0)
     main = doc.get_model_by_name("main_data").data
     np.testing.assert_array_equal(main["e4"], res.error[main["k"], 3])
+
+
+@pytest.mark.parametrize("name, value", [("controller", "nosuch"), ("case", "7"), ("case", "abc"),
+                                         ("control_period", "-5 ms"), ("compare", "nosuch"),
+                                         ("option_uv", "bogus")])
+def test_a_choice_no_click_can_make_is_refused_and_the_page_keeps_working(name, value):
+    """A Select's value reaches the server as any string: one that is not among its options
+    (a crafted message) puts the select back and reruns nothing; the page then still runs."""
+    doc = _doc()
+    _flush(doc)
+    sel = doc.get_model_by_name(name)
+    before = sel.value
+    k_before = doc.get_model_by_name("main_data").data["k"].copy()
+    sel.value = value
+    assert sel.value == before
+    _flush(doc)
+    assert doc.get_model_by_name("error").text == ""
+    np.testing.assert_array_equal(doc.get_model_by_name("main_data").data["k"], k_before)
+    _set(doc, "gain_alpha3", 1.3)  # and the next real input runs as usual
+    assert doc.get_model_by_name("error").text == ""
+    assert "run #" in doc.get_model_by_name("status").text

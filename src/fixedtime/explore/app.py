@@ -159,6 +159,22 @@ def _fmt_num(v):
     return f"{v:.4g}"
 
 
+def on_choice(select, handler):
+    """Call ``handler(attr, old, new)`` when ``select`` takes one of its own options.
+
+    The page sends a Select's value as any string (Bokeh checks only its type), so a value
+    that is not among the options, which no click can make, is input to refuse: the select
+    goes back to its previous value and nothing else runs."""
+    def checked(attr, old, new):
+        allowed = {o[0] if isinstance(o, (tuple, list)) else o for o in select.options}
+        if new not in allowed:
+            select.value = old if old in allowed else next(iter(allowed))
+            return
+        handler(attr, old, new)
+
+    select.on_change("value", checked)
+
+
 def make_document(doc, base: ExploreConfig | None = None):
     """Build the page in ``doc``. ``base``: the first configuration, which also fixes the setup
     (the paper's arm, or ``base.robot``) and the horizon; default: the paper's arm."""
@@ -331,7 +347,7 @@ def make_document(doc, base: ExploreConfig | None = None):
 
     def option_widget(opt, allowed, value):
         w = Select(title=opt, value=value, options=list(allowed), name=f"option_{opt}", width=145)
-        w.on_change("value", lambda attr, old, new, opt=opt: on_option(opt, new))
+        on_choice(w, lambda attr, old, new, opt=opt: on_option(opt, new))
         return w
 
     built = {}
@@ -541,13 +557,16 @@ def make_document(doc, base: ExploreConfig | None = None):
         cmp_sel.value = "pinned"
         schedule()
 
-    ctrl_sel.on_change("value", on_controller)
-    case_sel.on_change("value", on_case)
+    on_choice(ctrl_sel, on_controller)
+    on_choice(case_sel, on_case)
+
     def on_input(attr, old, new):
         schedule()
 
-    for w in (*q0_in, dist_in, lim_in, noise_in, period_sel, cmp_sel):
+    for w in (*q0_in, dist_in, lim_in, noise_in):
         w.on_change("value", on_input)
+    for w in (period_sel, cmp_sel):
+        on_choice(w, on_input)
     log_toggle.on_change("active", on_log)
     pin_btn.on_click(on_pin)
 
