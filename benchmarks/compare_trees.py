@@ -119,7 +119,7 @@ def main(argv=None) -> int:
             print(f"round {r + 1}/{a.rounds} (load average {load:.2f} at its start): before {before[-1]}, "
                   f"after {after[-1]}", flush=True)
     rows = summarise(before, after)
-    print(f"\n| line | before | after | after / before | per-round ratio, median (range) |\n|---|---|---|---|---|")
+    print("\n| line | before | after | after / before | per-round ratio, median (range) |\n|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['line']} | {r['before']:.1f} | {r['after']:.1f} | {r['ratio_of_medians']:.3f} | "
               f"{r['per_round_median']:.3f} ({r['per_round_min']:.2f}-{r['per_round_max']:.2f}) |")
