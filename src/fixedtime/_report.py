@@ -15,9 +15,9 @@ import numpy as np
 
 from ._io import atomic_path, check_output, ensure_writable_dir, write_text, writing_folder
 
-__all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table", "save_figure", "FIGURE_LOCK", "figure_maker",
-           "COLOR_CYCLE", "STYLE_CYCLE", "CONTROLLER_COLORS", "color_of", "atomic_path", "write_text",
-           "ensure_writable_dir", "check_output", "writing_folder"]
+__all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table", "save_figure",
+           "FIGURE_LOCK", "figure_maker", "COLOR_CYCLE", "STYLE_CYCLE", "CONTROLLER_COLORS", "color_of",
+           "atomic_path", "write_text", "ensure_writable_dir", "check_output", "writing_folder"]
 
 
 # ---- numbers -------------------------------------------------------------------------------

@@ -1,13 +1,14 @@
 """One module per CLI command (see fixedtime.cli)."""
 
-from pathlib import Path as _Path
 
+def input_path(text: str):
+    """argparse type of a path the command reads, by the library's own rule
+    (:func:`fixedtime._io.input_path`: an empty path would silently be the current folder)."""
+    import argparse
 
-def input_path(text: str) -> _Path:
-    """argparse type of a path the command reads: an empty string is refused (``Path("")``
-    would silently become the current folder ``.``)."""
-    if not str(text).strip():
-        import argparse
+    from .._io import input_path as checked
 
-        raise argparse.ArgumentTypeError("the path is empty (give a file or folder)")
-    return _Path(text)
+    try:
+        return checked(text, "path")
+    except ValueError as exc:  # argparse names the flag: keep the problem only
+        raise argparse.ArgumentTypeError(f"{str(exc).split(': ', 1)[-1]} (give a file or folder)") from None
