@@ -130,10 +130,6 @@ def run(args):
         limit = "default"
     else:
         limit = args.torque_limit or None
-    for flag in ("continuous_samples", "radius_directions", "radius_iters"):
-        v = getattr(args, flag)
-        if v is not None and v < 0:
-            raise ValueError(f"--{flag.replace('_', '-')} must be a non-negative integer, got {v}")
     from ._run_options import names_to_flags, parse_sets
 
     sets = parse_sets(args.radius_set, "ftnsm")
