@@ -110,6 +110,88 @@ def test_scenario_with_huge_horizon_refused_while_loading(tmp_path):
         load_scenario(f)
 
 
+# ---- counts: an integer in range, and the arrays a count sizes checked against the limit ---------
+HUGE = 10**30
+
+
+def test_integer_rule():
+    from fixedtime._validate import integer
+
+    assert integer("k", 5) == 5 and type(integer("k", np.int64(5))) is int
+    assert integer("k", 2**62 - 1) == 2**62 - 1
+    for bad, word in [(1.5, "(float)"), (True, "(bool)"), ("3", "(str)"), (-1, "-1"), (2**62, str(2**62)),
+                      (HUGE, str(HUGE))]:
+        with pytest.raises(ValueError, match=r"k must be a non-negative integer in \[0, 2\*\*62\)") as e:
+            integer("k", bad)
+        assert word in str(e.value)
+    with pytest.raises(ValueError, match=r"k must be an integer in \[2, 9\], got 10"):
+        integer("k", 10, minimum=2, maximum=9)
+
+
+def _count_cases():
+    from fixedtime.studies.certify.sampled import ray_directions
+    from fixedtime.studies.certify.settings import CertifySettings
+    from fixedtime.studies.robustness.study import SweepConfig
+    from fixedtime.studies.tuning.objective import ObjectiveSpec
+
+    s = paper.paper_case(1)
+    c = ft.ComputedTorque(model=s.model)
+    q0 = np.tile(s.q0, (2, 1))
+    batch = dict(q0=q0, t_final=0.01, window=(0.0, 0.01))
+    return [
+        ("save_every", lambda v: simulate_batch(s.plant, c, s.reference, save_every=v, **batch)),
+        ("chunk_size", lambda v: simulate_batch(s.plant, c, s.reference, chunk_size=v, **batch)),
+        ("block", lambda v: ft.RealTimeController(c, s.reference, period=1e-3, block=v)),
+        ("n (number of links)", lambda v: ft.NLinkPlanarArm.uniform(v)),
+        ("seed", lambda v: RunOptions(seed=v)),
+        ("samples", lambda v: CertifySettings(samples=v)),
+        ("radius_grid", lambda v: CertifySettings(radius_grid=v)),
+        ("seeds", lambda v: SweepConfig(seeds=v)),
+        ("ensemble_size", lambda v: ObjectiveSpec(ensemble_size=v)),
+        ("count", lambda v: ray_directions(v, seed=0, n=2)),
+    ]
+
+
+@pytest.mark.parametrize("i", range(10))
+def test_api_counts_past_int64_are_refused_by_name(i):
+    """Every count of the API: a value past int64 (which would overflow in NumPy or the kernels,
+    or try to allocate) is an error naming the argument and its range."""
+    name, make = _count_cases()[i]
+    with pytest.raises(ValueError) as e:
+        make(HUGE)
+    assert f"{name} must be" in str(e.value) and "2**62" in str(e.value) and str(HUGE) in str(e.value)
+
+
+def test_api_counts_that_size_arrays_are_checked_against_the_limit(s, monkeypatch):
+    from fixedtime.studies.certify.settings import CertifySettings
+    from fixedtime.studies.robustness.study import SweepConfig, sweep_jobs
+
+    monkeypatch.setenv("FIXEDTIME_MEMORY_LIMIT", "64M")
+    c = ft.ComputedTorque(model=s.model)
+    # 48 bytes per tick (q_d, dq_d, ddq_d of 2 joints): 2 million ticks are 91.6 MiB
+    with pytest.raises(MemoryLimitError, match=r"block = 2,000,000 would need about 91\.6 MiB"):
+        ft.RealTimeController(c, s.reference, period=1e-3, block=2_000_000)
+    assert ft.RealTimeController(c, s.reference, period=1e-3, block=1_000_000)._block == 1_000_000
+    with pytest.raises(MemoryLimitError, match=r"samples = 1,000,000,000 would need"):
+        CertifySettings(samples=10**9, closed_loop_samples=0)
+    with pytest.raises(MemoryLimitError, match=r"radius_directions x radius_grid x radius_steps = 8 x 10000000 x 4"):
+        CertifySettings(radius_grid=10**7)
+    with pytest.raises(MemoryLimitError, match=r"seeds=1000000 runs"):
+        sweep_jobs(SweepConfig(seeds=10**6))
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["certify", "--samples", str(HUGE)], ["--samples must be a positive integer in [1, 2**62)"]),
+    (["certify", "--samples", "1000000000000"], ["--samples = 1,000,000,000,000 would need", "TiB"]),
+    (["certify", "--radius-grid", "100000000000"], ["--radius-directions x --radius-grid x --radius-steps"]),
+    (["tune", "--controller", "ctc", "--trials", str(HUGE)], ["--trials must be a positive integer"]),
+    (["robustness", "--quick", "--seeds", str(HUGE)], ["--seeds must be a positive integer"]),
+    (["robustness", "--quick", "--seeds", "100000000"], ["seeds=100000000 runs would need", "GiB"]),
+])
+def test_cli_counts_past_int64_or_memory_are_refused(argv, words, capsys, tmp_path, monkeypatch):
+    _bad_cli(argv + ["--out", "o"], words, capsys, tmp_path, monkeypatch)
+
+
 # ---- class 2: non-finite at the first step -------------------------------------------------
 def _check_first_step_result(r, q0):
     assert r.status == "non-finite"

@@ -218,7 +218,7 @@ def test_plants_reject_bad_parameters_and_states(s):
         s.plant.inverse_dynamics([0.0, 0.0], [0.0, 0.0], [np.nan, 0.0])
     with pytest.raises(ValueError, match="masses must be > 0"):
         ft.NLinkPlanarArm((-1.0, 1.0), (1.0, 1.0))
-    with pytest.raises(ValueError, match="n must be a positive integer"):
+    with pytest.raises(ValueError, match=r"n \(number of links\) must be a positive integer"):
         ft.NLinkPlanarArm.uniform(2.5)
     with pytest.raises(ValueError, match="mass factor must be > 0"):
         ft.NLinkPlanarArm.uniform(2).scaled(mass=0.0)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import re
 
-__all__ = ["memory_limit", "run_memory", "check_run_size", "MemoryLimitError", "format_bytes"]
+__all__ = ["memory_limit", "run_memory", "check_run_size", "check_count_size", "MemoryLimitError", "format_bytes"]
 
 #: default share of the available memory one run or batch may use
 DEFAULT_SHARE = 0.5
@@ -95,4 +95,21 @@ def check_run_size(n_steps, n, nx=0, *, save_every=1, runs=1, what="the run") ->
             f"{what} would need about {format_bytes(need)} of memory ({shape}{kept}), more than the limit of "
             f"{format_bytes(limit)} (set {ENV} to change it); shorten t_final, enlarge dt, or keep fewer "
             "samples (save_every)")
+    return need
+
+
+def check_count_size(name, count, bytes_each, *, what, shape=None) -> int:
+    """Refuse (:class:`MemoryLimitError`) a setting ``name`` = ``count`` whose arrays,
+    ``bytes_each`` per unit of ``count`` (``what`` says what one unit keeps), would need
+    more than :func:`memory_limit`; returns the bytes they need. For the settings that
+    size an array outside a run (a study's samples, a reference block). ``shape``: how
+    ``count`` is made up when ``name`` is a product of settings (e.g. "8 x 13 x 4")."""
+    need = int(count) * int(bytes_each)
+    limit = memory_limit()
+    if need > limit:
+        value = f"{int(count):,}" if shape is None else f"{shape} = {int(count):,}"
+        raise MemoryLimitError(
+            f"{name} = {value} would need about {format_bytes(need)} of memory ({what}: "
+            f"{format_bytes(bytes_each)} each), more than the limit of {format_bytes(limit)} (set {ENV} to "
+            f"change it); give a smaller {name}")
     return need

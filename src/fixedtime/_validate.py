@@ -41,6 +41,28 @@ def whole_steps(span_name: str, span: float, step_name: str, step: float) -> int
     return int(round(ratio))
 
 
+#: the largest count any setting may hold: every count reaches the kernels as int64
+MAX_COUNT = 2**62 - 1
+
+
+def integer(name: str, value, *, minimum: int = 0, maximum: int = MAX_COUNT) -> int:
+    """Return ``value`` as an int, checking that it is an integer (not a bool, not a
+    float) in [minimum, maximum]; ValueError otherwise, whatever the kind of ``value`` (the
+    rule every count of the library has always followed). The default maximum keeps every
+    count a valid int64, so no setting can overflow where it reaches compiled code or NumPy."""
+    if maximum < MAX_COUNT:
+        desc = f"an integer in [{minimum}, {maximum}]"
+    else:
+        kind = {0: "a non-negative integer", 1: "a positive integer"}.get(minimum, "an integer")
+        desc = f"{kind} in [{minimum}, 2**62)"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be {desc}, got {value!r} ({type(value).__name__})")
+    v = int(value)
+    if not minimum <= v <= maximum:
+        raise ValueError(f"{name} must be {desc}, got {v!r}")
+    return v
+
+
 def vector(name: str, value, n: int, *, positive: bool = False, nonnegative: bool = False,
            allow_inf: bool = False) -> np.ndarray:
     """Return ``value`` as a float64 vector of length ``n``.

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import finite_float
+from ._validate import finite_float, integer
 from .options import RunOptions
 from .results import Result
 from .simulate import prepare
@@ -192,8 +192,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     if isinstance(options, RunOptions):
         run_opts, options = options, None
     check_executor(executor)
-    if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) or save_every < 0:
-        raise ValueError(f"save_every must be a non-negative integer, got {save_every!r}")
+    save_every = integer("save_every", save_every)
     shape = np.shape(q0) if not isinstance(q0, (str, bytes)) else ()
     runs = shape[0] if len(shape) == 2 else 1
     setup = prepare(p_tmpl, c_tmpl, reference, disturbance=disturbance, options=run_opts, runs=max(runs, 1),
@@ -267,12 +266,8 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     w1 = min(w1, t_end)
     if not w0 <= w1:
         raise ValueError(f"window {tuple(window)} holds no sample of a run ending at t={t_end:g} s")
-    if isinstance(save_every, bool) or not isinstance(save_every, (int, np.integer)) or save_every < 0:
-        raise ValueError(f"save_every must be a non-negative integer, got {save_every!r}")
-    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer))
-                                   or chunk_size < 1):
-        raise ValueError(f"chunk_size must be a positive integer or None (sized by the cost of a run), "
-                         f"got {chunk_size!r}")
+    if chunk_size is not None:
+        chunk_size = integer("chunk_size", chunk_size, minimum=1)  # None: sized by the cost of a run
     seeds = setup.seed + np.arange(B, dtype=np.int64)
     from ._kernels.families import share_tree_model
 

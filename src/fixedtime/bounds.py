@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 from ._cache import cached_njit
+from ._validate import integer
 
 from ._kernels.mathops import switch_exponent
 from .controllers.ftnsm import FTNSMGains
@@ -45,9 +46,7 @@ def _gains(gains):
 
 
 def _n(n):
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be a positive integer (number of joints), got {n!r}")
-    return int(n)
+    return integer("n (number of joints)", n, minimum=1)
 
 
 def _a12(gains, n):

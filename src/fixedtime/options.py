@@ -23,7 +23,7 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 
 import numpy as np
 
-from ._validate import choice, finite_float, whole_steps
+from ._validate import choice, finite_float, integer, whole_steps
 
 __all__ = ["RunOptions", "HOLDS", "ANTI_WINDUP", "resolve", "option_names"]
 
@@ -144,9 +144,7 @@ class RunOptions:
         put("noise_dq", _per_joint("noise_dq", self.noise_dq))
         put("quantization", finite_float("quantization", self.quantization, nonnegative=True))
         s = self.seed
-        if isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer)) or not 0 <= s < 2**62:
-            raise ValueError(f"seed must be a non-negative integer in [0, 2**62), got {s!r}")
-        put("seed", int(s))
+        put("seed", integer("seed", s))
         put("bound", finite_float("bound", self.bound, positive=True))
 
     # ---- derived values -------------------------------------------------------------

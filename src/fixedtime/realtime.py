@@ -28,7 +28,8 @@ import math
 
 import numpy as np
 
-from ._validate import finite_float, vector
+from ._limits import check_count_size
+from ._validate import finite_float, integer, vector
 from .controllers.base import ControllerBase
 from .options import ANTI_WINDUP, resolve
 from .references import Reference
@@ -102,8 +103,9 @@ class RealTimeController:
                              f"({opts.control_period!r}) disagree; give one")
         self.options = opts
         self.t0 = opts.t0
-        if isinstance(block, bool) or not isinstance(block, (int, np.integer)) or block < 1:
-            raise ValueError(f"block must be a positive integer, got {block!r}")
+        block = integer("block", block, minimum=1)
+        # the reference block holds q_d, dq_d, ddq_d (n each) per tick
+        check_count_size("block", block, 3 * 8 * n, what="reference rows of q_d, dq_d and ddq_d")
         lim = np.full(n, np.inf) if opts.torque_limit is None else \
             vector("torque_limit", opts.torque_limit, n, allow_inf=True)
         aw = opts.anti_windup

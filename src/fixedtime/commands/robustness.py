@@ -7,6 +7,7 @@ import time
 from dataclasses import replace
 
 from .._io import check_output
+from .._validate import integer
 from ..studies import robustness as R
 from ._executor import add_executor_arguments, executor_from_args
 
@@ -44,8 +45,7 @@ def run(args):
     if args.factor:
         changes["factors"] = tuple(dict.fromkeys(args.factor))
     if args.seeds is not None:
-        if args.seeds < 1:
-            raise ValueError(f"--seeds must be a positive integer, got {args.seeds}")
+        integer("--seeds", args.seeds, minimum=1)
         changes["seeds"] = args.seeds
     if getattr(args, "robot", None) is not None:
         changes["robot"] = args.robot

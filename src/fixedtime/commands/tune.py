@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .._io import check_output
+from .._validate import integer
 from . import input_path
 from ._run_options import names_to_flags
 
@@ -79,8 +80,8 @@ def _run(args):
     from ..studies import tuning
 
     progress = None if args.quiet else tuning._print
-    if args.heldout < 1:
-        raise ValueError(f"--heldout must be a positive number of held-out runs, got {args.heldout}")
+    integer("--heldout (held-out runs)", args.heldout, minimum=1)
+    integer("--trials", args.trials, minimum=1)
     if args.compare is not None:
         if not args.compare.is_dir():
             raise ValueError(f"--compare {str(args.compare)!r}: not a folder (give the --out folder of a tune run)")

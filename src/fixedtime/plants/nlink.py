@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validate import finite_float, vector
+from .._validate import finite_float, integer, vector
 from .base import PlantBase
 from ._compiled import PLANT_NLINK, nlink_mcg
 
@@ -45,8 +45,7 @@ class NLinkPlanarArm(PlantBase):
 
     @classmethod
     def uniform(cls, n: int, mass=1.0, length=0.5, inertia=0.0, g=9.81) -> "NLinkPlanarArm":
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-            raise ValueError(f"n must be a positive integer (number of links), got {n!r}")
+        n = integer("n (number of links)", n, minimum=1)
         return cls((mass,) * n, (length,) * n, (inertia,) * n, g)
 
     def scaled(self, mass=1.0, inertia=1.0) -> "NLinkPlanarArm":

@@ -26,6 +26,8 @@ import time
 
 import numpy as np
 
+from ..._validate import integer
+
 #: relative and absolute tolerance of the error control, and the smallest step [s]
 CONTINUOUS_RTOL = 1e-9
 CONTINUOUS_ATOL = 1e-12
@@ -51,9 +53,7 @@ def _pos(name, v, allow_zero=False):
 
 
 def _count(name, v):
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
-    return int(v)
+    return integer(name, v, minimum=1)
 
 
 def _errors(e0, de0, n=2):

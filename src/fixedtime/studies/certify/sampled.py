@@ -45,6 +45,7 @@ import time
 
 import numpy as np
 
+from ..._validate import integer
 from .settings import CLOSED_LOOP_CONFIGS
 
 #: the ladder entry of the paper's own setting: RK4 with the controller evaluated at every stage
@@ -86,8 +87,7 @@ def _limit(name, v, n):
 
 def ray_directions(count, seed=0, n=2):
     """``count`` unit directions of R^(2n), uniform on the sphere, deterministic in ``seed``."""
-    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
-        raise ValueError(f"count must be a positive integer, got {count!r}")
+    count = integer("count", count, minimum=1)
     d = np.random.default_rng(seed).standard_normal((int(count), 2 * n))
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
@@ -209,8 +209,7 @@ def survivable_radius(directions, *, dt, config="ftnsm", controller_settings=Non
     r_hi = _positive("r_hi", r_hi)
     if not r_lo < r_hi:
         raise ValueError(f"r_lo must be smaller than r_hi, got r_lo={r_lo}, r_hi={r_hi}")
-    if isinstance(iters, bool) or not isinstance(iters, (int, np.integer)) or iters < 0:
-        raise ValueError(f"iters must be a non-negative integer, got {iters!r}")
+    iters = integer("iters", iters)
     D = d.shape[0]
     conv, peak, _, _ = loop.run(np.concatenate([r_lo * d, r_hi * d]))
     c_lo, c_hi = conv[:D], conv[D:]

@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..._validate import whole_steps
+from ..._validate import integer, whole_steps
 from ...status import STATUS_VALUES, Status
 
 SURFACES = ("ftnsm", "huang_jia", "ni")
@@ -127,9 +127,7 @@ class CertifySettings:
 
     def __post_init__(self):
         def _int(name, v, minimum):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < minimum:
-                raise ValueError(f"{name} must be an integer >= {minimum}, got {v!r}")
-            object.__setattr__(self, name, int(v))
+            object.__setattr__(self, name, integer(name, v, minimum=minimum))
 
         _int("samples", self.samples, 1)
         _int("seed", self.seed, 0)
@@ -173,6 +171,25 @@ class CertifySettings:
             raise ValueError(f"theta_switch must be 'norm' or 'element', got {self.theta_switch!r}")
         self._check_robot()
         self._check_parts(_int)
+        self._check_sizes()
+
+    def _check_sizes(self):
+        """The arrays the study keeps, per sample and per peak-torque run, against the memory
+        limit (so a huge count is an error naming it, before anything is drawn)."""
+        from ..._limits import check_count_size
+
+        n, K = self.n_joints, len(self.tolerances)
+        # initial errors (2n), three reduced-dynamics surfaces (K settling times + 2 each),
+        # each closed-loop configuration's metrics row (5n + K n + 2) and status
+        per_sample = 8 * (2 * n + 3 * (K + 2) + len(self.configs) * (5 * n + K * n + 3))
+        check_count_size("samples", self.samples, per_sample,
+                         what="initial errors, reduced-dynamics and closed-loop results per sample")
+        if self.radius_directions:
+            steps = len(self.radius_steps)
+            check_count_size("radius_directions x radius_grid x radius_steps",
+                             self.radius_directions * self.radius_grid * steps, 8 * (2 * n + 4),
+                             shape=f"{self.radius_directions} x {self.radius_grid} x {steps}",
+                             what="peak-torque runs, each keeping its initial state, peak and status")
 
     def _check_robot(self):
         if self.robot is not None and (not isinstance(self.robot, str) or not self.robot.strip()):

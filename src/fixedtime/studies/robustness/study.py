@@ -10,7 +10,8 @@ import numpy as np
 
 from ... import metrics as M
 from ... import paper
-from ..._validate import finite_float
+from ..._limits import check_run_size
+from ..._validate import finite_float, integer, whole_steps
 from ...batch import simulate_batch
 from ...controllers.factory import make_controller
 
@@ -66,8 +67,7 @@ class SweepConfig:
         finite_float("dt", self.dt, positive=True)
         if self.case not in paper.CASES:
             raise ValueError(f"case must be one of {sorted(paper.CASES)}, got {self.case!r}")
-        if isinstance(self.seeds, bool) or not isinstance(self.seeds, int) or self.seeds < 1:
-            raise ValueError(f"seeds must be a positive integer, got {self.seeds!r}")
+        integer("seeds", self.seeds, minimum=1)
         if self.robot is not None and (not isinstance(self.robot, str) or not self.robot):
             raise ValueError(f"robot must be a robot name or URDF path (str) or None, got {self.robot!r}")
         unknown = set(self.factors) - set(FACTORS)
@@ -190,6 +190,11 @@ def _job(cfg, variant, plants, seed, B, opts):
 def sweep_jobs(cfg: SweepConfig) -> list:
     """Every batch of the sweep as ``((cfg, variant, plants, seed, B, opts), meta rows, label)``."""
     setup, _ = _setup(cfg)
+    if {"noise_q", "noise_dq"} & set(cfg.factors):
+        # the largest batch of the sweep: one noise level, every seed (checked before any job runs)
+        steps = whole_steps("t_final", cfg.t_final, "dt", cfg.dt)
+        check_run_size(steps, setup.plant.n_dof, 2, save_every=0, runs=cfg.seeds,
+                       what=f"a noise level's batch of seeds={cfg.seeds} runs")
     jobs = []
     for var in VARIANTS:
         jobs.append(((cfg, var, None, 0, 1, {}),

@@ -11,6 +11,7 @@ import numpy as np
 from ... import paper
 from ..._io import input_path, write_text, writing_folder
 from ..._report import fmt, md_table, save_figure
+from ..._validate import integer
 from ...controllers.gains_file import read_gains_toml
 from .objective import (REDUCERS, TUNABLE, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble,
                         objective_ensemble)
@@ -39,8 +40,7 @@ def compare(out, *, heldout_size: int = 32, heldout_seed_: int | None = None, pr
     """Paper vs tuned gains for every ``best_gains_<c>.toml`` in ``out``; writes
     ``comparison.md``, ``comparison.json``, ``comparison.png`` and ``SUMMARY.md``."""
     out = input_path(out, "tuning folder")
-    if isinstance(heldout_size, bool) or not isinstance(heldout_size, (int, np.integer)) or heldout_size < 1:
-        raise ValueError(f"heldout_size must be a positive number of held-out runs, got {heldout_size!r}")
+    heldout_size = integer("heldout_size (held-out runs)", heldout_size, minimum=1)
     if not out.is_dir():
         raise FileNotFoundError(f"tuning folder {str(out)!r} does not exist")
     found = [c for c in TUNABLE if (out / f"best_gains_{c}.toml").is_file() and (out / f"study_{c}.json").is_file()]

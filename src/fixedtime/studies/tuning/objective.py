@@ -16,6 +16,7 @@ import numpy as np
 
 from ... import metrics as M
 from ... import paper
+from ..._validate import integer
 from ...batch import simulate_batch
 from ...controllers.factory import CONTROLLERS, make_controller
 from ...plants import TwoLinkArm
@@ -67,11 +68,8 @@ class ObjectiveSpec:
     robot: str | None = None
 
     def __post_init__(self):
-        if isinstance(self.ensemble_size, bool) or not isinstance(self.ensemble_size, (int, np.integer)) \
-                or self.ensemble_size < 1:
-            raise ValueError(f"ensemble_size must be a positive integer, got {self.ensemble_size!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        integer("ensemble_size", self.ensemble_size, minimum=1)
+        integer("seed", self.seed)
         for name in ("t_final", "dt"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..._io import check_output, ensure_writable_dir, write_text, writing_folder
 from ..._report import save_figure
+from ..._validate import integer
 from ...controllers.spaces import robot_space, search_space
 from ...controllers.gains_file import write_gains_toml
 from .objective import PENALTY, TUNABLE, ObjectiveSpec, evaluate, objective_ensemble
@@ -160,8 +161,7 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
     optuna = _optuna()
     if controller not in TUNABLE:
         raise ValueError(f"controller must be one of {'|'.join(TUNABLE)}, got {controller!r}")
-    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
-        raise ValueError(f"trials must be a positive integer, got {trials!r}")
+    trials = integer("trials", trials, minimum=1)
     if not isinstance(spec, ObjectiveSpec):
         raise TypeError(f"spec must be an ObjectiveSpec, got {type(spec).__name__}")
     # the size of one trial's ensemble, before any work (a trial's own errors are penalised, not raised)
