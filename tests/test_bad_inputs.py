@@ -128,6 +128,16 @@ def test_integer_rule():
         integer("k", 10, minimum=2, maximum=9)
 
 
+def test_odd_exponents_must_stay_odd_as_float64():
+    """The kernels hold Theta1..phi2 as float64: above 2**53 every float is even, so an odd
+    integer there (or 1e29, which is an even integer) must be refused, not run as even."""
+    assert FTNSMGains(Theta1=2**53 - 1).Theta1 == 2**53 - 1
+    assert float(2**53 - 1) == 2**53 - 1 and float(2**53 + 1) % 2 == 0  # why the line is there
+    for bad in (2**53 + 1, 99999999999999999999999999999, 1e29, float("inf")):
+        with pytest.raises(ValueError, match=r"Theta1 must be a positive odd integer, got .* \(at most 2\*\*53 - 1"):
+            FTNSMGains(Theta1=bad)
+
+
 def _count_cases():
     from fixedtime.studies.certify.sampled import ray_directions
     from fixedtime.studies.certify.settings import CertifySettings

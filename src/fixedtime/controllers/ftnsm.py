@@ -64,10 +64,17 @@ _PAPER_A1 = (1.6, 1.7)
 _PAPER_A2 = (0.7, 1.3)
 
 
+#: the largest odd exponent integer: the kernels hold the gains as float64, which holds every
+#: integer up to 2**53 exactly (above it, only even ones)
+_ODD_MAX = 2**53 - 1
+
+
 def _odd(name, v):
     if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
-            or not float(v).is_integer() or int(v) < 1 or int(v) % 2 == 0:
-        raise ValueError(f"{name} must be a positive odd integer, got {v!r}")
+            or not math.isfinite(v) or not float(v).is_integer() or not 1 <= int(v) <= _ODD_MAX \
+            or int(v) % 2 == 0:
+        raise ValueError(f"{name} must be a positive odd integer, got {v!r} (at most 2**53 - 1: the kernels "
+                         "hold it as a float64)")
     return int(v)
 
 
