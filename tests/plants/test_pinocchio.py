@@ -203,6 +203,38 @@ def test_bad_urdf_and_missing_file(tmp_path):
         PinocchioRobot(tmp_path / "missing.urdf")
 
 
+_ONE_JOINT = """<robot name="one"><link name="base"/>
+<link name="b"><inertial><origin xyz="{com}"/><mass value="{mass}"/>
+<inertia ixx="{ixx}" iyy="{ixx}" izz="{ixx}" ixy="{ixy}" ixz="0" iyz="0"/></inertial></link>
+<joint name="j" type="revolute"><parent link="base"/><child link="b"/><axis xyz="{axis}"/>
+<limit effort="1" velocity="1" lower="-1" upper="1"/></joint></robot>"""
+
+
+@pytest.mark.parametrize("fields,words", [
+    (dict(mass="0", ixx="0", ixy="0", axis="0 0 1", com="0 0 0"), ["not positive definite", "['j'] move no mass"]),
+    (dict(mass="1", ixx="1", ixy="0", axis="0 0 0", com="0 0 0"), ["not positive definite", "zero joint axis"]),
+    (dict(mass="-2", ixx="1", ixy="0", axis="0 0 1", com="0 0 0"), ["negative mass", "-2.0"]),
+    (dict(mass="1", ixx="1", ixy="5", axis="0 0 1", com="0 0 0"), ["not symmetric positive semi-definite"]),
+])
+def test_unphysical_urdf_is_refused_at_load(tmp_path, fields, words):
+    """A model no simulation could run is an error naming the joint, not a run that turns
+    non-finite at its first step."""
+    f = tmp_path / "one.urdf"
+    f.write_text(_ONE_JOINT.format(**fields))
+    with pytest.raises(ValueError) as e:
+        PinocchioRobot(f)
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_massless_joint_with_an_armature_loads(tmp_path):
+    """Only the rotor moves: M = armature is positive definite, so the model runs."""
+    f = tmp_path / "one.urdf"
+    f.write_text(_ONE_JOINT.format(mass="0", ixx="0", ixy="0", axis="0 0 1", com="0 0 0"))
+    r = PinocchioRobot(f, armature=0.5)
+    assert r.mass_matrix(np.zeros(1))[0, 0] == pytest.approx(0.5, abs=1e-12)
+
+
 def test_bad_arguments(panda):
     with pytest.raises(ValueError, match="gravity must be 3"):
         PinocchioRobot("panda", gravity=(0.0, -9.81))

@@ -194,6 +194,44 @@ class PinocchioRobot(PlantBase):
         self._ms, self._js = ms, js
         self._home = None if home is None else np.asarray(home, dtype=np.float64)
         self.n_dof = n
+        self._check_physical(path.name)
+
+    def _check_physical(self, where):
+        """Refuse a model no simulation could run: a non-finite mass, centre of mass, inertia
+        or joint placement, a negative mass, a rotational inertia that is not symmetric
+        positive semi-definite, or a mass matrix that is not positive definite at the home
+        posture (a joint that moves no mass, e.g. a zero axis or massless links)."""
+        pin = _pin()
+        m = self._model
+        for i in range(1, m.njoints):
+            name = m.names[i]
+            Y = m.inertias[i]
+            X = m.jointPlacements[i]
+            I = np.asarray(Y.inertia, dtype=float)
+            vals = np.concatenate([[Y.mass], np.asarray(Y.lever, float), I.ravel(),
+                                   np.asarray(X.translation, float), np.asarray(X.rotation, float).ravel()])
+            if not np.isfinite(vals).all():
+                raise ValueError(f"{where}: the body of joint {name!r} has a non-finite mass, centre of mass, "
+                                 f"inertia or placement (mass {Y.mass!r}, com {np.asarray(Y.lever).tolist()})")
+            if Y.mass < 0.0:
+                raise ValueError(f"{where}: the body of joint {name!r} has a negative mass ({Y.mass!r} kg)")
+            scale = max(1.0, float(np.abs(I).max()))
+            if not np.allclose(I, I.T, rtol=0.0, atol=1e-12 * scale) or np.linalg.eigvalsh(I).min() < -1e-12 * scale:
+                raise ValueError(f"{where}: the body of joint {name!r} has a rotational inertia that is not "
+                                 f"symmetric positive semi-definite: {I.tolist()}")
+        q = self.home()
+        M = np.asarray(pin.crba(m, self._data, q), dtype=float)
+        M = np.triu(M) + np.triu(M, 1).T
+        try:
+            np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            diag = np.diag(M)
+            dead = [self.joint_names[i] for i in range(self.n_dof) if not diag[i] > 1e-12 * max(1.0, diag.max())]
+            why = (f"joints {dead} move no mass or inertia" if dead
+                   else "the links' inertias are degenerate")
+            raise ValueError(f"{where}: the mass matrix at the home posture {np.round(q, 6).tolist()} is not "
+                             f"positive definite ({why}: a zero joint axis or massless links); give the bodies "
+                             "mass and inertia, or an armature") from None
 
     # --- description ------------------------------------------------------
     @property
