@@ -150,6 +150,21 @@ def test_bad_arguments_are_named():
         M.convergence_time(r, -0.1)
 
 
+@pytest.mark.parametrize("window,exc", [((0.5,), TypeError), (5, TypeError), ("ab", TypeError),
+                                        ((1.0, 0.5), ValueError), ((np.nan, 1.0), ValueError),
+                                        (("a", 1.0), TypeError)])
+def test_summarize_and_clip_window_follow_the_metrics_window_rule(window, exc):
+    """summarize clips its window to the run; it must refuse the windows every windowed
+    metric refuses (a reversed window used to pass, a 1-tuple raised IndexError)."""
+    t, r = step_result()
+    with pytest.raises(exc, match="window"):
+        M.rms_error(r, window)
+    with pytest.raises(exc, match="window"):
+        M.summarize(r, window=window)
+    with pytest.raises(exc, match="window"):
+        M.clip_window(r, window)
+
+
 def test_high_frequency_rms_can_leave_out_a_band():
     t = grid(30.0)
     tau = 0.5 * np.sin(2 * np.pi * 100.0 * t) + 0.2 * np.sin(2 * np.pi * 40.0 * t)

@@ -108,18 +108,27 @@ def _dt(res):
     return float(t[1] - t[0]) if t.size > 1 else 1.0
 
 
+def _window_pair(window):
+    """(start, end) of a metrics window: a pair of numbers, the start finite, the end not NaN
+    (inf: to the end of the run), start <= end. The one rule of every windowed metric."""
+    if isinstance(window, (str, bytes)) or not hasattr(window, "__len__") or len(window) != 2:
+        raise TypeError(f"window must be a pair (start, end) in seconds or None, got {window!r}")
+    try:
+        a, b = (float(window[0]), float(window[1]))
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"window must be a pair (start, end) in seconds or None, got {window!r}") from exc
+    if not (math.isfinite(a) and not math.isnan(b)) or not a <= b:
+        raise ValueError(f"window must be (start, end) with start <= end, got {window!r}")
+    return a, b
+
+
 def _window_mask(res, window):
     t = res.t
     if t.size == 0:
         raise ValueError("the result holds no samples")
     if window is None:
         return np.ones(t.shape, dtype=bool)
-    try:
-        a, b = (float(window[0]), float(window[1]))
-    except (TypeError, ValueError, IndexError) as exc:
-        raise TypeError(f"window must be a pair (start, end) in seconds or None, got {window!r}") from exc
-    if not (math.isfinite(a) and not math.isnan(b)) or not a <= b:
-        raise ValueError(f"window must be (start, end) with start <= end, got {window!r}")
+    a, b = _window_pair(window)
     dt = _dt(res)
     m = (t >= a - 1e-9 * dt) & (t <= b + 1e-9 * dt)
     if not m.any():
@@ -297,7 +306,8 @@ def clip_window(res, window):
     """``window`` with its end clipped to the run; None if no sample is in it."""
     if window is None:
         return None
-    a, b = float(window[0]), min(float(window[1]), float(res.t[-1]))
+    a, b = _window_pair(window)
+    b = min(b, float(res.t[-1]))
     if a > b + 1e-9 * _dt(res):
         return None
     return (a, b)
