@@ -176,3 +176,19 @@ def test_settling_time_estimate_equals_hand_evaluation():
         with pytest.raises(ValueError, match="l must"):
             B.settling_time_estimate(PAPER, 2, l=bad)
 
+
+
+@pytest.mark.parametrize("kw,exc,words", [
+    (dict(directions=[1.0, 2.0]), ValueError, ["directions must be a sequence of error directions", "(2,)"]),
+    (dict(directions=[[0.0, 0.0]]), ValueError, ["non-zero"]),
+    (dict(directions=[[1.0, np.nan]]), ValueError, ["finite"]),
+    (dict(starts=[-1.0]), ValueError, ["starts must be positive"]),
+    (dict(starts=[]), ValueError, ["starts must be positive"]),
+    (dict(starts="x"), TypeError, ["starts must be numbers"]),
+])
+def test_theorem1_check_rejects_bad_starts_and_directions(kw, exc, words):
+    """A flat direction (1, 2) used to be read as two 0-d directions and raise IndexError."""
+    with pytest.raises(exc) as e:
+        B.theorem1_check(**kw)
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))

@@ -458,10 +458,21 @@ def theorem1_check(gains=None, starts=None, tol=1e-6, surfaces=SURFACES, directi
     the integrator's relative tolerance. Returns a list of dict rows."""
     g = _gains(gains)
     _norm_mode(norm)
-    starts = np.logspace(-1, 4, 11) if starts is None else np.asarray(starts, dtype=float).ravel()
+    try:
+        starts = np.logspace(-1, 4, 11) if starts is None else np.asarray(starts, dtype=float).ravel()
+        dirs = np.asarray(directions, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"starts must be numbers and directions a sequence of error directions (each n numbers), "
+                        f"got starts={starts!r}, directions={directions!r}") from None
+    if starts.size == 0 or not np.isfinite(starts).all() or not (starts > 0).all():
+        raise ValueError(f"starts must be positive finite scales of the directions, got {starts.tolist()}")
+    if dirs.ndim != 2 or dirs.shape[0] < 1 or dirs.shape[1] < 1:
+        raise ValueError(f"directions must be a sequence of error directions of n numbers each, e.g. "
+                         f"((1.0, 1.0),) for two joints; got {directions!r} (shape {dirs.shape})")
+    if not np.isfinite(dirs).all() or not (np.abs(dirs).max(axis=1) > 0).all():
+        raise ValueError(f"directions must be finite and non-zero, got {dirs.tolist()}")
     rows = []
-    for d in directions:
-        d = np.asarray(d, dtype=float)
+    for d in dirs:
         n = d.size
         bounds = {"ftnsm": theorem1_bound(g, n)[1], "huang_jia": remark2_Ta(g, n),
                   "ni": remark2_Tb(g, n, "derived")}
