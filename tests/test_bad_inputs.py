@@ -202,6 +202,52 @@ def test_cli_counts_past_int64_or_memory_are_refused(argv, words, capsys, tmp_pa
     _bad_cli(argv + ["--out", "o"], words, capsys, tmp_path, monkeypatch)
 
 
+# ---- the wrong kind of object: a TypeError naming the argument, never an AttributeError -----------
+def _object_cases():
+    from fixedtime import metrics as M
+    from fixedtime import robots as R
+    from fixedtime.export_c import bench_c
+
+    s = paper.paper_case(1)
+    q = np.zeros(2)
+    return [
+        ("res must be a fixedtime Result", lambda v: M.rms_error(v)),
+        ("res must be a fixedtime Result", lambda v: M.convergence_time(v, 0.01)),
+        ("res must be a fixedtime Result", lambda v: M.summarize(v)),
+        ("res must be a fixedtime Result", lambda v: M.clip_window(v, (0.0, 1.0))),
+        ("plant must be a plant", lambda v: R.robot_disturbance(v)),
+        ("plant must be a plant", lambda v: R.acceleration_uncertainty(v, s.model, q)),
+        ("model must be a plant", lambda v: R.acceleration_uncertainty(s.plant, v, q)),
+        ("disturbance must be a fixedtime Disturbance",
+         lambda v: R.acceleration_uncertainty(s.plant, s.model, q, v)),
+        ("plant must be a plant", lambda v: R.robust_gain_scale(v, s.model)),
+        ("flags must be a sequence of compiler flags", lambda v: bench_c(reps=3, flags=v)),
+    ]
+
+
+@pytest.mark.parametrize("i", range(10))
+@pytest.mark.parametrize("bad", ["x", 3.5, [1, 2], {"a": 1}])
+def test_api_wrong_objects_are_named(i, bad):
+    words, call = _object_cases()[i]
+    with pytest.raises(TypeError, match=words):
+        call(bad)
+
+
+def test_robot_helpers_take_the_paper_arm():
+    """A plant without home() (the paper's arm) is taken at q = 0: the helpers used to need
+    PinocchioRobot.home. At q = 0 the paper's setup gives the paper's uncertainty."""
+    from fixedtime import robots as R
+
+    s = paper.paper_case(1)
+    assert R.robust_gain_scale(s.plant, s.model, s.disturbance) == 1.0
+    assert R.acceleration_uncertainty(s.plant, s.model, np.zeros(2), s.disturbance) == \
+        pytest.approx(R.paper_uncertainty(), rel=1e-12)
+    d = R.robot_disturbance(s.plant)
+    assert d.n_dof == 2
+    with pytest.raises(ValueError, match="q must have length 2"):
+        R.robot_disturbance(s.plant, q=[0.0, 0.0, 0.0])
+
+
 # ---- class 2: non-finite at the first step -------------------------------------------------
 def _check_first_step_result(r, q0):
     assert r.status == "non-finite"

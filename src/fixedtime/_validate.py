@@ -93,3 +93,35 @@ def choice(name: str, value, allowed: Iterable[str]) -> str:
     if value not in allowed:
         raise ValueError(f"{name} must be one of {', '.join(repr(a) for a in allowed)}; got {value!r}")
     return value
+
+
+# ---- the objects the API passes around -------------------------------------------------------
+
+def plant_like(name: str, obj):
+    """``obj`` must be a plant (anything with ``n_dof`` and the dynamics methods of
+    :class:`fixedtime.plants.base.PlantBase`); TypeError naming ``name`` otherwise."""
+    if not hasattr(obj, "n_dof") or not hasattr(obj, "mass_matrix") or not hasattr(obj, "gravity"):
+        raise TypeError(f"{name} must be a plant (fixedtime.plants: TwoLinkArm, NLinkPlanarArm, PinocchioRobot, "
+                        f"...), got {type(obj).__name__}")
+    return obj
+
+
+def disturbance_like(name: str, obj, n: int | None = None):
+    """``obj`` must be a :class:`fixedtime.disturbances.Disturbance` (with ``n`` joints
+    when given); TypeError / ValueError naming ``name`` otherwise."""
+    from .disturbances import Disturbance
+
+    if not isinstance(obj, Disturbance):
+        raise TypeError(f"{name} must be a fixedtime Disturbance, got {type(obj).__name__}")
+    if n is not None and obj.n_dof != n:
+        raise ValueError(f"{name} has {obj.n_dof} degrees of freedom but the plant has {n}")
+    return obj
+
+
+def result_like(name: str, obj):
+    """``obj`` must be a run's samples: a :class:`fixedtime.Result`, one run of a batch,
+    or :func:`fixedtime.metrics.trace` (objects with ``t`` and ``tau``)."""
+    if not hasattr(obj, "t") or not hasattr(obj, "tau"):
+        raise TypeError(f"{name} must be a fixedtime Result (or fixedtime.metrics.trace(t, tau, error)), "
+                        f"got {type(obj).__name__}")
+    return obj

@@ -286,6 +286,9 @@ def find_compiler() -> str:
 def compile_c(sources, output, *, flags=BUILD_FLAGS, extra=(), cwd=None, cc=None):
     """Compile ``sources`` into ``output`` (libraries: pass '-shared' in extra);
     raises RuntimeError with the compiler's messages on failure."""
+    for name, v in (("flags", flags), ("extra", extra)):
+        if not isinstance(v, (list, tuple)) or not all(isinstance(f, str) for f in v):
+            raise TypeError(f"{name} must be a sequence of compiler flags (strings), e.g. ('-O2',), got {v!r}")
     cmd = [cc or find_compiler(), *flags, *extra, "-o", str(output), *map(str, sources), "-lm"]
     r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
     if r.returncode != 0:

@@ -35,6 +35,8 @@ import math
 
 import numpy as np
 
+from ._validate import result_like
+
 __all__ = ["REDUCERS", "reduce_joints", "trace", "rms_error", "max_error", "iae", "ise", "control_effort", "peak_torque",
            "total_variation_rate", "high_frequency_rms", "torque_rms", "convergence_time", "wall_time",
            "summarize", "DEFAULT_WINDOW", "DEFAULT_TOLERANCES", "DEFAULT_CUTOFF"]
@@ -68,6 +70,7 @@ def _reducible(fn):
     """Give a per-joint metric the keyword ``reduce`` (see :func:`reduce_joints`)."""
     @functools.wraps(fn)
     def metric(*args, reduce="joint", **kwargs):
+        result_like("res", args[0] if args else kwargs.get("res"))
         if reduce not in REDUCERS:
             raise ValueError(f"reduce must be one of {', '.join(map(repr, REDUCERS))}, got {reduce!r}")
         return reduce_joints(fn(*args, **kwargs), reduce)
@@ -304,6 +307,7 @@ def wall_time(res) -> float:
 
 def clip_window(res, window):
     """``window`` with its end clipped to the run; None if no sample is in it."""
+    result_like("res", res)
     if window is None:
         return None
     a, b = _window_pair(window)
@@ -322,7 +326,7 @@ def summarize(res, window=DEFAULT_WINDOW, tolerances=DEFAULT_TOLERANCES, cutoff=
     tolerances and convergence_time ({str(tol): [per joint]}). Windowed
     metrics are NaN when the window holds no sample of the run.
     """
-    n = res.q.shape[1]
+    n = result_like("res", res).q.shape[1]
     w = clip_window(res, window)
     nan = [float("nan")] * n
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validate import finite_float
+from ._validate import disturbance_like, finite_float, plant_like, vector
 from .disturbances import JointDisturbance, PaperDisturbance, ZeroDisturbance
 from .paper import PaperSetup
 from .plants import TwoLinkArm
@@ -33,6 +33,12 @@ __all__ = ["PAPER_M11", "robot_disturbance", "acceleration_uncertainty", "paper_
 PAPER_M11 = 6.0 + 2.4 * 1.0 + 1.8 * 0.64 + 2 * 1.8 * 0.8
 
 
+def _home(plant):
+    """The plant's home posture (:meth:`PinocchioRobot.home`); q = 0 for a plant without one."""
+    plant_like("plant", plant)
+    return plant.home() if hasattr(plant, "home") else np.zeros(plant.n_dof)
+
+
 def robot_disturbance(plant, scale=1.0, q=None) -> JointDisturbance:
     """The paper's disturbance (26) carried over to an n-joint robot at the same
     acceleration level.
@@ -40,9 +46,9 @@ def robot_disturbance(plant, scale=1.0, q=None) -> JointDisturbance:
     On the paper's arm, (26)'s 2 N m acts on M11(0) = 12.4 kg m^2: about 0.16 rad/s^2.
     Joint i of the robot gets the shape of (26) (:class:`JointDisturbance`) with amplitude
     ``scale * M_ii(q) / 12.4``, M_ii its own diagonal inertia at ``q`` (default: the home
-    posture), so every joint sees the acceleration the paper's joint 1 sees. (The paper's
+    posture; q = 0 for a plant without one), so every joint sees the acceleration the paper's joint 1 sees. (The paper's
     2 N m on a Panda wrist of about 0.02 kg m^2 would be some 100 rad/s^2.)"""
-    q = plant.home() if q is None else q
+    q = _home(plant) if q is None else vector("q", q, plant_like("plant", plant).n_dof)
     s = finite_float("scale", scale, nonnegative=True)
     return JointDisturbance(tuple((s * np.diag(plant.mass_matrix(q)) / PAPER_M11).tolist()))
 
@@ -53,7 +59,12 @@ def acceleration_uncertainty(plant, model, q, disturbance=None) -> float:
     true gravity, G0 and M0 the nominal model's and d_peak the per-joint peak of the
     disturbance over t in [0, 2 pi]. For the paper's arm at q = 0 with (26) it is
     0.57 + 0.20 = 0.77 rad/s^2 (:func:`paper_uncertainty`)."""
-    q = np.asarray(q, dtype=np.float64)
+    n = plant_like("plant", plant).n_dof
+    if plant_like("model", model).n_dof != n:
+        raise ValueError(f"model has {model.n_dof} degrees of freedom but the plant has {n}")
+    q = vector("q", q, n)
+    if disturbance is not None:
+        disturbance_like("disturbance", disturbance, n)
     M0 = model.mass_matrix(q)
     u = np.abs(np.linalg.solve(M0, plant.gravity(q) - model.gravity(q))).max()
     if disturbance is not None:
@@ -71,7 +82,7 @@ def paper_uncertainty() -> float:
 def robust_gain_scale(plant, model, disturbance=None, q=None) -> float:
     """kappa = (this robot's lumped uncertainty) / (the paper's), both in rad/s^2 and
     never below 1: how much larger the robust terms must be than the paper sized them."""
-    q = plant.home() if q is None else q
+    q = _home(plant) if q is None else q
     return max(1.0, acceleration_uncertainty(plant, model, q, disturbance) / paper_uncertainty())
 
 

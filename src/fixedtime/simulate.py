@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._limits import check_run_size
-from ._validate import vector
+from ._validate import plant_like, vector
 from .controllers.base import ControllerBase
 from .disturbances import Disturbance, ZeroDisturbance
 from .options import ANTI_WINDUP, HOLDS, RunOptions, option_names, resolve
@@ -62,8 +62,7 @@ def _check_parts(plant, controller, reference, disturbance):
     if not isinstance(controller, ControllerBase):
         raise TypeError(f"controller must be a fixedtime controller, got {type(controller).__name__}")
     for name, obj in (("plant", plant), ("controller's model", getattr(controller, "model", None))):
-        if not hasattr(obj, "n_dof") or not hasattr(obj, "mass_matrix"):
-            raise TypeError(f"{name} must be a plant (fixedtime.plants), got {type(obj).__name__}")
+        plant_like(name, obj)
     if not isinstance(reference, Reference):
         raise TypeError(f"reference must be a fixedtime Reference, got {type(reference).__name__}")
     if not isinstance(disturbance, Disturbance):
@@ -86,9 +85,7 @@ def prepare(plant, controller, reference, *, disturbance=None, options=None, run
     ``check_only``: check (size included) and return None without evaluating
     the grid (scenario loading)."""
     if disturbance is None:
-        if not hasattr(plant, "n_dof") or not hasattr(plant, "mass_matrix"):
-            raise TypeError(f"plant must be a plant (fixedtime.plants), got {type(plant).__name__}")
-        disturbance = ZeroDisturbance(plant.n_dof)
+        disturbance = ZeroDisturbance(plant_like("plant", plant).n_dof)
     n = _check_parts(plant, controller, reference, disturbance)
     opts = resolve(options, run_options, caller=caller)
     if opts.t_final is None:
