@@ -233,6 +233,16 @@ def test_api_wrong_objects_are_named(i, bad):
         call(bad)
 
 
+@pytest.mark.parametrize("b", [2, -3, 1.0, True, "0", None, [0]])
+def test_batch_run_index_is_named(s, b):
+    c = ft.ComputedTorque(model=s.model)
+    br = simulate_batch(s.plant, c, s.reference, q0=np.tile(s.q0, (2, 1)), t_final=0.01, window=(0.0, 0.01),
+                        save_every=1)
+    assert br.run(-1).q[0].tolist() == br.run(1).q[0].tolist()
+    with pytest.raises(IndexError, match=r"b must be a run index in \[-2, 2\) \(the batch holds 2 runs\)"):
+        br.run(b)
+
+
 def test_robot_helpers_take_the_paper_arm():
     """A plant without home() (the paper's arm) is taken at q = 0: the helpers used to need
     PinocchioRobot.home. At q = 0 the paper's setup gives the paper's uncertainty."""

@@ -75,9 +75,14 @@ class BatchResult:
         return self.status == "ok"
 
     def run(self, b: int) -> Result:
-        """Run ``b`` as a :class:`Result` (needs trajectories: save_every > 0)."""
+        """Run ``b`` as a :class:`Result` (needs trajectories: save_every > 0); ``b`` counts
+        from 0, or from the end when negative, as a Python index."""
         if self.q is None:
             raise ValueError("this batch kept no trajectories; pass save_every >= 1 to simulate_batch")
+        B = self.status.shape[0]
+        if isinstance(b, (bool, np.bool_)) or not isinstance(b, (int, np.integer)) or not -B <= b < B:
+            raise IndexError(f"b must be a run index in [{-B}, {B}) (the batch holds {B} runs), got {b!r}")
+        b = int(b)
         dt = self.t[1] - self.t[0] if self.t.size > 1 else 0.0
         # a run always keeps its initial sample, even one that failed in its first step
         keep = max(1, int(np.searchsorted(self.t, self.t_stop[b] + 1e-9 * max(dt, 1e-12), side="right")))
