@@ -100,3 +100,33 @@ def test_constant_reference():
 def test_reference_validation(make, pattern):
     with pytest.raises((ValueError, TypeError), match=pattern):
         make()
+
+
+def test_quintic_peaks_are_the_closed_form_and_overflow_is_refused():
+    """Peak velocity 15/8 d/T at mid-move and peak acceleration 10/sqrt(3) d/T^2 at
+    x = (3 - sqrt(3))/6 (closed forms of the quintic), checked on a fine grid; a move whose
+    peaks overflow is refused when built (a duration of 1e300 used to raise OverflowError
+    from T**2 in evaluate, a duration of 1e-300 gave an infinite acceleration)."""
+    from fixedtime import QuinticReference
+
+    r = QuinticReference(q_start=[0.0], q_end=[2.0], duration=4.0)
+    t = np.linspace(0.0, 4.0, 400_001)
+    _, dq, ddq = r.evaluate(t)
+    assert np.abs(dq).max() == pytest.approx(15 / 8 * 2.0 / 4.0, rel=1e-9)
+    assert np.abs(ddq).max() == pytest.approx(10 / np.sqrt(3) * 2.0 / 16.0, rel=1e-8)
+    for kw in (dict(duration=1e-300), dict(q_end=[1e308], q_start=[-1e308]), dict(q_end=[1e308])):
+        args = dict(q_start=[0.0], q_end=[1.0], duration=1.0)
+        args.update(kw)
+        with pytest.raises(ValueError, match="non-finite step, peak velocity or peak acceleration"):
+            QuinticReference(**args)
+    long = QuinticReference(q_start=[0.0], q_end=[1.0], duration=1e300)
+    assert all(np.isfinite(a).all() for a in long.evaluate(np.linspace(0.0, 1.0, 5)))
+
+
+def test_sinusoid_whose_acceleration_overflows_is_refused():
+    from fixedtime import SinusoidReference
+
+    with pytest.raises(ValueError, match=r"amplitude x omega\^2 .* overflows at joint 2: amplitude 0.2 rad, omega 1e\+308"):
+        SinusoidReference(offset=(0.0, 0.0), amplitude=0.2, omega=(1.0, 1e308))
+    ok = SinusoidReference(offset=(0.0,), amplitude=1.0, omega=1e150)
+    assert np.isfinite(ok.evaluate(np.array([0.3]))[2]).all()

@@ -110,6 +110,13 @@ class SinusoidReference(Reference):
         object.__setattr__(self, "amplitude", tuple(vector("amplitude", self.amplitude, n)))
         object.__setattr__(self, "omega", tuple(vector("omega", self.omega, n)))
         object.__setattr__(self, "phase", tuple(vector("phase", self.phase, n)))
+        A, w = np.abs(self.amplitude), np.abs(self.omega)
+        with np.errstate(over="ignore"):
+            peak = A * w * w
+        if not np.isfinite(peak).all():
+            i = int(np.flatnonzero(~np.isfinite(peak))[0])
+            raise ValueError(f"amplitude x omega^2 (the peak reference acceleration) overflows at joint {i + 1}: "
+                             f"amplitude {float(A[i])!r} rad, omega {float(w[i])!r} rad/s; give a smaller amplitude or omega")
 
     @property
     def n_dof(self):
@@ -143,6 +150,17 @@ class QuinticReference(Reference):
         object.__setattr__(self, "q_end", tuple(vector("q_end", self.q_end, a.size)))
         object.__setattr__(self, "duration", finite_float("duration", self.duration, positive=True))
         object.__setattr__(self, "t_start", finite_float("t_start", self.t_start))
+        if not np.isfinite(self.t_start + self.duration):
+            raise ValueError(f"t_start + duration overflows: {self.t_start!r} + {self.duration!r}")
+        T = self.duration
+        with np.errstate(over="ignore", invalid="ignore"):
+            d = np.abs(np.asarray(self.q_end) - np.asarray(self.q_start))
+            # the quintic's peaks: velocity 15/8 |d| / T at mid-move, acceleration 10/sqrt(3) |d| / T^2
+            peaks = np.concatenate([d, 1.875 * d / T, 5.773502691896258 * d / T / T])
+        if not np.isfinite(peaks).all():
+            raise ValueError(f"the move from q_start to q_end over duration={T!r} s has a non-finite step, peak "
+                             f"velocity or peak acceleration (step {d.tolist()} rad); give a longer duration or a "
+                             "shorter move")
 
     @property
     def n_dof(self):
@@ -155,7 +173,7 @@ class QuinticReference(Reference):
         inside = ((t > self.t_start) & (t < self.t_start + T))[:, None]
         s = x**3 * (10 - 15 * x + 6 * x * x)
         ds = np.where(inside, 30 * x * x * (1 - x) ** 2 / T, 0.0)
-        dds = np.where(inside, 60 * x * (1 - x) * (1 - 2 * x) / T**2, 0.0)
+        dds = np.where(inside, 60 * x * (1 - x) * (1 - 2 * x) / T / T, 0.0)
         d = np.asarray(self.q_end) - np.asarray(self.q_start)
         return np.asarray(self.q_start) + s * d, ds * d, dds * d
 
