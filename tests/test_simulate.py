@@ -171,7 +171,7 @@ def test_printed_anftsmc_diverges_with_status():
     res = ft.simulate(TRUE, ANFTSMC(model=NOMINAL, sign_convention="printed"), REF, q0=Q0, t_final=5.0,
                       dt=1e-3, disturbance=PaperDisturbance(), bound=50.0)
     _check_stopped(res, 5.0, 1e-3, ("diverged", "non-finite"))
-    assert res.t_stop < 1.0  # NOTES.md: it diverges in well under a second
+    assert res.t_stop < 1.0  # docs/paper-notes.md: it diverges in well under a second
     last = max(np.abs(res.q[-1]).max(), np.abs(res.dq[-1]).max())
     assert last <= 50.0  # the kept samples are the ones inside the bound
 

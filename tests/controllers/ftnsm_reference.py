@@ -1,8 +1,8 @@
 """An independent NumPy transcription of the paper's FTNSM equations, for the tests.
 
-Written from the paper and NOTES.md, not from the library: sliding variable
+Written from the paper and docs/paper-notes.md, not from the library: sliding variable
 (12)-(14) with chi and the switching exponent Theta, the reaching law (21)-(22)
-and the adaptive term (23) in the three NOTES.md readings. ``sbar_switch`` is
+and the adaptive term (23) in the three readings of docs/paper-notes.md. ``sbar_switch`` is
 the default ``ignore`` here (the branch of (13) by |z1_i| >= Delta alone).
 """
 

@@ -1,4 +1,4 @@
-"""Tests of the ANFTSMC baseline (paper eqs. 28-30, NOTES.md sign_convention / epsilon)."""
+"""Tests of the ANFTSMC baseline (paper eqs. 28-30; the sign_convention / epsilon readings of docs/paper-notes.md)."""
 
 from __future__ import annotations
 

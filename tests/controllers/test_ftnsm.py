@@ -1,4 +1,4 @@
-"""Tests of the adaptive FTNSM controller (paper eqs. 12-24, NOTES.md options).
+"""Tests of the adaptive FTNSM controller (paper eqs. 12-24, the options of docs/paper-notes.md).
 
 References used here, all independent of the library's law:
 * ``ftnsm_reference``: the equations transcribed again in NumPy;
@@ -29,7 +29,7 @@ A2 = np.array([0.7, 1.3])
 DELTA = np.array([0.01, 0.01])
 
 OPTION_VALUES = dict(AdaptiveFTNSM.OPTIONS)
-#: every single NOTES.md option value, one at a time on top of the defaults
+#: every single option value (docs/paper-notes.md), one at a time on top of the defaults
 SINGLE_OPTIONS = [{}] + [{k: v} for k, vals in OPTION_VALUES.items() for v in vals[1:]] + [{"h0": (0.5, 0.1)}]
 
 
@@ -422,7 +422,7 @@ def test_start_on_reference_stays_on_it(opts):
 
 
 # ---------------------------------------------------------------------------
-# exact exponents (NOTES.md)
+# exact exponents (docs/paper-notes.md)
 # ---------------------------------------------------------------------------
 def test_switch_exponent_is_exact():
     hi = 9 / 7

@@ -66,7 +66,7 @@ def test_python_loop_status_and_stop(status_case):
     true, nom = TwoLinkArm.paper_true(), TwoLinkArm.paper_nominal()
     ref = PaperReference()
     if status_case == "diverged":
-        # ANFTSMC with the printed sign convention is positive feedback (NOTES.md)
+        # ANFTSMC with the printed sign convention is positive feedback (docs/paper-notes.md)
         mk = lambda m: ANFTSMC(m, sign_convention="printed")  # noqa: E731
         run = dict(q0=[0.5, 0.2], t_final=3.0, bound=50.0)
     else:

@@ -1,6 +1,6 @@
 """Property and closed-form tests of the Euler-Lagrange plants.
 
-Every plant must satisfy the contracts of DESIGN.md principle 11 (M symmetric
+Every plant must satisfy the plant contracts (docs/testing.md; M symmetric
 positive definite, C(q, 0) = 0, dM/dt - 2C skew-symmetric, forward dynamics
 inverts inverse dynamics). The two-link arm is also compared with the paper's
 eq. (25) typed out again here, and the n-link arm with an independent model
@@ -96,7 +96,7 @@ def test_two_link_matches_eq25(arm, p):
 
 @pytest.mark.parametrize("arm,p", TWO_LINK)
 def test_two_link_christoffel_form(arm, p):
-    """NOTES.md: C = [[h dq2, h (dq1 + dq2)], [-h dq1, 0]], h = -m2 l1 l2 sin q2,
+    """docs/paper-notes.md: C = [[h dq2, h (dq1 + dq2)], [-h dq1, 0]], h = -m2 l1 l2 sin q2,
     which differs from the printed Z as a matrix."""
     q = np.array([0.3, 1.1])
     dq = np.array([0.7, -1.3])

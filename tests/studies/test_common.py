@@ -138,6 +138,22 @@ def test_no_study_code_points_to_developer_files():
             assert name not in text, f"{p.relative_to(SRC)} names {name}"
 
 
+def test_nothing_shipped_points_to_developer_files():
+    """The package, its tests, examples, benchmarks and docs cite the project's own docs
+    (docs/paper-notes.md, docs/design.md), never the development team's notes."""
+    root = SRC.parents[1]
+    names = ("NOTES.md", "DESIGN.md", "STYLE-EXAMPLES", "../shared")
+    found = []
+    for folder in ("src", "tests", "examples", "benchmarks", "docs"):
+        for p in sorted((root / folder).rglob("*")):
+            if p.suffix in (".py", ".md", ".toml", ".c", ".h", ".txt") and p.is_file():
+                text = p.read_text(errors="replace")
+                found += [f"{p.relative_to(root)}: {n}" for n in names if n in text and p != pathlib.Path(__file__).resolve()]
+    for p in [root / "README.md", root / "pyproject.toml"]:
+        found += [f"{p.name}: {n}" for n in names if n in p.read_text()]
+    assert not found, found
+
+
 def test_no_command_imports_another_command():
     import ast
 
