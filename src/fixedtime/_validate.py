@@ -107,11 +107,11 @@ def plant_like(name: str, obj):
 
 
 def disturbance_like(name: str, obj, n: int | None = None):
-    """``obj`` must be a :class:`fixedtime.disturbances.Disturbance` (with ``n`` joints
-    when given); TypeError / ValueError naming ``name`` otherwise."""
-    from .disturbances import Disturbance
-
-    if not isinstance(obj, Disturbance):
+    """``obj`` must be a disturbance (``n_dof`` and ``evaluate(t)``, as every
+    :class:`fixedtime.disturbances.Disturbance`), with ``n`` joints when given; TypeError /
+    ValueError naming ``name`` otherwise. (By its interface: this module sits below the
+    disturbances, which use its checks.)"""
+    if not hasattr(obj, "n_dof") or not callable(getattr(obj, "evaluate", None)):
         raise TypeError(f"{name} must be a fixedtime Disturbance, got {type(obj).__name__}")
     if n is not None and obj.n_dof != n:
         raise ValueError(f"{name} has {obj.n_dof} degrees of freedom but the plant has {n}")
