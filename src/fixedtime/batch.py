@@ -165,7 +165,9 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     plants / B controllers of one family, or from arrays of their kernel
     parameters: ``plant_params`` (B, P) for the true plant, ``model_params``
     (B, P) for the controller's nominal model, ``gains`` (B, G) and ``options``
-    (B, O) for the controller (``controller.kernel_spec()`` shows the layout).
+    (B, O) for the controller (``controller.gains_row()`` shows the layout of a
+    gains row; rows of ``controller.kernel_spec()[1]``, which may append constants the law
+    derives from its gains, are accepted too, the constants recomputed from each row).
     A 1-D array applies to every run. Robots
     (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`) batch as the other
     compiled plants: a list of ``robot.scaled(mass=...)`` plants, or rows of
@@ -239,7 +241,12 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
         MP = _stack("controller model", ctrls, lambda c: c.model.kernel_spec()[1])
         XC = np.stack([c.initial_state() for c in ctrls]) if xc0 is None else xc0
     else:
-        CG = _rows("gains", cg if gains is None else gains, B, cg.size)
+        G = c_tmpl.gains_row().size  # the gains; the kernel's rows may append constants
+        if gains is None:
+            CG = _rows("gains", cg, B, cg.size)
+        else:
+            width = np.shape(gains)[-1] if np.ndim(gains) in (1, 2) else -1
+            CG = _rows("gains", gains, B, G if width != cg.size else cg.size)
         CO = _rows("options", co if options is None else _pad_options(options, co.size), B, co.size,
                    dtype=np.int64)
         MP = _rows("model_params", mp if model_params is None else model_params, B, mp.size)
@@ -250,8 +257,10 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
         c_tmpl.check_state(XC0, "xc0")
     _check_params("plant_params", p_tmpl, PP)
     _check_params("model_params", c_tmpl.model, MP)
-    if not ctrls and gains is not None and check_gains:
-        _check_gains(c_tmpl, CG)
+    if not ctrls and gains is not None:
+        if check_gains:
+            _check_gains(c_tmpl, CG[:, :G])
+        CG = c_tmpl.kernel_gains(CG[:, :G])  # constants derived from the gains: never taken from the rows
     for j, (opt, allowed) in enumerate(getattr(c_tmpl, "OPTIONS", {}).items()):
         bad = np.flatnonzero((CO[:, j] < 0) | (CO[:, j] >= len(allowed)))
         if bad.size:

@@ -72,6 +72,18 @@ class ControllerBase:
         """(controller code, gains float64 array, option int64 array)."""
         return self.code, self._gains_array(), self._option_codes()
 
+    def gains_row(self) -> np.ndarray:
+        """This controller's gains as one row of ``simulate_batch(gains=...)`` (what
+        ``type(gains).from_array`` reads back)."""
+        return self._gains_array()
+
+    def kernel_gains(self, rows) -> np.ndarray:
+        """Gains rows (B, G) for the kernel from rows of this controller's gains array
+        (:meth:`gains_row`, or the kernel's own rows, whose first ``gains_row().size``
+        entries are the gains): the identity for a law that reads the gains alone; a law
+        with constants derived from its gains (the FTNSM) recomputes them from each row."""
+        return np.ascontiguousarray(rows, dtype=np.float64)
+
     def describe(self) -> dict:
         """Everything that defines this controller, as plain data (for result metadata)."""
         g = {f.name: _plain(getattr(self.gains, f.name)) for f in fields(self.gains)}

@@ -242,7 +242,15 @@ class AdaptiveFTNSM(ControllerBase):
         return d
 
     def _gains_array(self):
+        return kernel_gains(self.gains.as_array(self.n_dof), self.n_dof)
+
+    def gains_row(self) -> np.ndarray:
         return self.gains.as_array(self.n_dof)
+
+    def kernel_gains(self, rows) -> np.ndarray:
+        m = 3 * self.n_dof + len(FTNSMGains.SCALARS)
+        rows = np.asarray(rows, dtype=np.float64)
+        return kernel_gains(rows[..., :m], self.n_dof)
 
     def initial_state(self):
         return np.array(self.h0, dtype=np.float64)
@@ -306,6 +314,39 @@ class AdaptiveFTNSM(ControllerBase):
 # Offsets of the scalar gains after the 3n per-joint entries.
 _LA, _LB, _LC, _T1, _T2, _T3, _T4, _P1, _P2, _VPHI, _PSI, _NU, _MU, _A3, _A4, _A5, _GAM, \
     _ELL1, _ELL2, _D1, _D2, _SBTOL = range(22)
+_NSCALAR = 22
+
+
+def kernel_gains(arr, n):
+    """The kernel's gains rows: ``FTNSMGains.as_array(n)`` rows (..., 3n + 22) followed by
+    the constants j1, j2 of the quadratic branch of (13) per joint, for both readings of
+    ``j_coeff``: [j1 derived (n), j2 derived (n), j1 printed (n), j2 printed (n)].
+
+    They depend on the gains alone (Delta_i and r = Theta3/Theta4), so they are computed
+    here once instead of two ``pow`` calls per joint at every RK stage (near the surface,
+    where most of a run is spent, every joint is on that branch). Each is the expression
+    the law used to evaluate, in Python floats (C ``pow``, the same function the compiled
+    code calls), so the kernel's results do not change by a bit."""
+    a = np.asarray(arr, dtype=np.float64)
+    m = 3 * n + _NSCALAR
+    if a.shape[-1] != m:
+        raise ValueError(f"FTNSM gains rows must have {m} entries for n = {n}, got shape {a.shape}")
+    rows = a.reshape(-1, m)
+    out = np.empty((rows.shape[0], m + 4 * n))
+    out[:, :m] = rows
+    for b in range(rows.shape[0]):
+        T3 = float(rows[b, 3 * n + _T3])
+        T4 = float(rows[b, 3 * n + _T4])
+        r = T3 / T4
+        for i in range(n):
+            D = float(rows[b, 2 * n + i])
+            p1 = D ** (r - 1.0)
+            p2 = D ** (r - 2.0)
+            out[b, m + i] = (2.0 - r) * p1
+            out[b, m + n + i] = (r - 1.0) * p2
+            out[b, m + 2 * n + i] = (2.0 * T4 - T3 / T4) * p1
+            out[b, m + 3 * n + i] = (T3 - T4 / T4) * p2
+    return out.reshape(a.shape[:-1] + (m + 4 * n,))
 
 _Z_FLOOR = 1e-12  # rad; guards |z1|^(r-1) when sbar_switch='tol' picks the power branch near 0
 
@@ -384,13 +425,11 @@ def ftnsm_surface(n, g, o, W):
             else:
                 sdd = r * _Z_FLOOR ** (r - 1.0) * dz
         else:
-            # j1, j2 of (13) are needed only on the quadratic branch
-            if jcode == 0:
-                j1 = (2.0 - r) * D ** (r - 1.0)
-                j2 = (r - 1.0) * D ** (r - 2.0)
-            else:
-                j1 = (2.0 * g[s + _T4] - g[s + _T3] / g[s + _T4]) * D ** (r - 1.0)
-                j2 = (g[s + _T3] - g[s + _T4] / g[s + _T4]) * D ** (r - 2.0)
+            # j1, j2 of (13), the quadratic branch: constants of the gains, in the kernel
+            # layout after the scalars (kernel_gains), jcode picking the reading
+            jo = s + _NSCALAR + 2 * n * jcode
+            j1 = g[jo + i]
+            j2 = g[jo + n + i]
             sd = j1 * z + j2 * sign(z) * z * z
             sdd = j1 * dz + 2.0 * j2 * az * dz
         W[3, i] = a1 * sT + a2 * sd
