@@ -248,7 +248,7 @@ class AdaptiveFTNSM(ControllerBase):
         return self.gains.as_array(self.n_dof)
 
     def kernel_gains(self, rows) -> np.ndarray:
-        m = 3 * self.n_dof + len(FTNSMGains.SCALARS)
+        m = 3 * self.n_dof + _NSCALAR
         rows = np.asarray(rows, dtype=np.float64)
         return kernel_gains(rows[..., :m], self.n_dof)
 
@@ -301,20 +301,18 @@ class AdaptiveFTNSM(ControllerBase):
         return W[6].copy()
 
     def j_coefficients(self):
-        """(j1, j2) per joint as used by the quadratic branch of (13)."""
-        g = self.gains
-        r = g.Theta3 / g.Theta4
-        D = self.gains.per_joint("Delta", self.n_dof)
-        if self.j_coeff == "derived":
-            return (2.0 - r) * D ** (r - 1.0), (r - 1.0) * D ** (r - 2.0)
-        return (2.0 * g.Theta4 - g.Theta3 / g.Theta4) * D ** (r - 1.0), \
-            (g.Theta3 - g.Theta4 / g.Theta4) * D ** (r - 2.0)
+        """(j1, j2) per joint as used by the quadratic branch of (13): the values the
+        kernel reads (:func:`kernel_gains`) for this controller's ``j_coeff``."""
+        n = self.n_dof
+        o = 3 * n + _NSCALAR + 2 * n * self.OPTIONS["j_coeff"].index(self.j_coeff)
+        k = self._gains_array()
+        return k[o:o + n].copy(), k[o + n:o + 2 * n].copy()
 
 
 # Offsets of the scalar gains after the 3n per-joint entries.
 _LA, _LB, _LC, _T1, _T2, _T3, _T4, _P1, _P2, _VPHI, _PSI, _NU, _MU, _A3, _A4, _A5, _GAM, \
     _ELL1, _ELL2, _D1, _D2, _SBTOL = range(22)
-_NSCALAR = 22
+_NSCALAR = len(FTNSMGains.SCALARS)
 
 
 def kernel_gains(arr, n):
