@@ -61,6 +61,11 @@ def test_tree_rows_are_checked(case):
     with pytest.raises(ValueError, match=r"plant_params row 1: joint 2: the body mass"):
         simulate_batch(case.plant, ctrl, case.reference, q0=np.tile(case.q0, (2, 1)), t_final=0.01,
                        window=None, plant_params=bad)
+    twisted = np.stack([row.copy()])
+    twisted[0, 4 + 28 * 1 + 22] = 10.0  # joint 1's I_xy, far beyond its I_xx, I_yy: indefinite
+    with pytest.raises(ValueError, match=r"plant_params row 0: joint 1: the rotational inertia .* not positive"):
+        simulate_batch(case.plant, ctrl, case.reference, q0=case.q0[None], t_final=0.01,
+                       window=None, plant_params=twisted)
     moved = np.stack([row.copy()])
     moved[0, 4 + 28 * 3 + 12] += 0.1  # joint 3's placement
     with pytest.raises(ValueError, match=r"model_params row 0: joint 3: the structure"):

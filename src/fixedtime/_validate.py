@@ -95,6 +95,14 @@ def choice(name: str, value, allowed: Iterable[str]) -> str:
     return value
 
 
+def symmetric_psd(A, rtol: float = 1e-12) -> bool:
+    """Whether the square matrix ``A`` (a rotational inertia) is symmetric and positive
+    semi-definite, both to ``rtol`` of its largest entry (at least 1)."""
+    A = np.asarray(A, dtype=np.float64)
+    tol = rtol * max(1.0, float(np.abs(A).max()))
+    return bool(np.allclose(A, A.T, rtol=0.0, atol=tol) and np.linalg.eigvalsh(A).min() >= -tol)
+
+
 # ---- the objects the API passes around -------------------------------------------------------
 
 def plant_like(name: str, obj):

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import finite_float, integer
+from ._validate import finite_float, integer, symmetric_psd
 from .options import RunOptions
 from .results import Result
 from .simulate import prepare
@@ -381,7 +381,7 @@ def _check_tree_row(row, ref):
             raise ValueError(f"joint {k}: the armature must be >= 0, got {blocks[k, 27]!r}")
         xx, xy, xz, yy, yz, zz = blocks[k, 21:27]
         Io = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-        if np.linalg.eigvalsh(Io).min() < -1e-12 * max(1.0, abs(Io).max()):
+        if not symmetric_psd(Io):
             raise ValueError(f"joint {k}: the rotational inertia about the joint origin is not "
                              "positive semi-definite")
 

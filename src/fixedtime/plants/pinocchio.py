@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import finite_float, vector
+from .._validate import finite_float, symmetric_psd, vector
 from .base import PlantBase
 
 _INSTALL = "pip install 'fixedtime[robots]'"
@@ -215,8 +215,7 @@ class PinocchioRobot(PlantBase):
                                  f"inertia or placement (mass {Y.mass!r}, com {np.asarray(Y.lever).tolist()})")
             if Y.mass < 0.0:
                 raise ValueError(f"{where}: the body of joint {name!r} has a negative mass ({Y.mass!r} kg)")
-            scale = max(1.0, float(np.abs(I).max()))
-            if not np.allclose(I, I.T, rtol=0.0, atol=1e-12 * scale) or np.linalg.eigvalsh(I).min() < -1e-12 * scale:
+            if not symmetric_psd(I):
                 raise ValueError(f"{where}: the body of joint {name!r} has a rotational inertia that is not "
                                  f"symmetric positive semi-definite: {I.tolist()}")
         q = self.home()
