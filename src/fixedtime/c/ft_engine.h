@@ -60,6 +60,12 @@ typedef struct ft_plant_family {
      * the model's bias and the plant's accel of a stage (in that order): a family
      * may keep data in it from one to the other (the tree's memo). */
     size_t (*work_size)(int n);
+    /* length of the parameter row at n joints; -1 when the family has no model
+     * with n joints (the two-link arm has 2) */
+    long (*param_size)(int n);
+    /* 1 when the row p (of param_size(n) values) describes n joints (families whose
+     * row starts with its joint count check it); NULL: nothing more to check */
+    int (*check_params)(const double *p, int n);
 } ft_plant_family;
 
 /* ---- control laws ----------------------------------------------------------------- */
@@ -90,6 +96,8 @@ typedef struct ft_law_family {
     int code;
     ft_law_fn eval;
     int (*n_state)(int n);
+    long (*gains_size)(int n); /* length of the gains row at n joints */
+    int n_options;             /* length of the option-code row */
 } ft_law_family;
 
 #define FT_LAW_SCRATCH_ROWS 8

@@ -1,0 +1,25 @@
+/* What the extension's files share: the method tables module.c collects and the
+ * checks that a parameter, gains or option row fits its family. */
+#ifndef FIXEDTIME_FT_PYMODULE_H
+#define FIXEDTIME_FT_PYMODULE_H
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include "ft_engine.h"
+
+extern PyMethodDef ft_py_run_methods[];
+extern PyMethodDef ft_py_plant_methods[];
+extern PyMethodDef ft_py_law_methods[];
+extern PyMethodDef ft_py_dopri_methods[];
+extern PyTypeObject ft_TickType;
+
+/* 1 when a row of `len` values is a parameter row of plant family `code` at n
+ * joints; else a ValueError naming `what` */
+int ft_engine_check_rows(int code, int n, Py_ssize_t len, const char *what);
+/* the same for every row of a (rows, len) float64 buffer: the family's own check */
+int ft_engine_check_params(int code, int n, const double *p, const char *what);
+/* 1 when gains and option rows of these lengths fit law `code` at n joints */
+int ft_engine_check_law(int code, int n, Py_ssize_t glen, Py_ssize_t olen);
+
+#endif /* FIXEDTIME_FT_PYMODULE_H */

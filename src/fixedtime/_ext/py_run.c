@@ -1,0 +1,533 @@
+/* Python bindings of the closed loop: runs of a batch (run_batch) and the live
+ * controller's tick (the Tick type). The Python layer (fixedtime.simulate,
+ * fixedtime.batch, fixedtime.realtime) validates every argument the user gave;
+ * these functions check what the engine needs to stay inside its buffers
+ * (codes, types, shapes) and release the GIL while the engine runs. */
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+
+#include "ft_loop.h"
+#include "ft_pybuf.h"
+#include "ft_pymodule.h"
+
+/* ---- settings: a dict whose keys are ft_run_settings' fields ---------------------- */
+typedef enum { S_INT, S_I64, S_DBL } s_kind;
+typedef struct {
+    const char *name;
+    s_kind kind;
+    size_t offset;
+} s_field;
+
+static const s_field SETTINGS[] = {
+    {"t0", S_DBL, offsetof(ft_run_settings, t0)},
+    {"dt", S_DBL, offsetof(ft_run_settings, dt)},
+    {"N", S_I64, offsetof(ft_run_settings, N)},
+    {"hold", S_INT, offsetof(ft_run_settings, hold)},
+    {"every", S_I64, offsetof(ft_run_settings, every)},
+    {"delay", S_INT, offsetof(ft_run_settings, delay)},
+    {"anti_windup", S_INT, offsetof(ft_run_settings, anti_windup)},
+    {"noisy", S_INT, offsetof(ft_run_settings, noisy)},
+    {"quantization", S_DBL, offsetof(ft_run_settings, quantization)},
+    {"bound", S_DBL, offsetof(ft_run_settings, bound)},
+    {"save_every", S_I64, offsetof(ft_run_settings, save_every)},
+    {"metrics", S_INT, offsetof(ft_run_settings, metrics)},
+    {"w0", S_DBL, offsetof(ft_run_settings, w0)},
+    {"w1", S_DBL, offsetof(ft_run_settings, w1)},
+    {"sigma_band", S_DBL, offsetof(ft_run_settings, sigma_band)},
+};
+#define N_SETTINGS (sizeof(SETTINGS) / sizeof(SETTINGS[0]))
+/* array-valued settings, handled apart */
+static const char *const SETTING_ARRAYS[] = {"torque_limit", "noise_q", "noise_dq", "tols"};
+
+static int parse_settings(PyObject *d, ft_run_settings *s, ft_buf *lim, ft_buf *nq, ft_buf *ndq, ft_buf *tols) {
+    size_t i;
+    Py_ssize_t pos = 0;
+    PyObject *key, *val;
+    if (!PyDict_Check(d)) {
+        PyErr_SetString(PyExc_TypeError, "settings must be a dict");
+        return 0;
+    }
+    /* unknown keys are errors */
+    while (PyDict_Next(d, &pos, &key, &val)) {
+        const char *k = PyUnicode_Check(key) ? PyUnicode_AsUTF8(key) : NULL;
+        int known = 0;
+        if (k == NULL) {
+            PyErr_SetString(PyExc_TypeError, "settings keys must be strings");
+            return 0;
+        }
+        for (i = 0; i < N_SETTINGS; ++i)
+            if (strcmp(k, SETTINGS[i].name) == 0) known = 1;
+        for (i = 0; i < 4; ++i)
+            if (strcmp(k, SETTING_ARRAYS[i]) == 0) known = 1;
+        if (!known) {
+            PyErr_Format(PyExc_TypeError, "settings: unknown key '%s'", k);
+            return 0;
+        }
+    }
+    for (i = 0; i < N_SETTINGS; ++i) {
+        PyObject *v = PyDict_GetItemString(d, SETTINGS[i].name);
+        char *dst = (char *)s + SETTINGS[i].offset;
+        if (v == NULL) {
+            PyErr_Format(PyExc_KeyError, "settings: '%s' is missing", SETTINGS[i].name);
+            return 0;
+        }
+        if (SETTINGS[i].kind == S_DBL) {
+            double x = PyFloat_AsDouble(v);
+            if (x == -1.0 && PyErr_Occurred()) return 0;
+            *(double *)dst = x;
+        } else {
+            long long x = PyLong_AsLongLong(v);
+            if (x == -1 && PyErr_Occurred()) return 0;
+            if (SETTINGS[i].kind == S_INT) {
+                if (x < -2147483647LL || x > 2147483647LL) {
+                    PyErr_Format(PyExc_OverflowError, "settings: '%s' out of range", SETTINGS[i].name);
+                    return 0;
+                }
+                *(int *)dst = (int)x;
+            } else {
+                *(ft_int *)dst = (ft_int)x;
+            }
+        }
+    }
+    {
+        PyObject *v;
+        if (!(v = PyDict_GetItemString(d, "torque_limit")) || !ft_buf_vector(v, "torque_limit", 'd', 0, s->n, lim))
+            goto missing;
+        if (!(v = PyDict_GetItemString(d, "noise_q")) || !ft_buf_vector(v, "noise_q", 'd', 0, s->n, nq)) goto missing;
+        if (!(v = PyDict_GetItemString(d, "noise_dq")) || !ft_buf_vector(v, "noise_dq", 'd', 0, s->n, ndq))
+            goto missing;
+        if (!(v = PyDict_GetItemString(d, "tols")) || !ft_buf_get(v, "tols", 'd', 0, 1, tols)) goto missing;
+    }
+    s->torque_limit = (const double *)lim->data;
+    s->noise_q = (const double *)nq->data;
+    s->noise_dq = (const double *)ndq->data;
+    s->tols = (const double *)tols->data;
+    s->n_tols = (int)tols->row_len;
+    if (s->N < 0 || s->every < 1 || s->save_every < 0 || (s->hold != FT_HOLD_STAGE && s->hold != FT_HOLD_ZOH) ||
+        !(s->dt > 0.0)) {
+        PyErr_SetString(PyExc_ValueError, "settings: N >= 0, every >= 1, save_every >= 0, hold 0 or 1, dt > 0");
+        return 0;
+    }
+    return 1;
+missing:
+    if (!PyErr_Occurred()) PyErr_SetString(PyExc_KeyError, "settings: torque_limit, noise_q, noise_dq and tols are required");
+    return 0;
+}
+
+/* run_batch(plant_code, model_code, law_code, n, nx, PP, MP, CG, CO, Q0, DQ0, XC0, seeds,
+ *           grid, settings, outputs, start, stop)
+ * Runs rows start .. stop - 1 of the batch; every input is (B, m) or a single
+ * row broadcast (stride 0); grid = (q_d, dq_d, ddq_d, d), each (2N + 1, n);
+ * outputs is a dict with status (B,), klast (B,) and, as the settings ask,
+ * q, dq, tau (B, S, n), xc (B, S, nx), sig (B, S), metrics (B, ft_metric_size). */
+static PyObject *py_run_batch(PyObject *self, PyObject *args) {
+    int pcode, mcode, ccode, n, nx;
+    Py_ssize_t start, stop, b, B;
+    PyObject *oPP, *oMP, *oCG, *oCO, *oQ0, *oDQ0, *oXC0, *oseeds, *ogrid, *osettings, *oout;
+    ft_buf PP, MP, CG, CO, Q0, DQ0, XC0, SEED, G[4], LIM, NQ, NDQ, TOLS, OQ, ODQ, OTAU, OXC, OSIG, OM, OST, OKL;
+    ft_buf *all[] = {&PP, &MP, &CG, &CO, &Q0, &DQ0, &XC0, &SEED, &G[0], &G[1], &G[2], &G[3], &LIM, &NQ,
+                     &NDQ, &TOLS, &OQ, &ODQ, &OTAU, &OXC, &OSIG, &OM, &OST, &OKL};
+    const size_t nall = sizeof(all) / sizeof(all[0]);
+    ft_run_settings s;
+    const ft_plant_family *plant, *model;
+    const ft_law_family *law;
+    ft_grid grid;
+    Py_ssize_t S = 0, i, msize;
+    double *work = NULL;
+    ft_int *iwork = NULL;
+    PyObject *result = NULL;
+    (void)self;
+    memset(all[0], 0, sizeof(ft_buf));
+    for (i = 0; i < (Py_ssize_t)nall; ++i) memset(all[i], 0, sizeof(ft_buf));
+    if (!PyArg_ParseTuple(args, "iiiiiOOOOOOOOOOOnn:run_batch", &pcode, &mcode, &ccode, &n, &nx, &oPP, &oMP, &oCG,
+                          &oCO, &oQ0, &oDQ0, &oXC0, &oseeds, &ogrid, &osettings, &oout, &start, &stop))
+        return NULL;
+    plant = ft_plant_family_of(pcode);
+    model = ft_plant_family_of(mcode);
+    law = ft_law_family_of(ccode);
+    if (!plant || !model || !law) {
+        PyErr_Format(PyExc_ValueError, "unknown engine family: plant %d, model %d, law %d", pcode, mcode, ccode);
+        return NULL;
+    }
+    if (n < 1 || nx < 0 || nx != law->n_state(n)) {
+        PyErr_Format(PyExc_ValueError, "n = %d joints and nx = %d states do not fit law %s (n_state %d)", n, nx,
+                     law->name, n >= 1 ? law->n_state(n) : -1);
+        return NULL;
+    }
+    s.n = n;
+    s.nx = nx;
+    if (!parse_settings(osettings, &s, &LIM, &NQ, &NDQ, &TOLS)) goto done;
+    if (!ft_buf_get(oQ0, "Q0", 'd', 0, 2, &Q0)) goto done;
+    B = Q0.rows;
+    if (start < 0 || stop > B || start > stop) {
+        PyErr_Format(PyExc_ValueError, "rows %zd .. %zd outside the batch of %zd", start, stop, B);
+        goto done;
+    }
+    if (!ft_buf_rows(&Q0, "Q0", B, n)) goto done;
+    if (!ft_buf_get(oDQ0, "DQ0", 'd', 0, 2, &DQ0) || !ft_buf_rows(&DQ0, "DQ0", B, n)) goto done;
+    if (!ft_buf_get(oXC0, "XC0", 'd', 0, 2, &XC0) || !ft_buf_rows(&XC0, "XC0", B, XC0.row_len)) goto done;
+    if (XC0.row_len < nx) {
+        PyErr_Format(PyExc_ValueError, "XC0: rows of at least %d elements expected", nx);
+        goto done;
+    }
+    if (!ft_buf_get(oPP, "PP", 'd', 0, 2, &PP) || !ft_buf_rows(&PP, "PP", B, PP.row_len)) goto done;
+    if (!ft_buf_get(oMP, "MP", 'd', 0, 2, &MP) || !ft_buf_rows(&MP, "MP", B, MP.row_len)) goto done;
+    if (!ft_buf_get(oCG, "CG", 'd', 0, 2, &CG) || !ft_buf_rows(&CG, "CG", B, CG.row_len)) goto done;
+    if (!ft_buf_get(oCO, "CO", 'q', 0, 2, &CO) || !ft_buf_rows(&CO, "CO", B, CO.row_len)) goto done;
+    if (!ft_buf_get(oseeds, "seeds", 'q', 0, 1, &SEED) || SEED.row_len != B) {
+        if (!PyErr_Occurred()) PyErr_Format(PyExc_ValueError, "seeds: %zd entries expected", B);
+        goto done;
+    }
+    if (!ft_engine_check_rows(pcode, n, PP.row_len, "PP") || !ft_engine_check_rows(mcode, n, MP.row_len, "MP") ||
+        !ft_engine_check_law(ccode, n, CG.row_len, CO.row_len))
+        goto done;
+    if (!PyTuple_Check(ogrid) || PyTuple_GET_SIZE(ogrid) != 4) {
+        PyErr_SetString(PyExc_TypeError, "grid must be the tuple (q_d, dq_d, ddq_d, d)");
+        goto done;
+    }
+    for (i = 0; i < 4; ++i) {
+        static const char *const names[] = {"grid q_d", "grid dq_d", "grid ddq_d", "grid d"};
+        if (!ft_buf_vector(PyTuple_GET_ITEM(ogrid, i), names[i], 'd', 0, (2 * (Py_ssize_t)s.N + 1) * n, &G[i]))
+            goto done;
+    }
+    grid.q_d = (const double *)G[0].data;
+    grid.dq_d = (const double *)G[1].data;
+    grid.ddq_d = (const double *)G[2].data;
+    grid.d = (const double *)G[3].data;
+    if (!PyDict_Check(oout)) {
+        PyErr_SetString(PyExc_TypeError, "outputs must be a dict");
+        goto done;
+    }
+#define OUT(key, buf, nd, len)                                                                     \
+    do {                                                                                           \
+        PyObject *o_ = PyDict_GetItemString(oout, key);                                            \
+        if (o_ == NULL) {                                                                          \
+            PyErr_Format(PyExc_KeyError, "outputs: '%s' is required", key);                        \
+            goto done;                                                                             \
+        }                                                                                          \
+        if (!ft_buf_get(o_, "outputs " key, 'd', 1, nd, &(buf)) ||                                 \
+            !ft_buf_rows(&(buf), "outputs " key, B, len) || (buf).rows != B) {                     \
+            if (!PyErr_Occurred()) PyErr_Format(PyExc_ValueError, "outputs %s: %zd rows expected", key, B); \
+            goto done;                                                                             \
+        }                                                                                          \
+    } while (0)
+    {
+        PyObject *o_st = PyDict_GetItemString(oout, "status"), *o_kl = PyDict_GetItemString(oout, "klast");
+        if (!o_st || !o_kl) {
+            PyErr_SetString(PyExc_KeyError, "outputs: 'status' and 'klast' are required");
+            goto done;
+        }
+        if (!ft_buf_vector(o_st, "outputs status", 'q', 1, B, &OST) || !ft_buf_vector(o_kl, "outputs klast", 'q', 1, B, &OKL))
+            goto done;
+    }
+    if (s.save_every > 0) {
+        S = (Py_ssize_t)(s.N / s.save_every + 1);
+        OUT("q", OQ, 3, S * n);
+        OUT("dq", ODQ, 3, S * n);
+        OUT("tau", OTAU, 3, S * n);
+        if (nx > 0) {
+            OUT("xc", OXC, 3, S * nx);
+        }
+        OUT("sig", OSIG, 2, S);
+    }
+    msize = (Py_ssize_t)ft_metric_size(n, s.n_tols);
+    if (s.metrics) OUT("metrics", OM, 2, msize);
+#undef OUT
+    {
+        const size_t wsize = ft_run_work_size(plant, model, n, nx);
+        const size_t isize = ft_run_iwork_size(n, s.n_tols);
+        work = (double *)malloc(wsize * sizeof(double));
+        iwork = (ft_int *)malloc(isize * sizeof(ft_int));
+        if (!work || !iwork) {
+            PyErr_NoMemory();
+            goto done;
+        }
+    }
+    Py_BEGIN_ALLOW_THREADS
+    for (b = start; b < stop; ++b) {
+        ft_run_rows r;
+        ft_int klast = -1;
+        int status;
+        r.plant_p = ft_row_d(&PP, b);
+        r.model_p = ft_row_d(&MP, b);
+        r.gains = ft_row_d(&CG, b);
+        r.options = ft_row_q(&CO, b);
+        r.q0 = ft_row_d(&Q0, b);
+        r.dq0 = ft_row_d(&DQ0, b);
+        r.xc0 = ft_row_d(&XC0, b);
+        r.seed = ((const ft_int *)SEED.data)[b];
+        r.q = s.save_every > 0 ? ft_row_d(&OQ, b) : NULL;
+        r.dq = s.save_every > 0 ? ft_row_d(&ODQ, b) : NULL;
+        r.tau = s.save_every > 0 ? ft_row_d(&OTAU, b) : NULL;
+        r.xc = s.save_every > 0 && nx > 0 ? ft_row_d(&OXC, b) : NULL;
+        r.sig = s.save_every > 0 ? ft_row_d(&OSIG, b) : NULL;
+        r.metrics = s.metrics ? ft_row_d(&OM, b) : NULL;
+        status = ft_run(plant, model, law, &grid, &s, &r, work, iwork, &klast);
+        ((ft_int *)OST.data)[b] = status;
+        ((ft_int *)OKL.data)[b] = klast;
+    }
+    Py_END_ALLOW_THREADS
+    result = Py_None;
+    Py_INCREF(result);
+done:
+    free(work);
+    free(iwork);
+    for (i = 0; i < (Py_ssize_t)nall; ++i) ft_buf_release(all[i]);
+    return result;
+}
+
+/* ---- the live tick ----------------------------------------------------------------- */
+/* A Tick holds one controller's description and the buffers of its state (owned
+ * by the Python RealTimeController, kept alive here). step(t, q, dq) is the fast
+ * path: t a float on the tick grid, later than the last tick, q and dq float64
+ * vectors of n, the reference in the current block; it returns the torque view.
+ * Anything else returns fallback(t, q, dq, code) (the Python slow path, which
+ * raises the clear error or refills the reference and calls row()). */
+typedef struct {
+    PyObject_HEAD ft_tick_spec spec;
+    ft_buf mp, gains, options, lim, xc, cmd, tau, ref, work;
+    PyObject *tau_view, *fallback;
+    double t0, last_t, sigma_norm;
+    Py_ssize_t k_lo, block;
+} TickObject;
+
+#define TICK_NEED_REFERENCE 1
+#define TICK_OFF_GRID 2
+#define TICK_BAD_INPUT 4
+#define TICK_NOT_LATER 5
+
+static void Tick_dealloc(TickObject *o) {
+    ft_buf_release(&o->mp);
+    ft_buf_release(&o->gains);
+    ft_buf_release(&o->options);
+    ft_buf_release(&o->lim);
+    ft_buf_release(&o->xc);
+    ft_buf_release(&o->cmd);
+    ft_buf_release(&o->tau);
+    ft_buf_release(&o->ref);
+    ft_buf_release(&o->work);
+    Py_XDECREF(o->tau_view);
+    Py_XDECREF(o->fallback);
+    Py_TYPE(o)->tp_free((PyObject *)o);
+}
+
+/* Tick(model_code, law_code, n, period, t0, model_p, gains, options, torque_limit,
+ *      anti_windup, xc, cmd, tau, reference, work, tau_view, fallback) */
+static int Tick_init(TickObject *o, PyObject *args, PyObject *kw) {
+    int mcode, ccode, n, aw;
+    double period, t0;
+    PyObject *omp, *og, *oo, *olim, *oxc, *ocmd, *otau, *oref, *owork, *oview, *ofb;
+    if (kw && PyDict_Size(kw)) {
+        PyErr_SetString(PyExc_TypeError, "Tick takes no keyword arguments");
+        return -1;
+    }
+    if (!PyArg_ParseTuple(args, "iiiddOOOOiOOOOOOO:Tick", &mcode, &ccode, &n, &period, &t0, &omp, &og, &oo, &olim,
+                          &aw, &oxc, &ocmd, &otau, &oref, &owork, &oview, &ofb))
+        return -1;
+    o->spec.model = ft_plant_family_of(mcode);
+    o->spec.law = ft_law_family_of(ccode);
+    if (!o->spec.model || !o->spec.law || n < 1) {
+        PyErr_Format(PyExc_ValueError, "unknown engine family: model %d, law %d (n %d)", mcode, ccode, n);
+        return -1;
+    }
+    if (!(period > 0.0) || !isfinite(period)) {
+        PyErr_SetString(PyExc_ValueError, "period must be positive and finite");
+        return -1;
+    }
+    o->spec.n = n;
+    o->spec.nx = o->spec.law->n_state(n);
+    o->spec.period = period;
+    o->spec.anti_windup = aw;
+    if (!ft_buf_get(omp, "model_p", 'd', 0, 1, &o->mp) || !ft_engine_check_rows(mcode, n, o->mp.row_len, "model_p"))
+        return -1;
+    if (!ft_buf_get(og, "gains", 'd', 0, 1, &o->gains) || !ft_buf_get(oo, "options", 'q', 0, 1, &o->options) ||
+        !ft_engine_check_law(ccode, n, o->gains.row_len, o->options.row_len))
+        return -1;
+    if (!ft_buf_vector(olim, "torque_limit", 'd', 0, n, &o->lim)) return -1;
+    if (!ft_buf_vector(oxc, "xc", 'd', 1, o->spec.nx, &o->xc)) return -1;
+    if (!ft_buf_vector(ocmd, "cmd", 'd', 1, n, &o->cmd) || !ft_buf_vector(otau, "tau", 'd', 1, n, &o->tau)) return -1;
+    if (!ft_buf_get(oref, "reference", 'd', 0, 3, &o->ref)) return -1;
+    if (o->ref.view.shape[0] != 3 || o->ref.view.shape[2] != n || !PyBuffer_IsContiguous(&o->ref.view, 'C')) {
+        PyErr_SetString(PyExc_ValueError, "reference must be a C-contiguous (3, block, n) array");
+        return -1;
+    }
+    o->block = o->ref.view.shape[1];
+    if (!ft_buf_vector(owork, "work", 'd', 1, (Py_ssize_t)ft_tick_work_size(&o->spec), &o->work)) return -1;
+    o->spec.model_p = (const double *)o->mp.data;
+    o->spec.gains = (const double *)o->gains.data;
+    o->spec.options = (const ft_int *)o->options.data;
+    o->spec.torque_limit = (const double *)o->lim.data;
+    Py_INCREF(oview);
+    Py_XSETREF(o->tau_view, oview);
+    Py_INCREF(ofb);
+    Py_XSETREF(o->fallback, ofb);
+    o->t0 = t0;
+    o->last_t = -HUGE_VAL;
+    o->sigma_norm = NAN;
+    o->k_lo = 0;
+    return 0;
+}
+
+static int tick_vector(PyObject *v, Py_ssize_t n, const double **out, Py_buffer *view) {
+    /* exact float64 1-D contiguous vectors of n only (anything else: the slow path) */
+    if (PyObject_GetBuffer(v, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+        PyErr_Clear();
+        return 0;
+    }
+    if (view->ndim != 1 || view->shape[0] != n || view->itemsize != 8 || !ft_format_ok(view->format, 'd')) {
+        PyBuffer_Release(view);
+        return 0;
+    }
+    *out = (const double *)view->buf;
+    return 1;
+}
+
+static PyObject *tick_fallback(TickObject *o, PyObject *t, PyObject *q, PyObject *dq, int code) {
+    return PyObject_CallFunction(o->fallback, "OOOi", t, q, dq, code);
+}
+
+static int tick_run(TickObject *o, double t, const double *q, const double *dq, const double *q_d,
+                    const double *dq_d, const double *ddq_d) {
+    double sn = NAN;
+    int code = ft_tick(&o->spec, t, q, dq, q_d, dq_d, ddq_d, (double *)o->xc.data, (double *)o->cmd.data,
+                       (double *)o->tau.data, &sn, (double *)o->work.data);
+    if (code == FT_TICK_OK) {
+        o->sigma_norm = sn;
+        o->last_t = t;
+    }
+    return code;
+}
+
+static PyObject *Tick_step(TickObject *o, PyObject *const *args, Py_ssize_t nargs) {
+    PyObject *ot, *oq, *odq;
+    Py_buffer vq, vdq;
+    const double *q, *dq;
+    double t, kf;
+    Py_ssize_t k, gi, n = o->spec.n, bn;
+    const double *R;
+    int code;
+    if (nargs != 3) {
+        PyErr_Format(PyExc_TypeError, "step() takes 3 arguments (t, q, dq), got %zd", nargs);
+        return NULL;
+    }
+    ot = args[0];
+    oq = args[1];
+    odq = args[2];
+    if (!PyFloat_CheckExact(ot)) return tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT);
+    t = PyFloat_AS_DOUBLE(ot);
+    if (!isfinite(t)) return tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT);
+    if (!(t > o->last_t)) return tick_fallback(o, ot, oq, odq, TICK_NOT_LATER);
+    kf = floor((t - o->t0) / o->spec.period + 0.5);
+    if (!(fabs(t - (o->t0 + kf * o->spec.period)) <= 1e-6 * o->spec.period) || kf > 9.0e15)
+        return tick_fallback(o, ot, oq, odq, TICK_OFF_GRID);
+    k = (Py_ssize_t)kf;
+    gi = k - o->k_lo;
+    if (gi < 0 || gi >= o->block) return tick_fallback(o, ot, oq, odq, TICK_NEED_REFERENCE);
+    if (!tick_vector(oq, n, &q, &vq)) return tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT);
+    if (!tick_vector(odq, n, &dq, &vdq)) {
+        PyBuffer_Release(&vq);
+        return tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT);
+    }
+    R = (const double *)o->ref.data;
+    bn = o->block * n;
+    code = tick_run(o, t, q, dq, R + gi * n, R + bn + gi * n, R + 2 * bn + gi * n);
+    PyBuffer_Release(&vq);
+    PyBuffer_Release(&vdq);
+    if (code != FT_TICK_OK) return tick_fallback(o, ot, oq, odq, code);
+    Py_INCREF(o->tau_view);
+    return o->tau_view;
+}
+
+/* row(t, q, dq, q_d, dq_d, ddq_d) -> code: one tick with an explicit reference row
+ * (the slow path: off-grid times, inputs the Python layer converted). */
+static PyObject *Tick_row(TickObject *o, PyObject *args) {
+    double t;
+    PyObject *oq, *odq, *o1, *o2, *o3;
+    ft_buf q, dq, r1, r2, r3;
+    int code = TICK_BAD_INPUT, n = o->spec.n;
+    if (!PyArg_ParseTuple(args, "dOOOOO:row", &t, &oq, &odq, &o1, &o2, &o3)) return NULL;
+    memset(&q, 0, sizeof q);
+    memset(&dq, 0, sizeof dq);
+    memset(&r1, 0, sizeof r1);
+    memset(&r2, 0, sizeof r2);
+    memset(&r3, 0, sizeof r3);
+    if (ft_buf_vector(oq, "q", 'd', 0, n, &q) && ft_buf_vector(odq, "dq", 'd', 0, n, &dq) &&
+        ft_buf_vector(o1, "q_d", 'd', 0, n, &r1) && ft_buf_vector(o2, "dq_d", 'd', 0, n, &r2) &&
+        ft_buf_vector(o3, "ddq_d", 'd', 0, n, &r3)) {
+        code = tick_run(o, t, (const double *)q.data, (const double *)dq.data, (const double *)r1.data,
+                        (const double *)r2.data, (const double *)r3.data);
+    }
+    ft_buf_release(&q);
+    ft_buf_release(&dq);
+    ft_buf_release(&r1);
+    ft_buf_release(&r2);
+    ft_buf_release(&r3);
+    if (PyErr_Occurred()) return NULL;
+    return PyLong_FromLong(code);
+}
+
+static PyObject *Tick_get_k_lo(TickObject *o, void *c) {
+    (void)c;
+    return PyLong_FromSsize_t(o->k_lo);
+}
+static int Tick_set_k_lo(TickObject *o, PyObject *v, void *c) {
+    Py_ssize_t k = v ? PyLong_AsSsize_t(v) : -1;
+    (void)c;
+    if (k == -1 && PyErr_Occurred()) return -1;
+    if (k < 0) {
+        PyErr_SetString(PyExc_ValueError, "k_lo must be >= 0");
+        return -1;
+    }
+    o->k_lo = k;
+    return 0;
+}
+static PyObject *Tick_get_sigma(TickObject *o, void *c) {
+    (void)c;
+    return PyFloat_FromDouble(o->sigma_norm);
+}
+static PyObject *Tick_get_last_t(TickObject *o, void *c) {
+    (void)c;
+    return PyFloat_FromDouble(o->last_t);
+}
+static int Tick_set_last_t(TickObject *o, PyObject *v, void *c) {
+    double t = v ? PyFloat_AsDouble(v) : -1.0;
+    (void)c;
+    if (t == -1.0 && PyErr_Occurred()) return -1;
+    o->last_t = t;
+    return 0;
+}
+static PyObject *Tick_reset(TickObject *o, PyObject *unused) {
+    (void)unused;
+    o->last_t = -HUGE_VAL;
+    o->sigma_norm = NAN;
+    Py_RETURN_NONE;
+}
+
+static PyMethodDef Tick_methods[] = {
+    {"step", (PyCFunction)(void (*)(void))Tick_step, METH_FASTCALL, "step(t, q, dq) -> tau (see RealTimeController.step)"},
+    {"row", (PyCFunction)Tick_row, METH_VARARGS, "row(t, q, dq, q_d, dq_d, ddq_d) -> code"},
+    {"reset", (PyCFunction)Tick_reset, METH_NOARGS, "forget the last tick's time and sigma"},
+    {NULL, NULL, 0, NULL}};
+
+static PyGetSetDef Tick_getset[] = {
+    {"k_lo", (getter)Tick_get_k_lo, (setter)Tick_set_k_lo, "tick index of the reference block's first row", NULL},
+    {"sigma_norm", (getter)Tick_get_sigma, NULL, "||sigma|| of the last tick", NULL},
+    {"last_t", (getter)Tick_get_last_t, (setter)Tick_set_last_t, "time of the last tick", NULL},
+    {NULL, NULL, NULL, NULL, NULL}};
+
+PyTypeObject ft_TickType = {
+    PyVarObject_HEAD_INIT(NULL, 0).tp_name = "fixedtime._engine.Tick",
+    .tp_basicsize = sizeof(TickObject),
+    .tp_dealloc = (destructor)Tick_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "one sampled controller's tick, for fixedtime.RealTimeController",
+    .tp_methods = Tick_methods,
+    .tp_getset = Tick_getset,
+    .tp_init = (initproc)Tick_init,
+    .tp_new = PyType_GenericNew,
+};
+
+PyMethodDef ft_py_run_methods[] = {
+    {"run_batch", py_run_batch, METH_VARARGS, "run rows start .. stop - 1 of a batch (see py_run.c)"},
+    {NULL, NULL, 0, NULL}};
