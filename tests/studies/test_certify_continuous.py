@@ -1,7 +1,8 @@
-"""The continuous-time verdict: the adaptive Dormand-Prince integrator against
-closed forms (a scalar fixed-time system, the harmonic oscillator), its
-min-step and divergence outcomes, the compiled closed loop against the plant's
-and controller's Python APIs, and case 1 against a fine fixed-step RK4 run."""
+"""The continuous-time verdict: the adaptive Dormand-Prince integrator of the C
+engine (fixedtime._dopri) against closed forms (a scalar fixed-time system, the
+harmonic oscillator, the dense output on a quartic), its min-step and
+divergence outcomes, the compiled closed loop against the plant's and
+controller's Python APIs, and case 1 against a fine fixed-step RK4 run."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from fixedtime import paper, simulate
-from fixedtime._kernels import adaptive as A
+from fixedtime import _dopri as A
 from fixedtime.disturbances import PaperDisturbance
 from fixedtime.references import PaperReference
 from fixedtime.studies.certify import continuous as C
@@ -113,16 +114,67 @@ def test_max_steps_is_inconclusive_and_divergence_fails():
 
 
 def test_compiled_reference_and_disturbance_equal_evaluate():
-    p, ip, size, ctrl, setup = C.closed_loop_system()
+    # the monitor's reference (27): max_i |q_i - q_ref,i(t)| at q = PaperReference.evaluate
+    p, ip, size, ctrl, setup = C.closed_loop_system(norm="max")
     t = np.concatenate([np.linspace(0.0, 30.0, 1201), [1e-7, 0.0125, 123.456, 1e3]])
     qr, dqr, ddqr = PaperReference().evaluate(t)
     d = PaperDisturbance().evaluate(t)
-    Rq, Rdq, Rddq, D = (np.empty(2) for _ in range(4))
+    w = np.zeros(size)
+    xc = ctrl.initial_state()
     for k, tk in enumerate(t):
-        A.paper_reference(p, tk, Rq, Rdq, Rddq)
-        A.paper_disturbance(p, tk, D)
-        for got, want in ((Rq, qr[k]), (Rdq, dqr[k]), (Rddq, ddqr[k]), (D, d[k])):
-            assert np.abs(got - want).max() <= 1e-14, (tk, got, want)
+        x = np.concatenate([qr[k], dqr[k], xc])
+        assert A.monitor(A.SYS_CLOSED_LOOP, tk, x, p, ip, w) <= 1e-14, tk
+    # the right-hand side's reference and disturbance (26): on the reference with zero
+    # state, dq' is M^-1 (tau + d - C dq - G) with the controller's tau at that time
+    rng = np.random.default_rng(3)
+    for k in list(range(0, t.size, 60)) + list(range(t.size - 4, t.size)):
+        tk = t[k]
+        q = qr[k] + rng.normal(scale=0.1, size=2)
+        x = np.concatenate([q, dqr[k], xc])
+        ok, dx, _ = A.rhs_once(A.SYS_CLOSED_LOOP, tk, x, p, ip, w)
+        assert ok
+        tau, _ = ctrl.output(tk, q, dqr[k], (qr[k], dqr[k], ddqr[k]), xc)
+        want = setup.plant.forward_dynamics(q, dqr[k], tau + d[k])
+        assert np.allclose(dx[2:4], want, rtol=1e-12, atol=1e-12), (tk, dx[2:4], want)
+
+
+def test_dense_output_is_exact_for_quartic_solutions():
+    # y' = f(t) with y a quartic: the stage slopes are f at the stage times, the
+    # 5th-order step is exact, and the 4th-order continuous extension is exact too
+    def y(t):
+        return np.array([t ** 4 - 2 * t ** 3 + t, 3 * t ** 2 - t])
+
+    def f(t):
+        return np.array([4 * t ** 3 - 6 * t ** 2 + 1, 6 * t - 1])
+
+    c = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
+    for t0, h in ((0.0, 0.5), (0.3, 0.1), (-1.0, 2.0)):
+        K = np.array([f(t0 + ci * h) for ci in c])
+        for theta in (0.0, 0.1, 0.5, 0.77, 1.0):
+            got = A.dense_once(y(t0), y(t0 + h), h, K, theta)
+            assert np.allclose(got, y(t0 + theta * h), rtol=1e-13, atol=1e-13), (t0, h, theta)
+    # a cubic dense output would miss a quartic: perturbing the last slope changes the result
+    K[6, 0] += 1.0
+    assert abs(A.dense_once(y(t0), y(t0 + h), h, K, 0.5)[0] - y(t0 + 0.5 * h)[0]) > 1e-3
+
+
+def test_engine_refuses_bad_arrays_by_name():
+    p, ip, size, ctrl, setup = C.closed_loop_system()
+    x = np.concatenate([setup.q0, setup.dq0, ctrl.initial_state()])
+    with pytest.raises(ValueError, match="w: system 2 needs"):
+        A.rhs_once(A.SYS_CLOSED_LOOP, 0.0, x, p, ip, np.zeros(size - 1))
+    with pytest.raises(ValueError, match="dimension"):
+        A.rhs_once(A.SYS_CLOSED_LOOP, 0.0, x[:-1], p, ip, np.zeros(size))
+    with pytest.raises(ValueError, match="p is shorter"):
+        A.rhs_once(A.SYS_CLOSED_LOOP, 0.0, x, p[:-1], ip, np.zeros(size))
+    with pytest.raises(ValueError, match="unknown system"):
+        A.rhs_once(7, 0.0, x, p, ip, np.zeros(size))
+    with pytest.raises(ValueError, match="h_min"):
+        A.integrate(A.SYS_OSCILLATOR, np.array([1.0]), np.zeros(1, np.int64), np.zeros(1), 0.0, 1.0,
+                    np.array([1.0, 0.0]), 1e-6, 1e-9, 1e-2, 1e-3, 100, 1e9, 2, 0.5)
+    with pytest.raises(TypeError, match="w must be a float64"):
+        A.rhs_once(A.SYS_OSCILLATOR, 0.0, np.array([1.0, 0.0]), np.array([1.0]), np.zeros(1, np.int64),
+                   np.zeros(1, np.int32))
 
 
 @pytest.mark.parametrize("config", ["ftnsm", "ni", "anftsmc", "ctc"])

@@ -5,8 +5,8 @@ whether the step resolves it (from large errors the closed loop is stiff). This
 module answers the first one alone. Each start of the paper's closed loop (true
 plant, nominal model, reference (27), disturbance (26), the controller evaluated
 continuously, its state integrated with the plant) is integrated by an
-error-controlled Dormand-Prince 5(4) pair (:mod:`fixedtime._kernels.adaptive`)
-with stated tolerances and a minimum step. Per start:
+error-controlled Dormand-Prince 5(4) pair (:mod:`fixedtime._dopri`, the C
+engine's ``ft_dopri.c``) with stated tolerances and a minimum step. Per start:
 
 * ``holds``: the run settled (||q - q_ref|| stays <= tol from some time up to
   t_final) no later than ``bound_time``;
@@ -39,9 +39,9 @@ NORMS = ("2", "max")
 
 
 def _kernels():
-    from ..._kernels import adaptive
+    from ... import _dopri
 
-    return adaptive
+    return _dopri
 
 
 def _pos(name, v, allow_zero=False):
@@ -182,9 +182,8 @@ def _result(raw, bound_time, tol, rtol, atol, h_min, extra=None):
 
 
 def closed_loop_system(config="ftnsm", theta_switch="norm", norm="2"):
-    """The compiled closed loop's arrays for :func:`fixedtime._kernels.adaptive.integrate`:
+    """The compiled closed loop's arrays for :func:`fixedtime._dopri.integrate`:
     (p, ip, w size, controller, setup)."""
-    from ..._kernels.tree import tree_work_size
     from ...disturbances import PaperDisturbance
     from ...references import PaperReference
     from .chunks import _controller, _paper_setup
@@ -210,8 +209,7 @@ def closed_loop_system(config="ftnsm", theta_switch="norm", norm="2"):
                         np.asarray(mp, np.float64), np.asarray(cg, np.float64)])
     ip = np.array([pcode, mcode, ccode, n, nx, len(pp), len(mp), len(cg), NORMS.index(norm), len(co)]
                   + list(np.asarray(co, dtype=np.int64)), dtype=np.int64)
-    tws = max(tree_work_size(n), 1)
-    size = int(K.closed_loop_layout(n, nx, tws)[-1])
+    size = K.w_size(K.SYS_CLOSED_LOOP, ip)
     return p, ip, size, ctrl, setup
 
 
