@@ -1,24 +1,48 @@
+/* The paper's two-link arm: M, C, G (ft_twolink.h) and the engine's plant
+ * family FT_PLANT_TWOLINK. The operations are those of
+ * fixedtime.plants._compiled.twolink_mcg, in its order. */
 #include <math.h>
 
+#include "ft_engine.h"
+#include "ft_mcg.h"
 #include "ft_twolink.h"
+
+void ft_twolink_mcg_row(const double *p, const double *q, const double *dq, double *M, double *C, double *G) {
+    const double m1 = p[FT_TWOLINK_M1], m2 = p[FT_TWOLINK_M2];
+    const double l1 = p[FT_TWOLINK_L1], l2 = p[FT_TWOLINK_L2];
+    const double J1 = p[FT_TWOLINK_J1], J2 = p[FT_TWOLINK_J2];
+    const double g = p[FT_TWOLINK_G];
+    const double c2 = cos(q[1]), s2 = sin(q[1]);
+    const double a = m2 * l1 * l2;
+    double h, c1, c12;
+    /* mass matrix */
+    M[0] = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * a * c2 + J1;
+    M[1] = m2 * l2 * l2 + a * c2;
+    M[2] = M[1];
+    M[3] = m2 * l2 * l2 + J2;
+    /* Christoffel Coriolis matrix */
+    h = -a * s2;
+    C[0] = h * dq[1];
+    C[1] = h * (dq[0] + dq[1]);
+    C[2] = -h * dq[0];
+    C[3] = 0.0;
+    /* gravity */
+    c1 = cos(q[0]);
+    c12 = cos(q[0] + q[1]);
+    G[0] = (m1 + m2) * g * l1 * c1 + m2 * g * l2 * c12;
+    G[1] = m2 * g * l2 * c12;
+}
 
 void ft_twolink_mcg(const ft_twolink_params *p, const double q[2], const double dq[2], double M[2][2],
                     double C[2][2], double G[2]) {
-    const double m1 = p->m1, m2 = p->m2, l1 = p->l1, l2 = p->l2, g = p->g;
-    const double c2 = cos(q[1]), s2 = sin(q[1]);
-    const double a = m2 * l1 * l2;
-    const double h = -a * s2;
-    const double c1 = cos(q[0]), c12 = cos(q[0] + q[1]);
-    M[0][0] = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * a * c2 + p->J1;
-    M[0][1] = m2 * l2 * l2 + a * c2;
-    M[1][0] = M[0][1];
-    M[1][1] = m2 * l2 * l2 + p->J2;
-    C[0][0] = h * dq[1];
-    C[0][1] = h * (dq[0] + dq[1]);
-    C[1][0] = -h * dq[0];
-    C[1][1] = 0.0;
-    G[0] = (m1 + m2) * g * l1 * c1 + m2 * g * l2 * c12;
-    G[1] = m2 * g * l2 * c12;
+    const double row[FT_TWOLINK_PARAMS] = {p->m1, p->m2, p->l1, p->l2, p->J1, p->J2, p->g};
+    double Mf[4], Cf[4];
+    int i;
+    ft_twolink_mcg_row(row, q, dq, Mf, Cf, G);
+    for (i = 0; i < 4; ++i) {
+        M[i / 2][i % 2] = Mf[i];
+        C[i / 2][i % 2] = Cf[i];
+    }
 }
 
 #if FT_NDOF == 2
@@ -29,3 +53,32 @@ void ft_twolink_input(const ft_twolink_params *p, ft_input *in) {
     for (i = 0; i < 2; ++i) in->C0dq[i] = C[i][0] * in->dq[0] + C[i][1] * in->dq[1];
 }
 #endif
+
+/* ---- plant family FT_PLANT_TWOLINK (n = 2) -------------------------------------- */
+
+/* acc = M^-1 (((tau + d) - G) - C dq) */
+static int twolink_accel(const double *p, int n, const double *q, const double *dq, const double *tau,
+                         const double *d, double *acc, double *ws) {
+    double *M = FT_MCG_M(ws, n), *C = FT_MCG_C(ws, n), *G = FT_MCG_G(ws, n);
+    double *rhs = FT_MCG_RHS(ws, n), *L = FT_MCG_L(ws, n);
+    ft_twolink_mcg_row(p, q, dq, M, C, G);
+    ft_mcg_forces(n, tau, d, dq, C, G, rhs);
+    return ft_spd_solve(n, M, rhs, acc, L);
+}
+
+/* M0 and b0 = G0 + C0 dq */
+static void twolink_bias(const double *p, int n, const double *q, const double *dq, double *M0, double *b0,
+                         double *ws) {
+    double *C0 = FT_MCG_C(ws, n), *G0 = FT_MCG_G(ws, n);
+    ft_twolink_mcg_row(p, q, dq, M0, C0, G0);
+    ft_mcg_bias(n, dq, C0, G0, b0);
+}
+
+/* the row has 7 values, and the arm 2 joints (the plant's row and the model's alike) */
+static long twolink_param_size(int n, int as_model) {
+    (void)as_model;
+    return n == 2 ? (long)FT_TWOLINK_PARAMS : -1;
+}
+
+const ft_plant_family ft_plant_twolink = {"twolink", FT_PLANT_TWOLINK, twolink_accel, twolink_bias,
+                                          ft_mcg_work_size, twolink_param_size, NULL};

@@ -1,7 +1,12 @@
 /* The paper's planar two-link arm, eq. (25), as a ready nominal model.
  * Angles from the horizontal; point masses at the link ends; rotor inertias J
  * on the diagonal of M; C is the Christoffel matrix
- *   C = [[h dq2, h (dq1 + dq2)], [-h dq1, 0]],  h = -m2 l1 l2 sin q2. */
+ *   C = [[h dq2, h (dq1 + dq2)], [-h dq1, 0]],  h = -m2 l1 l2 sin q2.
+ *
+ * Two forms of one definition: ft_twolink_mcg_row on the engine's flat
+ * parameter row p = [m1, m2, l1, l2, J1, J2, g] (plant family FT_PLANT_TWOLINK,
+ * the entry ft_plant_twolink), and ft_twolink_mcg on the struct of the exported
+ * controllers, which calls it. */
 #ifndef FIXEDTIME_FT_TWOLINK_H
 #define FIXEDTIME_FT_TWOLINK_H
 
@@ -21,6 +26,13 @@ typedef struct {
 /* Section 4: the simulated ("true") arm and the controllers' nominal model */
 #define FT_TWOLINK_PAPER_TRUE {0.6, 1.8, 1.0, 0.8, 6.0, 6.0, 9.81}
 #define FT_TWOLINK_PAPER_NOMINAL {0.5, 1.5, 1.0, 0.8, 5.0, 5.0, 9.81}
+
+/* positions in the flat parameter row */
+enum { FT_TWOLINK_M1, FT_TWOLINK_M2, FT_TWOLINK_L1, FT_TWOLINK_L2, FT_TWOLINK_J1, FT_TWOLINK_J2, FT_TWOLINK_G,
+       FT_TWOLINK_PARAMS };
+
+/* M(q), C(q, dq) (2 x 2, row-major) and G(q) from the parameter row p */
+void ft_twolink_mcg_row(const double *p, const double *q, const double *dq, double *M, double *C, double *G);
 
 /* M(q), C(q, dq), G(q) */
 void ft_twolink_mcg(const ft_twolink_params *p, const double q[2], const double dq[2], double M[2][2],
