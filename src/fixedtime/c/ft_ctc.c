@@ -1,30 +1,42 @@
-/* Computed torque on the nominal model, e = q - q_d, de = dq - dq_d:
- *   STANDARD:  tau = M0 (ddq_d - Kd de - Kp e) + C0 dq + G0   (Kp [1/s^2], Kd [1/s])
- *   TORQUE_PD: tau = M0 ddq_d + C0 dq + G0 - Kp e - Kd de      (Kp [N m/rad], Kd [N m s/rad]) */
-#include "ft_math.h"
+/* Computed-torque control on the nominal model (the paper's first baseline),
+ * e = q - q_d, de = dq - dq_d, b0 = C0 dq + G0, in the two readings of o[0] (form):
+ *   0 standard:  tau = b0 + M0 (ddq_d - Kd de - Kp e)   (Kp [1/s^2], Kd [1/s])
+ *   1 torque_pd: tau = b0 + M0 ddq_d - (Kp e + Kd de)   (Kp [N m/rad], Kd [N m s/rad])
+ * This is fixedtime.controllers.ctc.ctc_law in C, with the same order of
+ * floating-point operations: both give the same bits. Gains row g: [Kp (n), Kd (n)].
+ * No state; scratch row 5 of W holds the acceleration command. */
+#include "ft_laws.h"
 
-void ft_ctc_init(ft_ctc_state *state, const ft_ctc_options *options) {
-    (void)options;
-    state->ticks = 0;
-}
+enum { FORM_STANDARD = 0, FORM_TORQUE_PD = 1 };
 
-int ft_ctc_step(const ft_ctc_gains *g, const ft_ctc_options *o, const ft_loop *loop, const ft_input *in,
-                ft_ctc_state *state, ft_output *out) {
-    double w[FT_NDOF];
-    int i;
-    for (i = 0; i < FT_NDOF; ++i) {
+double ft_ctc_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc, double *W) {
+    const int n = in->n;
+    const ft_int form = o[0];
+    const double *Kp = g, *Kd = g + n;
+    double *u_acc = W + 5 * n;
+    int i, j;
+    (void)dxc;
+    for (i = 0; i < n; ++i) {
         const double e = in->q[i] - in->q_d[i], de = in->dq[i] - in->dq_d[i];
-        if (o->form == FT_FORM_STANDARD)
-            w[i] = in->ddq_d[i] - g->Kd[i] * de - g->Kp[i] * e;
+        if (form == FORM_STANDARD)
+            u_acc[i] = in->ddq_d[i] - Kd[i] * de - Kp[i] * e;
         else
-            w[i] = in->ddq_d[i];
+            u_acc[i] = in->ddq_d[i];
     }
-    ft_model_torque(in, w, 0, out->command);
-    if (o->form != FT_FORM_STANDARD)
-        for (i = 0; i < FT_NDOF; ++i)
-            out->command[i] -= g->Kp[i] * (in->q[i] - in->q_d[i]) + g->Kd[i] * (in->dq[i] - in->dq_d[i]);
-    out->sigma_norm = -1.0;
-    if (!ft_finish(loop, out, 0, 0)) return FT_NONFINITE;
-    state->ticks += 1;
-    return FT_OK;
+    for (i = 0; i < n; ++i) {
+        double t = in->b0[i];
+        for (j = 0; j < n; ++j) t += in->M0[i * n + j] * u_acc[j];
+        if (form == FORM_TORQUE_PD) t -= Kp[i] * (in->q[i] - in->q_d[i]) + Kd[i] * (in->dq[i] - in->dq_d[i]);
+        tau[i] = t;
+    }
+    return -1.0;
 }
+
+static int ctc_n_state(int n) {
+    (void)n;
+    return 0;
+}
+
+static long ctc_gains_size(int n) { return FT_CTC_ROW(n); }
+
+const ft_law_family ft_law_ctc = {"ctc", FT_LAW_CTC, ft_ctc_law, ctc_n_state, ctc_gains_size, 1};

@@ -1,53 +1,184 @@
-/* Adaptive FTNSM: sliding variable (12)-(14), its derivative (16)-(17), law
- * (19)-(22), adaptive term (23), adaptation (24), on the nominal model.
+/* The adaptive FTNSM law of the paper (Section 3) on the nominal model: sliding
+ * variable (12)-(14), its derivative (16)-(17), control law (19)-(22), adaptive
+ * term (23), adaptation (24); the ambiguous spots of the printed paper are the
+ * option codes below.
  *
- * z1 = q - q_d, z2 = dq - dq_d, S = a1 sig^Theta(z1) + a2 sigma_d(z1),
- * sigma = z2 + chi S,
- * tau = C0 dq + G0 + M0 (ddq_d - chi_dot S - chi S_dot
- *                        - Omega (alpha3 sig^phi(s) + alpha4 sig^e(s) + alpha5 s) - u_v),
- * dh1 = ell1 (||sigma|| - d1 h1),  dh2 = ell2 (||sigma|| Gm - d2 h2),
- * Gm = ||q|| + ||dq||^2.  The options select the readings of the printed paper;
- * discretization = IMPLICIT replaces the reaching term and (24) by their implicit
- * (consistent) discretisation over loop.period (below). */
+ * z1 = q - q_d, z2 = dq - dq_d (the paper's zeta_1, zeta_2), r = Theta3/Theta4,
+ *   S       = a1 sig^Theta(z1) + a2 sigma_d(z1),   sigma = z2 + chi(z1) S      (12)
+ *   tau     = b0 + M0 u_acc,  b0 = C0 dq + G0,
+ *   u_acc   = ddq_d - chi_dot S - chi S_dot                                  (20)
+ *             - Omega (alpha3 sig^phi(sigma) + alpha4 sig^e(sigma) + alpha5 sigma)   (21)
+ *             - u_v                                                          (23)
+ *   dh1/dt  = ell1 (||sigma|| - d1 h1),  dh2/dt = ell2 (||sigma|| G - d2 h2),   (24)
+ *   G = ||q|| + ||dq||^2,  e = varphi or phi.
+ * chi_dot, used in (16)/(20) but not written in the paper, is
+ *   chi_dot = (2 La Lb Lc / pi) ||z1||^(Lc-2) (z1 . z2) / (1 + Lb^2 ||z1||^(2 Lc)).
+ *
+ * This is fixedtime.controllers.ftnsm (ftnsm_surface, ftnsm_law and the implicit
+ * discretisation) in C, with the same order of floating-point operations and the
+ * same libm calls: both give the same bits.
+ *
+ * Gains row g: see ft_laws.h (FT_FTNSM_*). Option codes o[0..7], in the order of
+ * AdaptiveFTNSM.OPTIONS, each the position of the value in its option list:
+ *   o[0] j_coeff          0 derived, 1 printed        j1, j2 of (13)
+ *   o[1] sbar_switch      0 ignore, 1 exact, 2 tol    branch of (13)/(17)
+ *   o[2] theta_switch     0 norm, 1 element           Theta of (12)
+ *   o[3] phi_switch       0 norm, 1 element           phi of (21)
+ *   o[4] uv               0 linear, 1 printed, 2 corless   u_v of (23)
+ *   o[5] second_exponent  0 varphi, 1 phi             second term of (21)
+ *   o[6] surface          0 ftnsm, 1 huang_jia, 2 ni  Remark 2 variables
+ *   o[7] discretization   0 explicit, 1 implicit      sampled reaching law
+ * State xc = (h1_hat, h2_hat). Scratch rows of W: 0 z1, 1 z2, 2 sigma, 3 S,
+ * 4 S_dot, 5 u_acc, 6 sigma_{k+1} (implicit). */
+#include "ft_laws.h"
 #include "ft_math.h"
 
-#define FT_Z_FLOOR 1e-12 /* rad; guards |z1|^(r-1) when sbar_switch = TOL picks the power branch near 0 */
+#define FT_Z_FLOOR 1e-12 /* rad; guards |z1|^(r-1) when sbar_switch = tol picks the power branch near 0 */
 
-void ft_ftnsm_init(ft_ftnsm_state *state, const ft_ftnsm_options *options) {
-    int i;
-    state->h[0] = options->h0[0];
-    state->h[1] = options->h0[1];
-    state->ticks = 0;
-    for (i = 0; i < FT_NDOF; ++i) {
-        state->j1[i] = 0.0;
-        state->j2[i] = 0.0;
-        state->jkey_Delta[i] = 0.0; /* Delta > 0: the first step fills the cache */
-    }
-    state->jkey_r = 0.0;
-    state->jkey_code = -1;
+/* option positions and values */
+enum { O_J_COEFF, O_SBAR_SWITCH, O_THETA_SWITCH, O_PHI_SWITCH, O_UV, O_SECOND_EXPONENT, O_SURFACE, O_DISCRETIZATION };
+enum { SBAR_IGNORE = 0, SBAR_EXACT = 1 };
+enum { UV_LINEAR = 0, UV_PRINTED = 1, UV_CORLESS = 2 };
+enum { SURFACE_FTNSM = 0, SURFACE_HUANG_JIA = 1, SURFACE_NI = 2 };
+enum { DISCRETIZATION_IMPLICIT = 1 };
+
+/* the gains row under the paper's names */
+typedef struct {
+    const double *a1, *a2, *Delta; /* alpha_1i, alpha_2i, Delta_sigma_i (n each) */
+    const double *j1, *j2;         /* j1_i, j2_i of (13) for the reading o[0] selects (n each) */
+    double Lambda_a, Lambda_b, Lambda_c, Theta1, Theta2, Theta3, Theta4, phi1, phi2, varphi, Psi, nu, mu, alpha3,
+        alpha4, alpha5, Gamma, ell1, ell2, d1, d2, sbar_tol;
+} ftnsm_gains;
+
+static void ftnsm_unpack(int n, const double *g, const ft_int *o, ftnsm_gains *G) {
+    const double *s = g + 3 * n;
+    const double *j = g + FT_FTNSM_J(n, o[O_J_COEFF] != 0); /* any code but derived reads printed */
+    G->a1 = g;
+    G->a2 = g + n;
+    G->Delta = g + 2 * n;
+    G->j1 = j;
+    G->j2 = j + n;
+    G->Lambda_a = s[FT_FTNSM_LAMBDA_A];
+    G->Lambda_b = s[FT_FTNSM_LAMBDA_B];
+    G->Lambda_c = s[FT_FTNSM_LAMBDA_C];
+    G->Theta1 = s[FT_FTNSM_THETA1];
+    G->Theta2 = s[FT_FTNSM_THETA2];
+    G->Theta3 = s[FT_FTNSM_THETA3];
+    G->Theta4 = s[FT_FTNSM_THETA4];
+    G->phi1 = s[FT_FTNSM_PHI1];
+    G->phi2 = s[FT_FTNSM_PHI2];
+    G->varphi = s[FT_FTNSM_VARPHI];
+    G->Psi = s[FT_FTNSM_PSI];
+    G->nu = s[FT_FTNSM_NU];
+    G->mu = s[FT_FTNSM_MU];
+    G->alpha3 = s[FT_FTNSM_ALPHA3];
+    G->alpha4 = s[FT_FTNSM_ALPHA4];
+    G->alpha5 = s[FT_FTNSM_ALPHA5];
+    G->Gamma = s[FT_FTNSM_GAMMA];
+    G->ell1 = s[FT_FTNSM_ELL1];
+    G->ell2 = s[FT_FTNSM_ELL2];
+    G->d1 = s[FT_FTNSM_D1];
+    G->d2 = s[FT_FTNSM_D2];
+    G->sbar_tol = s[FT_FTNSM_SBAR_TOL];
 }
 
-/* j1, j2 of (13) per joint for the gains' Delta and r = Theta3/Theta4: two pow
- * calls per joint that depend on the gains only, so they are kept in the state */
-static inline FT_ALWAYS_INLINE void ftnsm_j_coefficients(const ft_ftnsm_gains *g, int jcode, double r,
-                                                         ft_ftnsm_state *state) {
-    int i, same = state->jkey_code == jcode && state->jkey_r == r;
-    for (i = 0; i < FT_NDOF && same; ++i) same = state->jkey_Delta[i] == g->Delta[i];
-    if (same) return;
-    for (i = 0; i < FT_NDOF; ++i) {
-        const double D = g->Delta[i];
-        if (jcode == FT_J_COEFF_DERIVED) {
-            state->j1[i] = (2.0 - r) * pow(D, r - 1.0);
-            state->j2[i] = (r - 1.0) * pow(D, r - 2.0);
+/* Omega(s) = 1 + Psi - Psi exp(-nu ||s||^mu)                                     (22) */
+static double ftnsm_Omega(const ftnsm_gains *G, double norm_s) {
+    return 1.0 + G->Psi - G->Psi * exp(-G->nu * ft_abspow(norm_s, G->mu));
+}
+
+/* ---- the sliding variable ----------------------------------------------------------- */
+
+static void ftnsm_surface(int n, const ftnsm_gains *G, const ft_int *o, double *W, double *chi_out,
+                          double *chi_dot_out) {
+    const double *z1 = W, *z2 = W + n;
+    double *sigma = W + 2 * n, *S = W + 3 * n, *S_dot = W + 4 * n;
+    const double La = G->Lambda_a, Lb = G->Lambda_b, Lc = G->Lambda_c;
+    const double Theta_hi = G->Theta1 / G->Theta2; /* Theta switches 1 <-> Theta1/Theta2 */
+    const double r = G->Theta3 / G->Theta4;
+    const ft_int sbar_switch = o[O_SBAR_SWITCH], surface = o[O_SURFACE];
+    int theta_element = o[O_THETA_SWITCH] == 1;
+    double acc = 0.0, norm_z1, chi, chi_dot, Theta_norm;
+    int i;
+
+    for (i = 0; i < n; ++i) acc += z1[i] * z1[i];
+    norm_z1 = sqrt(acc);
+    if (surface == SURFACE_FTNSM) {
+        /* chi(z1) = 1 + 2 La atan(Lb ||z1||^Lc) / pi (Remark 1) and its derivative */
+        const double x = Lb * ft_abspow(norm_z1, Lc);
+        chi = 1.0 + 2.0 * La * atan(x) / FT_PI;
+        if (norm_z1 == 0.0) {
+            chi_dot = 0.0;
         } else {
-            const double T3 = (double)g->Theta3, T4 = (double)g->Theta4;
-            state->j1[i] = (2.0 * T4 - T3 / T4) * pow(D, r - 1.0);
-            state->j2[i] = (T3 - T4 / T4) * pow(D, r - 2.0);
+            double dot = 0.0, pw;
+            for (i = 0; i < n; ++i) dot += z1[i] * z2[i];
+            if (Lc == 3.0)
+                pw = norm_z1;
+            else if (Lc == 2.0)
+                pw = 1.0;
+            else
+                pw = pow(norm_z1, Lc - 2.0);
+            chi_dot = 2.0 * La * Lb * Lc / FT_PI * pw * dot / (1.0 + x * x);
         }
-        state->jkey_Delta[i] = D;
+    } else {
+        /* Remark 2's variables have chi = 1; Ni's switches Theta per element */
+        chi = 1.0;
+        chi_dot = 0.0;
+        if (surface == SURFACE_NI) theta_element = 1;
     }
-    state->jkey_r = r;
-    state->jkey_code = jcode;
+    Theta_norm = ft_switch_exponent(norm_z1, Theta_hi);
+    for (i = 0; i < n; ++i) {
+        const double a1 = G->a1[i], a2 = G->a2[i], Delta = G->Delta[i];
+        const double z = z1[i], dz = z2[i], az = fabs(z);
+        double Theta, sig_Theta, dsig_Theta, sigma_d, sigma_d_dot;
+        int power;
+        if (surface == SURFACE_HUANG_JIA)
+            Theta = Theta_hi;
+        else if (theta_element)
+            Theta = ft_switch_exponent(az, Theta_hi);
+        else
+            Theta = Theta_norm;
+        sig_Theta = ft_sigpow(z, Theta);
+        dsig_Theta = ft_dsigpow(z, Theta, dz); /* Theta piecewise constant, as (16) */
+        /* the branch of (13)/(17): the power branch when |z1| >= Delta or sigma_bar = 0 */
+        power = az >= Delta;
+        if (!power && sbar_switch != SBAR_IGNORE) {
+            const double sigma_bar = dz + chi * (a1 * sig_Theta + a2 * ft_sigpow(z, r)); /* (14) */
+            if (sbar_switch == SBAR_EXACT)
+                power = sigma_bar == 0.0;
+            else
+                power = fabs(sigma_bar) < G->sbar_tol;
+        }
+        if (power) {
+            /* sigma_d = sig^r(z1), sigma_d_dot = r |z1|^(r-1) z2; one pow serves both:
+             * |z|^(r-1) = |z|^r / |z| */
+            const double pz = pow(az, r);
+            sigma_d = z > 0.0 ? pz : -pz;
+            if (dz == 0.0)
+                sigma_d_dot = 0.0;
+            else if (az >= FT_Z_FLOOR)
+                sigma_d_dot = r * (pz / az) * dz;
+            else
+                sigma_d_dot = r * pow(FT_Z_FLOOR, r - 1.0) * dz;
+        } else {
+            /* the quadratic branch: sigma_d = j1 z1 + j2 sign(z1) z1^2, its derivative
+             * j1 z2 + 2 j2 |z1| z2 */
+            const double j1 = G->j1[i], j2 = G->j2[i];
+            sigma_d = j1 * z + j2 * ft_sign(z) * z * z;
+            sigma_d_dot = j1 * dz + 2.0 * j2 * az * dz;
+        }
+        S[i] = a1 * sig_Theta + a2 * sigma_d;
+        S_dot[i] = a1 * dsig_Theta + a2 * sigma_d_dot;
+        sigma[i] = dz + chi * S[i]; /* (12) */
+    }
+    *chi_out = chi;
+    *chi_dot_out = chi_dot;
+}
+
+void ft_ftnsm_surface(int n, const double *g, const ft_int *o, double *W, double *chi, double *chi_dot) {
+    ftnsm_gains G;
+    ftnsm_unpack(n, g, o, &G);
+    ftnsm_surface(n, &G, o, W, chi, chi_dot);
 }
 
 /* ---- implicit (consistent) discretisation of the reaching law --------------------------
@@ -57,10 +188,9 @@ static inline FT_ALWAYS_INLINE void ftnsm_j_coefficients(const ft_ftnsm_gains *g
  * value w of Omega, a + h (w F(a) + U(a)) = |sigma_k,i| is strictly increasing in
  * a = |s_i| >= 0, so its root lies in [0, |sigma_k,i|] and s_i has the sign of sigma_k,i.
  * Omega couples the joints through rho = ||s||: rho - ||s(Omega(rho))|| is strictly
- * increasing on [0, ||sigma_k||]. The functions below are those of the Python package
- * (fixedtime.controllers.ftnsm: _impl_residual, implicit_joint, _impl_sweep,
- * implicit_update, _ftnsm_implicit), with the same caps, tolerances and order of
- * operations. */
+ * increasing on [0, ||sigma_k||]. The functions below are fixedtime.controllers.ftnsm's
+ * _impl_residual, implicit_joint, _impl_sweep and implicit_update, with the same caps,
+ * tolerances and order of operations. */
 
 #define FT_IMPL_MAXIT 400 /* Newton steps per joint (bisection alone needs ~60 + log2(|sigma| / |s|)) */
 #define FT_IMPL_RFIT 200  /* regula falsi steps on rho */
@@ -68,27 +198,28 @@ static inline FT_ALWAYS_INLINE void ftnsm_j_coefficients(const ft_ftnsm_gains *g
 
 /* the fixed parameters of one joint's equation */
 typedef struct {
-    double h, w, a3, a4, a5, ph, phi_hi, e2, K, Gam;
-    int phi_el, second_phi, uv;
+    double h, w, alpha3, alpha4, alpha5, phi, phi_hi, e2, K, Gamma;
+    int phi_element, second_phi;
+    ft_int uv;
 } ftnsm_impl_eq;
 
 /* G(a) = a + h (w F(a) + U(a)) - b on a >= 0, and G'(a) into *dG */
 static double ftnsm_impl_residual(double a, double b, const ftnsm_impl_eq *p, double *dG) {
-    double ph = p->ph, e2 = p->e2, p1, d1, p2, d2, F, dF, U, dU;
-    const double K = p->K, Gam = p->Gam;
-    if (p->phi_el) {
-        ph = ft_switch_exponent(a, p->phi_hi);
-        if (p->second_phi) e2 = ph;
+    double phi = p->phi, e2 = p->e2, p1, d1, p2, d2, F, dF, U, dU;
+    const double K = p->K, Gam = p->Gamma;
+    if (p->phi_element) {
+        phi = ft_switch_exponent(a, p->phi_hi);
+        if (p->second_phi) e2 = phi;
     }
     if (a == 0.0) {
         *dG = HUGE_VAL;
         return -b;
     }
-    ft_pow_slope(a, ph, &p1, &d1);
+    ft_pow_slope(a, phi, &p1, &d1);
     ft_pow_slope(a, e2, &p2, &d2);
-    F = p->a3 * p1 + p->a4 * p2 + p->a5 * a;
-    dF = p->a3 * d1 + p->a4 * d2 + p->a5;
-    if (p->uv == FT_UV_CORLESS) {
+    F = p->alpha3 * p1 + p->alpha4 * p2 + p->alpha5 * a;
+    dF = p->alpha3 * d1 + p->alpha4 * d2 + p->alpha5;
+    if (p->uv == UV_CORLESS) {
         if (K * a >= Gam) {
             U = K;
             dU = 0.0;
@@ -99,10 +230,10 @@ static double ftnsm_impl_residual(double a, double b, const ftnsm_impl_eq *p, do
     } else if (a >= Gam) {
         U = K;
         dU = 0.0;
-    } else if (p->uv == FT_UV_LINEAR) {
+    } else if (p->uv == UV_LINEAR) {
         U = a * K / Gam;
         dU = K / Gam;
-    } else { /* printed: refused by the step, kept so that the function stays total */
+    } else { /* printed: refused by the Python class and the exported step, kept so that the law stays total */
         U = a * K * K / (Gam * Gam);
         dU = K * K / (Gam * Gam);
     }
@@ -158,56 +289,58 @@ static double ftnsm_impl_joint(double sg, const ftnsm_impl_eq *p) {
     return sg > 0.0 ? r : -r;
 }
 
-/* s(Omega(rho)) of every joint into snew; returns ||s|| */
-static double ftnsm_impl_sweep(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, double h, double rho,
-                               double phi_norm, double K, const double sig[FT_NDOF], double snew[FT_NDOF]) {
+/* s(Omega(rho)) of every joint into W row 6; returns ||s|| */
+static double ftnsm_impl_sweep(int n, const ftnsm_gains *G, const ft_int *o, double h, double rho,
+                               double phi_norm, double K, double *W) {
+    const double *sigma = W + 2 * n;
+    double *s_new = W + 6 * n;
     ftnsm_impl_eq p;
     double acc = 0.0;
     int i;
     p.h = h;
-    p.w = 1.0 + g->Psi - g->Psi * exp(-g->nu * ft_abspow(rho, g->mu));
-    p.a3 = g->alpha3;
-    p.a4 = g->alpha4;
-    p.a5 = g->alpha5;
-    p.ph = phi_norm;
-    p.phi_hi = (double)g->phi1 / (double)g->phi2;
-    p.phi_el = o->phi_switch == FT_PHI_SWITCH_ELEMENT;
-    p.second_phi = o->second_exponent == FT_SECOND_EXPONENT_PHI;
-    p.e2 = p.second_phi ? phi_norm : g->varphi;
-    p.uv = (int)o->uv;
+    p.w = ftnsm_Omega(G, rho);
+    p.alpha3 = G->alpha3;
+    p.alpha4 = G->alpha4;
+    p.alpha5 = G->alpha5;
+    p.phi = phi_norm;
+    p.phi_hi = G->phi1 / G->phi2;
+    p.phi_element = o[O_PHI_SWITCH] == 1;
+    p.second_phi = o[O_SECOND_EXPONENT] == 1;
+    p.e2 = p.second_phi ? phi_norm : G->varphi;
+    p.uv = o[O_UV];
     p.K = K;
-    p.Gam = g->Gamma;
-    for (i = 0; i < FT_NDOF; ++i) {
-        const double si = ftnsm_impl_joint(sig[i], &p);
-        snew[i] = si;
+    p.Gamma = G->Gamma;
+    for (i = 0; i < n; ++i) {
+        const double si = ftnsm_impl_joint(sigma[i], &p);
+        s_new[i] = si;
         acc += si * si;
     }
     return sqrt(acc);
 }
 
-/* sigma_{k+1} of the implicit step from sigma_k = sig into snew; returns
- * ||sigma_{k+1}||. The scalar fixed point rho = ||s(Omega(rho))|| is bracketed by
- * [0, ||sigma_k||] and found by regula falsi with the Illinois modification
- * (bisection when a step leaves the bracket), to round-off. */
-static double ftnsm_impl_update(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, double h, double nsig,
-                                double phi_norm, double K, const double sig[FT_NDOF], double snew[FT_NDOF]) {
+/* sigma_{k+1} from sigma_k (W row 2) into W row 6; returns ||sigma_{k+1}||. The
+ * scalar fixed point rho = ||s(Omega(rho))|| is bracketed by [0, ||sigma_k||] and
+ * found by regula falsi with the Illinois modification (bisection when a step
+ * leaves the bracket), to round-off. */
+static double ftnsm_impl_update(int n, const ftnsm_gains *G, const ft_int *o, double h, double nsig,
+                                double phi_norm, double K, double *W) {
     double lo, flo, hi, fhi, rho, x, fx;
     int i, it, side;
     if (nsig == 0.0) {
-        for (i = 0; i < FT_NDOF; ++i) snew[i] = 0.0;
+        for (i = 0; i < n; ++i) W[6 * n + i] = 0.0;
         return 0.0;
     }
     lo = 0.0;
-    flo = -ftnsm_impl_sweep(g, o, h, 0.0, phi_norm, K, sig, snew);
+    flo = -ftnsm_impl_sweep(n, G, o, h, 0.0, phi_norm, K, W);
     hi = nsig;
-    fhi = nsig - ftnsm_impl_sweep(g, o, h, nsig, phi_norm, K, sig, snew);
+    fhi = nsig - ftnsm_impl_sweep(n, G, o, h, nsig, phi_norm, K, W);
     if (fhi <= 0.0) return nsig - fhi;
     side = 0;
     rho = hi;
     for (it = 0; it < FT_IMPL_RFIT; ++it) {
         x = (lo * fhi - hi * flo) / (fhi - flo);
         if (!(lo < x && x < hi)) x = 0.5 * (lo + hi);
-        rho = ftnsm_impl_sweep(g, o, h, x, phi_norm, K, sig, snew);
+        rho = ftnsm_impl_sweep(n, G, o, h, x, phi_norm, K, W);
         fx = x - rho;
         if (fx == 0.0 || fabs(fx) <= FT_IMPL_RTOL * x) break;
         if (fx < 0.0) {
@@ -226,192 +359,116 @@ static double ftnsm_impl_update(const ft_ftnsm_gains *g, const ft_ftnsm_options 
     return rho;
 }
 
-/* ---- the step ------------------------------------------------------------------------ */
+double ft_ftnsm_implicit_update(int n, const double *g, const ft_int *o, double h, double nsig, double phi_norm,
+                                double K, double *W) {
+    ftnsm_gains G;
+    ftnsm_unpack(n, g, o, &G);
+    return ftnsm_impl_update(n, &G, o, h, nsig, phi_norm, K, W);
+}
 
-/* what both discretisations share: S, S_dot and sigma per joint, chi and chi_dot,
- * ||sigma|| and Gm = ||q|| + ||dq||^2. Always inlined, so that each step keeps its
- * arrays in registers. */
-static inline FT_ALWAYS_INLINE void ftnsm_sliding(const ft_ftnsm_gains *g, const ft_ftnsm_options *o,
-                                                  const ft_input *in, ft_ftnsm_state *state, double S[FT_NDOF],
-                                                  double Sd[FT_NDOF], double sig[FT_NDOF], double *chi_out,
-                                                  double *chid_out, double *nsig_out, double *Gm_out) {
-    double z1[FT_NDOF], z2[FT_NDOF];
-    double acc = 0.0, nrm1, chi, chid, th_norm, hi, r, nsig, Gq, ndq2;
-    int i, theta_el = o->theta_switch == FT_THETA_SWITCH_ELEMENT;
-    const int surf = o->surface;
+/* tau = b0 + M0 u_acc (u_acc = W row 5)                                         (19) */
+static void ftnsm_torque(int n, const ft_law_in *in, const double *u_acc, double *tau) {
+    int i, j;
+    for (i = 0; i < n; ++i) {
+        double t = in->b0[i];
+        for (j = 0; j < n; ++j) t += in->M0[i * n + j] * u_acc[j];
+        tau[i] = t;
+    }
+}
 
-    hi = (double)g->Theta1 / (double)g->Theta2;
-    r = (double)g->Theta3 / (double)g->Theta4;
-    for (i = 0; i < FT_NDOF; ++i) {
+/* The law at a tick of period h > 0 with the implicit discretisation:
+ * (sigma_k - sigma_{k+1}) / h in place of the reaching term (21) and u_v (23), and
+ * implicit Euler of (24) with the leakage at the new estimate and sigma_{k+1}, written
+ * as the derivative that the caller's xc += h dxc turns into the new estimate.
+ * Out of line: the explicit law stays as compact as without it. */
+static FT_NOINLINE void ftnsm_implicit(int n, const ftnsm_gains *G, const ft_int *o, const ft_law_in *in,
+                                       double chi, double chi_dot, double nsig, double Gm, double phi_norm,
+                                       double K, double *tau, double *dxc, double *W) {
+    const double h = in->h;
+    const double *sigma = W + 2 * n, *S = W + 3 * n, *S_dot = W + 4 * n, *s_new = W + 6 * n;
+    double *u_acc = W + 5 * n;
+    const double h1 = in->xc[0], h2 = in->xc[1];
+    double rho, e1, e2, h1_new, h2_new;
+    int i;
+    rho = ftnsm_impl_update(n, G, o, h, nsig, phi_norm, K, W);
+    for (i = 0; i < n; ++i) u_acc[i] = in->ddq_d[i] - chi_dot * S[i] - chi * S_dot[i] - (sigma[i] - s_new[i]) / h;
+    ftnsm_torque(n, in, u_acc, tau);
+    e1 = h * G->ell1;
+    e2 = h * G->ell2;
+    h1_new = (h1 + e1 * rho) / (1.0 + e1 * G->d1);
+    h2_new = (h2 + e2 * rho * Gm) / (1.0 + e2 * G->d2);
+    dxc[0] = (h1_new - h1) / h;
+    dxc[1] = (h2_new - h2) / h;
+}
+
+double ft_ftnsm_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc, double *W) {
+    const int n = in->n;
+    double *z1 = W, *z2 = W + n, *u_acc = W + 5 * n;
+    const double *sigma = W + 2 * n, *S = W + 3 * n, *S_dot = W + 4 * n;
+    ftnsm_gains G;
+    double chi, chi_dot, nsig = 0.0, Gq = 0.0, ndq2 = 0.0, Gm, phi_hi, phi_norm, Omega, h1, h2, K, Gam;
+    int i, phi_element, second_phi;
+    ft_int uv;
+
+    ftnsm_unpack(n, g, o, &G);
+    for (i = 0; i < n; ++i) {
         z1[i] = in->q[i] - in->q_d[i];
         z2[i] = in->dq[i] - in->dq_d[i];
-        acc += z1[i] * z1[i];
     }
-    nrm1 = sqrt(acc);
-    /* ---- chi and chi_dot -------------------------------------------------------- */
-    if (surf == FT_SURFACE_FTNSM) {
-        const double La = g->Lambda_a, Lb = g->Lambda_b, Lc = g->Lambda_c;
-        const double x = Lb * ft_abspow(nrm1, Lc);
-        chi = 1.0 + 2.0 * La * atan(x) / FT_PI;
-        if (nrm1 == 0.0) {
-            chid = 0.0;
-        } else {
-            double dot = 0.0, pw;
-            for (i = 0; i < FT_NDOF; ++i) dot += z1[i] * z2[i];
-            if (Lc == 3.0)
-                pw = nrm1;
-            else if (Lc == 2.0)
-                pw = 1.0;
-            else
-                pw = pow(nrm1, Lc - 2.0);
-            chid = 2.0 * La * Lb * Lc / FT_PI * pw * dot / (1.0 + x * x);
-        }
-    } else {
-        chi = 1.0;
-        chid = 0.0;
-        if (surf == FT_SURFACE_NI) theta_el = 1;
-    }
-    /* ---- S, S_dot, sigma per joint ------------------------------------------------ */
-    th_norm = ft_switch_exponent(nrm1, hi);
-    ftnsm_j_coefficients(g, (int)o->j_coeff, r, state);
-    for (i = 0; i < FT_NDOF; ++i) {
-        const double a1 = g->a1[i], a2 = g->a2[i], D = g->Delta[i];
-        const double z = z1[i], dz = z2[i], az = fabs(z);
-        double th, sT, dT, sd, sdd;
-        int power;
-        if (surf == FT_SURFACE_HUANG_JIA)
-            th = hi;
-        else if (theta_el)
-            th = ft_switch_exponent(az, hi);
-        else
-            th = th_norm;
-        sT = ft_sigpow(z, th);
-        dT = ft_dsigpow(z, th, dz);
-        power = az >= D;
-        if (!power && o->sbar_switch != FT_SBAR_SWITCH_IGNORE) {
-            const double sb = dz + chi * (a1 * sT + a2 * ft_sigpow(z, r));
-            if (o->sbar_switch == FT_SBAR_SWITCH_EXACT)
-                power = sb == 0.0;
-            else
-                power = fabs(sb) < g->sbar_tol;
-        }
-        if (power) {
-            const double pz = pow(az, r); /* |z|^(r-1) = |z|^r / |z| */
-            sd = z > 0.0 ? pz : -pz;
-            if (dz == 0.0)
-                sdd = 0.0;
-            else if (az >= FT_Z_FLOOR)
-                sdd = r * (pz / az) * dz;
-            else
-                sdd = r * pow(FT_Z_FLOOR, r - 1.0) * dz;
-        } else {
-            const double j1 = state->j1[i], j2 = state->j2[i];
-            sd = j1 * z + j2 * ft_sign(z) * z * z;
-            sdd = j1 * dz + 2.0 * j2 * az * dz;
-        }
-        S[i] = a1 * sT + a2 * sd;
-        Sd[i] = a1 * dT + a2 * sdd;
-        sig[i] = dz + chi * S[i];
-    }
-    /* ---- ||sigma|| and Gm ---------------------------------------------------------- */
-    nsig = 0.0;
-    Gq = 0.0;
-    ndq2 = 0.0;
-    for (i = 0; i < FT_NDOF; ++i) {
-        nsig += sig[i] * sig[i];
+    ftnsm_surface(n, &G, o, W, &chi, &chi_dot);
+    for (i = 0; i < n; ++i) {
+        nsig += sigma[i] * sigma[i];
         Gq += in->q[i] * in->q[i];
         ndq2 += in->dq[i] * in->dq[i];
     }
-    *chi_out = chi;
-    *chid_out = chid;
-    *nsig_out = sqrt(nsig);
-    *Gm_out = sqrt(Gq) + ndq2;
-}
-
-/* saturate, check, and advance the state by forward Euler over loop.period */
-static inline FT_ALWAYS_INLINE int ftnsm_commit(const ft_loop *loop, double nsig, double h1, double h2,
-                                                double dxc[2], ft_ftnsm_state *state, ft_output *out) {
-    out->sigma_norm = nsig;
-    if (!ft_finish(loop, out, dxc, 2)) return FT_NONFINITE;
-    state->h[0] = h1 + loop->period * dxc[0];
-    state->h[1] = h2 + loop->period * dxc[1];
-    state->ticks += 1;
-    return FT_OK;
-}
-
-/* the step of the implicit law (loop.period > 0): (sigma_k - sigma_{k+1}) / h in
- * place of the reaching term, and implicit Euler of (24) with the leakage at the
- * new estimate and sigma_{k+1}, written as the derivative that the forward-Euler
- * update turns into the new estimate. Out of line: the explicit step stays as
- * compact and fast as without it. */
-static FT_NOINLINE int ftnsm_step_implicit(const ft_ftnsm_gains *g, const ft_ftnsm_options *o,
-                                           const ft_loop *loop, const ft_input *in, ft_ftnsm_state *state,
-                                           ft_output *out) {
-    double S[FT_NDOF], Sd[FT_NDOF], sig[FT_NDOF], snew[FT_NDOF], w[FT_NDOF];
-    double chi, chid, nsig, Gm, phi_norm, h1, h2, K, rho, e1, e2, h1n, h2n, dxc[2];
-    const double h = loop->period;
-    int i;
-
-    ftnsm_sliding(g, o, in, state, S, Sd, sig, &chi, &chid, &nsig, &Gm);
-    phi_norm = ft_switch_exponent(nsig, (double)g->phi1 / (double)g->phi2);
-    h1 = state->h[0];
-    h2 = state->h[1];
-    K = h1 + h2 * Gm;
-    rho = ftnsm_impl_update(g, o, h, nsig, phi_norm, K, sig, snew);
-    for (i = 0; i < FT_NDOF; ++i) w[i] = in->ddq_d[i] - chid * S[i] - chi * Sd[i] - (sig[i] - snew[i]) / h;
-    ft_model_torque(in, w, 0, out->command);
-    e1 = h * g->ell1;
-    e2 = h * g->ell2;
-    h1n = (h1 + e1 * rho) / (1.0 + e1 * g->d1);
-    h2n = (h2 + e2 * rho * Gm) / (1.0 + e2 * g->d2);
-    dxc[0] = (h1n - h1) / h;
-    dxc[1] = (h2n - h2) / h;
-    return ftnsm_commit(loop, nsig, h1, h2, dxc, state, out);
-}
-
-int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_loop *loop,
-                  const ft_input *in, ft_ftnsm_state *state, ft_output *out) {
-    double S[FT_NDOF], Sd[FT_NDOF], sig[FT_NDOF], w[FT_NDOF];
-    double chi, chid, nsig, Gm, phi_hi, phi_norm, Omega, h1, h2, K, Gam, dxc[2];
-    int i;
-
-    if (FT_UNLIKELY(o->discretization != FT_DISCRETIZATION_EXPLICIT)) {
-        /* what the Python law refuses, before anything is touched */
-        if (o->discretization != FT_DISCRETIZATION_IMPLICIT || o->uv == FT_UV_PRINTED) return FT_BAD_OPTION;
-        /* a zero period is the implicit law's h -> 0 limit, the explicit law (as in Python) */
-        if (loop->period > 0.0) return ftnsm_step_implicit(g, o, loop, in, state, out);
-    }
-    ftnsm_sliding(g, o, in, state, S, Sd, sig, &chi, &chid, &nsig, &Gm);
-    /* ---- reaching law, adaptive term, command ------------------------------------ */
-    phi_hi = (double)g->phi1 / (double)g->phi2;
+    nsig = sqrt(nsig);
+    Gm = sqrt(Gq) + ndq2; /* G = ||q|| + ||dq||^2 of (18) */
+    phi_hi = G.phi1 / G.phi2;
     phi_norm = ft_switch_exponent(nsig, phi_hi);
-    Omega = 1.0 + g->Psi - g->Psi * exp(-g->nu * ft_abspow(nsig, g->mu));
-    h1 = state->h[0];
-    h2 = state->h[1];
-    K = h1 + h2 * Gm;
-    Gam = g->Gamma;
-    for (i = 0; i < FT_NDOF; ++i) {
-        const double si = sig[i], asi = fabs(si);
-        const double ph = o->phi_switch == FT_PHI_SWITCH_ELEMENT ? ft_switch_exponent(asi, phi_hi) : phi_norm;
-        const double e2 = o->second_exponent == FT_SECOND_EXPONENT_PHI ? ph : g->varphi;
-        const double reach = Omega * (g->alpha3 * ft_sigpow(si, ph) + g->alpha4 * ft_sigpow(si, e2) + g->alpha5 * si);
-        double u_v;
-        if (o->uv == FT_UV_CORLESS) {
+    h1 = in->xc[0];
+    h2 = in->xc[1];
+    K = h1 + h2 * Gm; /* h1_hat + h2_hat G of (23) */
+    if (o[O_DISCRETIZATION] == DISCRETIZATION_IMPLICIT && in->h > 0.0) {
+        ftnsm_implicit(n, &G, o, in, chi, chi_dot, nsig, Gm, phi_norm, K, tau, dxc, W);
+        return nsig;
+    }
+    /* h == 0 (a continuous controller) is the implicit law's h -> 0 limit: the explicit one */
+    phi_element = o[O_PHI_SWITCH] == 1;
+    second_phi = o[O_SECOND_EXPONENT] == 1;
+    uv = o[O_UV];
+    Omega = ftnsm_Omega(&G, nsig);
+    Gam = G.Gamma;
+    for (i = 0; i < n; ++i) {
+        const double si = sigma[i], asi = fabs(si);
+        const double phi = phi_element ? ft_switch_exponent(asi, phi_hi) : phi_norm;
+        const double e = second_phi ? phi : G.varphi;
+        const double reach = Omega * (G.alpha3 * ft_sigpow(si, phi) + G.alpha4 * ft_sigpow(si, e) + G.alpha5 * si);
+        double u_v; /* (23) */
+        if (uv == UV_CORLESS) {
             if (K * asi >= Gam)
                 u_v = ft_sign(si) * K;
             else
                 u_v = si * K * K / Gam;
         } else if (asi >= Gam) {
             u_v = ft_sign(si) * K;
-        } else if (o->uv == FT_UV_LINEAR) {
+        } else if (uv == UV_LINEAR) {
             u_v = si * K / Gam;
-        } else {
+        } else { /* printed */
             u_v = si / (Gam * Gam) * K * K;
         }
-        w[i] = in->ddq_d[i] - chid * S[i] - chi * Sd[i] - reach - u_v;
+        u_acc[i] = in->ddq_d[i] - chi_dot * S[i] - chi * S_dot[i] - reach - u_v; /* (20), (21) */
     }
-    ft_model_torque(in, w, 0, out->command);
-    dxc[0] = g->ell1 * (nsig - g->d1 * h1);
-    dxc[1] = g->ell2 * (nsig * Gm - g->d2 * h2);
-    return ftnsm_commit(loop, nsig, h1, h2, dxc, state, out);
+    ftnsm_torque(n, in, u_acc, tau);
+    dxc[0] = G.ell1 * (nsig - G.d1 * h1); /* (24) */
+    dxc[1] = G.ell2 * (nsig * Gm - G.d2 * h2);
+    return nsig;
 }
+
+static int ftnsm_n_state(int n) {
+    (void)n;
+    return 2;
+}
+
+static long ftnsm_gains_size(int n) { return FT_FTNSM_ROW(n); }
+
+const ft_law_family ft_law_ftnsm = {"ftnsm", FT_LAW_FTNSM, ft_ftnsm_law, ftnsm_n_state, ftnsm_gains_size, FT_FTNSM_NOPT};

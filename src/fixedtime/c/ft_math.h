@@ -1,12 +1,12 @@
-/* Internal helpers of the fixedtime C controllers (not part of the API).
- * Each one evaluates exactly what the Python package's compiled kernels do, in
- * the same order of operations, so that both give the same numbers. */
+/* Scalar helpers of the fixedtime engine's control laws (not part of any API).
+ * Each one evaluates exactly what the Python package's helpers of the same name
+ * (fixedtime._kernels.mathops: sign, sigpow, abspow, switch_exponent, dsigpow,
+ * pow_slope) do, in the same order of operations and with the same libm calls,
+ * so that both give the same numbers. Depends on <math.h> only. */
 #ifndef FIXEDTIME_FT_MATH_H
 #define FIXEDTIME_FT_MATH_H
 
 #include <math.h>
-
-#include "ft.h"
 
 #define FT_PI 3.141592653589793
 
@@ -72,44 +72,6 @@ static inline void ft_pow_slope(double a, double e, double *p, double *d) {
         *p = pow(a, e);
         *d = e * *p / a;
     }
-}
-
-/* tau = b0 + M0 w with b0 = C0 dq + G0 (plus an extra per-joint term) */
-static inline void ft_model_torque(const ft_input *in, const double w[FT_NDOF], const double extra[FT_NDOF],
-                                   double cmd[FT_NDOF]) {
-    int i, j;
-    for (i = 0; i < FT_NDOF; ++i) {
-        double t = in->G0[i] + in->C0dq[i];
-        if (extra) t += extra[i];
-        for (j = 0; j < FT_NDOF; ++j) t += in->M0[i][j] * w[j];
-        cmd[i] = t;
-    }
-}
-
-/* Saturate the command into out->tau; zero dxc under FREEZE anti-windup while
- * saturated; returns 1 when the command, torque and dxc are all finite. */
-static inline int ft_finish(const ft_loop *loop, ft_output *out, double *dxc, int nx) {
-    int i, sat = 0, ok = 1;
-    for (i = 0; i < FT_NDOF; ++i) {
-        double c = out->command[i], L = loop->torque_limit[i];
-        if (c > L) {
-            out->tau[i] = L;
-            sat = 1;
-        } else if (c < -L) {
-            out->tau[i] = -L;
-            sat = 1;
-        } else {
-            out->tau[i] = c;
-        }
-    }
-    out->saturated = sat;
-    if (sat && loop->anti_windup == FT_ANTI_WINDUP_FREEZE)
-        for (i = 0; i < nx; ++i) dxc[i] = 0.0;
-    for (i = 0; i < FT_NDOF; ++i)
-        if (!isfinite(out->tau[i]) || !isfinite(out->command[i])) ok = 0;
-    for (i = 0; i < nx; ++i)
-        if (!isfinite(dxc[i])) ok = 0;
-    return ok;
 }
 
 #endif /* FIXEDTIME_FT_MATH_H */
