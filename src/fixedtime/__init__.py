@@ -11,15 +11,6 @@ reproduction.
 ``import fixedtime`` does not need the optional Pinocchio library.
 """
 
-from ._cache import kernel_cache
-
-with kernel_cache():
-    # every module with compiled kernels is imported here, inside the cache context
-    from . import _kernels  # noqa: F401
-    from ._kernels import loop as _loop  # noqa: F401
-    from ._kernels import families as _families  # noqa: F401
-    from ._kernels import batch as _batch  # noqa: F401
-
 from .controllers import (ANFTSMC, ANFTSMCGains, AdaptiveFTNSM, ComputedTorque, CTCGains,
                           FTNSMGains)
 from .controllers.factory import make_controller
@@ -35,6 +26,7 @@ from .results import Result
 from .simulate import simulate
 from .status import Status
 from .realtime import RealTimeController
+from ._core import get_threads, set_threads
 
 __version__ = "0.1.0"
 
@@ -45,7 +37,7 @@ __all__ = [
     "ComputedTorque", "CTCGains", "AdaptiveFTNSM", "FTNSMGains", "ANFTSMC", "ANFTSMCGains",
     "PaperReference", "ConstantReference", "SinusoidReference", "QuinticReference", "CallableReference",
     "PaperDisturbance", "ZeroDisturbance", "SinusoidalDisturbance", "ScaledDisturbance",
-    "CallableDisturbance",
+    "CallableDisturbance", "get_threads", "set_threads",
 ]
 
 #: names imported on first access: (module, attribute or None for the module itself)

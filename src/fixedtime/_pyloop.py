@@ -2,8 +2,9 @@
 
 :func:`fixedtime.simulate` sends here any plant (or nominal model) without a
 ``kernel_spec``, e.g. a :class:`~fixedtime.plants.pinocchio.PinocchioRobot`. The
-loop is a line-by-line transcription of :func:`fixedtime._kernels.loop.simulate_one`
-(save every sample, no in-kernel metrics) with the same semantics:
+loop is a line-by-line transcription of the engine's ``ft_run``
+(``src/fixedtime/c/ft_loop.c``; save every sample, no in-loop metrics) with the same
+semantics:
 
 * classic RK4 on the grid t_k = t0 + k dt; the reference and disturbance come from
   the half-step grid arrays of the :class:`~fixedtime.simulate.LoopSetup`
@@ -14,23 +15,20 @@ loop is a line-by-line transcription of :func:`fixedtime._kernels.loop.simulate_
   one period late;
 * saturation to ``tau_lim`` (the controller keeps its own unsaturated command),
   ``anti_windup`` "freeze" zeroes dxc while any joint saturates;
-* measurement noise from the same counter-based generator
-  (:func:`fixedtime._kernels.rng.gaussian`, held over the RK stages of a step) and
-  quantisation of q;
+* measurement noise from the engine's counter-based generator (``ft_gaussian``, held
+  over the RK stages of a step) and quantisation of q;
 * status 0 ok, 1 diverged, 2 non-finite, stopping at the first event and keeping
   every sample before it.
 
-The step has one definition: the stage states (``_stage``), measurement
-(``_measure``), command application with delay, saturation and anti-windup
-(``_apply``) and the RK4 / forward-Euler update (``_advance``) are the compiled
-loop's own helpers, called here from Python; only the dynamics differ (Python
-methods instead of the compiled plant). The
-control law is the controller's compiled law (:mod:`fixedtime._kernels.families`),
-fed with M0 and b0 = C0 dq + G0 from the nominal model's Python methods; the plant
-acceleration comes from the plant's ``forward_dynamics``. One difference remains:
-the compiled loop solves with a Cholesky factorisation and reports a mass matrix
-that is not positive definite as non-finite; here a failed or non-finite
-``forward_dynamics`` is reported as non-finite.
+The stage states (:func:`_stage`), measurement (:func:`_measure`), command
+application with delay, saturation and anti-windup (:func:`_apply`) and the RK4 /
+forward-Euler update (:func:`_advance`) are written below in the engine's order of
+operations; the control law is the engine's own (``_engine.law_eval``), fed with M0
+and b0 = C0 dq + G0 from the nominal model's Python methods; the plant acceleration
+comes from the plant's ``forward_dynamics``. One difference remains: the engine
+solves with a Cholesky factorisation and reports a mass matrix that is not positive
+definite as non-finite; here a failed or non-finite ``forward_dynamics`` is
+reported as non-finite.
 """
 
 from __future__ import annotations
@@ -48,11 +46,85 @@ def _finite(v) -> bool:
     return bool(np.isfinite(v).all())
 
 
+def _stage(st, n, nx, hold, dt, gi, q, dq, xc, kq, kdq, kxc, qs, dqs, xcs):
+    """State of RK stage ``st`` (0..3) of the step from (q, dq, xc) into (qs, dqs,
+    xcs); returns (time offset h, grid row). A sampled controller (hold 1) keeps
+    the tick's state over the stages."""
+    if st == 0:
+        qs[:] = q
+        dqs[:] = dq
+        xcs[:nx] = xc[:nx]
+        return 0.0, gi
+    h = dt if st == 3 else 0.5 * dt
+    gs = gi + 2 if st == 3 else gi + 1
+    for i in range(n):
+        qs[i] = q[i] + h * kq[st - 1, i]
+        dqs[i] = dq[i] + h * kdq[st - 1, i]
+    if hold == 0:
+        for i in range(nx):
+            xcs[i] = xc[i] + h * kxc[st - 1, i]
+    return h, gs
+
+
+def _measure(n, k, q, dq, std_q, std_dq, quant, seed, noisy, qm, dqm, gaussian):
+    """The measurement of step k: noise held over its stages, then quantisation of q."""
+    for i in range(n):
+        if noisy:
+            a = q[i] + std_q[i] * gaussian(seed, k, i, 0)
+            b = dq[i] + std_dq[i] * gaussian(seed, k, i, 1)
+        else:
+            a = q[i]
+            b = dq[i]
+        if quant > 0.0:
+            a = quant * float(np.floor(a / quant + 0.5))
+        qm[i] = a
+        dqm[i] = b
+
+
+def _apply(n, nx, delayed, lim, anti_windup, cmd, prev_cmd, dxc, app):
+    """The command as the plant receives it (delay, saturation, anti-windup);
+    returns whether app, cmd and dxc are finite."""
+    src = prev_cmd.copy() if delayed else cmd
+    if delayed:
+        prev_cmd[:] = cmd
+    sat = False
+    for i in range(n):
+        c = src[i]
+        L = lim[i]
+        if c > L:
+            app[i] = L
+            sat = True
+        elif c < -L:
+            app[i] = -L
+            sat = True
+        else:
+            app[i] = c
+    if sat and anti_windup == 1:
+        dxc[:nx] = 0.0
+    return _finite(app) and _finite(cmd) and _finite(dxc[:nx])
+
+
+def _advance(n, nx, hold, tick, period, dt, q, dq, xc, kq, kdq, kxc, dxc_tick):
+    """RK4 combination of the stage slopes (and, for a stage controller, of its
+    state); a sampled controller's state moves by forward Euler at its ticks.
+    Returns True when the new state is finite."""
+    w = dt / 6.0
+    for i in range(n):
+        q[i] += w * (kq[0, i] + 2.0 * kq[1, i] + 2.0 * kq[2, i] + kq[3, i])
+        dq[i] += w * (kdq[0, i] + 2.0 * kdq[1, i] + 2.0 * kdq[2, i] + kdq[3, i])
+    if hold == 0:
+        for i in range(nx):
+            xc[i] += w * (kxc[0, i] + 2.0 * kxc[1, i] + 2.0 * kxc[2, i] + kxc[3, i])
+    elif tick:
+        for i in range(nx):
+            xc[i] += period * dxc_tick[i]
+    return _finite(q) and _finite(dq) and _finite(xc[:nx])
+
+
 def simulate_python(plant, controller, setup, q0, dq0, xc0):
     """Run one closed loop of ``plant`` under ``controller`` with the validated
     ``setup`` (from :func:`fixedtime.simulate.prepare`); returns a Result."""
-    from ._kernels.loop import _advance, _apply, _measure, _stage
-    from ._kernels.families import control_law, needs_implicit
+    from . import _engine
     from .results import make_result
 
     n, N, dt, t0 = setup.n, setup.N, setup.dt, setup.t0
@@ -63,7 +135,9 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     Rq, Rdq, Rddq, dist = setup.ref_q, setup.ref_dq, setup.ref_ddq, setup.dist
     model = controller.model
     ccode, cg, co = controller.kernel_spec()
-    compiled_law = control_law(ccode, needs_implicit(ccode, co))[1]
+    cg = np.ascontiguousarray(cg, dtype=np.float64)
+    co = np.ascontiguousarray(co, dtype=np.int64)
+    gaussian = _engine.gaussian
     nx = controller.n_state
     nxb = max(nx, 1)
 
@@ -106,13 +180,11 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
             cmd[:] = np.nan
             dxc[:] = np.nan
             return -1.0
-        return compiled_law(cg, co, n, t, hc, qm, dqm, Rq, Rdq, Rddq, gs, xcs, M0, b0, cmd, dxc, W)
-
-    # compile (or load from the cache) the law for Python arguments before timing
-    xcs[:] = xc
-    law(t0, q.copy(), dq.copy(), 0)
-    W[:] = 0.0
-    dxc[:] = 0.0
+        if M0.shape != (n, n) or b0.shape != (n,):
+            cmd[:] = np.nan
+            dxc[:] = np.nan
+            return -1.0
+        return _engine.law_eval(ccode, cg, co, hc, qm, dqm, Rq[gs], Rdq[gs], Rddq[gs], xcs, M0, b0, cmd, dxc, W)
 
     status = STATUS_OK
     klast = -1
@@ -123,17 +195,17 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
         t = t0 + k * dt
         gi = 2 * k
         for st in range(4):
-            # ---- stage state and time (the compiled loop's own helper) ----------
+            # ---- stage state and time ------------------------------------------------
             h, gs = _stage(st, n, nx, hold, dt, gi, q, dq, xc, kq, kdq, kxc, qs, dqs, xcs)
             # ---- controller --------------------------------------------------
             if hold == 0 or (st == 0 and k % every == 0):
-                _measure(n, k, qs, dqs, std_q, std_dq, quant, seed, noisy, qm, dqm)
+                _measure(n, k, qs, dqs, std_q, std_dq, quant, seed, noisy, qm, dqm, gaussian)
                 sn = law(t + h, qm, dqm, gs)
                 if st == 0:
                     signorm = sn
-                ok = _apply(n, nx, hold == 1 and delay == 1, lim, aw, cmd, prev_cmd, dxc, app, st == 0)
+                ok = _apply(n, nx, hold == 1 and delay == 1, lim, aw, cmd, prev_cmd, dxc, app)
                 kxc[st, :nx] = dxc[:nx]
-                if not ok:
+                if st == 0 and not ok:
                     status = STATUS_NONFINITE
                     break
             if st == 0:

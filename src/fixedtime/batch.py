@@ -157,7 +157,7 @@ def _rows(name, arr, B, width, dtype=np.float64):
 def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=None,
                    plant_params=None, model_params=None, gains=None, options=None, xc0=None,
                    window=(5.0, 30.0), tolerances=DEFAULT_TOLERANCES, sigma_band=0.01, save_every=0,
-                   executor=None, chunk_size=None, check_gains=True, **run_options) -> BatchResult:
+                   executor=None, chunk_size=None, check_gains=True, threads=None, **run_options) -> BatchResult:
     """Run B closed loops at once; B is the number of rows of ``q0``.
 
     ``plant`` and ``controller`` are templates (their compiled family and
@@ -190,7 +190,14 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     the batch is split into chunks of ``chunk_size`` runs (None: sized from the
     cost of one run, :func:`fixedtime.executors.chunk_size_for`), a chunk whose
     worker died is resubmitted (:func:`fixedtime.executors.map_chunks`).
+    ``threads``: without an executor, the batch runs in this process on that many
+    threads (None: :func:`fixedtime.set_threads`, else the ``FIXEDTIME_THREADS``
+    environment variable, else the CPUs this process may use); each run's result is
+    the same bit for bit whatever the thread count. A chunk an executor runs uses
+    one thread.
     """
+    from . import _core
+
     plants = list(plant) if isinstance(plant, (list, tuple)) else None
     ctrls = list(controller) if isinstance(controller, (list, tuple)) else None
     p_tmpl = plants[0] if plants else plant
@@ -199,6 +206,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     if isinstance(options, RunOptions):
         run_opts, options = options, None
     check_executor(executor)
+    threads = _core.get_threads() if threads is None else integer("threads", threads, minimum=1)
     save_every = integer("save_every", save_every)
     shape = np.shape(q0) if not isinstance(q0, (str, bytes)) else ()
     runs = shape[0] if len(shape) == 2 else 1
@@ -283,11 +291,11 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     if chunk_size is not None:
         chunk_size = integer("chunk_size", chunk_size, minimum=1)  # None: sized by the cost of a run
     seeds = setup.seed + np.arange(B, dtype=np.int64)
-    from ._kernels.families import share_tree_model
+    from .plants.tree import share_tree_model
 
     pcode, PP, mcode = share_tree_model(pcode, PP, mcode, MP)
     job = dict(pcode=pcode, mcode=mcode, ccode=ccode, n=n, nx=nx, setup=setup, tols=tols,
-               w0=w0, w1=w1, sigma_band=sigma_band, save_every=int(save_every))
+               w0=w0, w1=w1, sigma_band=sigma_band, save_every=int(save_every), threads=threads)
     arrays = dict(PP=PP, MP=MP, CG=CG, CO=CO, Q0=Q0, DQ0=DQ0, XC0=XC0, seeds=seeds)
     t_start = time.perf_counter()
     if executor is None:
@@ -297,7 +305,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
 
         size = int(chunk_size) if chunk_size is not None else auto_chunk_size(executor, B, N, n)
         bounds = [(a, min(a + size, B)) for a in range(0, B, size)]
-        job = dict(job, serial=True)
+        job = dict(job, threads=1)
         parts = map_chunks(executor, _run_chunk, [(job, {k: v[a:b] for k, v in arrays.items()}) for a, b in bounds])
         out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     wall = time.perf_counter() - t_start
@@ -361,7 +369,7 @@ def _check_params(name, tmpl, arr):
 
 def _check_tree_row(row, ref):
     """A tree parameter row against its template ``ref`` (same size already)."""
-    from ._kernels.tree import TREE_HEADER, TREE_STRIDE
+    from .plants.tree import TREE_HEADER, TREE_STRIDE
 
     n = int(ref[0])
     if row[0] != ref[0]:
@@ -394,12 +402,9 @@ def _check_gains(tmpl, CG):
 
 
 def _run_chunk(job, arrays):
-    """Run one chunk of a batch (top level, so process pools can pickle it)."""
-    from ._kernels.batch import batch_kernel
-    from ._kernels.families import needs_implicit
-
-    kernel = batch_kernel(job["pcode"], job["mcode"], job["ccode"], serial=bool(job.get("serial")),
-                          implicit=needs_implicit(job["ccode"], arrays["CO"]))
+    """Run one chunk of a batch (top level, so process pools can pickle it): on
+    ``job["threads"]`` threads (one for a chunk an executor runs)."""
+    from . import _core
 
     setup = job["setup"]
     n, nx, N = job["n"], job["nx"], setup.N
@@ -407,25 +412,25 @@ def _run_chunk(job, arrays):
     K = job["tols"].size
     se = job["save_every"]
     S = N // se + 1 if se > 0 else 0
-    OQ = np.zeros((B, S, n))
-    ODQ = np.zeros((B, S, n))
-    OTAU = np.zeros((B, S, n))
-    OXC = np.zeros((B, S, nx))
-    OSIG = np.zeros((B, S))
-    OM = np.zeros((B, 5 * n + K * n + 2))
-    status = np.zeros(B, dtype=np.int64)
-    klast = np.zeros(B, dtype=np.int64)
-    kernel(job["pcode"], arrays["PP"], job["mcode"], arrays["MP"], job["ccode"], arrays["CG"],
-                  arrays["CO"], n, nx, setup.ref_q, setup.ref_dq, setup.ref_ddq, setup.dist,
-                  arrays["Q0"], arrays["DQ0"], arrays["XC0"], setup.t0, setup.dt, N,
-                  setup.hold, setup.every, setup.delay, setup.tau_lim, setup.anti_windup,
-                  setup.std_q, setup.std_dq, setup.quant, arrays["seeds"], setup.noisy, setup.bound,
-                  se, OQ, ODQ, OTAU, OXC, OSIG,
-                  True, job["w0"], job["w1"], job["tols"], job["sigma_band"], OM, status, klast)
-    out = dict(OM=OM, status=status, klast=klast)
+    out = dict(metrics=np.zeros((B, _core.metric_size(n, K))), status=np.zeros(B, dtype=np.int64),
+               klast=np.zeros(B, dtype=np.int64))
     if se > 0:
-        out.update(OQ=OQ, ODQ=ODQ, OTAU=OTAU, OXC=OXC, OSIG=OSIG)
-    return out
+        out.update(q=np.zeros((B, S, n)), dq=np.zeros((B, S, n)), tau=np.zeros((B, S, n)),
+                   xc=np.zeros((B, S, nx)), sig=np.zeros((B, S)))
+    f64 = np.float64
+    rows = tuple(np.ascontiguousarray(arrays[k], dtype=f64) for k in ("PP", "MP", "CG")) \
+        + (np.ascontiguousarray(arrays["CO"], dtype=np.int64),) \
+        + tuple(np.ascontiguousarray(arrays[k], dtype=f64) for k in ("Q0", "DQ0")) \
+        + (np.ascontiguousarray(arrays["XC0"] if nx else np.zeros((B, 1)), dtype=f64),
+           np.ascontiguousarray(arrays["seeds"], dtype=np.int64))
+    settings = _core.run_settings(setup, save_every=se, metrics=True, window=(job["w0"], job["w1"]),
+                                  tols=job["tols"], sigma_band=job["sigma_band"])
+    _core.run_rows((job["pcode"], job["mcode"], job["ccode"]), n, nx, rows, _core.grid_of(setup), settings, out,
+                   threads=job.get("threads", 1))
+    res = dict(OM=out["metrics"], status=out["status"], klast=out["klast"])
+    if se > 0:
+        res.update(OQ=out["q"], ODQ=out["dq"], OTAU=out["tau"], OXC=out["xc"], OSIG=out["sig"])
+    return res
 
 
 def _assemble(out, setup, tols, window, sigma_band, wall, se, n, initial=None):

@@ -7,12 +7,16 @@ derivative from the current state, saturate, then ``xc += period * dxc``. Given
 the same measurements it returns the same torques as a zoh simulation, bit for
 bit (``tests/test_realtime.py`` checks this on a recorded trajectory).
 
-A call allocates nothing: the state and every scratch buffer live in two
-preallocated arrays, the compiled tick (``fixedtime._kernels.loop.control_tick``)
-works in place, and the reference is evaluated ahead in blocks of ticks on the
-grid ``t0 + k * period`` (one block refill, which allocates, every
-``block`` ticks). ``step`` returns a read-only view of the torque buffer that the
-next call overwrites: copy it if you keep it.
+A call allocates nothing: the state and every scratch buffer live in
+preallocated arrays, the engine's tick (``ft_tick`` in ``src/fixedtime/c/ft_loop.c``,
+the function the exported C controller runs too) works in place, and the reference
+is evaluated ahead in blocks of ticks on the grid ``t0 + k * period`` (one block
+refill, which allocates, every ``block`` ticks). ``step`` is the engine's own
+method: a call from Python goes straight to C. It returns a read-only view of the
+torque buffer that the next call overwrites: copy it if you keep it.
+
+Ticks must come in increasing time: a time at or before the last tick's is a
+ValueError (the state would otherwise advance twice for one instant).
 
 Example::
 
@@ -25,6 +29,7 @@ Example::
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 
@@ -69,9 +74,6 @@ class RealTimeController:
 
     def __init__(self, controller, reference, period=None, *, block=4096, xc0=None, options=None,
                  **run_options):
-        from ._kernels.families import needs_implicit
-        from ._kernels.loop import RT_OK, rt_offsets, tick_kernel
-
         if not isinstance(controller, ControllerBase):
             raise TypeError(f"controller must be a fixedtime controller, got {type(controller).__name__}")
         if not isinstance(reference, Reference):
@@ -114,53 +116,51 @@ class RealTimeController:
         self.n = n
         self.nx = nx = controller.n_state
         self._xc0 = controller.initial_state() if xc0 is None else controller.check_state(xc0, "xc0")
+        from . import _engine
+
         mcode, mp = controller.model.kernel_spec()
         ccode, cg, co = controller.kernel_spec()
-        mp = np.asarray(mp, dtype=np.float64)
-        cg = np.asarray(cg, dtype=np.float64)
-        co = np.asarray(co, dtype=np.int64)
-        offs = rt_offsets(n, nx, mp.size, cg.size)
-        (o_lim, o_mp, o_cg, o_xc, o_dxc, _, _, _, _, o_cmd, o_tau, _, size) = offs
-        self._I = np.concatenate([np.array([mcode, ccode, n, nx, _ANTI_WINDUP.index(aw), mp.size, cg.size,
-                                            0, co.size], dtype=np.int64), co])
-        F = np.zeros(size)
-        F[0] = self.t0
-        F[1] = self.period
-        F[2] = math.nan
-        F[o_lim:o_lim + n] = lim
-        F[o_mp:o_mp + mp.size] = mp
-        F[o_cg:o_cg + cg.size] = cg
-        self._F = F
-        self._sl_xc = slice(o_xc, o_xc + nx)
-        self._tau = F[o_tau:o_tau + n]
+        self._mp = np.ascontiguousarray(mp, dtype=np.float64)
+        self._cg = np.ascontiguousarray(cg, dtype=np.float64)
+        self._co = np.ascontiguousarray(co, dtype=np.int64)
+        self._lim = np.ascontiguousarray(lim, dtype=np.float64)
+        self._xc = np.zeros(nx)
+        self._cmd = np.zeros(n)
+        self._tau = np.zeros(n)
         self._tau_out = self._tau.view()
         self._tau_out.flags.writeable = False
-        self._cmd = F[o_cmd:o_cmd + n]
         self._block = int(block)
         self._R = np.zeros((3, self._block, n))
-        self._R1 = np.zeros((3, 1, n))
-        # compiled for this model family and law only
-        self._tick = tick_kernel(mcode, ccode, needs_implicit(ccode, co))
-        self._OK = RT_OK
+        # the engine's scratch of one tick (M0, b0, the law's rows, dxc, the model family's own)
+        self._work = np.zeros(_engine.tick_work_size(int(mcode), int(ccode), n))
+        me = weakref.ref(self)  # the tick calls back into _slow without keeping self alive
+
+        def slow(t, q, dq, code):
+            return me()._slow(t, q, dq, code)
+
+        self._tick = _engine.Tick(int(mcode), int(ccode), n, self.period, float(self.t0), self._mp, self._cg, self._co,
+                                  self._lim, _ANTI_WINDUP.index(aw), self._xc, self._cmd, self._tau, self._R,
+                                  self._work, self._tau_out, slow)
+        #: step(t, q, dq) -> tau: the engine's tick, called from Python without a Python frame
+        self.step = self._tick.step
         self.reset()
-        # compile (or load) now, so that the first real tick is not the slow one
-        self._tick(self.t0, np.zeros(n), np.zeros(n), 0, self._R, self._F.copy(), self._I.copy())
 
     # ------------------------------------------------------------------------------
     def reset(self, xc0=None):
-        """Back to the initial controller state (or ``xc0``) and tick block 0."""
+        """Back to the initial controller state (or ``xc0``) and tick block 0; the
+        next tick may be at any time on the grid."""
         if xc0 is not None:
             self._xc0 = self.controller.check_state(xc0, "xc0")
-        self._F[self._sl_xc] = self._xc0
-        self._F[2] = math.nan
+        self._xc[:] = self._xc0
         self._tau[:] = 0.0
         self._cmd[:] = 0.0
+        self._tick.reset()
         self._fill(0)
 
     @property
     def state(self) -> np.ndarray:
         """The controller state used at the next tick (a copy)."""
-        return self._F[self._sl_xc].copy()
+        return self._xc.copy()
 
     @property
     def command(self) -> np.ndarray:
@@ -170,54 +170,65 @@ class RealTimeController:
     @property
     def sigma_norm(self) -> float:
         """||sigma|| at the last tick (-1 without a sliding variable, nan before the first)."""
-        return float(self._F[2])
+        return float(self._tick.sigma_norm)
 
     def _fill(self, k_lo):
         """Evaluate the reference at ticks k_lo .. k_lo + block - 1."""
         t = self.t0 + self.period * np.arange(k_lo, k_lo + self._block, dtype=np.float64)
         for j, arr in enumerate(self.reference.evaluate(t)):
             self._R[j] = arr
-        self._I[7] = k_lo
+        self._tick.k_lo = int(k_lo)
 
-    def step(self, t, q, dq):
+    def step(self, t, q, dq):  # replaced per instance by the engine's tick (see __init__)
         """Torque for the measurement (q, dq) at time t, and advance the state.
 
-        q, dq: float64 arrays of length n (anything else is converted, slower).
+        t: the tick's time [s], later than the last tick's; q, dq: float64 arrays of
+        length n (other numbers and sequences of length n are converted, slower).
         Returns a read-only view of the torque buffer, overwritten by the next call.
         """
-        if q.__class__ is not np.ndarray or dq.__class__ is not np.ndarray or t.__class__ is not float:
-            return self._slow(t, q, dq, None)
-        code = self._tick(t, q, dq, -1, self._R, self._F, self._I)
-        if code != self._OK:
-            return self._slow(t, q, dq, code)
-        return self._tau_out
+        return self._tick.step(t, q, dq)
+
+    # the engine's reasons for leaving its fast path (fixedtime/_ext/py_run.c)
+    _NEED_REFERENCE, _OFF_GRID, _NONFINITE, _BAD_INPUT, _NOT_LATER = 1, 2, 3, 4, 5
+
+    def _measurement(self, name, v):
+        if v is None or isinstance(v, (str, bytes)):
+            raise TypeError(f"{name} must be a float array of length {self.n}, got {type(v).__name__}")
+        arr = np.asarray(v)
+        if arr.shape != (self.n,):
+            raise ValueError(f"{name} must have shape ({self.n},), got shape {arr.shape}")
+        return vector(name, arr, self.n)
 
     def _slow(self, t, q, dq, code):
-        from ._kernels.loop import RT_BAD_SIZE, RT_NEED_REFERENCE, RT_NONFINITE, RT_OFF_GRID
-
-        if t.__class__ is not float:  # an int, numpy scalar, ... (a string or None: TypeError naming t)
-            t = finite_float("t", t)
-
-        if code is None or code == RT_BAD_SIZE:
-            q = vector("q", q, self.n)
-            dq = vector("dq", dq, self.n)
-            code = self._tick(t, q, dq, -1, self._R, self._F, self._I)
-        if code == RT_NEED_REFERENCE:
-            k = int(math.floor((t - self.t0) / self.period + 0.5))
-            if k < 0:
-                raise ValueError(f"t={t!r} is before t0={self.t0!r}")
-            self._fill(k)
-            code = self._tick(t, q, dq, -1, self._R, self._F, self._I)
-        if code == RT_OFF_GRID:
-            t = finite_float("t", t)
-            for j, arr in enumerate(self.reference.evaluate(np.array([t]))):
-                self._R1[j] = arr
-            code = self._tick(t, q, dq, 0, self._R1, self._F, self._I)
-        if code == RT_NONFINITE:
+        """The engine's tick left its fast path with ``code``: convert what can be
+        converted, raise a clear error for the rest, refill the reference block or
+        evaluate the reference at an off-grid time, and tick."""
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)):
+            raise TypeError(f"t must be a number (the tick's time in s), got {type(t).__name__}")
+        t = finite_float("t", t)
+        last = self._tick.last_t
+        if not t > last:
+            raise ValueError(f"t={t!r} is not later than the last tick (t={last!r}): ticks must come in "
+                             "increasing time (reset() starts again)")
+        if t < self.t0 - 1e-6 * self.period:
+            raise ValueError(f"t={t!r} is before t0={self.t0!r}")
+        q = self._measurement("q", q)
+        dq = self._measurement("dq", dq)
+        k = int(math.floor((t - self.t0) / self.period + 0.5))
+        on_grid = abs(t - (self.t0 + k * self.period)) <= 1e-6 * self.period
+        if on_grid:
+            gi = k - self._tick.k_lo
+            if not 0 <= gi < self._block:
+                self._fill(k)
+                gi = 0
+            row = [self._R[j, gi] for j in range(3)]
+        else:
+            row = [np.ascontiguousarray(arr[0], dtype=np.float64)
+                   for arr in self.reference.evaluate(np.array([t]))]
+        code = self._tick.row(t, q, dq, *row)
+        if code == self._NONFINITE:
             raise FloatingPointError(f"non-finite torque or state derivative at t={t!r} "
                                      "(state left unchanged)")
-        if code != self._OK:
-            raise ValueError(f"q and dq must be float arrays of length {self.n}")
         return self._tau_out
 
     def __repr__(self):

@@ -3,7 +3,7 @@
 ``simulate(plant, controller, reference, *, q0, ...)`` integrates the true
 ``plant`` under ``controller`` (which holds its own nominal model) with classic
 RK4 on the grid t_k = t0 + k dt and returns a :class:`~fixedtime.results.Result`.
-Compiled plants run in one Numba kernel (:mod:`fixedtime._kernels.loop`).
+Compiled plants run in the C engine's closed loop (``src/fixedtime/c/ft_loop.c``).
 The run options (time grid, sampling, limits, noise, bound) are a
 :class:`~fixedtime.options.RunOptions`, given as keywords or as ``options=``.
 """
@@ -174,36 +174,30 @@ def simulate(plant, controller, reference, *, q0, dq0=None, disturbance=None, xc
 
 
 def _run_compiled(plant, controller, setup, q0, dq0, xc0):
-    from ._kernels.families import needs_implicit, share_tree_model
-    from ._kernels.loop import run_kernel, simulate_one_kernel
+    from . import _core
+    from .plants.tree import share_tree_model
 
     n, N, nx = setup.n, setup.N, controller.n_state
     pcode, pp = plant.kernel_spec()
     mcode, mp = controller.model.kernel_spec()
     pcode, pp, mcode = share_tree_model(pcode, pp, mcode, mp)
     ccode, cg, co = controller.kernel_spec()
-    implicit = needs_implicit(ccode, co)
-    simulate_one = simulate_one_kernel(pcode, mcode, ccode, implicit=implicit)  # these families only
     S = N + 1
-    out_q = np.empty((S, n))
-    out_dq = np.empty((S, n))
-    out_tau = np.empty((S, n))
-    out_xc = np.empty((S, nx))
-    out_sig = np.empty(S)
-    args = [pcode, pp, mcode, mp, ccode, cg, co, n, nx,
-            setup.ref_q, setup.ref_dq, setup.ref_ddq, setup.dist,
-            q0, dq0, np.asarray(xc0, dtype=np.float64), setup.t0, setup.dt, N,
-            setup.hold, setup.every, setup.delay, setup.tau_lim, setup.anti_windup,
-            setup.std_q, setup.std_dq, setup.quant, setup.seed, setup.noisy, setup.bound,
-            1, out_q, out_dq, out_tau, out_xc, out_sig,
-            False, 0.0, 0.0, np.zeros(0), 0.0, np.zeros(0)]
-    if not getattr(run_kernel(pcode, mcode, ccode, implicit), "signatures", True):  # plain Python: no JIT
-        # compile (or load from cache) first, so wall_time measures the run alone
-        warm = list(args)
-        warm[18] = 0
-        simulate_one(*warm)
+    out_q = np.empty((1, S, n))
+    out_dq = np.empty((1, S, n))
+    out_tau = np.empty((1, S, n))
+    out_xc = np.empty((1, S, nx))
+    out_sig = np.empty((1, S))
+    status = np.zeros(1, dtype=np.int64)
+    klast = np.zeros(1, dtype=np.int64)
+    rows = (_core.row(pp), _core.row(mp), _core.row(cg), _core.row(co, np.int64), _core.row(q0), _core.row(dq0),
+            _core.row(xc0 if nx else np.zeros(1)), np.array([setup.seed], dtype=np.int64))
+    outputs = dict(status=status, klast=klast, q=out_q, dq=out_dq, tau=out_tau, xc=out_xc, sig=out_sig)
+    settings = _core.run_settings(setup, save_every=1)
     t_start = time.perf_counter()
-    status, klast = simulate_one(*args)
+    _core.run_rows((pcode, mcode, ccode), n, nx, rows, _core.grid_of(setup), settings, outputs)
     wall = time.perf_counter() - t_start
+    status, klast = int(status[0]), int(klast[0])
+    out_q, out_dq, out_tau, out_xc, out_sig = out_q[0], out_dq[0], out_tau[0], out_xc[0], out_sig[0]
     return make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, wall,
                        initial=(q0, dq0, xc0))

@@ -15,8 +15,9 @@ extern PyMethodDef ft_py_dopri_methods[];
 extern PyTypeObject ft_TickType;
 
 /* 1 when a row of `len` values is a parameter row of plant family `code` at n
- * joints; else a ValueError naming `what` */
-int ft_engine_check_rows(int code, int n, Py_ssize_t len, const char *what);
+ * joints, of a true plant (as_model 0) or a controller's model (1); else a
+ * ValueError naming `what` */
+int ft_engine_check_rows(int code, int as_model, int n, Py_ssize_t len, const char *what);
 /* the same for every row of a (rows, len) float64 buffer: the family's own check */
 int ft_engine_check_params(int code, int n, const double *p, const char *what);
 /* 1 when gains and option rows of these lengths fit law `code` at n joints */

@@ -8,7 +8,7 @@
  * engine inside its buffers, and release the GIL while it computes. */
 #include "ft_pymodule.h"
 
-int ft_engine_check_rows(int code, int n, Py_ssize_t len, const char *what) {
+int ft_engine_check_rows(int code, int as_model, int n, Py_ssize_t len, const char *what) {
     const ft_plant_family *f = ft_plant_family_of(code);
     long want;
     if (!f) {
@@ -16,7 +16,7 @@ int ft_engine_check_rows(int code, int n, Py_ssize_t len, const char *what) {
         return 0;
     }
     if (!f->param_size) return 1;
-    want = f->param_size(n);
+    want = f->param_size(n, as_model);
     if (want < 0) {
         PyErr_Format(PyExc_ValueError, "%s: plant family %s has no model with %d joints", what, f->name, n);
         return 0;

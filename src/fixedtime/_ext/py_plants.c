@@ -176,7 +176,7 @@ static PyObject *py_mcg(PyObject *self, PyObject *args) {
         double v = b[0].row_len > 0 ? ((const double *)b[0].data)[0] : 0.0;
         n = (v >= 1.0 && v <= 4096.0 && v == (double)(int)v) ? (int)v : 0;
     }
-    if (n < 1 || !ft_engine_check_rows(code, n, b[0].row_len, "p") || !ft_engine_check_params(code, n, (const double *)b[0].data, "p")) {
+    if (n < 1 || !ft_engine_check_rows(code, 0, n, b[0].row_len, "p") || !ft_engine_check_params(code, n, (const double *)b[0].data, "p")) {
         if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "p: not an n-link parameter row");
         ft_buf_release(&b[0]);
         return NULL;

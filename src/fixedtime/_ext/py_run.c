@@ -179,9 +179,13 @@ static PyObject *py_run_batch(PyObject *self, PyObject *args) {
         if (!PyErr_Occurred()) PyErr_Format(PyExc_ValueError, "seeds: %zd entries expected", B);
         goto done;
     }
-    if (!ft_engine_check_rows(pcode, n, PP.row_len, "PP") || !ft_engine_check_rows(mcode, n, MP.row_len, "MP") ||
+    if (!ft_engine_check_rows(pcode, 0, n, PP.row_len, "PP") || !ft_engine_check_rows(mcode, 1, n, MP.row_len, "MP") ||
         !ft_engine_check_law(ccode, n, CG.row_len, CO.row_len))
         goto done;
+    for (b = 0; b < (PP.row_stride ? B : 1); ++b)
+        if (!ft_engine_check_params(pcode, n, ft_row_d(&PP, b), "PP")) goto done;
+    for (b = 0; b < (MP.row_stride ? B : 1); ++b)
+        if (!ft_engine_check_params(mcode, n, ft_row_d(&MP, b), "MP")) goto done;
     if (!PyTuple_Check(ogrid) || PyTuple_GET_SIZE(ogrid) != 4) {
         PyErr_SetString(PyExc_TypeError, "grid must be the tuple (q_d, dq_d, ddq_d, d)");
         goto done;
@@ -339,7 +343,7 @@ static int Tick_init(TickObject *o, PyObject *args, PyObject *kw) {
     o->spec.nx = o->spec.law->n_state(n);
     o->spec.period = period;
     o->spec.anti_windup = aw;
-    if (!ft_buf_get(omp, "model_p", 'd', 0, 1, &o->mp) || !ft_engine_check_rows(mcode, n, o->mp.row_len, "model_p"))
+    if (!ft_buf_get(omp, "model_p", 'd', 0, 1, &o->mp) || !ft_engine_check_rows(mcode, 1, n, o->mp.row_len, "model_p"))
         return -1;
     if (!ft_buf_get(og, "gains", 'd', 0, 1, &o->gains) || !ft_buf_get(oo, "options", 'q', 0, 1, &o->options) ||
         !ft_engine_check_law(ccode, n, o->gains.row_len, o->options.row_len))
@@ -528,6 +532,24 @@ PyTypeObject ft_TickType = {
     .tp_new = PyType_GenericNew,
 };
 
+/* tick_work_size(model_code, law_code, n) -> doubles of a Tick's work buffer */
+static PyObject *py_tick_work_size(PyObject *self, PyObject *args) {
+    int mcode, ccode, n;
+    ft_tick_spec spec;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "iii:tick_work_size", &mcode, &ccode, &n)) return NULL;
+    spec.model = ft_plant_family_of(mcode);
+    spec.law = ft_law_family_of(ccode);
+    if (!spec.model || !spec.law || n < 1 || n > 4096) {
+        PyErr_Format(PyExc_ValueError, "unknown engine family: model %d, law %d (n %d)", mcode, ccode, n);
+        return NULL;
+    }
+    spec.n = n;
+    spec.nx = spec.law->n_state(n);
+    return PyLong_FromSize_t(ft_tick_work_size(&spec));
+}
+
 PyMethodDef ft_py_run_methods[] = {
+    {"tick_work_size", py_tick_work_size, METH_VARARGS, "tick_work_size(model_code, law_code, n)"},
     {"run_batch", py_run_batch, METH_VARARGS, "run rows start .. stop - 1 of a batch (see py_run.c)"},
     {NULL, NULL, 0, NULL}};

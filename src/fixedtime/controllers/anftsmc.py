@@ -23,14 +23,11 @@ H = M0^-1 (-C0 dq - G0) - ddq_ref, so -M0 H = C0 dq + G0 + M0 ddq_ref.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from .._validate import finite_float, vector
-from .._kernels.mathops import abspow, sign, sigpow
 from ..plants import TwoLinkArm
 from .base import REF_RENAMES, ControllerBase, _gain_array, renamed_keywords
 
@@ -140,46 +137,3 @@ class ANFTSMC(ControllerBase):
         dz2 = np.asarray(ddq, float) - np.asarray(ddq_ref, float)
         return z2 + a1 * g.alpha * np.abs(z1) ** (g.alpha - 1) * z2 + a2 * g.beta * np.abs(z2) ** (g.beta - 1) * dz2
 
-
-@njit(cache=True, forceinline=True, _nrt=False)
-def anftsmc_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
-    """Law (29) with adaptation (30); returns ||sigma||. The control period ``h`` is unused."""
-    alpha = g[7 * n]
-    beta = g[7 * n + 1]
-    eps = g[7 * n + 2]
-    conv = o[0]
-    ns = 0.0
-    for i in range(n):
-        a1 = g[i]
-        a2 = g[n + i]
-        k = g[2 * n + i]
-        xi = g[3 * n + i]
-        z1 = q[i] - Rq[gi, i]
-        z2 = dq[i] - Rdq[gi, i]
-        sig = z1 + a1 * sigpow(z1, alpha) + a2 * sigpow(z2, beta)
-        ns += sig * sig
-        eq = abspow(z2, 2.0 - beta) * (1.0 + a1 * alpha * abspow(z1, alpha - 1.0)) * sign(z2) / (a2 * beta)
-        rho = xc[i] + xc[n + i] * abs(q[i]) + xc[2 * n + i] * dq[i] * dq[i] + xi
-        robust = k * sig + rho * math.tanh(sig / eps)
-        if conv == 0:
-            W[5, i] = Rddq[gi, i] - eq - robust
-            W[6, i] = 0.0
-        elif conv == 1:
-            W[5, i] = Rddq[gi, i] - eq
-            W[6, i] = robust
-        else:
-            W[5, i] = Rddq[gi, i] - eq
-            W[6, i] = -robust
-        w2 = abspow(z2, beta - 1.0) * abs(sig)
-        dxc[i] = g[4 * n + i] * w2
-        dxc[n + i] = g[5 * n + i] * w2 * abs(q[i])
-        dxc[2 * n + i] = g[6 * n + i] * w2 * dq[i] * dq[i]
-    for i in range(n):
-        t = b0[i] + W[6, i]
-        for j in range(n):
-            t += M0[i, j] * W[5, j]
-        tau[i] = t
-    return math.sqrt(ns)
-
-
-ANFTSMC._law = staticmethod(anftsmc_law)

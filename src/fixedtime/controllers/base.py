@@ -1,10 +1,11 @@
 """Shared machinery of the controllers.
 
 A controller is a frozen description (gains, options, the nominal model it
-uses) that compiles to ``(code, gains_array, option_codes)`` for the closed
-loop, plus its state size and initial state. Its
-output ``tau = u(t, q, dq, ref, xc)`` and state derivative ``dxc`` come from
-one compiled law, which :meth:`ControllerBase.output` also calls from Python.
+uses) that compiles to ``(code, gains_array, option_codes)`` for the C engine,
+plus its state size and initial state. Its output ``tau = u(t, q, dq, ref, xc)``
+and state derivative ``dxc`` come from one law in C (``src/fixedtime/c/ft_<name>.c``),
+which the closed loop, the live tick, the export and :meth:`ControllerBase.output`
+all call.
 """
 
 from __future__ import annotations
@@ -90,10 +91,6 @@ class ControllerBase:
         return {"controller": self.name, "gains": g, "options": self.option_values(),
                 "model": repr(self.model)}
 
-    #: the compiled law of this controller, (n, gains, options, h, q, dq, Rq, Rdq, Rddq, gi,
-    #: xc, M0, b0, tau, dxc, W) -> ||sigma|| (set by each subclass; see fixedtime._kernels.families)
-    _law = None
-
     def output(self, t, q, dq, ref, xc=None, *, period=None):
         """Evaluate the law once from Python: returns (tau, dxc).
 
@@ -123,13 +120,18 @@ class ControllerBase:
             xc = vector("xc", xc, self.n_state)
         else:
             xc = np.zeros(0)
-        M0 = self.model.mass_matrix(q)
-        b0 = self.model.bias(q, dq)
+        from .. import _engine
+
+        M0 = np.ascontiguousarray(self.model.mass_matrix(q), dtype=np.float64)
+        b0 = np.ascontiguousarray(self.model.bias(q, dq), dtype=np.float64)
         code, g, o = self.kernel_spec()
         tau = np.empty(n)
-        dxc = np.empty(max(self.n_state, 1))
+        dxc = np.zeros(max(self.n_state, 1))
+        xcv = np.zeros(max(self.n_state, 1))
+        xcv[: self.n_state] = xc
         W = np.zeros((8, n))
-        type(self)._law(n, g, o, hc, q, dq, q_ref[None], dq_ref[None], ddq_ref[None], 0, xc, M0, b0, tau, dxc, W)
+        _engine.law_eval(code, np.ascontiguousarray(g, dtype=np.float64), np.ascontiguousarray(o, dtype=np.int64),
+                         hc, q, dq, q_ref, dq_ref, ddq_ref, xcv, M0, b0, tau, dxc, W)
         return tau, dxc[: self.n_state].copy()
 
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from .._validate import vector
 from ..plants import TwoLinkArm
@@ -81,32 +80,3 @@ class ComputedTorque(ControllerBase):
     def initial_state(self):
         return np.zeros(0)
 
-
-@njit(cache=True, forceinline=True, _nrt=False)
-def ctc_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W):
-    """Computed torque; reference rows ``gi`` of Rq/Rdq/Rddq. Returns -1 (no sliding variable).
-    The control period ``h`` is unused."""
-    form = o[0]
-    for i in range(n):
-        e = q[i] - Rq[gi, i]
-        de = dq[i] - Rdq[gi, i]
-        if form == 0:
-            W[5, i] = Rddq[gi, i] - g[n + i] * de - g[i] * e
-        else:
-            W[5, i] = Rddq[gi, i]
-    for i in range(n):
-        s = b0[i]
-        for j in range(n):
-            s += M0[i, j] * W[5, j]
-        if form == 1:
-            s -= g[i] * (q[i] - Rq[gi, i]) + g[n + i] * (dq[i] - Rdq[gi, i])
-        tau[i] = s
-    return -1.0
-
-
-def _ctc_law_python(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
-    """ctc_law with the common signature of the stateful laws (for ``output``)."""
-    return ctc_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, M0, b0, tau, W)
-
-
-ComputedTorque._law = staticmethod(_ctc_law_python)

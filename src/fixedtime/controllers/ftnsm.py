@@ -51,10 +51,7 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import njit
-
 from .._validate import finite_float, vector
-from .._kernels.mathops import abspow, dsigpow, pow_slope, sign, sigpow, switch_exponent
 from ..plants import TwoLinkArm
 from .base import REF_RENAMES, ControllerBase, _gain_array, renamed_keywords
 
@@ -259,16 +256,20 @@ class AdaptiveFTNSM(ControllerBase):
     @renamed_keywords(**REF_RENAMES)
     def sliding_variable(self, q, dq, q_ref, dq_ref):
         """sigma of (12) (or the chosen Remark 2 variable) at one state."""
+        from .. import _engine
+
         W = self._scratch(q, dq, q_ref, dq_ref)
-        ftnsm_surface(self.n_dof, self._gains_array(), self._option_codes(), W)
+        _engine.ftnsm_surface(self._gains_array(), self._option_codes(), W)
         return W[2].copy()
 
     @renamed_keywords(**REF_RENAMES)
     def sliding_derivative(self, q, dq, ddq, q_ref, dq_ref, ddq_ref):
         """Analytic sigma_dot of (16) given the actual acceleration ``ddq``:
         z2_dot + chi_dot S + chi S_dot."""
+        from .. import _engine
+
         W = self._scratch(q, dq, q_ref, dq_ref)
-        chi, chid = ftnsm_surface(self.n_dof, self._gains_array(), self._option_codes(), W)
+        chi, chid = _engine.ftnsm_surface(self._gains_array(), self._option_codes(), W)
         return np.asarray(ddq, float) - np.asarray(ddq_ref, float) + chid * W[3] + chi * W[4]
 
     def _scratch(self, q, dq, q_ref, dq_ref):
@@ -297,7 +298,9 @@ class AdaptiveFTNSM(ControllerBase):
         W[2] = sig
         nsig = float(np.sqrt(sig @ sig))
         phi_norm = switch_exponent(nsig, self.gains.phi1 / self.gains.phi2)
-        implicit_update(n, g, o, h, nsig, phi_norm, K, W)
+        from .. import _engine
+
+        _engine.ftnsm_implicit_update(g, o, h, nsig, phi_norm, K, W)
         return W[6].copy()
 
     def j_coefficients(self):
@@ -346,336 +349,13 @@ def kernel_gains(arr, n):
             out[b, m + 3 * n + i] = (T3 - T4 / T4) * p2
     return out.reshape(a.shape[:-1] + (m + 4 * n,))
 
-_Z_FLOOR = 1e-12  # rad; guards |z1|^(r-1) when sbar_switch='tol' picks the power branch near 0
-
-
-@njit(cache=True, forceinline=True, _nrt=False)
-def ftnsm_surface(n, g, o, W):
-    """From z1 = W[0], z2 = W[1] compute sigma = z2 + chi S into W[2], with
-    S = a1 sig^Theta(z1) + a2 sigma_d(z1) into W[3] and S_dot into W[4];
-    returns (chi, chi_dot). (Rows of one scratch array: no views in the loop.)"""
-    s = 3 * n
-    La = g[s + _LA]
-    Lb = g[s + _LB]
-    Lc = g[s + _LC]
-    hi = g[s + _T1] / g[s + _T2]
-    r = g[s + _T3] / g[s + _T4]
-    jcode = o[0]
-    sbar = o[1]
-    theta_el = o[2] == 1
-    surf = o[6]
-    acc = 0.0
-    for i in range(n):
-        acc += W[0, i] * W[0, i]
-    nrm1 = math.sqrt(acc)
-    if surf == 0:
-        x = Lb * abspow(nrm1, Lc)
-        chi = 1.0 + 2.0 * La * math.atan(x) / math.pi
-        if nrm1 == 0.0:
-            chid = 0.0
-        else:
-            dot = 0.0
-            for i in range(n):
-                dot += W[0, i] * W[1, i]
-            if Lc == 3.0:
-                pw = nrm1
-            elif Lc == 2.0:
-                pw = 1.0
-            else:
-                pw = nrm1 ** (Lc - 2.0)
-            chid = 2.0 * La * Lb * Lc / math.pi * pw * dot / (1.0 + x * x)
-    else:
-        chi = 1.0
-        chid = 0.0
-        if surf == 2:
-            theta_el = True
-    th_norm = switch_exponent(nrm1, hi)
-    for i in range(n):
-        a1 = g[i]
-        a2 = g[n + i]
-        D = g[2 * n + i]
-        z = W[0, i]
-        dz = W[1, i]
-        az = abs(z)
-        if surf == 1:
-            th = hi
-        elif theta_el:
-            th = switch_exponent(az, hi)
-        else:
-            th = th_norm
-        sT = sigpow(z, th)
-        dT = dsigpow(z, th, dz)
-        power = az >= D
-        if not power and sbar != 0:
-            sb = dz + chi * (a1 * sT + a2 * sigpow(z, r))
-            if sbar == 1:
-                power = sb == 0.0
-            else:
-                power = abs(sb) < g[s + _SBTOL]
-        if power:
-            # one pow serves both: |z|^(r-1) = |z|^r / |z|
-            pz = az ** r
-            sd = pz if z > 0.0 else -pz
-            if dz == 0.0:
-                sdd = 0.0
-            elif az >= _Z_FLOOR:
-                sdd = r * (pz / az) * dz
-            else:
-                sdd = r * _Z_FLOOR ** (r - 1.0) * dz
-        else:
-            # j1, j2 of (13), the quadratic branch: constants of the gains, in the kernel
-            # layout after the scalars (kernel_gains), jcode picking the reading
-            jo = s + _NSCALAR + 2 * n * jcode
-            j1 = g[jo + i]
-            j2 = g[jo + n + i]
-            sd = j1 * z + j2 * sign(z) * z * z
-            sdd = j1 * dz + 2.0 * j2 * az * dz
-        W[3, i] = a1 * sT + a2 * sd
-        W[4, i] = a1 * dT + a2 * sdd
-        W[2, i] = dz + chi * W[3, i]
-    return chi, chid
-
-
-@njit(cache=True, forceinline=True, _nrt=False)
-def ftnsm_law(n, g, o, h, q, dq, Rq, Rdq, Rddq, gi, xc, M0, b0, tau, dxc, W):
-    """Control law (19)-(23) and adaptation (24). Returns ||sigma||.
-
-    ``h`` is the control period of a sampled controller (0 when it is evaluated
-    continuously); only ``discretization="implicit"`` (o[7] == 1) uses it, and
-    with h == 0 the implicit law is its own h -> 0 limit, the explicit one."""
-    s = 3 * n
-    for i in range(n):
-        W[0, i] = q[i] - Rq[gi, i]
-        W[1, i] = dq[i] - Rdq[gi, i]
-    chi, chid = ftnsm_surface(n, g, o, W)
-    nsig = 0.0
-    Gq = 0.0
-    ndq2 = 0.0
-    for i in range(n):
-        nsig += W[2, i] * W[2, i]
-        Gq += q[i] * q[i]
-        ndq2 += dq[i] * dq[i]
-    nsig = math.sqrt(nsig)
-    Gm = math.sqrt(Gq) + ndq2
-    phi_hi = g[s + _P1] / g[s + _P2]
-    phi_norm = switch_exponent(nsig, phi_hi)
-    phi_el = o[3] == 1
-    uv = o[4]
-    second_phi = o[5] == 1
-    Psi = g[s + _PSI]
-    Omega = 1.0 + Psi - Psi * math.exp(-g[s + _NU] * abspow(nsig, g[s + _MU]))
-    h1 = xc[0]
-    h2 = xc[1]
-    K = h1 + h2 * Gm
-    Gam = g[s + _GAM]
-    if o[7] == 1 and h > 0.0:
-        return _ftnsm_implicit(n, g, o, h, Rddq, gi, xc, M0, b0, tau, dxc, W, chi, chid, nsig, Gm,
-                               phi_norm, K)
-    for i in range(n):
-        si = W[2, i]
-        asi = abs(si)
-        ph = switch_exponent(asi, phi_hi) if phi_el else phi_norm
-        e2 = ph if second_phi else g[s + _VPHI]
-        reach = Omega * (g[s + _A3] * sigpow(si, ph) + g[s + _A4] * sigpow(si, e2) + g[s + _A5] * si)
-        if uv == 2:  # corless
-            if K * asi >= Gam:
-                u_v = sign(si) * K
-            else:
-                u_v = si * K * K / Gam
-        elif asi >= Gam:
-            u_v = sign(si) * K
-        elif uv == 0:  # linear
-            u_v = si * K / Gam
-        else:  # printed
-            u_v = si / (Gam * Gam) * K * K
-        W[5, i] = Rddq[gi, i] - chid * W[3, i] - chi * W[4, i] - reach - u_v
-    for i in range(n):
-        t = b0[i]
-        for j in range(n):
-            t += M0[i, j] * W[5, j]
-        tau[i] = t
-    dxc[0] = g[s + _ELL1] * (nsig - g[s + _D1] * h1)
-    dxc[1] = g[s + _ELL2] * (nsig * Gm - g[s + _D2] * h2)
-    return nsig
-
-
-# ---- implicit (consistent) discretisation of the reaching law ------------------------
-# At a tick with period h the sample sigma_k gives sigma_{k+1} = s, the solution of
-#     s = sigma_k - h R(s),  R(s) = Omega(||s||) (a3 sig^phi(s) + a4 sig^e(s) + a5 s) + u_v(s; K),
-# and the torque uses (sigma_k - s) / h in place of R(sigma_k) (docs/paper-notes.md).
-# Per joint, for a fixed value w of Omega, a + h (w F(a) + U(a)) = |sigma_k,i| is strictly
-# increasing in a = |s_i| >= 0 (F, U are the odd reaching and boundary-layer terms on a >= 0),
-# so its root lies in [0, |sigma_k,i|] and s_i takes the sign of sigma_k,i. Omega couples the
-# joints through rho = ||s||: rho - ||s(Omega(rho))|| is strictly increasing on [0, ||sigma_k||].
-
-_IMPL_MAXIT = 400   # bisection alone needs ~60 + log2(|sigma| / |s|) halvings; Newton far fewer
-_IMPL_RTOL = 4.0 * 2.220446049250313e-16
-
-
-@njit(cache=True)
-def _impl_residual(a, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam):
-    """G(a) = a + h (w F(a) + U(a)) - b on a >= 0 and its derivative G'(a)."""
-    if phi_el:
-        ph = switch_exponent(a, phi_hi)
-        if second_phi:
-            e2 = ph
-    if a == 0.0:
-        return -b, math.inf
-    p1, d1 = pow_slope(a, ph)
-    p2, d2 = pow_slope(a, e2)
-    F = a3 * p1 + a4 * p2 + a5 * a
-    dF = a3 * d1 + a4 * d2 + a5
-    if uv == 2:  # corless
-        if K * a >= Gam:
-            U = K
-            dU = 0.0
-        else:
-            U = a * K * K / Gam
-            dU = K * K / Gam
-    elif a >= Gam:
-        U = K
-        dU = 0.0
-    elif uv == 0:  # linear
-        U = a * K / Gam
-        dU = K / Gam
-    else:  # printed (refused by the controller; kept here so that the kernel stays total)
-        U = a * K * K / (Gam * Gam)
-        dU = K * K / (Gam * Gam)
-    return a + h * (w * F + U) - b, 1.0 + h * (w * dF + dU)
-
-
-@njit(cache=True)
-def implicit_joint(sg, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam):
-    """The root s of s + h (w f(s) + u_v(s)) = sg for one joint: safeguarded
-    Newton on the bracket [0, |sg|] (bisection whenever a Newton step leaves it or
-    is not finite), to round-off. ``ph``/``e2`` are the exponents when fixed;
-    ``phi_el`` switches phi element-wise at |s| = 1 inside the equation."""
-    if sg == 0.0:
-        return 0.0
-    b = abs(sg)
-    lo = 0.0
-    hi = b
-    x = b
-    for _ in range(_IMPL_MAXIT):
-        G, dG = _impl_residual(x, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam)
-        if G == 0.0:
-            lo = x
-            hi = x
-            break
-        if G > 0.0 or not math.isfinite(G):
-            hi = x
-        else:
-            lo = x
-        if hi - lo <= _IMPL_RTOL * hi:
-            break
-        xn = x - G / dG if math.isfinite(G) and math.isfinite(dG) and dG > 0.0 else -1.0
-        if not (lo < xn < hi):
-            xn = 0.5 * (lo + hi)
-        elif abs(xn - x) <= _IMPL_RTOL * x:
-            # a converged Newton step: one more evaluation tightens the bracket onto it
-            x = xn
-            G, dG = _impl_residual(x, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam)
-            if G >= 0.0:
-                hi = x
-            else:
-                lo = x
-            break
-        x = xn
-    # of the bracket ends (within round-off of the root) the one with the smaller residual
-    r = hi
-    if lo != hi and lo > 0.0:
-        Gl = _impl_residual(lo, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam)[0]
-        Gh = _impl_residual(hi, b, h, w, a3, a4, a5, ph, phi_el, phi_hi, e2, second_phi, uv, K, Gam)[0]
-        if abs(Gl) <= abs(Gh):
-            r = lo
-    return r if sg > 0.0 else -r
-
-
-@njit(cache=True, forceinline=True, _nrt=False)
-def _impl_sweep(n, g, o, h, rho, phi_norm, K, W):
-    """s(Omega(rho)) of every joint into W[6]; returns ||s||."""
-    s = 3 * n
-    Psi = g[s + _PSI]
-    w = 1.0 + Psi - Psi * math.exp(-g[s + _NU] * abspow(rho, g[s + _MU]))
-    phi_hi = g[s + _P1] / g[s + _P2]
-    phi_el = o[3] == 1
-    second_phi = o[5] == 1
-    e2 = phi_norm if second_phi else g[s + _VPHI]
-    acc = 0.0
-    for i in range(n):
-        si = implicit_joint(W[2, i], h, w, g[s + _A3], g[s + _A4], g[s + _A5], phi_norm, phi_el, phi_hi,
-                            e2, second_phi, o[4], K, g[s + _GAM])
-        W[6, i] = si
-        acc += si * si
-    return math.sqrt(acc)
-
-
-@njit(cache=True, forceinline=True, _nrt=False)
-def implicit_update(n, g, o, h, nsig, phi_norm, K, W):
-    """sigma_{k+1} of the implicit step from sigma_k = W[2] into W[6]; returns
-    ||sigma_{k+1}||. The scalar fixed point rho = ||s(Omega(rho))|| is bracketed
-    by [0, ||sigma_k||] and found by regula falsi with the Illinois modification
-    (bisection when a step leaves the bracket), to round-off."""
-    if nsig == 0.0:
-        for i in range(n):
-            W[6, i] = 0.0
-        return 0.0
-    lo = 0.0
-    flo = -_impl_sweep(n, g, o, h, 0.0, phi_norm, K, W)
-    hi = nsig
-    fhi = nsig - _impl_sweep(n, g, o, h, nsig, phi_norm, K, W)
-    if fhi <= 0.0:
-        return nsig - fhi
-    side = 0
-    rho = hi
-    for _ in range(200):
-        x = (lo * fhi - hi * flo) / (fhi - flo)
-        if not (lo < x < hi):
-            x = 0.5 * (lo + hi)
-        rho = _impl_sweep(n, g, o, h, x, phi_norm, K, W)
-        fx = x - rho
-        if fx == 0.0 or abs(fx) <= _IMPL_RTOL * x:
-            break
-        if fx < 0.0:
-            lo = x
-            flo = fx
-            if side == -1:
-                fhi *= 0.5
-            side = -1
-        else:
-            hi = x
-            fhi = fx
-            if side == 1:
-                flo *= 0.5
-            side = 1
-        if hi - lo <= _IMPL_RTOL * hi:
-            break
-    return rho
-
-
-@njit(cache=True, _nrt=False)
-def _ftnsm_implicit(n, g, o, h, Rddq, gi, xc, M0, b0, tau, dxc, W, chi, chid, nsig, Gm, phi_norm, K):
-    """The torque and adaptation of the implicit law at a tick of period h > 0."""
-    s = 3 * n
-    rho = implicit_update(n, g, o, h, nsig, phi_norm, K, W)
-    for i in range(n):
-        W[5, i] = Rddq[gi, i] - chid * W[3, i] - chi * W[4, i] - (W[2, i] - W[6, i]) / h
-    for i in range(n):
-        t = b0[i]
-        for j in range(n):
-            t += M0[i, j] * W[5, j]
-        tau[i] = t
-    # implicit Euler of (24) with the leakage at the new estimate and sigma_{k+1}; the
-    # caller's xc += h dxc then lands on the new estimate
-    h1 = xc[0]
-    h2 = xc[1]
-    e1 = h * g[s + _ELL1]
-    e2 = h * g[s + _ELL2]
-    h1n = (h1 + e1 * rho) / (1.0 + e1 * g[s + _D1])
-    h2n = (h2 + e2 * rho * Gm) / (1.0 + e2 * g[s + _D2])
-    dxc[0] = (h1n - h1) / h
-    dxc[1] = (h2n - h2) / h
-    return nsig
-
-
-AdaptiveFTNSM._law = staticmethod(ftnsm_law)
+def switch_exponent(arg, high):
+    """The paper's switching exponent 1/2 + h/2 + (h/2 - 1/2) sign(arg - 1), exactly:
+    1 below the switch, ``high`` above it, the midpoint on it (as the engine's
+    ft_switch_exponent; evaluated literally in floating point the lower branch is
+    0.9999999999999999 and |z|^(Theta - 1) is inf at z = 0)."""
+    if arg > 1.0:
+        return high
+    if arg < 1.0:
+        return 1.0
+    return 0.5 + 0.5 * high

@@ -8,7 +8,7 @@ import numpy as np
 
 from .._validate import finite_float, integer, vector
 from .base import PlantBase
-from ._compiled import PLANT_NLINK, nlink_mcg
+from ._compiled import PLANT_NLINK, mcg
 
 
 @dataclass(frozen=True)
@@ -63,12 +63,7 @@ class NLinkPlanarArm(PlantBase):
     def _mcg(self, q, dq):
         q = self._state("q", q)
         dq = self._state("dq", dq)
-        n = self.n_dof
-        M = np.empty((n, n))
-        C = np.empty((n, n))
-        G = np.empty(n)
-        nlink_mcg(self.kernel_spec()[1], q, dq, M, C, G)
-        return M, C, G
+        return mcg(PLANT_NLINK, self.kernel_spec()[1], q, dq, self.n_dof)
 
     def mass_matrix(self, q):
         return self._mcg(q, np.zeros(self.n_dof))[0]

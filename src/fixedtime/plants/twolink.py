@@ -8,7 +8,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from .base import PlantBase
-from ._compiled import PLANT_TWOLINK, twolink_mcg
+from ._compiled import PLANT_TWOLINK, mcg
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,7 @@ class TwoLinkArm(PlantBase):
         f = {k: finite_float(f"factor of {k}", v, positive=True) for k, v in factors.items()}
         return TwoLinkArm(replace(self.params, **{k: getattr(model.params, k) * v for k, v in f.items()}))
 
-    # --- compiled-kernel hook ---------------------------------------------
+    # --- the engine's plant family ---------------------------------------------
     def kernel_spec(self):
         return PLANT_TWOLINK, self.params.as_array()
 
@@ -129,11 +129,7 @@ class TwoLinkArm(PlantBase):
     def _mcg(self, q, dq):
         q = self._state("q", q)
         dq = self._state("dq", dq)
-        M = np.empty((2, 2))
-        C = np.empty((2, 2))
-        G = np.empty(2)
-        twolink_mcg(self.params.as_array(), q, dq, M, C, G)
-        return M, C, G
+        return mcg(PLANT_TWOLINK, self.params.as_array(), q, dq, 2)
 
     def mass_matrix(self, q) -> np.ndarray:
         return self._mcg(q, np.zeros(2))[0]
