@@ -223,22 +223,37 @@ def test_the_api_links_into_cpp_for_a_ros2_control_style_host(tmp_path):
     assert rc == "0" and np.allclose([float(t0), float(t1)], tau, rtol=1e-12, atol=0)
 
 
-@pytest.mark.skipif(shutil.which("nm") is None, reason="no nm")
+@pytest.mark.skipif(shutil.which("nm") is None or shutil.which("objdump") is None, reason="no nm/objdump")
 def test_the_library_has_no_mutable_globals_and_calls_only_libm(tmp_path):
-    """The objects define only code and read-only constants (no data or bss: no
+    """The objects define only code and read-only data (no writable data or bss: no
     globals or statics) and need nothing outside libm (no malloc, no stdio)."""
     _strict_compile(tmp_path, [str(C_DIR / s) for s in LIBRARY_SOURCES], "-O2")
     objs = [s.replace(".c", ".o") for s in LIBRARY_SOURCES]
     out = subprocess.run(["nm", *objs], cwd=tmp_path, capture_output=True, text=True, check=True).stdout
     syms = [line.split() for line in out.splitlines() if line.strip() and not line.endswith(":")]
     kinds = {sym[-2] for sym in syms}
-    assert kinds <= {"T", "t", "r", "R", "U"}, kinds
-    undefined = {sym[-1] for sym in syms if sym[-2] == "U"}
+    # D/d: the const family tables (ft_law_*, ft_plant_*), which hold function pointers and so
+    # sit in .data.rel.ro when the compiler makes position-independent code: read-only once
+    # relocated; their section is checked below
+    assert kinds <= {"T", "t", "r", "R", "U", "D", "d"}, kinds
+    table = subprocess.run(["objdump", "-t", *objs], cwd=tmp_path, capture_output=True, text=True,
+                           check=True).stdout
+    for line in table.splitlines():
+        parts = line.split()
+        if len(parts) >= 6 and parts[-1].startswith("ft_") and ".data" in parts[-3]:
+            assert parts[-3].startswith(".data.rel.ro"), line
+        assert not (len(parts) >= 4 and parts[-3] in (".data", ".bss") and "O" in parts[1:-3]), line
+    defined = {sym[-1] for sym in syms if sym[-2] in ("T", "D", "R")}
+    undefined = {sym[-1] for sym in syms if sym[-2] == "U"} - defined
     libm = {"atan", "exp", "pow", "sqrt", "tanh", "sin", "cos", "sincos", "fabs"}
-    assert undefined <= libm, undefined - libm
-    assert {sym[-1] for sym in syms if sym[-2] == "T"} == {
-        "ft_ftnsm_init", "ft_ftnsm_step", "ft_anftsmc_init", "ft_anftsmc_step", "ft_ctc_init", "ft_ctc_step",
-        "ft_twolink_mcg", "ft_twolink_input"}
+    # GCC may turn a loop that clears or copies a buffer into these calls; they are part of
+    # every C environment, freestanding ones included
+    compiler = {"memset", "memcpy", "memmove"}
+    assert undefined <= libm | compiler, undefined - libm - compiler
+    api = {"ft_ftnsm_init", "ft_ftnsm_step", "ft_anftsmc_init", "ft_anftsmc_step", "ft_ctc_init", "ft_ctc_step",
+           "ft_twolink_mcg", "ft_twolink_input"}
+    exported = {sym[-1] for sym in syms if sym[-2] in ("T", "D", "R")}
+    assert api <= exported and all(s.startswith("ft_") for s in exported), exported
 
 
 def test_the_library_compiles_for_another_joint_count(tmp_path):

@@ -5,7 +5,9 @@ API): one step function per controller (``ft_ftnsm_step``, ``ft_anftsmc_step``,
 ``ft_ctc_step``) that computes the torque from the measured state, the
 reference and the caller's nominal model, saturates it and advances the
 adaptive state by forward Euler over the control period, as
-:class:`fixedtime.RealTimeController` does. Every option value is there,
+:class:`fixedtime.RealTimeController` does. The steps (``ft_step.c``) call the
+engine's own control laws (``ft_ftnsm.c``, ``ft_anftsmc.c``, ``ft_ctc.c``, the
+files the package's compiled simulator is built from). Every option value is there,
 the FTNSM's ``discretization="implicit"`` included.
 
 * :func:`export_c` writes the sources, a header ``ft_export.h`` with a
@@ -43,9 +45,11 @@ from .controllers.ftnsm import AdaptiveFTNSM
 
 #: the folder of the shipped C sources
 C_DIR = Path(__file__).resolve().parent / "c"
-#: the library's sources (copied by the export)
-LIBRARY_SOURCES = ("ft_ftnsm.c", "ft_anftsmc.c", "ft_ctc.c", "ft_twolink.c")
-LIBRARY_HEADERS = ("ft.h", "ft_math.h", "ft_twolink.h")
+#: the library's sources (copied by the export): the engine's control laws, the step API
+#: over them (ft_step.c), the two-link arm and the linear algebra its plant entry uses
+LIBRARY_SOURCES = ("ft_ftnsm.c", "ft_anftsmc.c", "ft_ctc.c", "ft_step.c", "ft_twolink.c", "ft_linalg.c")
+#: ft.h is the API; the others are the engine's headers those sources include
+LIBRARY_HEADERS = ("ft.h", "ft_engine.h", "ft_laws.h", "ft_math.h", "ft_twolink.h", "ft_mcg.h")
 #: everything the export copies besides the generated ft_export.h
 SHIPPED_FILES = LIBRARY_HEADERS + LIBRARY_SOURCES + ("example.c", "ft_bench.c", "Makefile", "CMakeLists.txt")
 #: the flags the sources must compile cleanly with

@@ -11,7 +11,7 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-add_library(fixedtime_c STATIC ft_ftnsm.c ft_anftsmc.c ft_ctc.c ft_twolink.c)
+add_library(fixedtime_c STATIC ft_ftnsm.c ft_anftsmc.c ft_ctc.c ft_step.c ft_twolink.c ft_linalg.c)
 target_include_directories(fixedtime_c PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 set_target_properties(fixedtime_c PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")

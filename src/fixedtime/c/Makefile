@@ -6,8 +6,8 @@
 CC ?= cc
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -ffp-contract=off
 LDLIBS = -lm
-SRC = ft_ftnsm.c ft_anftsmc.c ft_ctc.c ft_twolink.c
-HDR = ft.h ft_math.h ft_twolink.h ft_export.h
+SRC = ft_ftnsm.c ft_anftsmc.c ft_ctc.c ft_step.c ft_twolink.c ft_linalg.c
+HDR = ft.h ft_engine.h ft_laws.h ft_math.h ft_twolink.h ft_mcg.h ft_export.h
 
 all: example
 
