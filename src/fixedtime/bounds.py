@@ -23,10 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._cache import cached_njit
 from ._validate import integer
 
-from ._kernels.mathops import switch_exponent
 from .controllers.ftnsm import FTNSMGains
 
 __all__ = ["theorem1_bound", "remark2_Ta", "remark2_Tb", "lemma1_time_bound", "lemma1_residual_set",
@@ -176,187 +174,16 @@ def reduced_dynamics_rhs(z, gains=None, surface="ftnsm", theta_switch="norm") ->
 # the singular |z|^r of the original variable is gone. For P_i <= 0 the component is read as
 # z1_i = 0 (the right-hand side stays continuous there), which is how the true solution, stopped
 # at the origin, enters chi and Theta. The sign of z1_i never changes on the surface and the
-# field depends on |z1| only, so the magnitudes are all that is integrated.
-@cached_njit
-def _abs_z(P, n, inv, absz):
-    for i in range(n):
-        absz[i] = P[i] ** inv if P[i] > 0.0 else 0.0
-
-
-@cached_njit
-def _rhs_p(P, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, absz, out):
-    """dP/dt at P; theta_mode 0: Theta switched on ||z1||, 1: per element,
-    2: fixed Theta1/Theta2. ``absz`` is scratch (ends holding |z1|)."""
-    _abs_z(P, n, 1.0 / (1.0 - r), absz)
-    s = 0.0
-    for i in range(n):
-        s += absz[i] * absz[i]
-    nrm = math.sqrt(s)
-    chi = 1.0 + 2.0 * La * math.atan(Lb * nrm ** Lc) / math.pi if use_chi else 1.0
-    th_norm = switch_exponent(nrm, hi)
-    for i in range(n):
-        z = absz[i]
-        if theta_mode == 0:
-            th = th_norm
-        elif theta_mode == 1:
-            th = switch_exponent(z, hi)
-        else:
-            th = hi
-        pw = z ** (th - r) if z > 0.0 else 0.0
-        out[i] = -(1.0 - r) * chi * (a1[i] * pw + a2[i])
-
-
-# Dormand-Prince 5(4) tableau (the only copy in the package)
-_DP_A = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [1 / 5, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [3 / 40, 9 / 40, 0.0, 0.0, 0.0, 0.0],
-    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0, 0.0],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0, 0.0],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0.0],
-    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
-])
-_DP_B5 = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
-_DP_B4 = np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
-
-
-@cached_njit
-def _dp_step(P, h, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, K, Y, absz, out, err):
-    """One Dormand-Prince 5(4) step of length h from P (K[0] = f(P) given):
-    5th-order result into ``out``, error estimate into ``err``; K[1:] is scratch."""
-    for st in range(1, 7):
-        for i in range(n):
-            acc = P[i]
-            for j in range(st):
-                acc += h * _DP_A[st, j] * K[j, i]
-            Y[i] = acc
-        _rhs_p(Y, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, absz, K[st])
-    for i in range(n):
-        y5 = P[i]
-        e = 0.0
-        for j in range(7):
-            y5 += h * _DP_B5[j] * K[j, i]
-            e += h * (_DP_B5[j] - _DP_B4[j]) * K[j, i]
-        out[i] = y5
-        err[i] = e
-
-
-@cached_njit
-def _reached(P, absz, n, norm_mode, j, level):
-    """Is the stop test met? norm_mode 0: ||z1||_2 <= level, 1: max_i |z1_i| <= level,
-    2: |z1_j| <= level; level 0 means exactly at the origin (P <= 0)."""
-    if level == 0.0:
-        if norm_mode == 2:
-            return P[j] <= 0.0
-        for i in range(n):
-            if P[i] > 0.0:
-                return False
-        return True
-    if norm_mode == 2:
-        return absz[j] <= level
-    m = 0.0
-    if norm_mode == 1:
-        for i in range(n):
-            m = max(m, absz[i])
-        return m <= level
-    for i in range(n):
-        m += absz[i] * absz[i]
-    return math.sqrt(m) <= level
-
-
-@cached_njit
-def _reduced_batch(Z0, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, norm_mode, levels, t_max, rtol,
-                   atol, max_steps, T):
-    """For each row b of Z0 and level m the first time the stop test holds, into
-    T[b, m * J + j] (J = n for norm_mode 2, else 1; inf if not before t_max).
-    Returns the number of rows that ran out of steps."""
-    B, n = Z0.shape
-    L = levels.shape[0]
-    J = n if norm_mode == 2 else 1
-    inv = 1.0 / (1.0 - r)
-    P = np.empty(n)
-    Pn = np.empty(n)
-    Pm = np.empty(n)
-    err = np.empty(n)
-    K = np.empty((7, n))
-    Km = np.empty((7, n))
-    Y = np.empty(n)
-    absz = np.empty(n)
-    absm = np.empty(n)
-    exhausted = 0
-    for b in range(B):
-        pmax = 0.0
-        for i in range(n):
-            P[i] = abs(Z0[b, i]) ** (1.0 - r)
-            pmax = max(pmax, P[i])
-        _abs_z(P, n, inv, absm)
-        remaining = 0
-        for m in range(L):
-            for j in range(J):
-                if _reached(P, absm, n, norm_mode, j, levels[m]):
-                    T[b, m * J + j] = 0.0
-                else:
-                    T[b, m * J + j] = math.inf
-                    remaining += 1
-        if remaining == 0:
-            continue
-        _rhs_p(P, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, absz, K[0])
-        fmax = 0.0
-        for i in range(n):
-            fmax = max(fmax, abs(K[0, i]))
-        h = min(0.1, max(1e-8, 0.01 * pmax / max(fmax, 1e-300)))
-        t = 0.0
-        steps = 0
-        while remaining > 0 and t < t_max:
-            if steps >= max_steps:
-                exhausted += 1
-                break
-            steps += 1
-            h = min(h, t_max - t)
-            _dp_step(P, h, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, K, Y, absz, Pn, err)
-            en = 0.0
-            cnt = 0
-            for i in range(n):
-                if P[i] > 0.0:
-                    sc = atol + rtol * max(abs(P[i]), abs(Pn[i]))
-                    en += (err[i] / sc) ** 2
-                    cnt += 1
-            en = math.sqrt(en / max(cnt, 1))
-            if en > 1.0:
-                h *= max(0.2, 0.9 * en ** -0.2)
-                continue
-            _abs_z(Pn, n, inv, absm)
-            for m in range(L):
-                for j in range(J):
-                    e = m * J + j
-                    if math.isinf(T[b, e]) and _reached(Pn, absm, n, norm_mode, j, levels[m]):
-                        # bisection on the step length from the accepted state P
-                        lo = 0.0
-                        up = h
-                        for i in range(n):
-                            Km[0, i] = K[0, i]
-                        for _ in range(60):
-                            mid = 0.5 * (lo + up)
-                            _dp_step(P, mid, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, Km, Y, absz,
-                                     Pm, err)
-                            _abs_z(Pm, n, inv, absz)
-                            if _reached(Pm, absz, n, norm_mode, j, levels[m]):
-                                up = mid
-                            else:
-                                lo = mid
-                            if up - lo <= 1e-14 * max(1.0, t):
-                                break
-                        T[b, e] = t + up
-                        remaining -= 1
-            t += h
-            for i in range(n):
-                P[i] = Pn[i] if Pn[i] > 0.0 else 0.0
-            _rhs_p(P, n, a1, a2, hi, r, La, Lb, Lc, use_chi, theta_mode, absz, K[0])
-            h *= min(5.0, 0.9 * en ** -0.2) if en > 0.0 else 5.0
-    return exhausted
-
+# field depends on |z1| only, so the magnitudes are all that is integrated. The field is the
+# C engine's system SYS_REDUCED (ft_dopri.c), integrated by the package's one Dormand-Prince
+# integrator (fixedtime._dopri); the stop-test quantity (||z1||_2, max_i |z1_i| or |z1_j|) is its
+# monitor, which only decreases along a solution, so the time after which it stays <= tol,
+# located on the dense output, is the first time it reaches tol. Level 0 (z1 = 0) is where the
+# components it reads reach P <= 0.
 
 _MAX_STEPS = 1_000_000
+#: the smallest step [s] of the reduced solver (a step this short failing the error test is an error)
+_H_MIN = 1e-13
 
 
 def _norm_mode(norm, allow_each=False):
@@ -387,12 +214,27 @@ def _solve(z0, gains, levels, surface, theta_switch, mode, t_max, rtol, atol):
     theta_mode = {"huang_jia": 2, "ni": 1}.get(surface, 0 if theta_switch == "norm" else 1)
     J = n if mode == 2 else 1
     T = np.empty((Z0.shape[0], levels.size * J))
-    bad = _reduced_batch(np.ascontiguousarray(Z0), np.ascontiguousarray(a1, dtype=np.float64),
-                         np.ascontiguousarray(a2, dtype=np.float64), hi, r, float(g.Lambda_a), float(g.Lambda_b),
-                         float(g.Lambda_c), use_chi, theta_mode, mode, levels, t_max, rtol, atol, _MAX_STEPS, T)
-    if bad:
-        raise RuntimeError(f"reduced dynamics: {bad} start(s) needed more than {_MAX_STEPS} steps "
-                           f"(rtol={rtol}, atol={atol}); loosen the tolerances")
+    from . import _dopri as D
+
+    p = np.concatenate([np.asarray(a1, dtype=np.float64), np.asarray(a2, dtype=np.float64),
+                        [hi, r, float(g.Lambda_a), float(g.Lambda_b), float(g.Lambda_c)]])
+    w = np.zeros(D.w_size(D.SYS_REDUCED, np.array([n, 0, 0, 0, 0], dtype=np.int64)))
+    failed = {}
+    for b in range(Z0.shape[0]):
+        P0 = np.abs(Z0[b]) ** (1.0 - r)
+        for j in range(J):
+            ip = np.array([n, int(use_chi), theta_mode, mode, j], dtype=np.int64)
+            for m, level in enumerate(levels):
+                res, _, _ = D.integrate(D.SYS_REDUCED, p, ip, w, 0.0, t_max, P0, rtol, atol, _H_MIN, t_max,
+                                        _MAX_STEPS, math.inf, 0, float(level))
+                status = int(res[0])
+                if status != D.ADAPT_OK:
+                    failed.setdefault(D.ADAPT_STATUS[status], set()).add(b)
+                T[b, m * J + j] = res[5]
+    if failed:
+        what = "; ".join(f"{len(rows)} start(s) {name}" for name, rows in sorted(failed.items()))
+        raise RuntimeError(f"reduced dynamics: {what} (max_steps = {_MAX_STEPS} step attempts, smallest step "
+                           f"{_H_MIN:g} s; rtol={rtol}, atol={atol}); loosen the tolerances")
     return T
 
 
@@ -418,7 +260,8 @@ def reduced_times(z0, gains=None, tolerances=(0.1, 0.01, 0.001), surface="ftnsm"
     Integrated with an adaptive Dormand-Prince 5(4) method in
     P_i = |z1_i|^(1 - Theta3/Theta4) (Appendix A): relative tolerance
     ``rtol``, absolute ``atol`` (in P); each crossing is located by bisection
-    on the step length. Compiled with Numba, one start after another.
+    on the dense output. Integrated by the C engine's Dormand-Prince integrator
+    (:mod:`fixedtime._dopri`), one start and level after another.
     """
     mode = _norm_mode(norm)
     tols = _levels(tolerances)
