@@ -228,7 +228,7 @@ void ft_ctc_init(ft_ctc_state *state, const ft_ctc_options *options) {
 
 int ft_ctc_step(const ft_ctc_gains *g, const ft_ctc_options *o, const ft_loop *loop, const ft_input *in,
                 ft_ctc_state *state, ft_output *out) {
-    double row[FT_CTC_ROW(FT_NDOF)], b0[FT_NDOF], W[FT_LAW_SCRATCH_ROWS * FT_NDOF], no_state[1];
+    double row[FT_CTC_ROW(FT_NDOF)], b0[FT_NDOF], W[FT_LAW_SCRATCH_ROWS * FT_NDOF], no_state[1] = {0.0};
     const ft_int codes[1] = {o->form};
     ft_law_in law;
     int i;
