@@ -3,9 +3,13 @@
 The two-link URDF written here is the paper's arm (point masses at the link ends,
 rotor inertia as armature, joint axes z, gravity along -y so angles are from the
 horizontal): Pinocchio's M, C dq and G must equal the closed form of TwoLinkArm.
+A URDF with continuous joints checks their angle state against Pinocchio's (cos, sin)
+configuration and against the same URDF with revolute joints.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
@@ -18,6 +22,7 @@ from fixedtime.disturbances import PaperDisturbance  # noqa: E402
 from fixedtime.plants import PinocchioRobot  # noqa: E402
 from fixedtime.disturbances import JointDisturbance  # noqa: E402
 from fixedtime.plants.pinocchio import available_robots  # noqa: E402
+from fixedtime.plants.tree import TreeDynamics, tree_params  # noqa: E402
 from fixedtime.robots import (paper_uncertainty, robot_case, robot_disturbance, robust_gain_scale,  # noqa: E402
                               scaled_gain_settings)
 
@@ -328,3 +333,193 @@ def test_cli_robot(capsys):
     rc = main(["simulate", "--robot", "nosuchrobot", "--t-final", "0.2"])
     assert rc != 0
     assert "available: panda" in capsys.readouterr().err
+
+
+# ---- continuous joints -------------------------------------------------------------
+# Pinocchio gives a continuous (unbounded revolute) joint a (cos, sin) pair of
+# coordinates for one velocity; PinocchioRobot and the compiled tree take its angle.
+# The references are independent of the conversion under test: Pinocchio's own crba /
+# rnea at the (cos, sin) configuration written out here by hand, and the same URDF with
+# every continuous joint declared revolute (whose coordinate is the angle in Pinocchio too).
+
+# a spatial chain with two continuous joints (one on a tilted axis), a revolute and a
+# prismatic joint, and a branch
+CONTINUOUS_URDF = """<?xml version="1.0"?>
+<robot name="continuous">
+  <link name="base"/>
+  <link name="a"><inertial><origin xyz="0.05 0.02 0.2" rpy="0.1 0.2 0.3"/><mass value="2.0"/>
+    <inertia ixx="0.05" ixy="0.001" ixz="0.002" iyy="0.04" iyz="0.003" izz="0.03"/></inertial></link>
+  <link name="b"><inertial><origin xyz="0.2 0.0 0.05"/><mass value="1.2"/>
+    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.015"/></inertial></link>
+  <link name="c"><inertial><origin xyz="0.0 0.05 0.1" rpy="0.3 0 0.2"/><mass value="0.7"/>
+    <inertia ixx="0.004" ixy="0.0002" ixz="0" iyy="0.005" iyz="0" izz="0.003"/></inertial></link>
+  <link name="d"><inertial><origin xyz="0.0 0.0 0.08"/><mass value="0.5"/>
+    <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.001"/></inertial></link>
+  <link name="e"><inertial><origin xyz="0.1 0.0 0.0"/><mass value="0.4"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="yaw" type="{yaw}"><parent link="base"/><child link="a"/>
+    <origin xyz="0 0 0.1" rpy="0 0 0.4"/><axis xyz="0 0 1"/>{limit}</joint>
+  <joint name="shoulder" type="revolute"><parent link="a"/><child link="b"/>
+    <origin xyz="0 0 0.3" rpy="0.2 -0.1 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="40" velocity="5"/></joint>
+  <joint name="roll" type="{roll}"><parent link="b"/><child link="c"/>
+    <origin xyz="0.3 0 0"/><axis xyz="0.48 0.6 0.64"/>{limit}</joint>
+  <joint name="slide" type="prismatic"><parent link="c"/><child link="d"/>
+    <origin xyz="0 0 0.15"/><axis xyz="0 0 1"/><limit lower="-0.1" upper="0.1" effort="50" velocity="1"/></joint>
+  <joint name="side" type="revolute"><parent link="a"/><child link="e"/>
+    <origin xyz="0 0.1 0.2"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="10" velocity="5"/></joint>
+</robot>
+"""
+_CONT = dict(yaw="continuous", roll="continuous", limit='<limit effort="30" velocity="5"/>')
+_REV = dict(yaw="revolute", roll="revolute", limit='<limit lower="-100" upper="100" effort="30" velocity="5"/>')
+
+
+@pytest.fixture(scope="module")
+def urdfs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("urdf")
+    (d / "continuous.urdf").write_text(CONTINUOUS_URDF.format(**_CONT))
+    (d / "revolute.urdf").write_text(CONTINUOUS_URDF.format(**_REV))
+    return d / "continuous.urdf", d / "revolute.urdf"
+
+
+@pytest.fixture(scope="module")
+def robots(urdfs):
+    arm = (0.1, 0.0, 0.05, 0.0, 0.02)
+    return PinocchioRobot(urdfs[0], armature=arm), PinocchioRobot(urdfs[1], armature=arm)
+
+
+def _angle_states(n, count, seed):
+    rng = np.random.default_rng(seed)
+    # angles beyond +-pi too: a continuous joint has no range
+    return [(rng.uniform(-2 * np.pi, 2 * np.pi, n), rng.uniform(-3.0, 3.0, n), rng.uniform(-5.0, 5.0, n))
+            for _ in range(count)]
+
+
+def _pin_config(model, q):
+    """Pinocchio's q of the angles q, written out from the model's joints."""
+    out = np.empty(model.nq)
+    for i in range(1, model.njoints):
+        jm = model.joints[i]
+        x = q[jm.idx_v]
+        if jm.nq == 2:
+            out[jm.idx_q], out[jm.idx_q + 1] = math.cos(x), math.sin(x)
+        else:
+            out[jm.idx_q] = x
+    return out
+
+
+def _pin_mass(model, data, qp):
+    M = np.array(pin.crba(model, data, qp))
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def test_the_robot_has_its_continuous_joints_as_angles(robots):
+    cont, rev = robots
+    m = cont.model
+    assert m.nq == 7 and m.nv == 5 and cont.n_dof == 5
+    assert cont.continuous_joints == ("yaw", "roll") and rev.continuous_joints == ()
+    assert cont.joint_names == rev.joint_names
+    lo, hi = cont.position_limits
+    assert lo.shape == hi.shape == (5,)
+    assert np.isneginf(lo[[0, 2]]).all() and np.isposinf(hi[[0, 2]]).all()
+    np.testing.assert_array_equal(lo[[1, 3, 4]], [-2.0, -0.1, -1.0])
+    np.testing.assert_array_equal(hi[[1, 3, 4]], [2.0, 0.1, 1.0])
+    np.testing.assert_array_equal(cont.effort_limits, [30.0, 40.0, 30.0, 50.0, 10.0])
+    np.testing.assert_array_equal(cont.home(), np.zeros(5))
+    q = np.array([0.3, -0.2, 4.0, 0.05, 0.1])
+    np.testing.assert_array_equal(cont.configuration(q), _pin_config(m, q))
+    np.testing.assert_array_equal(rev.configuration(q), q)  # no continuous joint: q itself
+    with pytest.raises(ValueError, match="shape"):
+        cont.configuration(np.zeros(7))  # Pinocchio's own configuration is not the state
+
+
+def test_tree_params_pack_continuous_joints_as_revolute(robots):
+    cont, rev = robots
+    pc, pr = cont.tree_params(), rev.tree_params()
+    assert pc.shape == pr.shape == (4 + 28 * 5,)
+    # the same tree: only the joints' limits differ, and the tree has none
+    np.testing.assert_array_equal(pc, pr)
+    np.testing.assert_array_equal(tree_params(cont.model), pc)
+
+
+def test_tree_dynamics_equal_pinocchio_at_the_cos_sin_configuration(robots):
+    cont, _ = robots
+    model = cont.model
+    data = model.createData()
+    tree = TreeDynamics(cont.tree_params())
+    for q, dq, tau in _angle_states(5, 300, 7):
+        qp = _pin_config(model, q)
+        M = _pin_mass(model, data, qp)
+        b = np.array(pin.rnea(model, data, qp, dq, np.zeros(5)))
+        scale = np.abs(M).max()
+        np.testing.assert_allclose(tree.mass_matrix(q), M, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(tree.bias(q, dq), b, rtol=0, atol=1e-12 * max(1.0, np.abs(b).max()))
+        np.testing.assert_allclose(tree.forward_dynamics(q, dq, tau), np.array(pin.aba(model, data, qp, dq, tau)),
+                                   rtol=1e-9, atol=1e-9)
+        C = np.array(pin.computeCoriolisMatrix(model, data, qp, dq))
+        np.testing.assert_allclose(tree.coriolis_matrix(q, dq), C, rtol=0, atol=1e-11 * max(1.0, np.abs(C).max()))
+
+
+def test_robot_dynamics_equal_the_revolute_twin(robots):
+    # the continuous joints at angle x are the revolute ones at x: M, C, G, bias, ABA
+    cont, rev = robots
+    for q, dq, tau in _angle_states(5, 100, 11):
+        np.testing.assert_allclose(cont.mass_matrix(q), rev.mass_matrix(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(cont.coriolis(q, dq), rev.coriolis(q, dq), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(cont.gravity(q), rev.gravity(q), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(cont.bias(q, dq), rev.bias(q, dq), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(cont.inverse_dynamics(q, dq, tau), rev.inverse_dynamics(q, dq, tau),
+                                   rtol=0, atol=1e-10)
+        np.testing.assert_allclose(cont.forward_dynamics(q, dq, tau), rev.forward_dynamics(q, dq, tau),
+                                   rtol=1e-9, atol=1e-9)
+    # and the robot's dynamics are periodic in a continuous joint's angle
+    q = np.array([0.4, 0.3, -1.0, 0.02, 0.5])
+    np.testing.assert_allclose(cont.mass_matrix(q + [2 * np.pi, 0, -4 * np.pi, 0, 0]), cont.mass_matrix(q),
+                               rtol=0, atol=1e-12)
+
+
+def test_a_continuous_joint_can_be_locked_at_an_angle(urdfs):
+    full = PinocchioRobot(urdfs[0])
+    locked = PinocchioRobot(urdfs[0], locked_joints=["roll"], locked_positions={"roll": 0.7})
+    assert locked.n_dof == 4 and locked.continuous_joints == ("yaw",)
+    keep = [0, 1, 3, 4]
+    for q, dq, _ in _angle_states(4, 20, 3):
+        qf = np.insert(q, 2, 0.7)
+        dqf = np.insert(dq, 2, 0.0)
+        np.testing.assert_allclose(locked.mass_matrix(q), full.mass_matrix(qf)[np.ix_(keep, keep)], rtol=0,
+                                   atol=1e-12)
+        np.testing.assert_allclose(locked.bias(q, dq), full.bias(qf, dqf)[keep], rtol=0, atol=1e-11)
+
+
+def test_floating_and_planar_joints_are_still_refused(tmp_path):
+    for kind in ("floating", "planar"):
+        path = tmp_path / f"{kind}.urdf"
+        path.write_text(CONTINUOUS_URDF.format(**_CONT).replace('name="roll" type="continuous"',
+                                                                f'name="roll" type="{kind}"'))
+        with pytest.raises(ValueError, match=r"roll .*(revolute, prismatic or continuous)"):
+            PinocchioRobot(path)
+        locked = PinocchioRobot(path, locked_joints=["roll"])  # locked, it is fine
+        assert locked.n_dof == 4
+
+
+def _kinova():
+    try:
+        return PinocchioRobot("kinova", armature=0.05)
+    except (ImportError, FileNotFoundError) as exc:  # example-robot-data missing or too old
+        pytest.skip(f"no Kinova model: {exc}")
+
+
+def test_the_kinova_runs_with_all_six_joints():
+    robot = _kinova()
+    model = robot.model
+    data = model.createData()
+    assert robot.n_dof == 6 and model.nq == 9
+    assert len(robot.continuous_joints) == 3
+    tree = TreeDynamics(robot.tree_params())
+    for q, dq, _ in _angle_states(6, 200, 5):
+        qp = _pin_config(model, q)
+        M = _pin_mass(model, data, qp)
+        b = np.array(pin.rnea(model, data, qp, dq, np.zeros(6)))
+        np.testing.assert_allclose(tree.mass_matrix(q), M, rtol=0, atol=1e-12 * np.abs(M).max())
+        np.testing.assert_allclose(tree.bias(q, dq), b, rtol=0, atol=1e-11 * max(1.0, np.abs(b).max()))
+        np.testing.assert_allclose(robot.mass_matrix(q), M, rtol=0, atol=0)

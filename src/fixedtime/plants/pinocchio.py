@@ -5,7 +5,10 @@ is a plant like :class:`~fixedtime.plants.TwoLinkArm`: it exposes ``mass_matrix`
 (``pin.crba``), ``coriolis`` (``pin.computeCoriolisMatrix``, the Christoffel-consistent
 matrix, so dM/dt - 2C is skew-symmetric), ``gravity`` (``pin.computeGeneralizedGravity``),
 ``bias`` (``pin.rnea`` at zero acceleration) and ``forward_dynamics`` (``pin.aba``).
-Its ``kernel_spec`` is the compiled kinematic-tree family (:mod:`fixedtime.plants.tree`,
+Continuous (unbounded revolute) joints are revolute joints whose state is the angle:
+``q`` holds one angle per joint, which :meth:`PinocchioRobot.configuration` turns into
+Pinocchio's (cos, sin) pair wherever Pinocchio is called, and they have no position
+limits. Its ``kernel_spec`` is the compiled kinematic-tree family (:mod:`fixedtime.plants.tree`,
 parameters from :meth:`PinocchioRobot.tree_params`), so :func:`fixedtime.simulate` runs
 it in the compiled loop; Pinocchio stays the reference the tree is tested against.
 
@@ -49,7 +52,14 @@ ROBOTS = {
     "so100": ("so_arm_description/urdf/so100.urdf", (), None),
     "so101": ("so_arm_description/urdf/so101.urdf", (), None),
     "double_pendulum": ("double_pendulum_description/urdf/double_pendulum.urdf", (), None),
+    # Kinova Jaco 2 (j2s6s200): joints 1, 4 and 6 are continuous
+    "kinova": ("kinova_description/robots/kinova.urdf", (), None),
 }
+
+
+#: Pinocchio's continuous joints: two coordinates (cos, sin) for one velocity
+CONTINUOUS_JOINTS = frozenset({"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
+                               "JointModelRevoluteUnboundedUnaligned"})
 
 
 def _pin():
@@ -131,8 +141,10 @@ class PinocchioRobot(PlantBase):
                     rotational inertia about its centre of mass (1 = as in the URDF);
                     :meth:`nominal` is the usual way to set them
 
-    Every moving joint left after locking must have one coordinate (revolute or
-    prismatic); continuous and floating joints are refused.
+    Every moving joint left after locking must be revolute, prismatic or continuous
+    (an unbounded revolute joint); floating, planar and spherical joints are refused.
+    A continuous joint's state is its angle, like a revolute one's (Pinocchio's own
+    configuration holds (cos, sin) for it: :meth:`configuration`), with no position limits.
     """
 
     def __init__(self, robot, *, locked_joints=None, locked_positions=None, gravity=(0.0, 0.0, -9.81),
@@ -159,18 +171,25 @@ class PinocchioRobot(PlantBase):
         q_lock = pin.neutral(full)
         for j, v in lpos.items():
             jm = full.joints[full.getJointId(j)]
-            if jm.nq != 1:
-                raise ValueError(f"locked_positions: joint {j!r} has {jm.nq} coordinates; only 1-coordinate joints")
-            q_lock[jm.idx_q] = finite_float(f"locked_positions[{j!r}]", v)
+            x = finite_float(f"locked_positions[{j!r}]", v)
+            if jm.shortname() in CONTINUOUS_JOINTS:  # an angle, as Pinocchio's (cos, sin)
+                q_lock[jm.idx_q:jm.idx_q + 2] = (math.cos(x), math.sin(x))
+            elif jm.nq == 1:
+                q_lock[jm.idx_q] = x
+            else:
+                raise ValueError(f"locked_positions: joint {j!r} has {jm.nq} coordinates; only revolute, "
+                                 "prismatic and continuous joints take a position")
         if locked:
             model = pin.buildReducedModel(full, [full.getJointId(j) for j in locked], q_lock)
         else:
             model = full
-        odd = [model.names[i] for i in range(1, model.njoints) if model.joints[i].nq != 1
-               or model.joints[i].nv != 1]
+        odd = [f"{model.names[i]} ({model.joints[i].shortname()})" for i in range(1, model.njoints)
+               if model.joints[i].nv != 1
+               or (model.joints[i].nq != 1 and model.joints[i].shortname() not in CONTINUOUS_JOINTS)]
         if odd:
-            raise ValueError(f"{path.name}: joints {odd} are not single-coordinate (revolute/prismatic) joints; "
-                             "lock them or use a fixed-base URDF without continuous/floating joints")
+            raise ValueError(f"{path.name}: joints {odd} are not one-degree-of-freedom joints (revolute, "
+                             "prismatic or continuous); lock them or use a fixed-base URDF without "
+                             "floating, planar or spherical joints")
         n = model.nv
         if n < 1:
             raise ValueError(f"{path.name} has no moving joint left after locking {list(locked)}")
@@ -187,6 +206,10 @@ class PinocchioRobot(PlantBase):
             model.inertias[i] = pin.Inertia(Y.mass * ms, Y.lever.copy(), Y.inertia * js)
         self._model = model
         self._data = model.createData()  # Pinocchio's workspace; no state is kept between calls
+        # per joint (velocity order): where its coordinates start in Pinocchio's q, and
+        # whether it is continuous ((cos, sin) there, no limits)
+        self._idx_q = tuple(model.joints[i].idx_q for i in range(1, model.njoints))
+        self._continuous = tuple(model.joints[i].shortname() in CONTINUOUS_JOINTS for i in range(1, model.njoints))
         self._locked = locked
         self._lpos = {k: float(v) for k, v in lpos.items()}
         self._gravity = tuple(g.tolist())
@@ -219,7 +242,7 @@ class PinocchioRobot(PlantBase):
                 raise ValueError(f"{where}: the body of joint {name!r} has a rotational inertia that is not "
                                  f"symmetric positive semi-definite: {I.tolist()}")
         q = self.home()
-        M = np.asarray(pin.crba(m, self._data, q), dtype=float)
+        M = np.asarray(pin.crba(m, self._data, self.configuration(q)), dtype=float)
         M = np.triu(M) + np.triu(M, 1).T
         try:
             np.linalg.cholesky(M)
@@ -263,8 +286,33 @@ class PinocchioRobot(PlantBase):
         return self._js
 
     @property
+    def continuous_joints(self) -> tuple:
+        """Names of the continuous (unbounded revolute) joints."""
+        return tuple(name for name, c in zip(self.joint_names, self._continuous) if c)
+
+    @property
     def position_limits(self) -> tuple:
-        return self._model.lowerPositionLimit.copy(), self._model.upperPositionLimit.copy()
+        """(lower, upper) per joint; -inf, inf for a continuous joint."""
+        lo_pin, hi_pin = self._model.lowerPositionLimit, self._model.upperPositionLimit
+        lo = np.array([-np.inf if c else lo_pin[k] for k, c in zip(self._idx_q, self._continuous)])
+        hi = np.array([np.inf if c else hi_pin[k] for k, c in zip(self._idx_q, self._continuous)])
+        return lo, hi
+
+    def configuration(self, q) -> np.ndarray:
+        """Pinocchio's configuration vector of the joint angles/positions ``q`` (one per
+        joint): a continuous joint's angle becomes its (cos, sin) pair, every other
+        coordinate is copied. ``q`` itself when the robot has no continuous joint."""
+        q = self._state("q", q)
+        if not any(self._continuous):
+            return q
+        out = np.empty(self._model.nq)
+        for x, k, c in zip(q, self._idx_q, self._continuous):
+            if c:
+                out[k] = math.cos(x)
+                out[k + 1] = math.sin(x)
+            else:
+                out[k] = x
+        return out
 
     @property
     def effort_limits(self) -> np.ndarray:
@@ -345,34 +393,34 @@ class PinocchioRobot(PlantBase):
 
     # --- the three pieces and the fast paths -------------------------------
     def mass_matrix(self, q) -> np.ndarray:
-        q = self._state("q", q)
+        q = self.configuration(q)
         M = _pin().crba(self._model, self._data, q)
         return np.triu(M) + np.triu(M, 1).T  # crba may fill only the upper triangle
 
     def coriolis(self, q, dq) -> np.ndarray:
-        q = self._state("q", q)
+        q = self.configuration(q)
         dq = self._state("dq", dq)
         return _pin().computeCoriolisMatrix(self._model, self._data, q, dq).copy()
 
     def gravity(self, q) -> np.ndarray:
-        q = self._state("q", q)
+        q = self.configuration(q)
         return _pin().computeGeneralizedGravity(self._model, self._data, q).copy()
 
     def bias(self, q, dq) -> np.ndarray:
         """``C(q, dq) dq + G(q)`` by one recursive Newton-Euler pass at zero acceleration."""
-        q = self._state("q", q)
+        q = self.configuration(q)
         dq = self._state("dq", dq)
         return _pin().rnea(self._model, self._data, q, dq, np.zeros(self.n_dof)).copy()
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
-        q = self._state("q", q)
+        q = self.configuration(q)
         dq = self._state("dq", dq)
         ddq = self._state("ddq", ddq)
         return _pin().rnea(self._model, self._data, q, dq, ddq).copy()
 
     def forward_dynamics(self, q, dq, tau) -> np.ndarray:
         """``M^-1 (tau - C dq - G)`` by the articulated-body algorithm (armature included)."""
-        q = self._state("q", q)
+        q = self.configuration(q)
         dq = self._state("dq", dq)
         tau = self._state("tau", tau)
         return _pin().aba(self._model, self._data, q, dq, tau).copy()
