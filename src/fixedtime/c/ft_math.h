@@ -11,15 +11,13 @@
 #define FT_PI 3.141592653589793
 
 /* code-layout hints (optimisation only, no effect on the results): FT_NOINLINE
- * keeps a path out of its caller, FT_ALWAYS_INLINE puts a shared helper into each
- * caller, FT_UNLIKELY marks a branch the hot path does not take */
+ * keeps a path out of its caller, FT_UNLIKELY marks a branch the hot path does
+ * not take */
 #if defined(__GNUC__) || defined(__clang__)
 #define FT_NOINLINE __attribute__((noinline))
-#define FT_ALWAYS_INLINE __attribute__((always_inline))
 #define FT_UNLIKELY(c) __builtin_expect(!!(c), 0)
 #else
 #define FT_NOINLINE
-#define FT_ALWAYS_INLINE
 #define FT_UNLIKELY(c) (c)
 #endif
 
