@@ -80,8 +80,6 @@ def _reaches(graph, a, b):
 
 @pytest.mark.parametrize("a,b", [
     ("fixedtime.simulate", "fixedtime._pyloop"),
-    ("fixedtime._kernels.families", "fixedtime.controllers.ftnsm"),
-    ("fixedtime._kernels.families", "fixedtime.controllers.base"),
     ("fixedtime.paper", "fixedtime.plants.pinocchio"),
     ("fixedtime.commands.simulate", "fixedtime.commands.robustness"),
 ])

@@ -96,18 +96,15 @@ def _peak_bytes_over_calls(fn, calls=2000):
 
 
 def test_a_step_allocates_nothing():
-    from fixedtime._kernels.loop import tick_kernel
-
     c = make_controller("ftnsm", S.model, {})
-    # compiled without the allocating runtime
-    assert tick_kernel(c.model.kernel_spec()[0], c.kernel_spec()[0]).targetoptions.get("_nrt") is False
     rt = ft.RealTimeController(c, S.reference, 1e-3, block=100000)
     q, dq = S.q0.copy(), np.zeros(2)
     times = [k * 1e-3 for k in range(2000)]
     step = rt.step
     harness = _peak_bytes_over_calls(lambda k: times[k])  # what the loop itself holds at its peak
     assert _peak_bytes_over_calls(lambda k: step(times[k], q, dq)) <= harness
-    # the measure does see one small array per call
+    # the measure does see one small array per call (ticks start again after a reset)
+    rt.reset()
     assert _peak_bytes_over_calls(lambda k: step(times[k], q, dq).copy()) > harness
 
 

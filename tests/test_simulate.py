@@ -3,18 +3,14 @@
 The integrator is checked on a closed loop whose solution is known in closed
 form: computed-torque control on an exact model with no disturbance gives
 e'' = -Kd e' - Kp e per joint, so q(t) = q_d(t) + e(t) with e a damped
-sinusoid. The compiled kernel is compared with the same source run as plain
-Python (NUMBA_DISABLE_JIT=1, in a subprocess).
+sinusoid. The engine's loop (C) is compared with the Python-object loop
+(fixedtime._pyloop, the loop written again in Python, the plant's dynamics in NumPy).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
-import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -94,28 +90,8 @@ def test_reference_arrays_are_the_reference():
 
 
 # ---------------------------------------------------------------------------
-# compiled versus plain Python
+# the engine's loop versus the Python-object loop
 # ---------------------------------------------------------------------------
-_SCRIPT = textwrap.dedent("""
-    import sys
-    import numpy as np
-    import numba
-    assert numba.config.DISABLE_JIT, "the reference run must be plain Python"
-    from fixedtime._kernels.loop import run_kernel
-    assert not hasattr(run_kernel(0, 0, 1), "signatures"), "the loop is still a compiled dispatcher"
-    import fixedtime as ft
-    sys.path.insert(0, sys.argv[2])
-    from test_simulate import equivalence_runs
-    out = {}
-    for key, kwargs in equivalence_runs():
-        res = ft.simulate(**kwargs)
-        for name in ("q", "dq", "tau", "controller_state"):
-            out[key + "/" + name] = getattr(res, name)
-        out[key + "/status"] = np.array(res.status)
-    np.savez(sys.argv[1], **out)
-""")
-
-
 def equivalence_runs():
     """Short closed loops with every controller in both hold modes (shared with
     the plain-Python subprocess, so both sides run exactly the same setups)."""
@@ -132,19 +108,18 @@ def equivalence_runs():
     return runs
 
 
-def test_compiled_matches_plain_python(tmp_path):
-    path = tmp_path / "plain.npz"
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
-    proc = subprocess.run([sys.executable, "-c", _SCRIPT, str(path), os.path.dirname(__file__)],
-                          env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    plain = np.load(path)
+def test_engine_loop_matches_python_object_loop():
+    """The same closed loops through the engine and through the Python-object loop
+    (the plant seen only through its Python methods, solved by NumPy)."""
+    from python_loop import NoKernel
+
     for key, kwargs in equivalence_runs():
         res = ft.simulate(**kwargs)
-        assert res.status == "ok" and str(plain[key + "/status"]) == "ok"
+        py = ft.simulate(**dict(kwargs, plant=NoKernel(kwargs["plant"])))
+        assert res.status == "ok" and py.status == "ok", key
         for name in ("q", "dq", "tau", "controller_state"):
             a = getattr(res, name)
-            b = plain[key + "/" + name]
+            b = getattr(py, name)
             assert a.shape == b.shape, (key, name)
             if b.size:
                 scale = max(1.0, np.abs(b).max())

@@ -26,8 +26,8 @@ def test_values_codes_and_string_comparisons():
     assert all(s.description for s in Status)
 
 
-def test_kernel_codes_match_the_enum():
-    from fixedtime._kernels import loop
+def test_engine_codes_match_the_enum():
+    from fixedtime import _engine as loop
 
     assert (loop.STATUS_OK, loop.STATUS_DIVERGED, loop.STATUS_NONFINITE) == \
         (Status.OK.code, Status.DIVERGED.code, Status.NONFINITE.code)

@@ -26,7 +26,8 @@ PR_SET_PDEATHSIG = 1
 
 def _die_with_parent(parent_pid: int, threads=None, then=None, then_args=()):
     """Pool initializer: end this worker when the process ``parent_pid`` ends
-    (then set ``threads`` Numba threads and run the caller's initializer ``then``)."""
+    (then make ``threads`` the worker's batch thread count and run the caller's
+    initializer ``then``)."""
     armed = False
     if sys.platform.startswith("linux"):
         try:
@@ -51,10 +52,9 @@ def _die_with_parent(parent_pid: int, threads=None, then=None, then_args=()):
     with contextlib.suppress(ValueError, OSError):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     if threads:
-        with contextlib.suppress(Exception):
-            import numba
+        from ._core import set_threads
 
-            numba.set_num_threads(int(threads))
+        set_threads(int(threads))
     if then is not None:
         then(*then_args)
 

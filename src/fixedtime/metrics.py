@@ -6,8 +6,8 @@ returns one value per joint, or one number per run when the keyword ``reduce``
 names a reducer over the joints (:func:`reduce_joints`): ``"joint"`` (the
 default: per joint, no reduction), ``"max"`` (the largest joint) or ``"norm"``
 (the 2-norm over the joints). Each study states which reducer its tables use. The
-definitions are exactly those the compiled batch kernel accumulates
-(``fixedtime._kernels.loop``, :class:`fixedtime.batch.BatchResult`), so metrics
+definitions are exactly those the engine's batch loop accumulates
+(``ft_run`` in ``src/fixedtime/c/ft_loop.c``, :class:`fixedtime.batch.BatchResult`), so metrics
 computed here from full trajectories equal the in-kernel ones:
 
 * a ``window`` (a, b) selects the samples with a <= t <= b (inclusive, with a

@@ -18,7 +18,7 @@ import pytest
 import ftnsm_reference as ref
 import fixedtime as ft
 from fixedtime import AdaptiveFTNSM, FTNSMGains, PaperDisturbance, PaperReference, TwoLinkArm
-from fixedtime._kernels.mathops import sigpow, switch_exponent
+from fixedtime.controllers.ftnsm import switch_exponent
 
 TRUE = TwoLinkArm.paper_true()
 NOMINAL = TwoLinkArm.paper_nominal()
@@ -475,7 +475,6 @@ def test_switch_exponent_is_exact():
     assert switch_exponent(0.999, hi) == 1.0 and switch_exponent(0.0, hi) == 1.0
     assert switch_exponent(1.0, hi) == 0.5 + 0.5 * hi
     assert switch_exponent(1.0 + 1e-15, hi) == hi
-    assert sigpow(-0.37, 1.0) == -0.37 and sigpow(0.0, 0.7) == 0.0
 
 
 def test_theta_exactly_one_below_switch_through_api():

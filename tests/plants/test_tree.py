@@ -180,9 +180,8 @@ def test_panda_realtime_tick_equals_compiled_zoh(panda_case):
 
 # ---- the plant reusing its model's evaluation (family PLANT_TREE_SHARED) ---------------------
 def test_scaled_copy_factor_finds_k_only_for_a_scaled_copy():
-    from fixedtime._kernels.families import share_tree_model
-    from fixedtime._kernels.tree import scaled_copy_factor
     from fixedtime.plants._compiled import PLANT_TREE_SHARED
+    from fixedtime.plants.tree import scaled_copy_factor, share_tree_model
 
     robot = PinocchioRobot("panda")
     p = robot.tree_params()
@@ -205,35 +204,48 @@ def test_scaled_copy_factor_finds_k_only_for_a_scaled_copy():
 
 
 def test_the_memo_serves_only_the_state_it_was_made_at():
-    from fixedtime._kernels.tree import tree_mb, tree_memo_store, tree_memo_take, tree_work_size
+    """Family PLANT_TREE_SHARED: the model's evaluation (bias) leaves a memo in the shared
+    scratch; the plant's acceleration takes M0 / k, b0 / k from it at exactly that state,
+    and evaluates the tree itself at any other (compared with the plain tree family)."""
+    from fixedtime import _engine
+    from fixedtime.plants._compiled import PLANT_TREE, PLANT_TREE_SHARED
 
     robot = PinocchioRobot("panda")
     p = robot.tree_params()
+    k = 0.9
+    pk = np.append(p, k)
     n = 7
-    w = np.zeros(tree_work_size(n))
+    w = np.zeros(_engine.plant_work_size(PLANT_TREE_SHARED, n))
     rng = np.random.default_rng(5)
-    q, dq = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
-    M0, b0, M, b = np.empty((n, n)), np.empty(n), np.full((n, n), 7.0), np.full(n, 7.0)
-    assert not tree_memo_take(n, q, dq, 0.9, M, b, w)          # empty memo
-    assert (M == 7.0).all() and (b == 7.0).all()
-    tree_mb(p, q, dq, M0, b0, w)
-    tree_memo_store(n, q, dq, M0, b0, w)
-    q2 = q.copy()
-    q2[6] = np.nextafter(q2[6], 2.0)
-    assert not tree_memo_take(n, q2, dq, 0.9, M, b, w)         # one ulp off in q: no
-    dq2 = dq.copy()
-    dq2[0] = np.nextafter(dq2[0], 2.0)
-    assert not tree_memo_take(n, q, dq2, 0.9, M, b, w)         # nor in dq
-    tree_mb(p, q2, dq, M, b, w)                                # the kernels' scratch leaves the memo alone
-    assert tree_memo_take(n, q, dq, 0.9, M, b, w)
-    np.testing.assert_array_equal(M, M0 / 0.9)
-    np.testing.assert_array_equal(b, b0 / 0.9)
+    q, dq, tau, d = (rng.uniform(-1, 1, n) for _ in range(4))
+    M0, b0, acc, plain = np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n)
+    assert _engine.plant_accel(PLANT_TREE, p, q, dq, tau, d, plain, np.zeros(_engine.plant_work_size(PLANT_TREE, n)))
+    # an empty memo: the shared plant evaluates its own tree, the plain tree's answer exactly
+    assert _engine.plant_accel(PLANT_TREE_SHARED, pk, q, dq, tau, d, acc, w)
+    np.testing.assert_array_equal(acc, plain)
+    # the model of the scaled copy (masses and inertias x k) evaluated at (q, dq): the memo
+    model = robot.nominal(k).tree_params()
+    _engine.model_bias(PLANT_TREE_SHARED, model, q, dq, M0, b0, w)
+    assert _engine.plant_accel(PLANT_TREE_SHARED, pk, q, dq, tau, d, acc, w)
+    expected = np.linalg.solve(M0 / k, tau + d - b0 / k)
+    np.testing.assert_allclose(acc, expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(acc, plain, rtol=1e-9, atol=1e-9)   # the same plant, to round-off
+    # one ulp off in q, or in dq: no memo, the plant's own evaluation (bit for bit the plain one)
+    for vec in (q, dq):
+        moved = vec.copy()
+        moved[3] = np.nextafter(moved[3], 2.0)
+        args = (moved, dq) if vec is q else (q, moved)
+        ref = np.empty(n)
+        _engine.plant_accel(PLANT_TREE, p, *args, tau, d, ref, np.zeros(_engine.plant_work_size(PLANT_TREE, n)))
+        _engine.model_bias(PLANT_TREE_SHARED, model, q, dq, M0, b0, w)   # the memo at (q, dq)
+        assert _engine.plant_accel(PLANT_TREE_SHARED, pk, *args, tau, d, acc, w)
+        np.testing.assert_array_equal(acc, ref)
 
 
 def _unshared(monkeypatch):
-    from fixedtime._kernels import families
+    from fixedtime.plants import tree
 
-    monkeypatch.setattr(families, "share_tree_model", lambda pcode, pp, mcode, mp: (pcode, pp, mcode))
+    monkeypatch.setattr(tree, "share_tree_model", lambda pcode, pp, mcode, mp: (pcode, pp, mcode))
 
 
 @pytest.mark.parametrize("hold, noise", [("stage", 0.0), ("zoh", 0.0), ("stage", 1e-4), ("zoh", 1e-4)])
@@ -261,7 +273,7 @@ def test_a_batch_of_scaled_plants_shares_the_model_row_by_row(panda_case, monkey
     plants = [c.plant.scaled(s) for s in (0.8, 1.0, 1.25)]
     q0 = np.tile(np.asarray(c.q0, float), (3, 1))
     kw = dict(q0=q0, t_final=1.0, window=(0.0, 1.0), disturbance=c.disturbance, save_every=1)
-    from fixedtime._kernels import families
+    from fixedtime.plants import tree as families
     from fixedtime.plants._compiled import PLANT_TREE_SHARED
 
     chosen = []

@@ -12,7 +12,7 @@ from scipy import stats
 
 from fixedtime import (ComputedTorque, CTCGains, AdaptiveFTNSM, ANFTSMC, ConstantReference, NLinkPlanarArm,
                        TwoLinkArm, paper, simulate, simulate_batch)
-from fixedtime._kernels.rng import gaussian
+from fixedtime._engine import gaussian
 from fixedtime.cli import main
 from fixedtime.metrics import rms_error
 

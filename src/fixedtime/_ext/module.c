@@ -91,6 +91,9 @@ PyMODINIT_FUNC PyInit__engine(void) {
         Py_DECREF(&ft_TickType);
         goto fail;
     }
+#if defined(__VERSION__)
+    if (PyModule_AddStringConstant(m, "COMPILER", __VERSION__)) goto fail;
+#endif
     if (PyModule_AddIntConstant(m, "STATUS_OK", 0) || PyModule_AddIntConstant(m, "STATUS_DIVERGED", 1) ||
         PyModule_AddIntConstant(m, "STATUS_NONFINITE", 2))
         goto fail;

@@ -195,6 +195,98 @@ static PyObject *py_mcg(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/* the family of `code` with n and the row p checked (as_model: a model row) */
+static const ft_plant_family *family_row(int code, int as_model, PyObject *op, ft_buf *p, int n) {
+    const ft_plant_family *f = ft_plant_family_of(code);
+    if (!f) {
+        PyErr_Format(PyExc_ValueError, "unknown plant family %d", code);
+        return NULL;
+    }
+    if (n < 1 || n > 4096) {
+        PyErr_Format(PyExc_ValueError, "n must be in [1, 4096], got %d", n);
+        return NULL;
+    }
+    if (!ft_buf_get(op, "p", 'd', 0, 1, p)) return NULL;
+    if (!ft_engine_check_rows(code, as_model, n, p->row_len, "p") ||
+        !ft_engine_check_params(code, n, (const double *)p->data, "p")) {
+        ft_buf_release(p);
+        return NULL;
+    }
+    return f;
+}
+
+/* plant_work_size(code, n): doubles of scratch of the family's accel and bias */
+static PyObject *py_plant_work_size(PyObject *self, PyObject *args) {
+    int code, n;
+    const ft_plant_family *f;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "ii:plant_work_size", &code, &n)) return NULL;
+    f = ft_plant_family_of(code);
+    if (!f || n < 1 || n > 4096) {
+        PyErr_Format(PyExc_ValueError, "unknown plant family %d (or n %d outside [1, 4096])", code, n);
+        return NULL;
+    }
+    return PyLong_FromSize_t(f->work_size ? f->work_size(n) : 0);
+}
+
+/* plant_accel(code, p, q, dq, tau, d, acc, ws) -> ok: the family's true-plant acceleration */
+static PyObject *py_plant_accel(PyObject *self, PyObject *args) {
+    int code, n, ok = 0;
+    PyObject *op, *o[6];
+    ft_buf p, b[6];
+    const ft_plant_family *f;
+    size_t i;
+    (void)self;
+    memset(b, 0, sizeof b);
+    if (!PyArg_ParseTuple(args, "iOOOOOOO:plant_accel", &code, &op, &o[0], &o[1], &o[2], &o[3], &o[4], &o[5]))
+        return NULL;
+    {
+        ft_buf q;
+        if (!ft_buf_get(o[0], "q", 'd', 0, 1, &q)) return NULL;
+        n = (int)q.row_len;
+        ft_buf_release(&q);
+    }
+    if (!(f = family_row(code, 0, op, &p, n))) return NULL;
+    if (ft_buf_vector(o[0], "q", 'd', 0, n, &b[0]) && ft_buf_vector(o[1], "dq", 'd', 0, n, &b[1]) &&
+        ft_buf_vector(o[2], "tau", 'd', 0, n, &b[2]) && ft_buf_vector(o[3], "d", 'd', 0, n, &b[3]) &&
+        ft_buf_vector(o[4], "acc", 'd', 1, n, &b[4]) &&
+        ft_buf_vector(o[5], "ws", 'd', 1, (Py_ssize_t)(f->work_size ? f->work_size(n) : 0), &b[5]))
+        ok = f->accel((const double *)p.data, n, (const double *)b[0].data, (const double *)b[1].data,
+                      (const double *)b[2].data, (const double *)b[3].data, (double *)b[4].data, (double *)b[5].data);
+    ft_buf_release(&p);
+    for (i = 0; i < 6; ++i) ft_buf_release(&b[i]);
+    if (PyErr_Occurred()) return NULL;
+    return PyBool_FromLong(ok);
+}
+
+/* model_bias(code, p, q, dq, M0, b0, ws): the family's nominal-model M0 and b0 */
+static PyObject *py_model_bias(PyObject *self, PyObject *args) {
+    int code, n;
+    PyObject *op, *o[5];
+    ft_buf p, b[5];
+    const ft_plant_family *f;
+    size_t i;
+    (void)self;
+    memset(b, 0, sizeof b);
+    if (!PyArg_ParseTuple(args, "iOOOOOO:model_bias", &code, &op, &o[0], &o[1], &o[2], &o[3], &o[4])) return NULL;
+    {
+        ft_buf q;
+        if (!ft_buf_get(o[0], "q", 'd', 0, 1, &q)) return NULL;
+        n = (int)q.row_len;
+        ft_buf_release(&q);
+    }
+    if (!(f = family_row(code, 1, op, &p, n))) return NULL;
+    if (ft_buf_vector(o[0], "q", 'd', 0, n, &b[0]) && ft_buf_vector(o[1], "dq", 'd', 0, n, &b[1]) &&
+        ft_buf_vector(o[2], "M0", 'd', 1, (Py_ssize_t)n * n, &b[2]) && ft_buf_vector(o[3], "b0", 'd', 1, n, &b[3]) &&
+        ft_buf_vector(o[4], "ws", 'd', 1, (Py_ssize_t)(f->work_size ? f->work_size(n) : 0), &b[4]))
+        f->bias((const double *)p.data, n, (const double *)b[0].data, (const double *)b[1].data, (double *)b[2].data,
+                (double *)b[3].data, (double *)b[4].data);
+    ft_buf_release(&p);
+    for (i = 0; i < 5; ++i) ft_buf_release(&b[i]);
+    if (PyErr_Occurred()) return NULL;
+    Py_RETURN_NONE;
+}
+
 /* gaussian(seed, k, j, stream) -> the engine's noise draw (tests, the Python loop) */
 static PyObject *py_gaussian(PyObject *self, PyObject *args) {
     long long seed, k, j, s;
@@ -214,5 +306,8 @@ PyMethodDef ft_py_plant_methods[] = {
     {"tree_param_size", py_tree_param_size, METH_VARARGS, "values of a tree parameter row"},
     {"tree_coriolis_work_size", py_tree_coriolis_work_size, METH_VARARGS, "doubles of scratch of tree_coriolis"},
     {"mcg", py_mcg, METH_VARARGS, "mcg(code, p, q, dq, M, C, G): two-link or n-link M, C, G"},
+    {"plant_work_size", py_plant_work_size, METH_VARARGS, "plant_work_size(code, n)"},
+    {"plant_accel", py_plant_accel, METH_VARARGS, "plant_accel(code, p, q, dq, tau, d, acc, ws) -> ok"},
+    {"model_bias", py_model_bias, METH_VARARGS, "model_bias(code, p, q, dq, M0, b0, ws)"},
     {"gaussian", py_gaussian, METH_VARARGS, "gaussian(seed, k, j, stream): the noise generator's draw"},
     {NULL, NULL, 0, NULL}};

@@ -292,6 +292,11 @@ typedef struct {
     PyObject_HEAD ft_tick_spec spec;
     ft_buf mp, gains, options, lim, xc, cmd, tau, ref, work;
     PyObject *tau_view, *fallback;
+    /* the last measurement arrays and their buffers, held (so they stay alive and
+     * cannot be resized): a loop that passes the same arrays every tick skips the
+     * buffer protocol */
+    PyObject *last_q, *last_dq;
+    Py_buffer vq, vdq;
     double t0, last_t, sigma_norm;
     Py_ssize_t k_lo, block;
 } TickObject;
@@ -301,7 +306,19 @@ typedef struct {
 #define TICK_BAD_INPUT 4
 #define TICK_NOT_LATER 5
 
+static void tick_forget(TickObject *o) {
+    if (o->last_q) {
+        PyBuffer_Release(&o->vq);
+        Py_CLEAR(o->last_q);
+    }
+    if (o->last_dq) {
+        PyBuffer_Release(&o->vdq);
+        Py_CLEAR(o->last_dq);
+    }
+}
+
 static void Tick_dealloc(TickObject *o) {
+    tick_forget(o);
     ft_buf_release(&o->mp);
     ft_buf_release(&o->gains);
     ft_buf_release(&o->options);
@@ -373,8 +390,15 @@ static int Tick_init(TickObject *o, PyObject *args, PyObject *kw) {
     return 0;
 }
 
-static int tick_vector(PyObject *v, Py_ssize_t n, const double **out, Py_buffer *view) {
-    /* exact float64 1-D contiguous vectors of n only (anything else: the slow path) */
+/* `v` as a float64 vector of n, through the held buffer of the last call when it is
+ * the same object; anything else than a contiguous float64 vector of n: 0 (the slow
+ * path) */
+static int tick_vector(PyObject *v, Py_ssize_t n, PyObject **last, Py_buffer *view) {
+    if (v == *last) return 1;
+    if (*last) {
+        PyBuffer_Release(view);
+        Py_CLEAR(*last);
+    }
     if (PyObject_GetBuffer(v, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
         PyErr_Clear();
         return 0;
@@ -383,7 +407,8 @@ static int tick_vector(PyObject *v, Py_ssize_t n, const double **out, Py_buffer 
         PyBuffer_Release(view);
         return 0;
     }
-    *out = (const double *)view->buf;
+    Py_INCREF(v);
+    *last = v;
     return 1;
 }
 
@@ -405,8 +430,6 @@ static int tick_run(TickObject *o, double t, const double *q, const double *dq, 
 
 static PyObject *Tick_step(TickObject *o, PyObject *const *args, Py_ssize_t nargs) {
     PyObject *ot, *oq, *odq;
-    Py_buffer vq, vdq;
-    const double *q, *dq;
     double t, kf;
     Py_ssize_t k, gi, n = o->spec.n, bn;
     const double *R;
@@ -428,16 +451,12 @@ static PyObject *Tick_step(TickObject *o, PyObject *const *args, Py_ssize_t narg
     k = (Py_ssize_t)kf;
     gi = k - o->k_lo;
     if (gi < 0 || gi >= o->block) return tick_fallback(o, ot, oq, odq, TICK_NEED_REFERENCE);
-    if (!tick_vector(oq, n, &q, &vq)) return tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT);
-    if (!tick_vector(odq, n, &dq, &vdq)) {
-        PyBuffer_Release(&vq);
+    if (oq == odq || !tick_vector(oq, n, &o->last_q, &o->vq) || !tick_vector(odq, n, &o->last_dq, &o->vdq))
         return tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT);
-    }
     R = (const double *)o->ref.data;
     bn = o->block * n;
-    code = tick_run(o, t, q, dq, R + gi * n, R + bn + gi * n, R + 2 * bn + gi * n);
-    PyBuffer_Release(&vq);
-    PyBuffer_Release(&vdq);
+    code = tick_run(o, t, (const double *)o->vq.buf, (const double *)o->vdq.buf, R + gi * n, R + bn + gi * n,
+                    R + 2 * bn + gi * n);
     if (code != FT_TICK_OK) return tick_fallback(o, ot, oq, odq, code);
     Py_INCREF(o->tau_view);
     return o->tau_view;
@@ -503,6 +522,7 @@ static int Tick_set_last_t(TickObject *o, PyObject *v, void *c) {
 }
 static PyObject *Tick_reset(TickObject *o, PyObject *unused) {
     (void)unused;
+    tick_forget(o);
     o->last_t = -HUGE_VAL;
     o->sigma_norm = NAN;
     Py_RETURN_NONE;

@@ -60,9 +60,10 @@ typedef struct ft_plant_family {
      * the model's bias and the plant's accel of a stage (in that order): a family
      * may keep data in it from one to the other (the tree's memo). */
     size_t (*work_size)(int n);
-    /* length of the parameter row at n joints; -1 when the family has no model
-     * with n joints (the two-link arm has 2) */
-    long (*param_size)(int n);
+    /* length of the parameter row at n joints, of the true plant (as_model 0) or
+     * of the controller's model (as_model 1: the shared tree's model row has no k);
+     * -1 when the family has no model with n joints (the two-link arm has 2) */
+    long (*param_size)(int n, int as_model);
     /* 1 when the row p (of param_size(n) values) describes n joints (families whose
      * row starts with its joint count check it); NULL: nothing more to check */
     int (*check_params)(const double *p, int n);

@@ -18,22 +18,7 @@ from .verdicts import evaluate_targets
 
 CONTROLLERS = ("ctc", "anftsmc", "ftnsm")
 
-_CHILD_PYTHON = r"""
-import json, sys, time
-import numpy as np
-from fixedtime.controllers.factory import make_controller
-from fixedtime.paper import paper_case
-from fixedtime.simulate import simulate
-s = paper_case(1)
-out = {}
-for name in sys.argv[2].split(","):
-    c = make_controller(name, s.model, {})
-    t = time.perf_counter()
-    r = simulate(s.plant, c, s.reference, q0=s.q0, t_final=float(sys.argv[1]), disturbance=s.disturbance)
-    out[name] = {"call_s": time.perf_counter() - t, "kernel_s": r.wall_time, "status": r.status}
-print("BENCH-JSON " + json.dumps(out))
-"""
-
+# a new process, to its first 30 s FTNSM result
 _CHILD_FIRST = r"""
 import sys
 from fixedtime.controllers.factory import make_controller
@@ -41,12 +26,12 @@ from fixedtime.simulate import simulate
 if sys.argv[1] == "paper":
     from fixedtime.paper import paper_case
     s = paper_case(1)
-    r = simulate(s.plant, make_controller("ftnsm", s.model, {}), s.reference, q0=s.q0, t_final=1.0,
+    r = simulate(s.plant, make_controller("ftnsm", s.model, {}), s.reference, q0=s.q0, t_final=30.0,
                  disturbance=s.disturbance)
 else:
     from fixedtime.robots import robot_case
     c = robot_case(sys.argv[1], mass_error=0.1, disturbance_scale=1.0)
-    r = simulate(c.plant, make_controller("ftnsm", c.model), c.reference, q0=c.q0, dq0=c.dq0, t_final=1.0,
+    r = simulate(c.plant, make_controller("ftnsm", c.model), c.reference, q0=c.q0, dq0=c.dq0, t_final=30.0,
                  disturbance=c.disturbance)
 print("first result", r.status, float(r.q[-1, 0]))
 """
@@ -60,7 +45,7 @@ from fixedtime.paper import paper_case
 s = paper_case(1)
 c = make_controller("ftnsm", s.model, {})
 B = int(sys.argv[1])
-# warm-up (compile or load the batch kernel) before the baseline is taken
+# warm-up (first touch of the code and the allocator) before the baseline is taken
 simulate_batch(s.plant, c, s.reference, q0=np.tile(s.q0, (2, 1)), t_final=0.01, window=(0.0, 0.01),
                disturbance=s.disturbance)
 def rss_mib():
@@ -71,7 +56,7 @@ def hwm_mib():
     for line in open("/proc/self/status"):
         if line.startswith("VmHWM:"):
             return int(line.split()[1]) / 1024.0
-try:  # reset the peak-RSS mark, so that compiling the kernel above does not count
+try:  # reset the peak-RSS mark, so that the warm-up above does not count
     with open("/proc/self/clear_refs", "w") as f:
         f.write("5")
     reset = True
@@ -110,8 +95,8 @@ def _child_json(code, args, env, timeout):
 
 
 def machine() -> dict:
-    """CPU model, logical CPUs and the software versions."""
-    import numba
+    """CPU model, logical CPUs, the batch thread count and the software versions."""
+    from ... import _core, _engine
 
     model = platform.processor() or platform.machine()
     try:
@@ -127,16 +112,20 @@ def machine() -> dict:
     except AttributeError:  # pragma: no cover - not Linux
         avail = os.cpu_count()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return {"cpu": model, "cpus": avail, "numba_threads": numba.config.NUMBA_NUM_THREADS,
-            "python": platform.python_version(), "numba": numba.__version__, "numpy": np.__version__,
-            "platform": platform.platform(), "load_average_at_start": load}
+    return {"cpu": model, "cpus": avail, "threads": _core.get_threads(),
+            "python": platform.python_version(), "compiler": getattr(_engine, "COMPILER", "unknown"),
+            "numpy": np.__version__, "platform": platform.platform(), "load_average_at_start": load}
 
 
 def bench_single(t_final=30.0, repeats=5, py_t_final=1.0, log=print) -> dict:
-    """Compiled vs plain-Python 30 s runs per controller."""
+    """Per controller, a 30 s run of the engine (the loop alone, ``Result.wall_time``,
+    and the whole ``simulate()`` call) against the same run through the Python-object
+    loop (the loop in Python, the law and dynamics still in C), over ``py_t_final``
+    and scaled."""
+    from ..._pyloop import simulate_python
     from ...controllers.factory import make_controller
     from ...paper import MATLAB_TIMES, paper_case
-    from ...simulate import simulate
+    from ...simulate import prepare, simulate
 
     s = paper_case(1)
     out = {}
@@ -144,7 +133,7 @@ def bench_single(t_final=30.0, repeats=5, py_t_final=1.0, log=print) -> dict:
         c = make_controller(name, s.model, {})
         run = lambda: simulate(s.plant, c, s.reference, q0=s.q0, t_final=t_final,  # noqa: E731
                                disturbance=s.disturbance)
-        run()  # warm-up: compile or load, first touch of the memory
+        run()  # warm-up: first touch of the memory
         calls, kernels, cpus = [], [], []
         for _ in range(repeats):
             c0 = time.process_time()
@@ -156,26 +145,26 @@ def bench_single(t_final=30.0, repeats=5, py_t_final=1.0, log=print) -> dict:
         out[name] = {"call_s": statistics.median(calls), "kernel_s": statistics.median(kernels),
                      "call_cpu_s": statistics.median(cpus), "call_all_s": calls, "status": r.status, "matlab_s": MATLAB_TIMES[name]}
         log(f"[bench] {name}: {1e3 * out[name]['call_s']:.1f} ms per {t_final:g} s run "
-            f"(kernel {1e3 * out[name]['kernel_s']:.1f} ms)")
-    log(f"[bench] plain Python (NUMBA_DISABLE_JIT=1) over {py_t_final:g} s ...")
-    py = _child_json(_CHILD_PYTHON, [py_t_final, ",".join(CONTROLLERS)], _child_env(NUMBA_DISABLE_JIT="1"),
-                     timeout=3600)
+            f"(loop {1e3 * out[name]['kernel_s']:.1f} ms)")
+    log(f"[bench] the Python-object loop over {py_t_final:g} s ...")
     scale = t_final / py_t_final
     for name in CONTROLLERS:
+        c = make_controller(name, s.model, {})
+        setup = prepare(s.plant, c, s.reference, t_final=py_t_final, disturbance=s.disturbance)
+        rp = simulate_python(s.plant, c, setup, s.q0, s.dq0, c.initial_state())
         o = out[name]
         o["python_horizon_s"] = py_t_final
-        o["python_measured_s"] = py[name]["kernel_s"]
-        o["python_scaled_s"] = py[name]["kernel_s"] * scale
+        o["python_measured_s"] = rp.wall_time
+        o["python_scaled_s"] = rp.wall_time * scale
         o["speedup"] = o["python_scaled_s"] / o["kernel_s"]
-        log(f"[bench] {name}: plain Python {o['python_scaled_s']:.1f} s scaled to {t_final:g} s "
+        log(f"[bench] {name}: Python-object loop {o['python_scaled_s']:.1f} s scaled to {t_final:g} s "
             f"({o['speedup']:.0f}x)")
     return {"t_final": t_final, "repeats": repeats, "controllers": out}
 
 
 def bench_batch(sizes=(100, 1000, 10000), sample_steps=1_000_000, controller="ftnsm", log=print) -> dict:
     """ns per sample-step of simulate_batch (metrics mode) on 1 thread and on all."""
-    import numba
-
+    from ... import _core
     from ...batch import simulate_batch
     from ...controllers.factory import make_controller
     from ...paper import paper_case
@@ -183,32 +172,26 @@ def bench_batch(sizes=(100, 1000, 10000), sample_steps=1_000_000, controller="ft
     s = paper_case(1)
     c = make_controller(controller, s.model, {})
     rng = np.random.default_rng(5)
-    all_threads = numba.config.NUMBA_NUM_THREADS
-    threads = sorted({1, all_threads})
-    old = numba.get_num_threads()
+    threads = sorted({1, _core.available_cpus()})
     rows = []
     simulate_batch(s.plant, c, s.reference, q0=np.tile(s.q0, (2, 1)), t_final=0.01, window=(0.0, 0.01),
-                   disturbance=s.disturbance)  # compile or load
-    try:
-        for B in sizes:
-            steps = max(1, int(round(sample_steps / B)))
-            T = steps * 1e-3
-            q0 = s.q0 + rng.uniform(-0.2, 0.2, (B, 2))
-            for nt in threads:
-                numba.set_num_threads(nt)
-                cpu0 = time.process_time()
-                res = simulate_batch(s.plant, c, s.reference, q0=q0, t_final=T, window=(0.0, T),
-                                     disturbance=s.disturbance)
-                cpu = time.process_time() - cpu0
-                ns = res.wall_time / (B * steps) * 1e9
-                rows.append({"B": B, "steps": steps, "t_final_s": T, "threads": nt, "wall_s": res.wall_time,
-                             "cpu_s": cpu, "ns_per_sample_step": ns, "ns_per_sample_step_per_core": ns * nt,
-                             "cpu_ns_per_sample_step": cpu / (B * steps) * 1e9,
-                             "ok": int((res.status == "ok").sum())})
-                log(f"[bench] batch B={B} x {steps} steps, {nt} thread(s): {ns:.0f} ns per sample-step "
-                    f"({ns * nt:.0f} ns per core)")
-    finally:
-        numba.set_num_threads(old)
+                   disturbance=s.disturbance)  # warm-up
+    for B in sizes:
+        steps = max(1, int(round(sample_steps / B)))
+        T = steps * 1e-3
+        q0 = s.q0 + rng.uniform(-0.2, 0.2, (B, 2))
+        for nt in threads:
+            cpu0 = time.process_time()
+            res = simulate_batch(s.plant, c, s.reference, q0=q0, t_final=T, window=(0.0, T),
+                                 disturbance=s.disturbance, threads=nt)
+            cpu = time.process_time() - cpu0
+            ns = res.wall_time / (B * steps) * 1e9
+            rows.append({"B": B, "steps": steps, "t_final_s": T, "threads": nt, "wall_s": res.wall_time,
+                         "cpu_s": cpu, "ns_per_sample_step": ns, "ns_per_sample_step_per_core": ns * nt,
+                         "cpu_ns_per_sample_step": cpu / (B * steps) * 1e9,
+                         "ok": int((res.status == "ok").sum())})
+            log(f"[bench] batch B={B} x {steps} steps, {nt} thread(s): {ns:.0f} ns per sample-step "
+                f"({ns * nt:.0f} ns per core)")
     return {"controller": controller, "sample_steps": sample_steps, "rows": rows}
 
 
@@ -266,9 +249,11 @@ def _have_pinocchio(robot="panda"):
 
 
 def bench_startup(cold=True, repeats=3, robot="panda", log=print) -> dict:
-    """New process -> first result (a 1 s FTNSM run), warm cache and cold cache:
-    the paper's arm, and (cold, with Pinocchio installed) ``robot``, each in a
-    fresh empty cache (a new environment: everything that run needs compiles)."""
+    """New process -> first 30 s FTNSM result of the paper's case: warm (Python's
+    bytecode cache in place, the usual case) and cold (an empty bytecode cache, as
+    right after an install: nothing compiled or cached of any kind); and, cold, the
+    same for ``robot`` when Pinocchio is installed. The engine is compiled at
+    install, so there is nothing else to warm."""
     def once(env, case="paper"):
         t = time.perf_counter()
         p = subprocess.run([sys.executable, "-c", _CHILD_FIRST, case], env=env, capture_output=True, text=True,
@@ -279,19 +264,22 @@ def bench_startup(cold=True, repeats=3, robot="panda", log=print) -> dict:
         return dt
 
     env = _child_env()
-    once(env)  # make sure the cache is warm
+    once(env)  # the bytecode cache is written
     warm = statistics.median([once(env) for _ in range(repeats)])
     out = {"warm_s": warm, "cold_s": None, "robot": robot, "robot_cold_s": None}
-    log(f"[bench] new process to first result, warm cache: {warm:.2f} s")
+    log(f"[bench] new process to first 30 s result, warm: {warm:.2f} s")
     if cold:
-        with tempfile.TemporaryDirectory(prefix="fixedtime-bench-cache-") as d:
-            out["cold_s"] = once(_child_env(NUMBA_CACHE_DIR=d))
-        log(f"[bench] new process to first result, cold cache: {out['cold_s']:.1f} s")
+        colds = []
+        for _ in range(repeats):
+            with tempfile.TemporaryDirectory(prefix="fixedtime-bench-pycache-") as d:
+                colds.append(once(_child_env(PYTHONPYCACHEPREFIX=d)))
+        out["cold_s"] = statistics.median(colds)
+        log(f"[bench] new process to first 30 s result, nothing cached: {out['cold_s']:.2f} s")
         missing = _have_pinocchio(robot)
         if missing is None:
-            with tempfile.TemporaryDirectory(prefix="fixedtime-bench-cache-") as d:
-                out["robot_cold_s"] = once(_child_env(NUMBA_CACHE_DIR=d), robot)
-            log(f"[bench] new process to first {robot} result, cold cache: {out['robot_cold_s']:.1f} s")
+            with tempfile.TemporaryDirectory(prefix="fixedtime-bench-pycache-") as d:
+                out["robot_cold_s"] = once(_child_env(PYTHONPYCACHEPREFIX=d), robot)
+            log(f"[bench] new process to first {robot} 30 s result, nothing cached: {out['robot_cold_s']:.2f} s")
         else:
             out["robot_skipped"] = missing
     return out
@@ -308,9 +296,7 @@ def bench_robot(robot="panda", t_final=30.0, repeats=3, py_t_final=2.0, batch_ru
     if missing is not None:
         log(f"[bench] {robot}: skipped ({missing})")
         return {"robot": robot, "skipped": missing}
-    import numba
-
-    from ..._kernels.tree import tree_forward_many, tree_work_size
+    from ... import _core, _engine
     from ..._pyloop import simulate_python
     from ...batch import simulate_batch
     from ...controllers.factory import make_controller
@@ -347,7 +333,7 @@ def bench_robot(robot="panda", t_final=30.0, repeats=3, py_t_final=2.0, batch_ru
     setup = prepare(c.plant, ctrl, c.reference, t_final=py_t_final, disturbance=c.disturbance)
     rp = simulate_python(c.plant, ctrl, setup, np.asarray(c.q0, float), np.asarray(c.dq0, float),
                          ctrl.initial_state())
-    py_s = rp.wall_time  # the loop alone (the law is compiled or loaded before its clock starts)
+    py_s = rp.wall_time  # the loop alone
     py_steps = int(round(py_t_final / 1e-3))
     out.update(python_t_final=py_t_final, python_s=py_s, python_status=rp.status,
                python_us_per_step=py_s / py_steps * 1e6)
@@ -363,8 +349,8 @@ def bench_robot(robot="panda", t_final=30.0, repeats=3, py_t_final=2.0, batch_ru
     DQ = rng.uniform(-1.0, 1.0, (fd_calls, n))
     TAU = rng.uniform(-5.0, 5.0, (fd_calls, n))
     _, pp = c.plant.kernel_spec()
-    bufs = (np.empty(n), np.empty((n, n)), np.empty(n), np.empty((n, n)), np.zeros(max(tree_work_size(n), 1)))
-    timer = tree_forward_many
+    bufs = (np.empty(n), np.empty((n, n)), np.empty(n), np.empty((n, n)), np.zeros(_engine.tree_work_size(n)))
+    timer = _engine.tree_forward_many
     timer(pp, Q[:10], DQ[:10], TAU[:10], *bufs)
     fd = []
     for _ in range(5):
@@ -372,29 +358,23 @@ def bench_robot(robot="panda", t_final=30.0, repeats=3, py_t_final=2.0, batch_ru
         timer(pp, Q, DQ, TAU, *bufs)
         fd.append((time.perf_counter() - t) / fd_calls)
     out["forward_us"] = statistics.median(fd) * 1e6
-    log(f"[bench] {robot}, forward dynamics alone (compiled, {n} joints): {out['forward_us']:.2f} us per evaluation")
+    log(f"[bench] {robot}, forward dynamics alone (the engine, {n} joints): {out['forward_us']:.2f} us per evaluation")
     # a batch of runs (parameter rows identical: the cost per sample-step is what is measured)
     q0 = np.tile(np.asarray(c.q0, float), (batch_runs, 1)) + rng.uniform(-0.05, 0.05, (batch_runs, n))
     dq0 = np.tile(np.asarray(c.dq0, float), (batch_runs, 1))
     simulate_batch(c.plant, ctrl, c.reference, q0=q0[:2], dq0=dq0[:2], t_final=0.01, window=(0.0, 0.01),
                    disturbance=c.disturbance)
-    all_threads = numba.config.NUMBA_NUM_THREADS
-    old = numba.get_num_threads()
     rows = []
     bsteps = int(round(batch_t / 1e-3))
-    try:
-        for nt in sorted({1, all_threads}):
-            numba.set_num_threads(nt)
-            res = simulate_batch(c.plant, ctrl, c.reference, q0=q0, dq0=dq0, t_final=batch_t,
-                                 window=(0.0, batch_t), disturbance=c.disturbance)
-            us = res.wall_time / (batch_runs * bsteps) * 1e6
-            rows.append({"B": batch_runs, "steps": bsteps, "threads": nt, "wall_s": res.wall_time,
-                         "us_per_sample_step": us, "us_per_sample_step_per_core": us * nt,
-                         "ok": int((res.status == "ok").sum())})
-            log(f"[bench] {robot} batch B={batch_runs} x {bsteps} steps, {nt} thread(s): {us:.1f} us per "
-                f"sample-step ({us * nt:.1f} us per core)")
-    finally:
-        numba.set_num_threads(old)
+    for nt in sorted({1, _core.available_cpus()}):
+        res = simulate_batch(c.plant, ctrl, c.reference, q0=q0, dq0=dq0, t_final=batch_t,
+                             window=(0.0, batch_t), disturbance=c.disturbance, threads=nt)
+        us = res.wall_time / (batch_runs * bsteps) * 1e6
+        rows.append({"B": batch_runs, "steps": bsteps, "threads": nt, "wall_s": res.wall_time,
+                     "us_per_sample_step": us, "us_per_sample_step_per_core": us * nt,
+                     "ok": int((res.status == "ok").sum())})
+        log(f"[bench] {robot} batch B={batch_runs} x {bsteps} steps, {nt} thread(s): {us:.1f} us per "
+            f"sample-step ({us * nt:.1f} us per core)")
     out["batch"] = rows
     return out
 

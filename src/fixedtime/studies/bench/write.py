@@ -50,14 +50,14 @@ def format_report(res) -> str:
     m = res["machine"]
     s = res["single"]
     T = s["t_final"]
-    lines = [f"Machine: {m['cpu']}, {m['cpus']} logical CPUs available (Numba threads: {m['numba_threads']}), "
+    lines = [f"Machine: {m['cpu']}, {m['cpus']} logical CPUs available (batch threads: {m['threads']}), "
              f"load average {m['load_average_at_start']:.1f} at start; Python {m['python']}, "
-             f"Numba {m['numba']}, NumPy {m['numpy']}." + (" QUICK MODE: sizes shrunk, not a measurement."
+             f"C engine built with {m['compiler']}, NumPy {m['numpy']}." + (" QUICK MODE: sizes shrunk, not a measurement."
                                                           if res["quick"] else ""),
              "",
              f"One {T:g} s run at dt = 1 ms (paper case 1), median of {s['repeats']} after a warm-up:",
              "",
-             md_table(["controller", "simulate() call", "its CPU time", "kernel only", "plain Python (scaled)",
+             md_table(["controller", "simulate() call", "its CPU time", "the engine's loop", "Python-object loop (scaled)",
                        "speed-up", "MATLAB (paper)"],
                       [[name, f"{1e3 * o['call_s']:.1f} ms", f"{1e3 * o.get('call_cpu_s', math.nan):.1f} ms",
                         f"{1e3 * o['kernel_s']:.1f} ms",
@@ -74,9 +74,9 @@ def format_report(res) -> str:
     mm = res["memory"]
     rt = res["realtime"]
     st = res["startup"]
-    cold = "skipped (--quick)" if st["cold_s"] is None else f"{st['cold_s']:.1f} s"
+    cold = "skipped (--quick)" if st["cold_s"] is None else f"{st['cold_s']:.2f} s"
     if st.get("robot_cold_s") is not None:
-        cold += f"; first {st['robot']} result, cold cache {st['robot_cold_s']:.1f} s"
+        cold += f"; first {st['robot']} 30 s result, nothing cached, {st['robot_cold_s']:.2f} s"
     elif st.get("robot_skipped"):
         cold += f"; {st['robot']} skipped ({st['robot_skipped']})"
     lines += ["",
@@ -88,7 +88,8 @@ def format_report(res) -> str:
               f"median {rt['median_us']:.2f} us, p99 {rt['p99_us']:.2f} us, max {rt['max_us']:.1f} us "
               f"(mean in a plain loop {rt['mean_in_loop_us']:.2f} us).",
               "",
-              f"New process to first result (1 s FTNSM run): warm cache {st['warm_s']:.2f} s, cold cache {cold}.",
+              f"New process to first result (a 30 s FTNSM run): bytecode cached {st['warm_s']:.2f} s, "
+              f"nothing cached {cold}.",
               "",
               *_robot_lines(res.get("robot")),
               _c_line(res.get("c_step")),

@@ -52,9 +52,9 @@ def _run_chunk(spec):
     """Run one chunk (top level, picklable): a dict of arrays comes back."""
     threads = spec.get("threads")
     if threads:
-        import numba
+        from ..._core import set_threads
 
-        numba.set_num_threads(int(threads))
+        set_threads(int(threads))
     t_start = time.perf_counter()
     s = spec["settings"]
     kind = spec["kind"]
