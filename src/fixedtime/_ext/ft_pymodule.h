@@ -20,6 +20,13 @@ extern PyTypeObject ft_TickType;
 int ft_engine_check_rows(int code, int as_model, int n, Py_ssize_t len, const char *what);
 /* the same for every row of a (rows, len) float64 buffer: the family's own check */
 int ft_engine_check_params(int code, int n, const double *p, const char *what);
+/* The law family of `code`: a law registered in this process
+ * (fixedtime._engine.register_law, codes >= FT_USER_LAW_MIN) or one built into
+ * the engine (ft_law_family_of); NULL for an unknown code. Every lookup of a law
+ * in the extension goes through it. */
+#define FT_USER_LAW_MIN 1000
+const ft_law_family *ft_py_law_of(int code);
+
 /* 1 when gains and option rows of these lengths fit law `code` at n joints */
 int ft_engine_check_law(int code, int n, Py_ssize_t glen, Py_ssize_t olen);
 

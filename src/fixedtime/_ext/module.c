@@ -39,7 +39,7 @@ int ft_engine_check_params(int code, int n, const double *p, const char *what) {
 }
 
 int ft_engine_check_law(int code, int n, Py_ssize_t glen, Py_ssize_t olen) {
-    const ft_law_family *f = ft_law_family_of(code);
+    const ft_law_family *f = ft_py_law_of(code);
     if (!f) {
         PyErr_Format(PyExc_ValueError, "unknown control law %d", code);
         return 0;
@@ -55,6 +55,109 @@ int ft_engine_check_law(int code, int n, Py_ssize_t glen, Py_ssize_t olen) {
     }
     return 1;
 }
+
+/* ---- laws compiled outside the package ------------------------------------------------
+ * A per-process table of law families that live in shared libraries loaded at run
+ * time (a controller class with C_SOURCE): the engine keeps no global state, so the
+ * table is the extension's. Entries are added under the GIL and never removed (the
+ * library stays loaded: the table holds a reference to `keepalive`, the object that
+ * owns it), so a lookup needs no lock. */
+#define FT_USER_LAW_CAP 256
+static struct {
+    int code;
+    const ft_law_family *family;
+    PyObject *keepalive;
+} user_laws[FT_USER_LAW_CAP];
+static int n_user_laws = 0;
+
+const ft_law_family *ft_py_law_of(int code) {
+    int i;
+    if (code >= FT_USER_LAW_MIN)
+        for (i = 0; i < n_user_laws; ++i)
+            if (user_laws[i].code == code) return user_laws[i].family;
+    return ft_law_family_of(code);
+}
+
+/* register_law(code, address, keepalive): make the `const ft_law_family` at
+ * `address` law `code` of this process */
+static PyObject *py_register_law(PyObject *self, PyObject *args) {
+    int code, i;
+    PyObject *oaddr, *keep;
+    void *addr;
+    const ft_law_family *f;
+    (void)self;
+    if (!PyArg_ParseTuple(args, "iOO:register_law", &code, &oaddr, &keep)) return NULL;
+    addr = PyLong_AsVoidPtr(oaddr);
+    if (!addr) {
+        if (!PyErr_Occurred())
+            PyErr_SetString(PyExc_ValueError, "register_law: the address of the law family is NULL");
+        return NULL;
+    }
+    if (code < FT_USER_LAW_MIN) {
+        PyErr_Format(PyExc_ValueError, "register_law: codes below %d belong to the engine's own laws, got %d",
+                     FT_USER_LAW_MIN, code);
+        return NULL;
+    }
+    if (ft_law_family_of(code)) {
+        PyErr_Format(PyExc_ValueError, "register_law: code %d is a law built into the engine", code);
+        return NULL;
+    }
+    for (i = 0; i < n_user_laws; ++i)
+        if (user_laws[i].code == code) {
+            PyErr_Format(PyExc_ValueError, "register_law: law code %d is already registered (as %s)", code,
+                         user_laws[i].family->name ? user_laws[i].family->name : "?");
+            return NULL;
+        }
+    if (n_user_laws >= FT_USER_LAW_CAP) {
+        PyErr_Format(PyExc_RuntimeError, "register_law: at most %d laws per process", FT_USER_LAW_CAP);
+        return NULL;
+    }
+    f = (const ft_law_family *)addr;
+    if (!f->name || !f->eval || !f->n_state || !f->gains_size || f->n_options < 0) {
+        PyErr_Format(PyExc_ValueError, "register_law: the family at code %d must set name, eval, n_state and "
+                     "gains_size, and n_options >= 0", code);
+        return NULL;
+    }
+    if (f->code != code) {
+        PyErr_Format(PyExc_ValueError, "register_law: the family %s has code %d, registered as %d", f->name,
+                     f->code, code);
+        return NULL;
+    }
+    Py_INCREF(keep);
+    user_laws[n_user_laws].code = code;
+    user_laws[n_user_laws].family = f;
+    user_laws[n_user_laws].keepalive = keep;
+    ++n_user_laws;
+    Py_RETURN_NONE;
+}
+
+/* registered_laws() -> {code: name} of the laws registered in this process */
+static PyObject *py_registered_laws(PyObject *self, PyObject *noargs) {
+    int i;
+    PyObject *d = PyDict_New();
+    (void)self;
+    (void)noargs;
+    if (!d) return NULL;
+    for (i = 0; i < n_user_laws; ++i) {
+        PyObject *k = PyLong_FromLong(user_laws[i].code), *v = PyUnicode_FromString(user_laws[i].family->name);
+        if (!k || !v || PyDict_SetItem(d, k, v) < 0) {
+            Py_XDECREF(k);
+            Py_XDECREF(v);
+            Py_DECREF(d);
+            return NULL;
+        }
+        Py_DECREF(k);
+        Py_DECREF(v);
+    }
+    return d;
+}
+
+static PyMethodDef module_methods[] = {
+    {"register_law", py_register_law, METH_VARARGS,
+     "register_law(code, address, keepalive): run law `code` (>= 1000) from the const ft_law_family at "
+     "`address` (an int); `keepalive` (the loaded library) is kept for the life of the process"},
+    {"registered_laws", py_registered_laws, METH_NOARGS, "registered_laws() -> {code: name}"},
+    {NULL, NULL, 0, NULL}};
 
 static PyMethodDef no_methods[] = {{NULL, NULL, 0, NULL}};
 
@@ -83,7 +186,8 @@ PyMODINIT_FUNC PyInit__engine(void) {
     PyObject *m = PyModule_Create(&engine_module);
     if (!m) return NULL;
     if (!add_methods(m, ft_py_run_methods) || !add_methods(m, ft_py_plant_methods) ||
-        !add_methods(m, ft_py_law_methods) || !add_methods(m, ft_py_dopri_methods))
+        !add_methods(m, ft_py_law_methods) || !add_methods(m, ft_py_dopri_methods) ||
+        !add_methods(m, module_methods))
         goto fail;
     if (PyType_Ready(&ft_TickType) < 0) goto fail;
     Py_INCREF(&ft_TickType);
@@ -94,6 +198,7 @@ PyMODINIT_FUNC PyInit__engine(void) {
 #if defined(__VERSION__)
     if (PyModule_AddStringConstant(m, "COMPILER", __VERSION__)) goto fail;
 #endif
+    if (PyModule_AddIntConstant(m, "USER_LAW_MIN", FT_USER_LAW_MIN)) goto fail;
     if (PyModule_AddIntConstant(m, "STATUS_OK", 0) || PyModule_AddIntConstant(m, "STATUS_DIVERGED", 1) ||
         PyModule_AddIntConstant(m, "STATUS_NONFINITE", 2))
         goto fail;

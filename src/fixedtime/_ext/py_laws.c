@@ -21,7 +21,7 @@ static PyObject *py_law_eval(PyObject *self, PyObject *args) {
     if (!PyArg_ParseTuple(args, "iOOdOOOOOOOOOOO:law_eval", &code, &o[0], &o[1], &h, &o[2], &o[3], &o[4], &o[5],
                           &o[6], &o[7], &o[8], &o[9], &o[10], &o[11], &o[12]))
         return NULL;
-    law = ft_law_family_of(code);
+    law = ft_py_law_of(code);
     if (!law) {
         PyErr_Format(PyExc_ValueError, "unknown control law %d", code);
         return NULL;
@@ -121,7 +121,7 @@ static PyObject *py_law_info(PyObject *self, PyObject *args) {
     const ft_law_family *law;
     (void)self;
     if (!PyArg_ParseTuple(args, "ii:law_info", &code, &n)) return NULL;
-    law = ft_law_family_of(code);
+    law = ft_py_law_of(code);
     if (!law || n < 1) {
         PyErr_Format(PyExc_ValueError, "unknown control law %d (or n < 1)", code);
         return NULL;

@@ -145,7 +145,7 @@ static PyObject *py_run_batch(PyObject *self, PyObject *args) {
         return NULL;
     plant = ft_plant_family_of(pcode);
     model = ft_plant_family_of(mcode);
-    law = ft_law_family_of(ccode);
+    law = ft_py_law_of(ccode);
     if (!plant || !model || !law) {
         PyErr_Format(PyExc_ValueError, "unknown engine family: plant %d, model %d, law %d", pcode, mcode, ccode);
         return NULL;
@@ -347,7 +347,7 @@ static int Tick_init(TickObject *o, PyObject *args, PyObject *kw) {
                           &aw, &oxc, &ocmd, &otau, &oref, &owork, &oview, &ofb))
         return -1;
     o->spec.model = ft_plant_family_of(mcode);
-    o->spec.law = ft_law_family_of(ccode);
+    o->spec.law = ft_py_law_of(ccode);
     if (!o->spec.model || !o->spec.law || n < 1) {
         PyErr_Format(PyExc_ValueError, "unknown engine family: model %d, law %d (n %d)", mcode, ccode, n);
         return -1;
@@ -559,7 +559,7 @@ static PyObject *py_tick_work_size(PyObject *self, PyObject *args) {
     (void)self;
     if (!PyArg_ParseTuple(args, "iii:tick_work_size", &mcode, &ccode, &n)) return NULL;
     spec.model = ft_plant_family_of(mcode);
-    spec.law = ft_law_family_of(ccode);
+    spec.law = ft_py_law_of(ccode);
     if (!spec.model || !spec.law || n < 1 || n > 4096) {
         PyErr_Format(PyExc_ValueError, "unknown engine family: model %d, law %d (n %d)", mcode, ccode, n);
         return NULL;
