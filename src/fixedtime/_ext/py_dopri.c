@@ -32,6 +32,7 @@ static const char *init_reason(int r) {
     case FT_DOPRI_E_FAMILY: return "ip names a plant, model or law code the engine does not know";
     case FT_DOPRI_E_NSTATE: return "nx (ip[4]) differs from the law's number of states at n joints";
     case FT_DOPRI_E_W: return "w is shorter than dopri_w_size(code, ip)";
+    case FT_DOPRI_E_ROWS: return "a plant, model, gains or option row does not fit its family at n joints";
     default: return "invalid system";
     }
 }

@@ -204,6 +204,14 @@ int ft_dopri_system_init(ft_dopri_system *s, int code, int dim, const double *p,
         s->mp = s->pp + ip[5];
         s->cg = s->mp + ip[6];
         s->co = ip + FT_CL_IP_OPT;
+        /* the rows against their families (where a family states its row lengths) */
+        if (s->plant->param_size && s->plant->param_size(n, 0) != (long)ip[5]) return FT_DOPRI_E_ROWS;
+        if (s->model->param_size && s->model->param_size(n, 1) != (long)ip[6]) return FT_DOPRI_E_ROWS;
+        if (s->law->gains_size && (s->law->gains_size(n) != (long)ip[7] || s->law->n_options != (int)ip[9]))
+            return FT_DOPRI_E_ROWS;
+        if ((s->plant->check_params && !s->plant->check_params(s->pp, n)) ||
+            (s->model->check_params && !s->model->check_params(s->mp, n)))
+            return FT_DOPRI_E_ROWS;
         wsp = family_ws(s->plant, n);
         wsm = family_ws(s->model, n);
         closed_loop_layout(n, s->nx, wsp > wsm ? wsp : wsm, &L);

@@ -85,6 +85,7 @@ extern "C" {
 #define FT_DOPRI_E_NSTATE 6   /* nx differs from the law's n_state(n) */
 #define FT_DOPRI_E_W 7        /* w is shorter than ft_dopri_w_size */
 #define FT_DOPRI_E_SETTINGS 8 /* a setting of ft_dopri_integrate is invalid (see ft_dopri_check_settings) */
+#define FT_DOPRI_E_ROWS 9     /* a plant, model, gains or option row does not fit its family at n joints */
 
 /* ---- systems ------------------------------------------------------------------------ */
 #define FT_SYS_FIXED_TIME 0
