@@ -40,11 +40,19 @@ def _module_name(path):
     return ".".join(parts)
 
 
+#: compiled modules of the package: leaves of the graph (the C engine imports nothing of fixedtime)
+COMPILED = ("fixedtime._engine",)
+
+
 def import_graph():
     """{module: set of fixedtime modules it imports anywhere in its body}."""
     modules = {_module_name(p): p for p in ROOT.rglob("*.py")}
+    modules.update({name: None for name in COMPILED})
     graph = {}
     for mod, path in modules.items():
+        if path is None:
+            graph[mod] = set()
+            continue
         pkg = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
         deps = set()
         for node in ast.walk(ast.parse(path.read_text())):

@@ -203,8 +203,6 @@ class RealTimeController:
         """The engine's tick left its fast path with ``code``: convert what can be
         converted, raise a clear error for the rest, refill the reference block or
         evaluate the reference at an off-grid time, and tick."""
-        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)):
-            raise TypeError(f"t must be a number (the tick's time in s), got {type(t).__name__}")
         t = finite_float("t", t)
         last = self._tick.last_t
         if not t > last:

@@ -10,8 +10,8 @@ from fixedtime.studies.bench import TARGETS, evaluate_targets, format_report
 from fixedtime.cli import main
 
 
-def _fake(ftnsm_call_s, speedup, batch_ns, rt_us, warm_s, mem_mib, t_final=30.0, cold_s=9.9):
-    c = {"call_s": ftnsm_call_s, "kernel_s": ftnsm_call_s, "python_scaled_s": speedup * ftnsm_call_s,
+def _fake(ftnsm_call_s, speedup, batch_ns, rt_us, warm_s, mem_mib, t_final=30.0, cold_s=0.49, kernel_s=None):
+    c = {"call_s": ftnsm_call_s, "kernel_s": ftnsm_call_s if kernel_s is None else kernel_s, "python_scaled_s": speedup * ftnsm_call_s,
          "python_measured_s": 1.0, "python_horizon_s": 1.0, "speedup": speedup, "matlab_s": 3.51}
     return {"quick": False,
             "machine": {"cpu": "X", "cpus": 2, "threads": 2, "load_average_at_start": 0.0, "python": "3",
@@ -30,11 +30,14 @@ def _fake(ftnsm_call_s, speedup, batch_ns, rt_us, warm_s, mem_mib, t_final=30.0,
 
 
 def test_target_verdicts_follow_the_issue_limits():
-    good = _fake(0.049, 101.0, 999.0, 1.9, 0.9, 500.0)
+    """The engine's targets: FTNSM 30 s run <= 20 ms in the loop and <= 25 ms per simulate()
+    call, >= 100 x the Python-object loop, batch <= 500 ns per sample-step per core, the
+    real-time step <= 0.3 us, a new process's first 30 s result <= 0.5 s (bytecode cached
+    and nothing cached), 10,000 runs in <= 1 GiB."""
+    good = _fake(0.0249, 101.0, 499.0, 0.29, 0.49, 1000.0, kernel_s=0.0199)
     verdicts = {r["target"]: r["met"] for r in evaluate_targets(good)}
-    assert sum(verdicts.values()) == len(verdicts) - 1  # all but the 0.5 us stretch goal
-    assert not verdicts["batch FTNSM, stretch"]
-    bad = _fake(0.051, 99.0, 1001.0, 2.1, 1.1, 1100.0, cold_s=10.1)
+    assert len(verdicts) == 8 and all(verdicts.values()), verdicts
+    bad = _fake(0.0251, 99.0, 501.0, 0.31, 0.51, 1100.0, cold_s=0.51, kernel_s=0.0201)
     assert not any(r["met"] for r in evaluate_targets(bad))
 
 
@@ -47,30 +50,31 @@ def _robot(kernel_s, ratio, fd_us, batch_us):
 
 
 def test_robot_and_cold_start_targets_follow_the_issue_limits():
-    """Panda 30 s <= 0.6 s and <= 30 x the paper's arm, forward dynamics <= 3 us, batch
-    <= 15 us per sample-step per core; first result in a cold cache <= 10 s (paper) and
-    <= 15 s (Panda)."""
+    """Panda 30 s <= 0.4 s and <= 30 x the paper's arm, forward dynamics <= 3 us, batch
+    <= 15 us per sample-step per core; a new process's first 30 s result with nothing
+    cached <= 0.5 s (paper) and <= 3 s (Panda)."""
     def judged(robot, cold, robot_cold):
-        res = _fake(0.049, 101.0, 999.0, 1.9, 0.9, 500.0, cold_s=cold)
+        res = _fake(0.024, 101.0, 499.0, 0.29, 0.49, 500.0, cold_s=cold)
         res["startup"].update(robot="panda", robot_cold_s=robot_cold)
         res["robot"] = robot
         return {r["target"]: r["met"] for r in evaluate_targets(res)}
 
-    good = judged(_robot(0.599, 29.9, 2.99, 14.9), 9.9, 14.9)
-    bad = judged(_robot(0.601, 30.1, 3.01, 15.1), 10.1, 15.1)
-    new = [k for k in good if "panda" in k or "cold cache" in k]
+    good = judged(_robot(0.399, 29.9, 2.99, 14.9), 0.49, 2.99)
+    bad = judged(_robot(0.401, 30.1, 3.01, 15.1), 0.51, 3.01)
+    new = [k for k in good if "panda" in k or "nothing cached" in k]
     assert len(new) == 6
     assert all(good[k] for k in new) and not any(bad[k] for k in new)
     # a skipped robot adds no row, and the report says why
-    res = _fake(0.049, 101.0, 999.0, 1.9, 0.9, 500.0)
+    res = _fake(0.024, 101.0, 499.0, 0.29, 0.49, 500.0)
     res["robot"] = {"robot": "panda", "skipped": "No module named 'pinocchio'"}
     res["targets"] = evaluate_targets(res)
     assert not any("panda" in r["target"] for r in res["targets"])
     assert "Robot (panda): skipped (No module named 'pinocchio')" in format_report(res)
-    # a shorter horizon scales the 50 ms limit
-    rows = evaluate_targets(_fake(0.004, 150.0, 400.0, 1.0, 0.5, 200.0, t_final=3.0))
-    assert rows[0]["limit"] == pytest.approx(TARGETS["ftnsm_run_ms"] / 10) and rows[0]["met"]
-    res = _fake(0.04, 200.0, 800.0, 1.0, 0.5, 200.0)
+    # a shorter horizon scales the 20 ms and 25 ms limits
+    rows = evaluate_targets(_fake(0.002, 150.0, 400.0, 0.2, 0.4, 200.0, t_final=3.0))
+    assert rows[0]["limit"] == pytest.approx(TARGETS["ftnsm_kernel_ms"] / 10) and rows[0]["met"]
+    assert rows[1]["limit"] == pytest.approx(TARGETS["ftnsm_run_ms"] / 10) and rows[1]["met"]
+    res = _fake(0.04, 200.0, 400.0, 0.2, 0.4, 200.0)
     res["targets"] = evaluate_targets(res)
     text = format_report(res)
     assert "| ftnsm | 40.0 ms | nan ms | 40.0 ms |" in text and "MISSED" in text and "| met |" in text
@@ -86,13 +90,13 @@ def test_bench_quick_runs_end_to_end_and_writes_json(tmp_path, capsys):
     for name in ("ctc", "anftsmc", "ftnsm"):
         c = res["single"]["controllers"][name]
         assert c["status"] == "ok" and 0 < c["kernel_s"] <= c["call_s"]
-        assert c["speedup"] > 1.0  # compiled beats plain Python even at this tiny size
+        assert c["speedup"] > 1.0  # the engine beats the Python-object loop even at this tiny size
     assert {r["threads"] for r in res["batch"]["rows"]} >= {1}
     assert all(r["ns_per_sample_step"] > 0 for r in res["batch"]["rows"])
     assert 0 < res["realtime"]["median_us"] <= res["realtime"]["p99_us"]
     assert res["startup"]["warm_s"] > 0 and res["startup"]["cold_s"] is None
     assert res["memory"]["peak_rss_mib"] >= res["memory"]["baseline_rss_mib"] > 0
-    # the seven targets of the Python core, four of the Panda (Pinocchio is installed on every CI
+    # the seven targets of the paper's arm, four of the Panda (Pinocchio is installed on every CI
     # machine; a quick run measures no cold start) and the exported C step (so is a C compiler)
     assert len(res["targets"]) == 12
     assert res["c_step"]["median_ns"] > 0 and "C step" in res["targets"][-1]["target"]
@@ -111,12 +115,12 @@ def test_bench_refuses_a_missing_output_folder(tmp_path):
 
 
 def test_c_step_target_is_judged_when_measured_and_left_out_when_skipped():
-    res = _fake(0.04, 200.0, 800.0, 1.0, 0.5, 200.0)
+    res = _fake(0.02, 200.0, 400.0, 0.2, 0.4, 200.0)
     assert not any("C step" in r["target"] for r in evaluate_targets(res))  # not measured: no row
     res["c_step"] = {"median_ns": None, "skipped": "no C compiler found"}
     assert not any("C step" in r["target"] for r in evaluate_targets(res))
-    for ns, met in ((250.0, True), (350.0, False)):
+    for ns, met in ((190.0, True), (210.0, False)):
         res["c_step"] = {"median_ns": ns, "min_ns": ns / 2, "flags": "-O2"}
         row = [r for r in evaluate_targets(res) if "C step" in r["target"]]
         assert len(row) == 1 and row[0]["value"] == pytest.approx(ns / 1e3)
-        assert row[0]["limit"] == TARGETS["c_step_median_us"] == 0.3 and row[0]["met"] is met
+        assert row[0]["limit"] == TARGETS["c_step_median_us"] == 0.2 and row[0]["met"] is met
