@@ -16,7 +16,7 @@ import numpy as np
 from ._io import atomic_path, check_output, ensure_writable_dir, write_text, writing_folder
 
 __all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table", "save_figure",
-           "FIGURE_LOCK", "figure_maker", "COLOR_CYCLE", "STYLE_CYCLE", "CONTROLLER_COLORS", "color_of",
+           "FIGURE_LOCK", "figure_maker", "COLOR_CYCLE", "STYLE_CYCLE", "CONTROLLER_COLORS", "color_of", "style_of",
            "atomic_path", "write_text", "ensure_writable_dir", "check_output", "writing_folder"]
 
 
@@ -105,19 +105,30 @@ def md_table(header, rows, *, escape=True) -> str:
 COLOR_CYCLE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
 STYLE_CYCLE = ("-", "-", "-", "--", "-.", ":")
 
-#: one colour per controller / variant / sliding variable, the same in every study's figures
+#: colours of the variants and sliding variables that are not controller families (Okabe-Ito,
+#: beside the families' own): a controller's colour is its class's PLOT_STYLE
 CONTROLLER_COLORS = {
-    "ctc": "tab:blue", "CTC": "tab:blue",
-    "anftsmc": "tab:orange", "ANFTSMC": "tab:orange",
-    "ftnsm": "tab:green", "FTNSM": "tab:green",
-    "ftnsm_printed": "tab:red", "FTNSM printed": "tab:red",
-    "huang_jia": "tab:red", "ni": "tab:purple",
+    "ftnsm_printed": "#CC79A7", "FTNSM printed": "#CC79A7",
+    "huang_jia": "#E69F00", "ni": "#56B4E9",
 }
+
+
+def style_of(name, k=0) -> dict:
+    """{color, linestyle, marker} of a controller (by name or display label, from its
+    class's ``PLOT_STYLE``), else of a variant, else the k-th cycle entry."""
+    from .controllers import registry
+
+    cls = registry.by_label(name)
+    if cls is not None and cls.PLOT_STYLE:
+        return {"color": COLOR_CYCLE[k % len(COLOR_CYCLE)], "linestyle": "-", "marker": None, **cls.PLOT_STYLE}
+    return {"color": CONTROLLER_COLORS.get(name, COLOR_CYCLE[k % len(COLOR_CYCLE)]),
+            "linestyle": STYLE_CYCLE[k % len(STYLE_CYCLE)] if name not in CONTROLLER_COLORS else "-",
+            "marker": None}
 
 
 def color_of(name, k=0):
     """The colour of a controller / variant name, else the k-th cycle colour."""
-    return CONTROLLER_COLORS.get(name, COLOR_CYCLE[k % len(COLOR_CYCLE)])
+    return style_of(name, k)["color"]
 
 
 #: Matplotlib is not thread-safe: its pyplot figure registry and its shared text

@@ -38,10 +38,8 @@ from pathlib import Path
 import numpy as np
 
 from ._io import ensure_writable_dir, write_text
-from .controllers.anftsmc import ANFTSMC
+from .controllers import registry
 from .controllers.base import ControllerBase
-from .controllers.ctc import ComputedTorque
-from .controllers.ftnsm import AdaptiveFTNSM
 
 #: the folder of the shipped C sources
 C_DIR = Path(__file__).resolve().parent / "c"
@@ -62,15 +60,8 @@ EXPORT_PERIOD = 1e-3
 #: return codes of the C step functions (ft.h)
 C_OK, C_NONFINITE, C_BAD_OPTION = 0, 3, 4
 
-_C_NAMES = {"ftnsm": AdaptiveFTNSM, "anftsmc": ANFTSMC, "ctc": ComputedTorque}
-# the order of the option fields in the C options structs (ft.h)
-_C_OPTION_FIELDS = {
-    "ftnsm": ("j_coeff", "sbar_switch", "theta_switch", "phi_switch", "uv", "second_exponent", "surface"),
-    "anftsmc": ("sign_convention",),
-    "ctc": ("form",),
-}
-#: options after h0 in the FTNSM options struct (appended there, as in the Python option list)
-_C_OPTION_FIELDS_AFTER_H0 = {"ftnsm": ("discretization",)}
+# Which controllers the export writes, and their C structs' members, come from the
+# controller classes (C_EXPORT, c_gain_fields, c_option_fields): see ControllerBase.
 #: options of the Python laws that the C code does not have (none at present:
 #: every option value of every controller is exported)
 PYTHON_ONLY_OPTIONS: dict = {}
@@ -91,9 +82,9 @@ class CField:
 
 
 def _name_of(controller) -> str:
-    if not isinstance(controller, ControllerBase) or controller.name not in _C_NAMES:
-        raise TypeError(f"controller must be a fixedtime controller ({', '.join(_C_NAMES)}), "
-                        f"got {type(controller).__name__}")
+    if not isinstance(controller, ControllerBase) or type(controller).C_EXPORT is None:
+        raise TypeError(f"controller must be a fixedtime controller with a C export "
+                        f"({', '.join(registry.exportable_names())}), got {type(controller).__name__}")
     if controller.n_dof != N_DOF:
         raise ValueError(f"the C export is for {N_DOF}-joint controllers (the paper's arm); "
                          f"this one has {controller.n_dof} joints")
@@ -102,39 +93,14 @@ def _name_of(controller) -> str:
 
 def gain_fields(controller) -> list[CField]:
     """The members of the controller's C gains struct, in struct order."""
-    name = _name_of(controller)
-    g = controller.gains
-    n = N_DOF
-    if name == "ftnsm":
-        out = [CField(k, "double", float(getattr(g, k))) for k in ("Lambda_a", "Lambda_b", "Lambda_c")]
-        out += [CField(k, "int", int(getattr(g, k))) for k in ("Theta1", "Theta2", "Theta3", "Theta4")]
-        out += [CField(k, "array", tuple(g.per_joint(k, n).tolist())) for k in ("a1", "a2")]
-        out.append(CField("Delta", "array", tuple(g.per_joint("Delta", n).tolist())))
-        out += [CField(k, "int", int(getattr(g, k))) for k in ("phi1", "phi2")]
-        out += [CField(k, "double", float(getattr(g, k)))
-                for k in ("varphi", "Psi", "nu", "mu", "alpha3", "alpha4", "alpha5", "Gamma",
-                          "ell1", "ell2", "d1", "d2", "sbar_tol")]
-        return out
-    if name == "anftsmc":
-        from ._validate import vector
-
-        out = [CField("alpha", "double", float(g.alpha)), CField("beta", "double", float(g.beta))]
-        out += [CField(k, "array", tuple(vector(k, getattr(g, k), n).tolist()))
-                for k in ("alpha1", "alpha2", "k", "xi", "lambda0", "lambda1", "lambda2")]
-        out.append(CField("epsilon", "double", float(g.epsilon)))
-        return out
-    kp, kd = g.per_joint(n)
-    return [CField("Kp", "array", tuple(kp.tolist())), CField("Kd", "array", tuple(kd.tolist()))]
+    _name_of(controller)
+    return [CField(*f) for f in controller.c_gain_fields()]
 
 
 def option_fields(controller) -> list[CField]:
     """The members of the controller's C options struct, in struct order."""
-    name = _name_of(controller)
-    out = [CField(k, "enum", getattr(controller, k)) for k in _C_OPTION_FIELDS[name]]
-    if name == "ftnsm":
-        out.append(CField("h0", "array", tuple(float(v) for v in controller.h0)))
-    out += [CField(k, "enum", getattr(controller, k)) for k in _C_OPTION_FIELDS_AFTER_H0.get(name, ())]
-    return out
+    _name_of(controller)
+    return [CField(*f) for f in controller.c_option_fields()]
 
 
 def enum_constant(option: str, value: str) -> str:
@@ -308,7 +274,7 @@ _DN = _D * N_DOF
 
 class _Input(ctypes.Structure):
     _fields_ = [("q", _DN), ("dq", _DN), ("q_d", _DN), ("dq_d", _DN), ("ddq_d", _DN),
-                ("M0", _DN * N_DOF), ("C0dq", _DN), ("G0", _DN)]
+                ("M0", _DN * N_DOF), ("C0dq", _DN), ("G0", _DN), ("C0", _DN * N_DOF), ("C0_given", ctypes.c_int)]
 
 
 class _Loop(ctypes.Structure):
@@ -329,12 +295,13 @@ def _struct_type(name, fields):
                 {"_fields_": [(f.name, _DN if f.kind == "array" else ct[f.kind]) for f in fields]})
 
 
-_STATE_FIELDS = {
-    "ftnsm": [("h", _D * 2), ("ticks", ctypes.c_ulong), ("j1", _DN), ("j2", _DN), ("jkey_Delta", _DN),
-              ("jkey_r", _D), ("jkey_code", ctypes.c_int)],
-    "anftsmc": [("b0_hat", _DN), ("b1_hat", _DN), ("b2_hat", _DN), ("ticks", ctypes.c_ulong)],
-    "ctc": [("ticks", ctypes.c_ulong)],
-}
+_STATE_KINDS = {"double": _D, "int": ctypes.c_int, "ulong": ctypes.c_ulong, "double[n]": _DN,
+                "double[2]": _D * 2}
+
+
+def _state_fields(cls):
+    """The ctypes members of the C state struct of controller class ``cls`` (its C_EXPORT)."""
+    return [(m, _STATE_KINDS[kind]) for m, kind in cls.C_EXPORT["state"]]
 
 
 class CLibrary:
@@ -348,7 +315,7 @@ class CLibrary:
         compile_c([C_DIR / s for s in LIBRARY_SOURCES], self.path,
                   extra=("-shared", "-fPIC", f"-I{C_DIR}"), cc=cc)
         self.lib = ctypes.CDLL(str(self.path))
-        for name in _C_NAMES:
+        for name in registry.exportable_names():
             fn = getattr(self.lib, f"ft_{name}_step")
             fn.restype = ctypes.c_int
             getattr(self.lib, f"ft_{name}_init").restype = None
@@ -378,7 +345,8 @@ class CController:
         self.options = _struct_type(f"ft_{name}_options", of)(*[self._cval(f) for f in of])
         lim = [math.inf] * N_DOF if torque_limit is None else [float(v) for v in torque_limit]
         self.loop = _Loop(float(period), _DN(*lim), _ANTI_WINDUP.index(anti_windup))
-        self.state = type(f"ft_{name}_state", (ctypes.Structure,), {"_fields_": _STATE_FIELDS[name]})()
+        self._state_vector = type(controller).C_EXPORT["state_vector"]
+        self.state = type(f"ft_{name}_state", (ctypes.Structure,), {"_fields_": _state_fields(type(controller))})()
         p = controller.model.params
         self.model = _TwoLinkParams(p.m1, p.m2, p.l1, p.l2, p.J1, p.J2, p.g)
         self.input = _Input()
@@ -400,11 +368,9 @@ class CController:
 
     def state_vector(self) -> np.ndarray:
         """The adaptive state in the Python layout (h1, h2) / (b0_hat, b1_hat, b2_hat) / ()."""
-        if self.name == "ftnsm":
-            return np.array(self.state.h[:])
-        if self.name == "anftsmc":
-            return np.concatenate([self.state.b0_hat[:], self.state.b1_hat[:], self.state.b2_hat[:]])
-        return np.zeros(0)
+        if not self._state_vector:
+            return np.zeros(0)
+        return np.concatenate([np.asarray(getattr(self.state, m)[:], dtype=np.float64) for m in self._state_vector])
 
     def step(self, q, dq, ref):
         """Applied torque for the measurement (q, dq) and reference (q_d, dq_d,
@@ -429,8 +395,8 @@ class CController:
 
 
 def _option_code(option, value):
-    for cls in _C_NAMES.values():
-        if option in cls.OPTIONS:
+    for cls in registry.families():
+        if cls.C_EXPORT is not None and option in cls.OPTIONS:
             return list(cls.OPTIONS[option]).index(value)
     if option == "anti_windup":
         return _ANTI_WINDUP.index(value)
@@ -446,7 +412,7 @@ def bench_c(controller=None, *, reps: int = 301, cc=None, flags=("-std=c99", "-O
     percentile of the time per step [ns] over the chunks, with the compiler and
     flags. The step alone is timed, not the model or any Python."""
     if controller is None:
-        controller = AdaptiveFTNSM()
+        controller = registry.lookup("ftnsm")()
     if isinstance(reps, bool) or not isinstance(reps, int) or not 1 <= reps <= 2001:
         raise ValueError(f"reps must be an integer in 1..2001, got {reps!r}")
     cc = cc or find_compiler()

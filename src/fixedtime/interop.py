@@ -43,10 +43,11 @@ def _joint(prefix, n):
 
 def state_labels(controller: str | None, n: int, nx: int) -> list:
     """Names of the ``nx`` controller-state columns of an ``n``-joint run of ``controller``."""
-    if controller == "ftnsm" and nx == 2:
-        return ["h1_hat", "h2_hat"]
-    if controller == "anftsmc" and nx == 3 * n:
-        return _joint("b0_hat", n) + _joint("b1_hat", n) + _joint("b2_hat", n)
+    from .controllers import registry
+
+    labels = registry.lookup(controller).state_labels(n) if registry.is_registered(controller) else None
+    if labels is not None and len(labels) == nx:
+        return list(labels)
     return _joint("xc", nx)
 
 

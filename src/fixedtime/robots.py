@@ -87,21 +87,20 @@ def robust_gain_scale(plant, model, disturbance=None, q=None) -> float:
 
 
 def scaled_gain_settings(controller: str, kappa: float) -> dict:
-    """Gain settings (for ``make_controller``) that scale the paper's robust terms by kappa.
+    """Gain settings (for ``make_controller``) that scale the paper's robust terms by kappa:
+    the controller class's own rule (``scaled_gain_settings`` of its class).
 
     FTNSM: the reaching gains alpha3, alpha4, alpha5 (rad/s^2 per unit sigma) times kappa,
     and the leakage d1, d2 of (24) divided by kappa, since the adaptation settles at
     h1 = ||sigma|| / d1, h2 = ||sigma|| G / d2, so the robust bound h1 + h2 G it can hold at
     a given ||sigma|| scales as 1/d. ANFTSMC: its constant robust term xi times kappa. CTC
     has no robust term: nothing changes."""
+    from .controllers import registry
+
     k = finite_float("kappa", kappa, positive=True)
-    if controller == "ftnsm":
-        return {"alpha3": 0.9 * k, "alpha4": 0.6 * k, "alpha5": 0.6 * k, "d1": 1.5 / k, "d2": 1.5 / k}
-    if controller == "anftsmc":
-        return {"xi": 0.5 * k}
-    if controller == "ctc":
-        return {}
-    raise ValueError(f"controller must be one of ftnsm, anftsmc, ctc; got {controller!r}")
+    if not registry.is_registered(controller):
+        raise ValueError(f"controller must be one of {', '.join(registry.names())}; got {controller!r}")
+    return registry.lookup(controller).scaled_gain_settings(k)
 
 
 def robot_case(robot="panda", *, mass_error=0.1, amplitude=0.2, omega=1.0, disturbance_scale=1.0,

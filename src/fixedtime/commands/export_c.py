@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..controllers.factory import controller_names
+from ..controllers.registry import exportable_names
 from . import input_path
 
 
@@ -20,7 +20,7 @@ def register(sub):
                     "'make' in DIR builds ./example; compare its CSV with "
                     "'fixedtime simulate --hold zoh'.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--controller", choices=controller_names(), default="ftnsm",
+    p.add_argument("--controller", choices=exportable_names(), default="ftnsm",
                    help="ctc: computed torque; ftnsm: the paper's adaptive FTNSM (19)-(24); anftsmc: (28)-(30)")
     p.add_argument("--gains", type=input_path, default=None, metavar="FILE",
                    help="gains TOML (e.g. best_gains_ftnsm.toml from 'fixedtime tune'); --set overrides it")

@@ -6,6 +6,7 @@ import argparse
 
 from .._io import check_output
 from .._validate import integer
+from ..controllers.registry import tunable_names
 from . import input_path
 from ._run_options import names_to_flags
 
@@ -37,7 +38,7 @@ def register(sub):
                     "PostgreSQL URL lets several machines share one study. '--controller all' tunes all three "
                     "and writes the comparison; '--compare DIR' only writes the comparison of a folder.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--controller", choices=("ftnsm", "anftsmc", "ctc", "all"), default=argparse.SUPPRESS,
+    p.add_argument("--controller", choices=(*tunable_names(), "all"), default=argparse.SUPPRESS,
                    help="controller to tune ('all': the three, then the comparison); required unless --compare")
     p.add_argument("--robot", default=None, metavar="NAME",
                    help="tune on a URDF robot (an example-robot-data name such as panda, ur5, or a URDF path): "
@@ -104,7 +105,7 @@ def _run(args):
                                     robot=args.robot)
     except ValueError as exc:  # the library names its arguments; say the flags here
         raise ValueError(names_to_flags(str(exc), _SPEC_FLAGS)) from exc
-    names = tuning.TUNABLE if args.controller == "all" else (args.controller,)
+    names = tunable_names() if args.controller == "all" else (args.controller,)
     if args.study is not None and len(names) > 1:
         raise ValueError("--study names one study; with --controller all the studies are tune-<controller>")
     for name in names:

@@ -98,7 +98,41 @@ class ANFTSMC(ControllerBase):
 
     code = ANFTSMC_CODE
     name = "anftsmc"
+    GAINS = ANFTSMCGains
     OPTIONS = {"sign_convention": ("standard", "printed", "outside")}
+    LABEL = "ANFTSMC"
+    DESCRIPTION = "ANFTSMC (28)-(30)"
+    PLOT_STYLE = {"color": "#D55E00", "linestyle": "-.", "marker": "^"}
+    SHARED_GAINS = {"alpha1": ("alpha1_1", "alpha1_2"), "alpha2": ("alpha2_1", "alpha2_2"), "k": ("k_1", "k_2")}
+    TUNE_RANK = 1
+    C_EXPORT = {"options": ("sign_convention",),
+                "state": (("b0_hat", "double[n]"), ("b1_hat", "double[n]"), ("b2_hat", "double[n]"),
+                          ("ticks", "ulong")),
+                "state_vector": ("b0_hat", "b1_hat", "b2_hat")}
+
+    @classmethod
+    def state_labels(cls, n):
+        return [f"{b}{i + 1}" for b in ("b0_hat", "b1_hat", "b2_hat") for i in range(n)]
+
+    @classmethod
+    def tuning_space(cls):
+        from .spaces import anftsmc_space
+
+        return anftsmc_space()
+
+    @classmethod
+    def scaled_gain_settings(cls, kappa):
+        """The constant robust term xi times kappa."""
+        k = finite_float("kappa", kappa, positive=True)
+        return {"xi": 0.5 * k}
+
+    def c_gain_fields(self):
+        g, n = self.gains, self.n_dof
+        out = [("alpha", "double", float(g.alpha)), ("beta", "double", float(g.beta))]
+        out += [(k, "array", tuple(vector(k, getattr(g, k), n).tolist()))
+                for k in ("alpha1", "alpha2", "k", "xi", "lambda0", "lambda1", "lambda2")]
+        out.append(("epsilon", "double", float(g.epsilon)))
+        return out
 
     def __post_init__(self):
         if self.model is None:

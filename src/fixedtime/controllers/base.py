@@ -1,15 +1,22 @@
-"""Shared machinery of the controllers.
+"""Shared machinery of the controllers, and the contract of a controller family.
 
 A controller is a frozen description (gains, options, the nominal model it
 uses) that compiles to ``(code, gains_array, option_codes)`` for the C engine,
 plus its state size and initial state. Its output ``tau = u(t, q, dq, ref, xc)``
-and state derivative ``dxc`` come from one law in C (``src/fixedtime/c/ft_<name>.c``),
-which the closed loop, the live tick, the export and :meth:`ControllerBase.output`
-all call.
+and state derivative ``dxc`` come from one law in C (``src/fixedtime/c/ft_<name>.c``
+for the built-in laws, or a C file of the user's, compiled on first use), which
+the closed loop, the live tick, the export and :meth:`ControllerBase.output` all call.
+
+A family is one subclass of :class:`ControllerBase`: its class attributes and
+class methods say everything the rest of the package needs to know about it (its
+name, law, gains, options, state labels, tuning space, robot gain scaling, C export
+fields and plot style), and defining the class registers it by name
+(:mod:`fixedtime.controllers.registry`). docs/controllers.md shows how to add one.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import fields
 
 import numpy as np
@@ -17,15 +24,166 @@ import numpy as np
 from .._validate import choice, finite_float, vector
 from ..plants.base import Plant
 
+#: the smallest engine code of a law compiled outside the package (fixedtime._engine.USER_LAW_MIN)
+_USER_LAW_MIN = 1000
+
 
 class ControllerBase:
-    """Subclasses set ``code``, ``name``, ``OPTIONS`` ({option: allowed values},
-    first value is the default) and implement ``_gains_array``, ``_option_codes``,
-    ``n_state`` and ``initial_state``."""
+    """The contract of a controller family.
+
+    A subclass (a frozen dataclass with fields ``model``, ``gains`` and one per
+    option) sets these class attributes:
+
+    ``name``
+        the registry key: ``make_controller(name)``, ``--controller name``, the
+        ``controller`` key of a gains file. Setting it registers the class.
+    ``code``
+        the engine law code (0, 1, 2 are the built-in CTC, FTNSM, ANFTSMC; a law
+        compiled outside the package takes a code >= 1000, the one its
+        ``ft_law_family`` carries).
+    ``GAINS``
+        its gains dataclass (every field is a setting of ``make_controller``).
+    ``OPTIONS``
+        {option: allowed values}, the first value the default; the option codes the
+        law reads are the values' indices, in this order.
+    ``EXTRA_SETTINGS``
+        {key: description} of settings that are neither a gain nor an option (the
+        FTNSM's ``h0``): passed to the constructor as keywords.
+    ``C_LAW``
+        the law: the engine law code for a built-in law, else the path of a C
+        source defining ``const ft_law_family C_SYMBOL`` (set ``C_SOURCE`` and
+        optionally ``C_SYMBOL``, default ``ft_law_<name>``; a relative path is taken
+        from the folder of the module that defines the class). Such a law is
+        compiled with the system C compiler on first use and registered with the
+        engine for this process (:meth:`load_law`).
+    ``LABEL``, ``DESCRIPTION``, ``PLOT_STYLE``
+        the display name in reports (default: the name in capitals), a few words on
+        the law for menus, and the figures' {color, linestyle, marker}.
+    ``SHARED_GAINS``, ``TUNE_RANK``
+        {gain: (coordinate of joint 1, of joint 2)} of the two-joint search space
+        that a robot ties into one value, and the family's place in
+        tuning every controller (the order of the studies).
+    ``C_EXPORT``
+        None (no C export) or {"options": option fields of its C options struct in
+        order, "state": [(member, kind)] of its C state struct, "state_vector":
+        members that make up the state in the Python layout}; with
+        :meth:`c_gain_fields` (and :meth:`c_option_fields` when the options struct
+        holds more than options).
+
+    and implements ``_gains_array``, ``n_state``, ``initial_state`` and the class
+    methods it needs of :meth:`state_labels`, :meth:`tuning_space` and
+    :meth:`scaled_gain_settings`."""
 
     code: int = -1
     name: str = ""
     OPTIONS: dict = {}
+    GAINS = None
+    EXTRA_SETTINGS: dict = {}
+    LABEL: str = ""
+    DESCRIPTION: str = ""
+    PLOT_STYLE: dict = {}
+    C_LAW = None
+    C_SOURCE = None
+    C_SYMBOL = None
+    SHARED_GAINS: dict = {}
+    TUNE_RANK: int = 100
+    C_EXPORT = None
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        own = cls.__dict__
+        if "C_SOURCE" in own and own["C_SOURCE"] is not None:
+            cls.C_LAW = own["C_SOURCE"]
+        elif "C_LAW" in own and isinstance(own["C_LAW"], (str, os.PathLike)):
+            cls.C_SOURCE = own["C_LAW"]
+        elif "code" in own and "C_LAW" not in own:
+            cls.C_LAW = cls.code
+        if "name" in own and own["name"]:
+            if "LABEL" not in own:
+                cls.LABEL = cls.name.upper()
+            if cls.C_SOURCE is not None:
+                if isinstance(cls.code, bool) or not isinstance(cls.code, int) or cls.code < _USER_LAW_MIN:
+                    raise ValueError(f"controller {cls.name!r}: a law compiled outside the package needs an "
+                                     f"engine code >= {_USER_LAW_MIN} (the codes below are the engine's own), "
+                                     f"got code = {cls.code!r}")
+                if cls.C_SYMBOL is None:
+                    cls.C_SYMBOL = f"ft_law_{cls.name}"
+            from .registry import register
+
+            register(cls)
+
+    # ---- the family's class-level description ---------------------------------------
+    @classmethod
+    def state_labels(cls, n: int):
+        """Names of the controller-state entries at ``n`` joints (None: the generic
+        xc1, xc2, ...)."""
+        return None
+
+    @classmethod
+    def tuning_space(cls):
+        """The two-joint tuning search space (a :class:`~fixedtime.controllers.spaces.SearchSpace`),
+        or None when the family is not tunable."""
+        return None
+
+    @classmethod
+    def has_search_space(cls) -> bool:
+        """Whether the family overrides :meth:`tuning_space` (it is tunable)."""
+        return cls.tuning_space.__func__ is not ControllerBase.tuning_space.__func__
+
+    @classmethod
+    def search_space(cls, n=2):
+        """The tuning search space for ``n`` joints: the two-joint space for n = 2; for a
+        robot (any other n, or None) each per-joint pair of ``SHARED_GAINS`` tied into
+        one coordinate that every joint shares (:func:`~fixedtime.controllers.spaces.tie_joints`)."""
+        from . import spaces
+
+        base = cls.tuning_space() if cls.has_search_space() else None
+        if base is None:
+            from .registry import tunable_names
+
+            raise ValueError(f"no search space for controller {cls.name!r}; available: {', '.join(tunable_names())}")
+        return base if n == 2 else spaces.tie_joints(base, cls.SHARED_GAINS)
+
+    @classmethod
+    def scaled_gain_settings(cls, kappa: float) -> dict:
+        """Gain settings (for ``make_controller``) that scale the family's robust terms by
+        kappa = (a robot's lumped uncertainty) / (the paper's); {} when it has none."""
+        finite_float("kappa", kappa, positive=True)
+        return {}
+
+    @classmethod
+    def settable_names(cls) -> dict:
+        """{setting name: description of what it accepts}: options, extra settings, gains."""
+        out = {opt: "one of " + "|".join(allowed) for opt, allowed in cls.OPTIONS.items()}
+        out.update(cls.EXTRA_SETTINGS)
+        per_joint = getattr(cls.GAINS, "PER_JOINT", ())
+        for f in fields(cls.GAINS):
+            out[f.name] = "number" + (" or one per joint 'v1,v2,...'" if f.name in per_joint else "")
+        return out
+
+    def settling_bound(self):
+        """(per-joint, total) bound on the settling time on the sliding surface that the
+        family's theory gives for these gains [s], or None when it has none."""
+        return None
+
+    # ---- the C export -------------------------------------------------------------------
+    def c_gain_fields(self) -> list:
+        """[(member, kind, value)] of the C gains struct, kinds 'double', 'int', 'array'."""
+        raise TypeError(f"controller {self.name!r} has no C export")
+
+    def c_option_fields(self) -> list:
+        """[(member, kind, value)] of the C options struct (default: the options of
+        ``C_EXPORT['options']`` as enums)."""
+        return [(k, "enum", getattr(self, k)) for k in self.C_EXPORT["options"]]
+
+    # ---- the law --------------------------------------------------------------------------
+    @classmethod
+    def load_law(cls) -> int:
+        """Make the family's law known to the engine (compile and register a law
+        compiled outside the package, once per process); returns its code."""
+        if cls.C_SOURCE is not None:
+            _load_user_law(cls)
+        return cls.code
 
     def _check_common(self):
         if not isinstance(self.model, Plant) or not hasattr(self.model, "n_dof"):
@@ -71,7 +229,7 @@ class ControllerBase:
 
     def kernel_spec(self):
         """(controller code, gains float64 array, option int64 array)."""
-        return self.code, self._gains_array(), self._option_codes()
+        return self.load_law(), self._gains_array(), self._option_codes()
 
     def gains_row(self) -> np.ndarray:
         """This controller's gains as one row of ``simulate_batch(gains=...)`` (what
@@ -174,3 +332,100 @@ def _plain(v):
     if isinstance(v, tuple):
         return list(v)
     return v
+
+
+# ---- laws compiled outside the package -------------------------------------------------
+
+#: {code: (source hash, shared library path)} of the laws loaded in this process
+_USER_LAWS: dict = {}
+#: flags of a law library (the same floating point as the engine: no fused multiply-add)
+LAW_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off")
+
+
+def law_cache_dir():
+    """Where compiled laws are kept: $FIXEDTIME_CACHE_DIR/laws, else
+    $XDG_CACHE_HOME/fixedtime/laws, else ~/.cache/fixedtime/laws."""
+    from pathlib import Path
+
+    root = os.environ.get("FIXEDTIME_CACHE_DIR")
+    if root:
+        return Path(root) / "laws"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "fixedtime" / "laws"
+
+
+def law_source_path(cls):
+    """The absolute path of the C source of ``cls`` (relative paths: from its module's folder)."""
+    import sys
+    from pathlib import Path
+
+    src = Path(os.fspath(cls.C_SOURCE))
+    if not src.is_absolute():
+        mod = sys.modules.get(cls.__module__)
+        base = Path(getattr(mod, "__file__", None) or os.getcwd()).resolve().parent
+        src = base / src
+    return src
+
+
+def compile_law(cls, cc=None):
+    """Compile the C law of ``cls`` into a shared library in the law cache (once per
+    source: the library's folder is named by the hash of the source, the engine headers,
+    the flags and the compiler); returns (path, source hash)."""
+    import hashlib
+    import tempfile
+
+    from ..export_c import C_DIR, compile_c, find_compiler
+
+    src = law_source_path(cls)
+    if not src.is_file():
+        raise FileNotFoundError(f"controller {cls.name!r}: its C law {str(src)!r} does not exist")
+    try:
+        cc = cc or find_compiler()
+    except FileNotFoundError as exc:
+        raise RuntimeError(f"controller {cls.name!r} has its law in C ({src.name}) and must compile it on "
+                           f"first use, but {exc}") from None
+    h = hashlib.sha256()
+    h.update(src.read_bytes())
+    for hdr in sorted(C_DIR.glob("*.h")):
+        h.update(hdr.name.encode() + b"\0" + hdr.read_bytes())
+    h.update("\0".join((cc, *LAW_FLAGS, cls.C_SYMBOL)).encode())
+    digest = h.hexdigest()[:24]
+    folder = law_cache_dir() / digest
+    lib = folder / f"lib{cls.C_SYMBOL}.so"
+    if not lib.is_file():
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".build-", suffix=".so", dir=folder)
+        os.close(fd)
+        try:
+            compile_c([src], tmp, flags=LAW_FLAGS, extra=(f"-I{C_DIR}",), cc=cc)
+            os.replace(tmp, lib)  # atomic: a concurrent first use sees a whole library or none
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return lib, digest
+
+
+def _load_user_law(cls):
+    import ctypes
+
+    from .. import _engine
+
+    known = _USER_LAWS.get(cls.code)
+    if known is not None and known[2] is cls:
+        return
+    path, digest = compile_law(cls)
+    if known is not None:
+        if known[0] == digest:  # the same law, through another definition of the class
+            _USER_LAWS[cls.code] = (digest, path, cls)
+            return
+        raise ValueError(f"controller {cls.name!r}: engine law code {cls.code} is already loaded in this "
+                         f"process from another source ({known[1]}); give this law another code")
+    lib = ctypes.CDLL(str(path))
+    try:
+        addr = ctypes.addressof(ctypes.c_char.in_dll(lib, cls.C_SYMBOL))
+    except ValueError:
+        raise ValueError(f"controller {cls.name!r}: {law_source_path(cls).name} defines no symbol "
+                         f"{cls.C_SYMBOL!r} (it must define `const ft_law_family {cls.C_SYMBOL} = {{...}};`)") \
+            from None
+    _engine.register_law(cls.code, addr, lib)
+    _USER_LAWS[cls.code] = (digest, path, cls)

@@ -32,6 +32,8 @@ class CTCGains:
     Kp: object = 200.0
     Kd: object = 20.0
 
+    PER_JOINT = ("Kp", "Kd")
+
     def __post_init__(self):
         for name in ("Kp", "Kd"):
             v = getattr(self, name)
@@ -62,8 +64,27 @@ class ComputedTorque(ControllerBase):
 
     code = CTC_CODE
     name = "ctc"
+    GAINS = CTCGains
     OPTIONS = {"form": ("standard", "torque_pd")}
     n_state = 0
+    LABEL = "CTC"
+    DESCRIPTION = "computed torque"
+    PLOT_STYLE = {"color": "#0072B2", "linestyle": "--", "marker": "s"}
+    SHARED_GAINS = {"Kp": ("Kp1", "Kp2"), "Kd": ("Kd1", "Kd2")}
+    TUNE_RANK = 2
+    C_EXPORT = {"options": ("form",), "state": (("ticks", "ulong"),), "state_vector": ()}
+
+    @classmethod
+    def tuning_space(cls):
+        from .spaces import ctc_space
+
+        return ctc_space()
+
+    # scaled_gain_settings: CTC has no robust term, nothing changes (ControllerBase's {})
+
+    def c_gain_fields(self):
+        kp, kd = self.gains.per_joint(self.n_dof)
+        return [("Kp", "array", tuple(kp.tolist())), ("Kd", "array", tuple(kd.tolist()))]
 
     def __post_init__(self):
         if self.model is None:

@@ -8,41 +8,44 @@ bad values raise ``ValueError`` listing what is allowed.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import fields
 
-from .anftsmc import ANFTSMC, ANFTSMCGains
-from .ctc import ComputedTorque, CTCGains
-from .ftnsm import AdaptiveFTNSM, FTNSMGains
+from . import registry
 
-CONTROLLERS = {
-    "ctc": (ComputedTorque, CTCGains),
-    "ftnsm": (AdaptiveFTNSM, FTNSMGains),
-    "anftsmc": (ANFTSMC, ANFTSMCGains),
-}
+
+class _Families(Mapping):
+    """{name: (controller class, gains class)}, read live from the registry."""
+
+    def __getitem__(self, name):
+        if not registry.is_registered(name):
+            raise KeyError(name)
+        cls = registry.lookup(name)
+        return cls, cls.GAINS
+
+    def __iter__(self):
+        return iter(registry.names())
+
+    def __len__(self):
+        return len(registry.names())
+
+
+#: {name: (controller class, gains class)} of every registered controller (a view of the registry)
+CONTROLLERS = _Families()
 
 
 def controller_names():
-    return tuple(CONTROLLERS)
+    return registry.names()
 
 
 def settable_names(name: str) -> dict:
     """{setting name: description of what it accepts} for controller ``name``."""
-    cls, gcls = _lookup(name)
-    out = {}
-    for opt, allowed in cls.OPTIONS.items():
-        out[opt] = "one of " + "|".join(allowed)
-    if cls is AdaptiveFTNSM:
-        out["h0"] = "two non-negative numbers 'h1,h2'"
-    for f in fields(gcls):
-        out[f.name] = "number" + (" or one per joint 'v1,v2,...'" if f.name in getattr(gcls, "PER_JOINT", ())
-                                  or name == "ctc" else "")
-    return out
+    return registry.lookup(name).settable_names()
 
 
 def _lookup(name):
-    if name not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; available: {', '.join(CONTROLLERS)}")
-    return CONTROLLERS[name]
+    cls = registry.lookup(name)
+    return cls, cls.GAINS
 
 
 def parse_value(text: str):

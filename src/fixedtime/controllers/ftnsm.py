@@ -218,6 +218,60 @@ class AdaptiveFTNSM(ControllerBase):
     }
     n_state = 2
     STATE_NONNEGATIVE = True  # (h1_hat, h2_hat): adaptive estimates, as h0
+    GAINS = FTNSMGains
+    EXTRA_SETTINGS = {"h0": "two non-negative numbers 'h1,h2'"}
+    LABEL = "FTNSM"
+    DESCRIPTION = "adaptive FTNSM (19)-(24)"
+    PLOT_STYLE = {"color": "#009E73", "linestyle": "-", "marker": "o"}
+    SHARED_GAINS = {"a1": ("a1_1", "a1_2"), "a2": ("a2_1", "a2_2")}
+    TUNE_RANK = 0
+    C_EXPORT = {"options": ("j_coeff", "sbar_switch", "theta_switch", "phi_switch", "uv", "second_exponent",
+                            "surface"),
+                "state": (("h", "double[2]"), ("ticks", "ulong"), ("j1", "double[n]"), ("j2", "double[n]"),
+                          ("jkey_Delta", "double[n]"), ("jkey_r", "double"), ("jkey_code", "int")),
+                "state_vector": ("h",)}
+
+    @classmethod
+    def state_labels(cls, n):
+        return ["h1_hat", "h2_hat"]
+
+    @classmethod
+    def tuning_space(cls):
+        from .spaces import ftnsm_space
+
+        return ftnsm_space()
+
+    @classmethod
+    def scaled_gain_settings(cls, kappa):
+        """The reaching gains alpha3, alpha4, alpha5 (rad/s^2 per unit sigma) times kappa,
+        and the leakage d1, d2 of (24) divided by kappa, since the adaptation settles at
+        h1 = ||sigma|| / d1, h2 = ||sigma|| G / d2, so the robust bound h1 + h2 G it can
+        hold at a given ||sigma|| scales as 1/d."""
+        k = finite_float("kappa", kappa, positive=True)
+        return {"alpha3": 0.9 * k, "alpha4": 0.6 * k, "alpha5": 0.6 * k, "d1": 1.5 / k, "d2": 1.5 / k}
+
+    def settling_bound(self):
+        """Theorem 1 (15): (per-joint, total) settling time on the sliding surface [s]."""
+        from ..bounds import theorem1_bound
+
+        return theorem1_bound(self.gains, self.n_dof)
+
+    def c_gain_fields(self):
+        g, n = self.gains, self.n_dof
+        out = [(k, "double", float(getattr(g, k))) for k in ("Lambda_a", "Lambda_b", "Lambda_c")]
+        out += [(k, "int", int(getattr(g, k))) for k in ("Theta1", "Theta2", "Theta3", "Theta4")]
+        out += [(k, "array", tuple(g.per_joint(k, n).tolist())) for k in ("a1", "a2")]
+        out.append(("Delta", "array", tuple(g.per_joint("Delta", n).tolist())))
+        out += [(k, "int", int(getattr(g, k))) for k in ("phi1", "phi2")]
+        out += [(k, "double", float(getattr(g, k)))
+                for k in ("varphi", "Psi", "nu", "mu", "alpha3", "alpha4", "alpha5", "Gamma",
+                          "ell1", "ell2", "d1", "d2", "sbar_tol")]
+        return out
+
+    def c_option_fields(self):
+        # h0 sits after the seven options; discretization, added later, after h0 (ft.h)
+        return super().c_option_fields() + [("h0", "array", tuple(float(v) for v in self.h0)),
+                                            ("discretization", "enum", self.discretization)]
 
     def __post_init__(self):
         if self.model is None:

@@ -1,11 +1,10 @@
 """Search spaces of the controllers' gains, for tuning (``fixedtime.tuning``).
 
-This module sits beside ``ctc.py``, ``ftnsm.py`` and ``anftsmc.py`` instead of
-inside them on purpose: those files hold the compiled control laws, and any
-edit to a file with compiled kernels changes the Numba cache key and forces a
-full recompile. The declarations here are plain Python, and each space is
-built from (and validated by) its gains dataclass, so the rules stay next to
-the gains they describe.
+Each controller class reaches its space through its ``tuning_space`` class
+method (``AdaptiveFTNSM.tuning_space()`` is :func:`ftnsm_space`); the builders
+live here, beside the :class:`SearchSpace` machinery, and each space is built
+from (and validated by) its gains dataclass. :func:`search_space` and
+:func:`robot_space` find a space by controller name through the registry.
 
 A space is a list of :class:`Param` (the tuner's coordinates: name, range,
 log scale, integer or float) and a map ``build(params) -> gain kwargs`` that
@@ -251,34 +250,35 @@ def anftsmc_space() -> SearchSpace:
     return SearchSpace("anftsmc", ANFTSMCGains, params, _anftsmc_build, _anftsmc_encode, rules)
 
 
-SPACES = {"ctc": ctc_space, "ftnsm": ftnsm_space, "anftsmc": anftsmc_space}
-
-
 def search_space(controller: str) -> SearchSpace:
-    """The search space of controller ``controller`` ('ctc' | 'ftnsm' | 'anftsmc')."""
-    if controller not in SPACES:
-        raise ValueError(f"no search space for controller {controller!r}; available: {', '.join(SPACES)}")
-    return SPACES[controller]()
+    """The two-joint search space of the registered controller ``controller``
+    (its class's :meth:`~fixedtime.controllers.base.ControllerBase.search_space`)."""
+    from .registry import is_registered, lookup, tunable_names
+
+    if not is_registered(controller) or not lookup(controller).has_search_space():
+        raise ValueError(f"no search space for controller {controller!r}; available: {', '.join(tunable_names())}")
+    return lookup(controller).search_space(2)
 
 
 # --- robots: one value per gain for every joint ----------------------------------
 
-#: per-joint coordinate pairs of the two-joint spaces, tied into one shared value on a robot
-_SHARED = {"ctc": {"Kp": ("Kp1", "Kp2"), "Kd": ("Kd1", "Kd2")},
-           "anftsmc": {"alpha1": ("alpha1_1", "alpha1_2"), "alpha2": ("alpha2_1", "alpha2_2"),
-                       "k": ("k_1", "k_2")},
-           "ftnsm": {"a1": ("a1_1", "a1_2"), "a2": ("a2_1", "a2_2")}}
-
-
 def robot_space(controller: str) -> SearchSpace:
     """The search space of ``controller`` for a robot of any number of joints:
-    the two-joint space with each per-joint pair (CTC Kp, Kd; ANFTSMC alpha1,
-    alpha2, k; FTNSM a1, a2) tied into one coordinate that every joint shares,
-    with the same range. Gains come out as scalars, which the controllers apply
-    to every joint. ``encode`` of a gain set whose pair differs (the paper's
-    a1 = (1.6, 1.7)) gives the pair's mean: the shared value nearest to it."""
-    base = search_space(controller)
-    pairs = _SHARED[controller]
+    its two-joint space with each per-joint pair of its class's ``SHARED_GAINS``
+    (CTC Kp, Kd; ANFTSMC alpha1, alpha2, k; FTNSM a1, a2) tied into one coordinate
+    that every joint shares (:func:`tie_joints`)."""
+    search_space(controller)  # ValueError naming the tunable controllers
+    from .registry import lookup
+
+    return lookup(controller).search_space(None)
+
+
+def tie_joints(base: SearchSpace, pairs: dict) -> SearchSpace:
+    """``base`` with each per-joint pair {gain: (coordinate 1, coordinate 2)} tied
+    into one coordinate ``gain`` with the range of the first. Gains come out as
+    scalars, which the controllers apply to every joint. ``encode`` of a gain set
+    whose pair differs (the paper's a1 = (1.6, 1.7)) gives the pair's mean: the
+    shared value nearest to it."""
     if not pairs:
         return base
     drop = {a for pr in pairs.values() for a in pr}
@@ -304,4 +304,4 @@ def robot_space(controller: str) -> SearchSpace:
             out[name] = va if va == vb else 0.5 * (va + vb)
         return out
 
-    return SearchSpace(controller, base.gains_class, tuple(params), build, encode, base.rules)
+    return SearchSpace(base.controller, base.gains_class, tuple(params), build, encode, base.rules)

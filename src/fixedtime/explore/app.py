@@ -16,8 +16,8 @@ import time
 import numpy as np
 
 from .. import metrics, paper
-from ..bounds import theorem1_bound
-from ..controllers.factory import CONTROLLERS, controller_names
+from ..controllers import registry
+from ..controllers.factory import controller_names
 from ..interop import state_labels
 from .config import CONTROL_PERIODS, N_DOF, ExploreConfig, gains_toml, run_config, to_command
 
@@ -61,8 +61,14 @@ def case_labels(cfg: ExploreConfig) -> dict:
     home = cfg.robot_setup()[0].q0
     return {"home": "home posture: q0 = (" + ", ".join(f"{v:.3g}" for v in home) + ")",
             "custom": "custom initial state"}
-COMPARE_CHOICES = [("none", "nothing"), ("ctc", "CTC, default gains"), ("anftsmc", "ANFTSMC, default gains"),
-                   ("ftnsm", "FTNSM, default gains"), ("pinned", "the pinned configuration")]
+def compare_choices() -> list:
+    """(value, label) of the comparison menu: nothing, each registered controller at its default
+    gains, the pinned configuration."""
+    return ([("none", "nothing")] + [(c.name, f"{c.LABEL}, default gains") for c in registry.families()]
+            + [("pinned", "the pinned configuration")])
+
+
+COMPARE_CHOICES = compare_choices()
 
 
 #: the plots show at most about this many buckets per run (min/max envelope per bucket)
@@ -279,8 +285,7 @@ def make_document(doc, base: ExploreConfig | None = None):
         return Div(text=f"<div style='font-weight:600;margin:6px 0 0 0;color:#334'>{text}</div>", width=300)
 
     ctrl_sel = Select(title="controller", value=base.controller, name="controller", width=300,
-                      options=[("ftnsm", "ftnsm: adaptive FTNSM (19)-(24)"), ("anftsmc", "anftsmc: ANFTSMC (28)-(30)"),
-                               ("ctc", "ctc: computed torque")])
+                      options=[(c.name, f"{c.name}: {c.DESCRIPTION or c.LABEL}") for c in registry.families()])
     opts_col = column(width=300, name="options_box")
     gains_col = column(width=305, name="gains_box", height=330, styles={"overflow-y": "auto", "overflow-x": "hidden"})
     cases = case_labels(base)
@@ -356,7 +361,7 @@ def make_document(doc, base: ExploreConfig | None = None):
         """Show the option and gain inputs of ``name`` (made once per controller and kept, so that
         switching back shows the values left there)."""
         if name not in built:
-            cls, _ = CONTROLLERS[name]
+            cls = registry.lookup(name)
             opts = state["options"][name]
             opt_rows = [row(*ws) for ws in _pairs([option_widget(o, a, opts.get(o, a[0]))
                                                    for o, a in cls.OPTIONS.items()])]
@@ -484,8 +489,9 @@ def make_document(doc, base: ExploreConfig | None = None):
         table.text = _metrics_html(msrc.data, cres is not None)
         mraw.data = {**{c: np.array([v[i] for v in vals]) for i, c in enumerate(jcols)},
                      **{c: np.array([v[i] for v in cvals]) for i, c in enumerate(ccols)}}
-        if cfg.controller == "ftnsm":
-            per, total = theorem1_bound(ctrl.gains, n)
+        settle = ctrl.settling_bound()
+        if settle is not None:
+            per, total = settle
             bound.text = (f"<b>Theorem 1 (15)</b>: on the sliding surface the error settles within "
                           f"<b>{total:.3f} s</b> ("
                           + (", ".join(f"joint {i + 1} {p:.3f} s" for i, p in enumerate(per)) if n <= 2

@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from .. import paper
-from ..controllers.factory import CONTROLLERS, make_controller
+from ..controllers import registry
+from ..controllers.factory import make_controller
 from ..disturbances import Disturbance, ScaledDisturbance
 from ..references import Reference
 from ..simulate import simulate
@@ -66,7 +67,7 @@ def _cached_gain_specs(controller: str, n: int, base: tuple) -> tuple:
 
 
 def _gain_specs(controller: str, n: int, base: dict) -> tuple:
-    _, gcls = CONTROLLERS[controller]
+    gcls = registry.lookup(controller).GAINS
     g0 = gcls()
     odd = set(getattr(gcls, "ODD", ()))
     out = []
@@ -81,7 +82,7 @@ def _gain_specs(controller: str, n: int, base: dict) -> tuple:
             out.append(GainSpec(f.name, f.name, None, float(v), f.name in odd))
     # the adaptive estimates' initial values (h1_hat(0), h2_hat(0)): a controller field, not a
     # gain, but set the same way (``--set h0=h1,h2``) and checked by the controller (>= 0)
-    cls, _ = CONTROLLERS[controller]
+    cls = registry.lookup(controller)
     h0 = getattr(cls, "h0", None)
     if isinstance(h0, tuple):
         out += [GainSpec(f"h0[{i}]", "h0", i, float(v), False) for i, v in enumerate(h0)]
@@ -89,7 +90,7 @@ def _gain_specs(controller: str, n: int, base: dict) -> tuple:
 
 
 def default_options(controller: str) -> dict:
-    cls, _ = CONTROLLERS[controller]
+    cls = registry.lookup(controller)
     return {k: v[0] for k, v in cls.OPTIONS.items()}
 
 

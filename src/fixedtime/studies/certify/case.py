@@ -48,7 +48,8 @@ def _robot_case(robot, scale_gains, stamp=None):
     base = {}
     if scale_gains:
         kappa = float(robust_gain_scale(setup.plant, setup.model, setup.disturbance))
-        base = {name: scaled_gain_settings(name, kappa) for name in ("ftnsm", "anftsmc", "ctc")}
+        base = {name: scaled_gain_settings(name, kappa)
+                for name in dict.fromkeys(name for name, _ in CLOSED_LOOP_CONFIGS.values())}
     plant = setup.plant
     return Case(setup=setup, base=base, kappa=kappa, robot=robot, joint_names=tuple(plant.joint_names),
                 effort_limits=tuple(float(x) for x in plant.effort_limits))
@@ -73,10 +74,12 @@ def controller(case, config, theta_switch, extra=None):
     """The controller of a configuration on ``case``: the case's base gains, the
     configuration's own settings, then ``extra`` (each overrides the one before)."""
     from ...controllers.factory import make_controller
+    from ...controllers.registry import lookup
 
     name, sets = CLOSED_LOOP_CONFIGS[config]
     sets = {**case.base.get(name, {}), **sets}
-    if name == "ftnsm" and sets.get("surface") == "ftnsm":
+    # the certificate's theta_switch applies to the proposed surface (12) of a controller that has it
+    if "theta_switch" in lookup(name).OPTIONS and sets.get("surface") == "ftnsm":
         sets["theta_switch"] = theta_switch
     sets.update(extra or {})
     return make_controller(name, case.setup.model, sets)

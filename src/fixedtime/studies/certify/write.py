@@ -396,10 +396,11 @@ def _step_trend(Sm):
 def _remark2_line(frac):
     frac = dict(frac)
     tie = frac.pop("tie", 0.0)
-    best = max(frac, key=frac.get)
+    best_surface = max(frac, key=frac.get)
     return (", ".join(f"{k} fastest in {100 * v:.1f}%" for k, v in frac.items())
             + f", tied (e.g. all within the tolerance from t = 0) in {100 * tie:.1f}%"
-            + f" -> {'the proposed ftnsm surface is' if best == 'ftnsm' else best + ' is'} fastest most often")
+            + f" -> {'the proposed ftnsm surface is' if best_surface == 'ftnsm' else best_surface + ' is'}"
+            + " fastest most often")
 
 
 def make_figures(cert, folder):

@@ -106,6 +106,13 @@ FACTORS = {
 }
 
 
+
+def _stateless(name) -> bool:
+    """Whether controller ``name`` has no state (on the paper's arm)."""
+    from ...controllers.factory import make_controller
+
+    return make_controller(name).n_state == 0
+
 def _rows_from_batch(br, cfg, meta):
     rows = []
     red = REDUCERS
@@ -139,7 +146,7 @@ def _setup(cfg):
 
     setup = robot_case(cfg.robot)
     kappa = robust_gain_scale(setup.plant, setup.model, setup.disturbance)
-    return setup, {name: scaled_gain_settings(name, kappa) for name in ("ctc", "anftsmc", "ftnsm")}
+    return setup, {name: scaled_gain_settings(name, kappa) for name in dict.fromkeys(v[1] for v in VARIANTS)}
 
 
 def _scaled_model(setup, names, s, robot):
@@ -214,8 +221,8 @@ def sweep_jobs(cfg: SweepConfig) -> list:
             B = cfg.seeds if key in ("noise_q", "noise_dq") else 1
             for j, (series, value, opts) in enumerate(grid):
                 for var in VARIANTS:
-                    if series == "anti_windup=freeze" and var[1] == "ctc":
-                        continue  # CTC has no state: freeze changes nothing
+                    if series == "anti_windup=freeze" and _stateless(var[1]):
+                        continue  # a controller without state (CTC): freeze changes nothing
                     meta = [dict(factor=key, series=series, value=float(value), variant=var[0], seed=b)
                             for b in range(B)]
                     jobs.append(((cfg, var, None, 0, B, opts), meta,

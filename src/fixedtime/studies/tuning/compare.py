@@ -13,12 +13,15 @@ from ..._io import input_path, write_text, writing_folder
 from ..._report import fmt, md_table, save_figure
 from ..._validate import integer
 from ...controllers.gains_file import read_gains_toml
-from .objective import (REDUCERS, TUNABLE, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble,
+from ...controllers.registry import tunable_names
+from .objective import (REDUCERS, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble,
                         objective_ensemble)
 from .study import _print
 
 #: Two tuned controllers whose errors differ by less than this factor are called "on par" in SUMMARY.md:
 #: the objective and held-out ensembles (same distribution, other seeds) already differ by ~2-30 %.
+#: the paper's proposed controller: the verdict compares its tuned gains with the others'
+PROPOSED = "ftnsm"
 ON_PAR = 1.25
 
 
@@ -43,7 +46,7 @@ def compare(out, *, heldout_size: int = 32, heldout_seed_: int | None = None, pr
     heldout_size = integer("heldout_size (held-out runs)", heldout_size, minimum=1)
     if not out.is_dir():
         raise FileNotFoundError(f"tuning folder {str(out)!r} does not exist")
-    found = [c for c in TUNABLE if (out / f"best_gains_{c}.toml").is_file() and (out / f"study_{c}.json").is_file()]
+    found = [c for c in tunable_names() if (out / f"best_gains_{c}.toml").is_file() and (out / f"study_{c}.json").is_file()]
     if not found:
         raise FileNotFoundError(f"no best_gains_<controller>.toml with its study_<controller>.json in {str(out)!r}; "
                                 "run fixedtime tune first")
@@ -140,11 +143,11 @@ def _summary(rows, found, spec, held, metas, table):
     def tuned(c, key):
         return rows[(c, "tuned")][key]
 
-    if "ftnsm" in found and len(found) > 1:
-        f_h = tuned("ftnsm", "heldout")
-        f_1 = tuned("ftnsm", "case1")
+    if PROPOSED in found and len(found) > 1:
+        f_h = tuned(PROPOSED, "heldout")
+        f_1 = tuned(PROPOSED, "case1")
         for c in found:
-            if c == "ftnsm":
+            if c == PROPOSED:
                 continue
             o_h, o_1 = tuned(c, "heldout"), tuned(c, "case1")
             for what, a, b in (("held-out ensemble (worst-case RMS)", f_h, o_h), ("paper case 1 (RMS)", f_1, o_1)):

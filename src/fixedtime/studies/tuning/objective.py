@@ -18,12 +18,15 @@ from ... import metrics as M
 from ... import paper
 from ..._validate import integer
 from ...batch import simulate_batch
-from ...controllers.factory import CONTROLLERS, make_controller
+from ...controllers import registry
+from ...controllers.factory import make_controller
 from ...plants import TwoLinkArm
 
 #: Score floor for a trial that breaks a limit or diverges [rad]; far above any feasible RMS.
 PENALTY = 10.0
-TUNABLE = ("ftnsm", "anftsmc", "ctc")
+#: the controllers with a tuning search space, in the order ``tune --controller all`` runs them
+#: (read from the registry at import; :func:`fixedtime.controllers.registry.tunable_names` is live)
+TUNABLE = registry.tunable_names()
 #: the reducer over joints of each per-run number
 REDUCERS = {"rms": "norm", "peak": "max", "tv": "max"}
 
@@ -244,7 +247,8 @@ def score_runs(rms, peak, tv, status, limits: Limits):
 def build_controller(controller: str, gains, model=None):
     """Controller ``controller`` with a gains dataclass or a flat {name: value}
     table, on ``model`` (default: the paper's nominal arm)."""
-    cls, gcls = CONTROLLERS[controller]
+    cls = registry.lookup(controller)
+    gcls = cls.GAINS
     model = TwoLinkArm.paper_nominal() if model is None else model
     if isinstance(gains, gcls):
         return cls(model=model, gains=gains)

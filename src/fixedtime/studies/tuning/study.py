@@ -14,9 +14,10 @@ import numpy as np
 from ..._io import check_output, ensure_writable_dir, write_text, writing_folder
 from ..._report import save_figure
 from ..._validate import integer
+from ...controllers.registry import tunable_names
 from ...controllers.spaces import robot_space, search_space
 from ...controllers.gains_file import write_gains_toml
-from .objective import PENALTY, TUNABLE, ObjectiveSpec, evaluate, objective_ensemble
+from .objective import PENALTY, ObjectiveSpec, evaluate, objective_ensemble
 
 SAMPLERS = ("cmaes", "tpe")
 
@@ -159,8 +160,9 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
     ``study_<controller>.json`` (objective settings and best trial) and
     ``history_<controller>.png``. ``progress`` gets one line per trial (None: silent)."""
     optuna = _optuna()
-    if controller not in TUNABLE:
-        raise ValueError(f"controller must be one of {'|'.join(TUNABLE)}, got {controller!r}")
+    tunable = tunable_names()
+    if controller not in tunable:
+        raise ValueError(f"controller must be one of {'|'.join(tunable)}, got {controller!r}")
     trials = integer("trials", trials, minimum=1)
     if not isinstance(spec, ObjectiveSpec):
         raise TypeError(f"spec must be an ObjectiveSpec, got {type(spec).__name__}")

@@ -1,0 +1,115 @@
+"""The registry of controller families: the one place a controller is found by name.
+
+Every subclass of :class:`~fixedtime.controllers.base.ControllerBase` that sets
+``name`` registers itself when its class statement runs (``__init_subclass__``),
+so a controller is one class (and, for its law, one C file): the factory
+(``make_controller``), the command line's ``--controller`` choices, gains files,
+tuning, the explorer, the studies and the C export all read this table and never
+a list of their own.
+
+Lookups of a name that is not registered raise ``ValueError`` listing the
+registered names. The built-in families come first, in the order of their engine
+law codes (ctc, ftnsm, anftsmc); families registered later follow in the order
+they were registered.
+"""
+
+from __future__ import annotations
+
+_FAMILIES: dict = {}
+
+
+def register(cls):
+    """Add the controller class ``cls`` under ``cls.name`` (also usable as a class
+    decorator; subclasses of ControllerBase that set ``name`` are added on their
+    own). A second class under a name already taken is refused, unless it is a
+    new definition of the same class (same module and qualified name, as when a
+    module is reloaded)."""
+    name = getattr(cls, "name", "")
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"a controller's name must be a non-empty identifier (it names the controller on the "
+                         f"command line and in gains files), got {name!r} on {cls.__qualname__}")
+    old = _FAMILIES.get(name)
+    if old is not None and old is not cls and (old.__module__, old.__qualname__) != (cls.__module__,
+                                                                                     cls.__qualname__):
+        raise ValueError(f"controller name {name!r} is taken by {old.__module__}.{old.__qualname__}; "
+                         f"{cls.__module__}.{cls.__qualname__} needs another name")
+    for other in _FAMILIES.values():
+        if other.name != name and other.code == cls.code:
+            raise ValueError(f"engine law code {cls.code} of controller {name!r} is taken by controller "
+                             f"{other.name!r}")
+    _FAMILIES[name] = cls
+    return cls
+
+
+def unregister(name):
+    """Remove controller ``name`` (a family defined for a while, as in a test). The
+    built-in families cannot be removed; a law compiled outside the package stays
+    loaded in the engine for the life of the process (a class registered again with
+    the same code and the same source reuses it)."""
+    cls = lookup(name)
+    if 0 <= cls.code < 1000 and cls.__module__.startswith("fixedtime."):
+        raise ValueError(f"controller {name!r} is built into fixedtime and cannot be unregistered")
+    del _FAMILIES[name]
+
+
+def _ensure_builtins():
+    # the built-in families register when their modules are imported
+    from . import anftsmc, ctc, ftnsm  # noqa: F401
+
+
+def families() -> tuple:
+    """Every registered controller class: built-ins by engine code, then the others in
+    registration order."""
+    _ensure_builtins()
+    order = list(_FAMILIES)
+    return tuple(sorted(_FAMILIES.values(),
+                        key=lambda c: (0, c.code) if 0 <= c.code < 1000 else (1, order.index(c.name))))
+
+
+def names() -> tuple:
+    """The registered controller names, in :func:`families` order."""
+    return tuple(c.name for c in families())
+
+
+def lookup(name):
+    """The controller class registered as ``name``; ValueError listing the registered names."""
+    _ensure_builtins()
+    cls = _FAMILIES.get(name) if isinstance(name, str) else None
+    if cls is None:
+        raise ValueError(f"unknown controller {name!r}; available: {', '.join(names())}")
+    return cls
+
+
+def is_registered(name) -> bool:
+    _ensure_builtins()
+    return isinstance(name, str) and name in _FAMILIES
+
+
+def by_label(label):
+    """The class whose ``name`` or display ``LABEL`` is ``label`` (None if none)."""
+    _ensure_builtins()
+    if not isinstance(label, str):
+        return None
+    if label in _FAMILIES:
+        return _FAMILIES[label]
+    for c in _FAMILIES.values():
+        if c.LABEL == label:
+            return c
+    return None
+
+
+def tunable() -> tuple:
+    """The classes that have a tuning search space, in the order tuning
+    every controller runs them (their ``TUNE_RANK``, then :func:`families` order)."""
+    fam = families()
+    out = [c for c in fam if c.has_search_space()]
+    return tuple(sorted(out, key=lambda c: (c.TUNE_RANK, fam.index(c))))
+
+
+def tunable_names() -> tuple:
+    return tuple(c.name for c in tunable())
+
+
+def exportable_names() -> tuple:
+    """The controllers the C export writes (those with C export fields)."""
+    return tuple(c.name for c in families() if c.C_EXPORT is not None)
