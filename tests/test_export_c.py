@@ -69,7 +69,9 @@ def _compare_on_recording(lib, ctrl, setup, t_final, q0=None, sigma_norms=None, 
     """Record a zoh simulation (from ``q0``, default the case's), replay its
     measurements through RealTimeController and the C step; return the worst
     relative torque and state differences per tick, the number of ticks and the
-    recording. ``sigma_norms``: a list that receives the C step's ||sigma|| per tick."""
+    recording. ``sigma_norms``: a list that receives the C step's ||sigma|| per tick.
+    The torques of the three (the simulation's own record, the real-time step and the
+    C step) must also be equal bit for bit: they are one function of the engine."""
     r = ft.simulate(setup.plant, ctrl, setup.reference, q0=setup.q0 if q0 is None else q0, t_final=t_final,
                     disturbance=setup.disturbance, hold="zoh", **loop)
     # the printed ANFTSMC signs are positive feedback: compare on the samples before it diverges
@@ -81,6 +83,8 @@ def _compare_on_recording(lib, ctrl, setup, t_final, q0=None, sigma_norms=None, 
     for k, (t, q, dq) in enumerate(zip(r.t, r.q, r.dq)):
         tp = rt.step(t, q, dq)
         tc = c.step(q, dq, (qd[k], dqd[k], ddqd[k]))
+        if r.status == "ok":
+            assert np.array_equal(tp, r.tau[k]) and np.array_equal(tc, tp), (k, tc - tp, tp - r.tau[k])
         if sigma_norms is not None:
             sigma_norms.append(c.output.sigma_norm)
         worst_tau = max(worst_tau, np.max(np.abs(tc - tp)) / np.max(np.abs(tp)))

@@ -81,6 +81,13 @@ typedef struct {
     double M0[FT_NDOF][FT_NDOF];  /* nominal mass matrix M0(q) */
     double C0dq[FT_NDOF];         /* nominal Coriolis/centrifugal torque C0(q, dq) dq */
     double G0[FT_NDOF];           /* nominal gravity torque G0(q) */
+    /* optional (appended; zero-initialised inputs leave it off): the matrix C0(q, dq)
+     * itself, with C0_given = 1. The step then forms C0 dq + G0 from it in the
+     * simulator's order of operations, so that its torques equal fixedtime's
+     * simulate(hold="zoh") and RealTimeController bit for bit; ft_twolink_input
+     * fills it. With C0_given = 0 the step uses G0 + C0dq. */
+    double C0[FT_NDOF][FT_NDOF];
+    int C0_given;
 } ft_input;
 
 typedef struct {

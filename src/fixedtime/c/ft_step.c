@@ -8,9 +8,10 @@
  * forward Euler over loop.period: the sequence of fixedtime.RealTimeController
  * (fixedtime._kernels.loop.control_tick, its _apply and _euler).
  *
- * b0 = C0 dq + G0 is formed as G0[i] + C0dq[i]; the Python tick sums
- * G0[i] + C0[i][0] dq[0] + C0[i][1] dq[1] from the matrix C0, which ft_input does
- * not carry, so the two agree to round-off of that one sum (a few ulp of b0). */
+ * b0 = C0 dq + G0 is formed as the engine's model families form it,
+ * G0[i] + C0[i][0] dq[0] + C0[i][1] dq[1] + ..., when the input carries the matrix C0
+ * (C0_given, as ft_twolink_input fills it): the step then equals the simulator's
+ * sampled tick bit for bit. Otherwise it is G0[i] + C0dq[i]. */
 #include "ft.h"
 #include "ft_laws.h"
 #include "ft_math.h"
@@ -18,8 +19,16 @@
 /* b0 = G0 + C0 dq and the law's view of one tick */
 static void ft_law_input(const ft_loop *loop, const ft_input *in, const double *xc, double b0[FT_NDOF],
                          ft_law_in *law) {
-    int i;
-    for (i = 0; i < FT_NDOF; ++i) b0[i] = in->G0[i] + in->C0dq[i];
+    int i, j;
+    for (i = 0; i < FT_NDOF; ++i) {
+        if (in->C0_given) {
+            double s = in->G0[i];
+            for (j = 0; j < FT_NDOF; ++j) s += in->C0[i][j] * in->dq[j];
+            b0[i] = s;
+        } else {
+            b0[i] = in->G0[i] + in->C0dq[i];
+        }
+    }
     law->n = FT_NDOF;
     law->h = loop->period;
     law->q = in->q;

@@ -50,7 +50,12 @@ void ft_twolink_input(const ft_twolink_params *p, ft_input *in) {
     double C[2][2];
     int i;
     ft_twolink_mcg(p, in->q, in->dq, in->M0, C, in->G0);
-    for (i = 0; i < 2; ++i) in->C0dq[i] = C[i][0] * in->dq[0] + C[i][1] * in->dq[1];
+    for (i = 0; i < 2; ++i) {
+        in->C0dq[i] = C[i][0] * in->dq[0] + C[i][1] * in->dq[1];
+        in->C0[i][0] = C[i][0];
+        in->C0[i][1] = C[i][1];
+    }
+    in->C0_given = 1;
 }
 #endif
 

@@ -39,7 +39,7 @@ void ft_twolink_mcg(const ft_twolink_params *p, const double q[2], const double 
                     double C[2][2], double G[2]);
 
 #if FT_NDOF == 2
-/* Fill in->M0, in->C0dq, in->G0 from in->q, in->dq. */
+/* Fill in->M0, in->C0dq, in->G0 (and in->C0 with C0_given = 1) from in->q, in->dq. */
 void ft_twolink_input(const ft_twolink_params *p, ft_input *in);
 #endif
 
