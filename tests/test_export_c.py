@@ -23,7 +23,7 @@ from fixedtime.export_c import (C_DIR, LIBRARY_SOURCES, PYTHON_ONLY_OPTIONS, STR
                                 enum_constant, export_c, find_compiler, parse_header)
 from fixedtime.paper import paper_case
 from fixedtime.plants import TwoLinkArm
-from fixedtime.tuning import write_gains_toml
+from fixedtime.studies.tuning import write_gains_toml
 
 try:
     CC = find_compiler()

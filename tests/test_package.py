@@ -28,8 +28,8 @@ def test_import_fixedtime_is_enough_for_the_documented_names():
 
 def test_import_fixedtime_does_not_import_pinocchio_or_the_studies():
     code = ("import sys, fixedtime as ft; ft.PinocchioRobot; "
-            "print(sorted(m for m in ('pinocchio', 'fixedtime.metrics', 'fixedtime.bounds', 'fixedtime.certify', "
-            "'fixedtime.tuning', 'matplotlib') if m in sys.modules))")
+            "print(sorted(m for m in ('pinocchio', 'fixedtime.metrics', 'fixedtime.bounds', 'fixedtime.studies', "
+            "'matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
 
@@ -109,17 +109,15 @@ def test_core_modules_import_no_command_and_sit_on_no_circle():
             assert not _reaches(g, d, m), f"{m} -> {d} -> ... -> {m}"
 
 
-def test_old_robot_import_paths_still_work_with_a_warning():
-    import fixedtime.plants.pinocchio as old
-    import fixedtime.robots as new
+def test_the_robot_helpers_live_in_fixedtime_robots_only():
+    """No shim of the unreleased 0.1's old names: the robot helpers are in
+    fixedtime.robots, the joint disturbance in fixedtime.disturbances."""
+    import fixedtime.plants.pinocchio as pinocchio_module
 
-    for name in ("robot_disturbance", "robust_gain_scale", "scaled_gain_settings", "robot_case"):
-        with pytest.warns(DeprecationWarning, match=f"moved to fixedtime.robots.{name}"):
-            assert getattr(old, name) is getattr(new, name)
-    with pytest.warns(DeprecationWarning):
-        assert old.JointDisturbance is ft.disturbances.JointDisturbance
-    with pytest.raises(AttributeError):
-        old.no_such_name
+    for name in ("robot_disturbance", "robust_gain_scale", "scaled_gain_settings", "robot_case",
+                 "JointDisturbance", "no_such_name"):
+        assert not hasattr(pinocchio_module, name), name
+    assert ft.robots.robot_case and ft.disturbances.JointDisturbance
 
 
 def test_reference_keywords_are_q_ref_and_the_old_ones_warn():

@@ -20,7 +20,7 @@ def test_round_trip_and_the_file_text(tmp_path):
 
 
 def test_the_tuning_reader_agrees(tmp_path):
-    tuning = pytest.importorskip("fixedtime.tuning")
+    tuning = pytest.importorskip("fixedtime.studies.tuning")
     p = write_gains_toml(tmp_path / "g.toml", "anftsmc", {"xi": 0.7})
     assert tuning.read_gains_toml(p) == read_gains_toml(p)
 

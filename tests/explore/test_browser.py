@@ -33,7 +33,7 @@ from fixedtime.controllers.factory import make_controller
 from fixedtime.controllers.ftnsm import FTNSMGains
 from fixedtime.results import Result
 from fixedtime.simulate import simulate
-from fixedtime.tuning import read_gains_toml
+from fixedtime.studies.tuning import read_gains_toml
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 DRIVER = shutil.which("chromedriver")

@@ -18,7 +18,7 @@ from fixedtime.explore import config as explore_config
 from fixedtime.explore.config import ExploreConfig, RobotSpec, gain_specs, gains_toml, run_config, to_command
 from fixedtime.results import ARRAY_NAMES, Result
 from fixedtime.simulate import simulate
-from fixedtime.tuning import read_gains_toml
+from fixedtime.studies.tuning import read_gains_toml
 
 T = 1.0  # short horizon: the tests compare runs, not their length
 

@@ -27,7 +27,7 @@ def test_dask_worker_killed_mid_batch_loses_nothing(dask_executor, tmp_path):
 
 
 def test_certify_through_dask_equals_in_process(dask_executor):
-    from fixedtime.certify import CertifySettings, certify
+    from fixedtime.studies.certify import CertifySettings, certify
 
     s = CertifySettings(samples=6, closed_loop_samples=6, seed=3, t_final=1.0, chunk_size=2, reduced_chunk_size=3,
                         configs=("ftnsm", "ctc"), sigma_band=0.5, dt_check_runs=0, continuous_samples=0,

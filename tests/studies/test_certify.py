@@ -1,4 +1,4 @@
-"""fixedtime.certify: per-run times against full single runs, reduced dynamics
+"""fixedtime.studies.certify: per-run times against full single runs, reduced dynamics
 against quadrature, resume against an uninterrupted run."""
 
 from __future__ import annotations

@@ -112,16 +112,20 @@ def test_every_study_has_the_same_shape(name):
         assert list(inspect.signature(mod.write).parameters)[:2] in (["data", "out_dir"], ["cert", "out_dir"])
 
 
-def test_old_import_paths_keep_working():
-    from fixedtime.bench import format_report, run_benchmark  # noqa: F401
-    from fixedtime.certify import CertifySettings, certify  # noqa: F401
-    from fixedtime.plotting import plot_control, plot_errors, plot_tracking, save_figure  # noqa: F401
-    from fixedtime.report import reproduce
-    from fixedtime.robustness import SweepConfig, run_sweeps  # noqa: F401
-    from fixedtime.tuning import read_gains_toml, tune, write_gains_toml  # noqa: F401
-    from fixedtime.studies.reproduce import reproduce as new
+def test_the_studies_are_reached_at_their_own_paths_only():
+    """An unreleased 0.1 carries no compatibility modules: each study lives in
+    fixedtime.studies.<name>, and the package root holds no copy."""
+    import importlib
 
-    assert reproduce is new
+    from fixedtime.studies.bench import format_report, run_benchmark  # noqa: F401
+    from fixedtime.studies.certify import CertifySettings, certify  # noqa: F401
+    from fixedtime.studies.reproduce import reproduce  # noqa: F401
+    from fixedtime.studies.robustness import SweepConfig, run_sweeps  # noqa: F401
+    from fixedtime.studies.tuning import read_gains_toml, tune, write_gains_toml  # noqa: F401
+
+    for old in ("bench", "certify", "report", "robustness", "tuning"):
+        with pytest.raises(ModuleNotFoundError):
+            importlib.import_module(f"fixedtime.{old}")
 
 
 def _study_sources():

@@ -425,20 +425,3 @@ class PinocchioRobot(PlantBase):
         tau = self._state("tau", tau)
         return _pin().aba(self._model, self._data, q, dq, tau).copy()
 
-
-# moved to fixedtime.robots / fixedtime.disturbances; the old names keep working
-_MOVED = {"JointDisturbance": "fixedtime.disturbances", "PAPER_M11": "fixedtime.robots",
-          "robot_disturbance": "fixedtime.robots", "acceleration_uncertainty": "fixedtime.robots",
-          "paper_uncertainty": "fixedtime.robots", "robust_gain_scale": "fixedtime.robots",
-          "scaled_gain_settings": "fixedtime.robots", "robot_case": "fixedtime.robots"}
-
-
-def __getattr__(name):
-    if name in _MOVED:
-        import importlib
-        import warnings
-
-        warnings.warn(f"fixedtime.plants.pinocchio.{name} moved to {_MOVED[name]}.{name}",
-                      DeprecationWarning, stacklevel=2)
-        return getattr(importlib.import_module(_MOVED[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
