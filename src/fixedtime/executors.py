@@ -333,9 +333,9 @@ def _writable(obj):
 
 def _ray_call(fn, args, kwargs):
     """Body of every Ray task of a :class:`RayExecutor`. Ray hands numpy arguments
-    over as read-only views of its object store; Numba compiles a separate
-    (uncached, minutes-long) specialisation for read-only arrays, so they are
-    copied to writable ones first (cheap next to a chunk's work)."""
+    over as read-only views of its object store; they are copied to writable ones
+    first (cheap next to a chunk's work), so that a task may fill or modify the
+    arrays it is given as a local call would."""
     return fn(*_writable(args), **_writable(kwargs))
 
 

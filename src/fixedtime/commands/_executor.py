@@ -56,6 +56,6 @@ def executor_from_args(args):
 
 
 def chunk_threads(args):
-    """Numba threads per chunk: 1 when workers run the chunks side by side (their
+    """Batch threads per chunk: 1 when workers run the chunks side by side (their
     processes already use the cores), None (leave as is) in this process."""
     return None if args.executor == "none" else 1

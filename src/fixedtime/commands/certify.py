@@ -148,7 +148,7 @@ def run(args):
         # name the flags: a settings field f is the flag --f with dashes
         raise ValueError(names_to_flags(str(exc), _SETTINGS_FLAGS)) from None
     t0 = time.perf_counter()
-    # workers of a pool or cluster run one Numba thread each: the pool already uses the cores
+    # workers of a pool or cluster run one batch thread each: the pool already uses the cores
     with executor_from_args(args) as ex:
         cert = certify(args.out, settings=settings, executor=ex, resume=args.resume, progress=_progress,
                        threads=chunk_threads(args), figures=not args.no_figures)

@@ -63,8 +63,8 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
     (None: keep them in memory only). ``resume``: reuse chunks already in
     ``chunk_dir`` that belong to the same settings. ``progress``: called as
     ``progress(done, total, label, seconds)`` after each chunk. ``threads``:
-    Numba threads each chunk uses (None: leave as is; a process pool of w
-    workers on c cores wants c // w).
+    the engine's batch threads each chunk uses (None: the process default,
+    :func:`fixedtime.set_threads`; a process pool of w workers on c cores wants c // w).
     """
     if settings is None:
         settings = CertifySettings(**kwargs)

@@ -235,7 +235,7 @@ def run_sweeps(cfg: SweepConfig | None = None, progress=None, executor=None) -> 
     """Run the baseline and every factor of ``cfg`` for every variant; return rows.
 
     Each batch is one job: in this process (``executor=None``, each batch on
-    Numba's threads) or all submitted at once to ``executor`` (a process pool,
+    the engine's batch threads) or all submitted at once to ``executor`` (a process pool,
     a Dask or Ray executor; a job whose worker dies is resubmitted). The rows
     come back in the same order either way."""
     from ...executors import map_chunks
