@@ -353,3 +353,16 @@ def test_raw_plants_report_a_mass_matrix_they_cannot_solve(status_report):
         assert r["tree_forward_ok"] is True
         assert r["tree_forward_negative_mass"] is False
         assert r["tree_forward_nan"] is False
+
+
+@pytest.mark.parametrize("code", [99, -1, 2**40])
+def test_option_codes_out_of_range_are_clear_errors(code):
+    """The public batch checks every option code against its option's values (the raw
+    law_eval does not: an unknown code reads as a neighbouring reading, see above)."""
+    c = AdaptiveFTNSM(model=NOMINAL)
+    o = np.full((1, 8), code, dtype=np.int64)
+    with pytest.raises(ValueError, match=r"options\[0, 0\] \(j_coeff\) must be a code in 0..1"):
+        simulate_batch(TRUE, c, REF, q0=[[0.5, -0.4]], options=o, t_final=0.1, dt=1e-3)
+    o = np.zeros((1, 1), dtype=np.int64) + code
+    with pytest.raises(ValueError, match="sign_convention"):
+        simulate_batch(TRUE, ANFTSMC(model=NOMINAL), REF, q0=[[0.5, -0.4]], options=o, t_final=0.1, dt=1e-3)
