@@ -67,6 +67,18 @@ def random_states(n, count, seed, *, sbar_gains=None):
             bar = c * (a1 * ref.sig(z, th) + a2 * ref.sig(z, g.Theta3 / g.Theta4))
             z1[k] = z
             z2[k] = -bar + rng.uniform(-2e-6, 2e-6, n)
+        # and a tenth with sigma_bar_i exactly 0 in floating point (sbar_switch='exact'):
+        # q_d = dq_d = 0 so that z1 and z2 are exactly the values built here
+        for k in range(5, count, 10):
+            z = rng.uniform(-1.0, 1.0, n) * delta
+            c = chi(z, g)
+            th = thetas(z, g)
+            bar = c * (a1 * ref.sig(z, th) + a2 * np.array([math.copysign(abs(x) ** (g.Theta3 / g.Theta4), x)
+                                                             for x in z]))
+            q_d[k] = 0.0
+            dq_d[k] = 0.0
+            z1[k] = z
+            z2[k] = -bar
     return q_d + z1, dq_d + z2, q_d, dq_d, ddq_d, xc
 
 
@@ -224,7 +236,7 @@ FTNSM_CASES = (
                      {"phi_switch": "element", "second_exponent": "phi", "uv": "corless"},
                      {"surface": "ni", "sbar_switch": "tol"})
        for h in (1e-3,)]
-    + [({"discretization": "implicit"}, None, 0.02)]
+    + [({"discretization": "implicit"}, None, 0.02), ({}, None, 1e-3)]  # explicit: the period changes nothing
     + [({}, GAINS_ALT, 0.0), ({"sbar_switch": "tol"}, GAINS_ALT, 0.0),
        ({"discretization": "implicit", "phi_switch": "element"}, GAINS_ALT, 5e-3)]
 )
@@ -309,17 +321,18 @@ def test_ftnsm_five_joints(opts, h):
     ftnsm_check(c, g, opts, h, random_states(5, N_STATES, 5), 5)
 
 
-def test_tol_branch_actually_taken():
-    """The sampled states near sigma_bar = 0 do reach the power branch of 'tol' (else the
-    sbar_switch cases above would not tell 'tol' from 'ignore')."""
+@pytest.mark.parametrize("sbar_switch", ["tol", "exact"])
+def test_sbar_branch_actually_taken(sbar_switch):
+    """The sampled states at and near sigma_bar = 0 do reach the power branch of 'tol'
+    and 'exact' (else the sbar_switch cases above would not tell them from 'ignore')."""
     g = FTNSMGains()
     a1, a2, delta = (g.per_joint(name, 2) for name in ("a1", "a2", "Delta"))
     q, dq, q_d, dq_d, _, _ = random_states(2, N_STATES, 11, sbar_gains=(g, a1, a2, delta))
-    tol = AdaptiveFTNSM(model=NOMINAL, sbar_switch="tol")
+    other = AdaptiveFTNSM(model=NOMINAL, sbar_switch=sbar_switch)
     ign = AdaptiveFTNSM(model=NOMINAL)
-    differ = sum(np.any(tol.sliding_variable(q[k], dq[k], q_d[k], dq_d[k])
+    differ = sum(np.any(other.sliding_variable(q[k], dq[k], q_d[k], dq_d[k])
                         != ign.sliding_variable(q[k], dq[k], q_d[k], dq_d[k])) for k in range(N_STATES))
-    assert differ >= 50
+    assert differ >= (150 if sbar_switch == "tol" else 80)
 
 
 # ---------------------------------------------------------------------------------------
