@@ -27,9 +27,7 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
 import re
-import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass
@@ -37,12 +35,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ._cc import BUILD_FLAGS, C_DIR, compile_c, find_compiler  # noqa: F401 - part of this module's API
 from ._io import ensure_writable_dir, write_text
 from .controllers import registry
 from .controllers.base import ControllerBase
 
-#: the folder of the shipped C sources
-C_DIR = Path(__file__).resolve().parent / "c"
 #: the library's sources (copied by the export): the engine's control laws, the step API
 #: over them (ft_step.c), the two-link arm and the linear algebra its plant entry uses
 LIBRARY_SOURCES = ("ft_ftnsm.c", "ft_anftsmc.c", "ft_ctc.c", "ft_step.c", "ft_twolink.c", "ft_linalg.c")
@@ -52,8 +49,6 @@ LIBRARY_HEADERS = ("ft.h", "ft_engine.h", "ft_laws.h", "ft_math.h", "ft_twolink.
 SHIPPED_FILES = LIBRARY_HEADERS + LIBRARY_SOURCES + ("example.c", "ft_bench.c", "Makefile", "CMakeLists.txt")
 #: the flags the sources must compile cleanly with
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
-#: flags for the builds of this module (no fused multiply-add: the same roundings as Python)
-BUILD_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off")
 
 N_DOF = 2
 EXPORT_PERIOD = 1e-3
@@ -240,31 +235,6 @@ def export_c(controller, out, *, torque_limit=None, anti_windup: str = "none", s
 
 
 # ---- compiling --------------------------------------------------------------------------
-
-def find_compiler() -> str:
-    """The C compiler: $CC, else cc, gcc or clang on PATH."""
-    cc = os.environ.get("CC")
-    if cc:
-        return cc
-    for name in ("cc", "gcc", "clang"):
-        path = shutil.which(name)
-        if path:
-            return path
-    raise FileNotFoundError("no C compiler found: install cc/gcc/clang or set CC")
-
-
-def compile_c(sources, output, *, flags=BUILD_FLAGS, extra=(), cwd=None, cc=None):
-    """Compile ``sources`` into ``output`` (libraries: pass '-shared' in extra);
-    raises RuntimeError with the compiler's messages on failure."""
-    for name, v in (("flags", flags), ("extra", extra)):
-        if not isinstance(v, (list, tuple)) or not all(isinstance(f, str) for f in v):
-            raise TypeError(f"{name} must be a sequence of compiler flags (strings), e.g. ('-O2',), got {v!r}")
-    cmd = [cc or find_compiler(), *flags, *extra, "-o", str(output), *map(str, sources), "-lm"]
-    r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise RuntimeError(f"C compilation failed ({' '.join(cmd)}):\n{r.stdout}{r.stderr}")
-    return r
-
 
 # ---- ctypes binding ------------------------------------------------------------------------
 

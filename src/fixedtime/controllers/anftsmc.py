@@ -29,6 +29,7 @@ import numpy as np
 
 from .._validate import finite_float, vector
 from ..plants import TwoLinkArm
+from ._space import Param, SearchSpace, _pair
 from .base import REF_RENAMES, ControllerBase, _gain_array, renamed_keywords
 
 ANFTSMC_CODE = 2
@@ -116,8 +117,6 @@ class ANFTSMC(ControllerBase):
 
     @classmethod
     def tuning_space(cls):
-        from .spaces import anftsmc_space
-
         return anftsmc_space()
 
     @classmethod
@@ -171,3 +170,40 @@ class ANFTSMC(ControllerBase):
         dz2 = np.asarray(ddq, float) - np.asarray(ddq_ref, float)
         return z2 + a1 * g.alpha * np.abs(z1) ** (g.alpha - 1) * z2 + a2 * g.beta * np.abs(z2) ** (g.beta - 1) * dz2
 
+
+# ---- the tuning search space (fixedtime.controllers.spaces) ------------------------
+
+def _anftsmc_build(p):
+    return {"beta": p["beta"], "alpha": p["beta"] + p["alpha_gap"],
+            "alpha1": (p["alpha1_1"], p["alpha1_2"]), "alpha2": (p["alpha2_1"], p["alpha2_2"]),
+            "k": (p["k_1"], p["k_2"]), "xi": p["xi"], "lambda0": p["lambda0"], "lambda1": p["lambda1"],
+            "lambda2": p["lambda2"], "epsilon": p["epsilon"]}
+
+
+def _anftsmc_encode(g: ANFTSMCGains):
+    out = {"beta": g.beta, "alpha_gap": g.alpha - g.beta}
+    for name in ("alpha1", "alpha2", "k"):
+        v = _pair(getattr(g, name))
+        out[f"{name}_1"], out[f"{name}_2"] = v
+    for name in ("xi", "lambda0", "lambda1", "lambda2"):
+        v = _pair(getattr(g, name))
+        if v[0] != v[1]:
+            raise ValueError(f"the ANFTSMC search space uses one {name} for both joints")
+        out[name] = v[0]
+    out["epsilon"] = g.epsilon
+    return out
+
+
+def anftsmc_space() -> SearchSpace:
+    """ANFTSMC: 13 coordinates; 1 < beta < 2 and alpha > beta built in."""
+    params = (Param("beta", 1.05, 1.95, doc="1 < beta < 2"),
+              Param("alpha_gap", 0.02, 3.0, log=True, doc="alpha = beta + gap > beta"),
+              Param("alpha1_1", 0.05, 50.0, log=True), Param("alpha1_2", 0.05, 50.0, log=True),
+              Param("alpha2_1", 0.05, 50.0, log=True), Param("alpha2_2", 0.05, 50.0, log=True),
+              Param("k_1", 0.5, 1000.0, log=True), Param("k_2", 0.5, 1000.0, log=True),
+              Param("xi", 0.01, 50.0, log=True),
+              Param("lambda0", 1e-4, 1.0, log=True), Param("lambda1", 1e-4, 1.0, log=True),
+              Param("lambda2", 1e-4, 1.0, log=True),
+              Param("epsilon", 1e-3, 0.5, log=True, doc="tanh boundary layer"))
+    rules = ("1 < beta < 2", "alpha > beta", "every other gain > 0", "xi, lambda0..2 shared by both joints")
+    return SearchSpace("anftsmc", ANFTSMCGains, params, _anftsmc_build, _anftsmc_encode, rules)

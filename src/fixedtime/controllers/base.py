@@ -23,6 +23,7 @@ import numpy as np
 
 from .._validate import choice, finite_float, vector
 from ..plants.base import Plant
+from ._space import tie_joints
 
 #: the smallest engine code of a law compiled outside the package (fixedtime._engine.USER_LAW_MIN)
 _USER_LAW_MIN = 1000
@@ -108,8 +109,6 @@ class ControllerBase:
                                      f"got code = {cls.code!r}")
                 if cls.C_SYMBOL is None:
                     cls.C_SYMBOL = f"ft_law_{cls.name}"
-            from .registry import register
-
             register(cls)
 
     # ---- the family's class-level description ---------------------------------------
@@ -135,14 +134,11 @@ class ControllerBase:
         """The tuning search space for ``n`` joints: the two-joint space for n = 2; for a
         robot (any other n, or None) each per-joint pair of ``SHARED_GAINS`` tied into
         one coordinate that every joint shares (:func:`~fixedtime.controllers.spaces.tie_joints`)."""
-        from . import spaces
-
         base = cls.tuning_space() if cls.has_search_space() else None
         if base is None:
-            from .registry import tunable_names
-
-            raise ValueError(f"no search space for controller {cls.name!r}; available: {', '.join(tunable_names())}")
-        return base if n == 2 else spaces.tie_joints(base, cls.SHARED_GAINS)
+            tunable = [c.name for c in ordered_families() if c.has_search_space()]
+            raise ValueError(f"no search space for controller {cls.name!r}; available: {', '.join(tunable)}")
+        return base if n == 2 else tie_joints(base, cls.SHARED_GAINS)
 
     @classmethod
     def scaled_gain_settings(cls, kappa: float) -> dict:
@@ -160,11 +156,6 @@ class ControllerBase:
         for f in fields(cls.GAINS):
             out[f.name] = "number" + (" or one per joint 'v1,v2,...'" if f.name in per_joint else "")
         return out
-
-    def settling_bound(self):
-        """(per-joint, total) bound on the settling time on the sliding surface that the
-        family's theory gives for these gains [s], or None when it has none."""
-        return None
 
     # ---- the C export -------------------------------------------------------------------
     def c_gain_fields(self) -> list:
@@ -293,6 +284,43 @@ class ControllerBase:
         return tau, dxc[: self.n_state].copy()
 
 
+# ---- the table of families (fixedtime.controllers.registry reads it) ---------------------
+
+#: {name: class} of every registered controller family
+_FAMILIES: dict = {}
+
+
+def register(cls):
+    """Add the controller class ``cls`` under ``cls.name`` (also usable as a class
+    decorator; subclasses of ControllerBase that set ``name`` are added on their
+    own). A second class under a name already taken is refused, unless it is a
+    new definition of the same class (same module and qualified name, as when a
+    module is reloaded)."""
+    name = getattr(cls, "name", "")
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"a controller's name must be a non-empty identifier (it names the controller on the "
+                         f"command line and in gains files), got {name!r} on {cls.__qualname__}")
+    old = _FAMILIES.get(name)
+    if old is not None and old is not cls and (old.__module__, old.__qualname__) != (cls.__module__,
+                                                                                     cls.__qualname__):
+        raise ValueError(f"controller name {name!r} is taken by {old.__module__}.{old.__qualname__}; "
+                         f"{cls.__module__}.{cls.__qualname__} needs another name")
+    for other in _FAMILIES.values():
+        if other.name != name and other.code == cls.code:
+            raise ValueError(f"engine law code {cls.code} of controller {name!r} is taken by controller "
+                             f"{other.name!r}")
+    _FAMILIES[name] = cls
+    return cls
+
+
+def ordered_families() -> tuple:
+    """The registered classes: the built-in laws by engine code, then the others in
+    registration order."""
+    order = list(_FAMILIES)
+    return tuple(sorted(_FAMILIES.values(),
+                        key=lambda c: (0, c.code) if 0 <= c.code < 1000 else (1, order.index(c.name))))
+
+
 def renamed_keywords(**old_to_new):
     """Accept the old keyword names of a method (with a DeprecationWarning)."""
     import functools
@@ -374,7 +402,7 @@ def compile_law(cls, cc=None):
     import hashlib
     import tempfile
 
-    from ..export_c import C_DIR, compile_c, find_compiler
+    from .._cc import C_DIR, compile_c, find_compiler
 
     src = law_source_path(cls)
     if not src.is_file():

@@ -19,6 +19,7 @@ import numpy as np
 
 from .._validate import vector
 from ..plants import TwoLinkArm
+from ._space import Param, SearchSpace
 from .base import ControllerBase, _gain_array
 
 CTC_CODE = 0
@@ -76,8 +77,6 @@ class ComputedTorque(ControllerBase):
 
     @classmethod
     def tuning_space(cls):
-        from .spaces import ctc_space
-
         return ctc_space()
 
     # scaled_gain_settings: CTC has no robust term, nothing changes (ControllerBase's {})
@@ -101,3 +100,22 @@ class ComputedTorque(ControllerBase):
     def initial_state(self):
         return np.zeros(0)
 
+
+# ---- the tuning search space (fixedtime.controllers.spaces) ------------------------
+
+def _ctc_build(p):
+    return {"Kp": (p["Kp1"], p["Kp2"]), "Kd": (p["Kd1"], p["Kd2"])}
+
+
+def _ctc_encode(g: CTCGains):
+    kp, kd = g.per_joint(2)
+    return {"Kp1": float(kp[0]), "Kp2": float(kp[1]), "Kd1": float(kd[0]), "Kd2": float(kd[1])}
+
+
+def ctc_space() -> SearchSpace:
+    """CTC (standard form): per-joint Kp in [1, 1e4] 1/s^2 and Kd in [0.5, 500] 1/s, log scale."""
+    params = (Param("Kp1", 1.0, 1e4, log=True, doc="Kp of joint 1 [1/s^2]"),
+              Param("Kp2", 1.0, 1e4, log=True, doc="Kp of joint 2 [1/s^2]"),
+              Param("Kd1", 0.5, 500.0, log=True, doc="Kd of joint 1 [1/s]"),
+              Param("Kd2", 0.5, 500.0, log=True, doc="Kd of joint 2 [1/s]"))
+    return SearchSpace("ctc", CTCGains, params, _ctc_build, _ctc_encode, ("Kp > 0", "Kd > 0"))

@@ -53,6 +53,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from .._validate import finite_float, vector
 from ..plants import TwoLinkArm
+from ._space import Param, SearchSpace
 from .base import REF_RENAMES, ControllerBase, _gain_array, renamed_keywords
 
 FTNSM_CODE = 1
@@ -237,8 +238,6 @@ class AdaptiveFTNSM(ControllerBase):
 
     @classmethod
     def tuning_space(cls):
-        from .spaces import ftnsm_space
-
         return ftnsm_space()
 
     @classmethod
@@ -249,12 +248,6 @@ class AdaptiveFTNSM(ControllerBase):
         hold at a given ||sigma|| scales as 1/d."""
         k = finite_float("kappa", kappa, positive=True)
         return {"alpha3": 0.9 * k, "alpha4": 0.6 * k, "alpha5": 0.6 * k, "d1": 1.5 / k, "d2": 1.5 / k}
-
-    def settling_bound(self):
-        """Theorem 1 (15): (per-joint, total) settling time on the sliding surface [s]."""
-        from ..bounds import theorem1_bound
-
-        return theorem1_bound(self.gains, self.n_dof)
 
     def c_gain_fields(self):
         g, n = self.gains, self.n_dof
@@ -413,3 +406,66 @@ def switch_exponent(arg, high):
     if arg < 1.0:
         return 1.0
     return 0.5 + 0.5 * high
+
+
+# ---- the tuning search space (fixedtime.controllers.spaces) ------------------------
+
+_FTNSM_LOG = {  # name: (low, high), log scale
+    "Lambda_a": (0.05, 20.0), "Lambda_b": (0.05, 20.0),
+    "a1_1": (0.05, 50.0), "a1_2": (0.05, 50.0), "a2_1": (0.05, 50.0), "a2_2": (0.05, 50.0),
+    "Delta": (1e-3, 0.2), "Psi": (0.01, 2.0), "nu": (0.1, 20.0),
+    "alpha3": (0.01, 200.0), "alpha4": (0.01, 200.0), "alpha5": (0.01, 200.0),
+    "Gamma": (1e-3, 0.5), "ell1": (0.01, 50.0), "ell2": (0.01, 50.0), "d1": (0.01, 20.0), "d2": (0.01, 20.0),
+}
+
+
+def _ftnsm_build(p):
+    T2 = 2 * int(p["Theta2_k"]) + 1
+    T3 = 2 * int(p["Theta3_k"]) + 1
+    P2 = 2 * int(p["phi2_k"]) + 1
+    kw = {"Lambda_a": p["Lambda_a"], "Lambda_b": p["Lambda_b"], "Lambda_c": p["Lambda_c"],
+          "Theta1": T2 + 2 * int(p["Theta1_gap"]), "Theta2": T2,
+          "Theta3": T3, "Theta4": T3 + 2 * int(p["Theta4_gap"]),
+          "a1": (p["a1_1"], p["a1_2"]), "a2": (p["a2_1"], p["a2_2"]), "Delta": p["Delta"],
+          "phi1": P2 + 2 * int(p["phi1_gap"]), "phi2": P2, "varphi": p["varphi"]}
+    for k in ("Psi", "nu", "mu", "alpha3", "alpha4", "alpha5", "Gamma", "ell1", "ell2", "d1", "d2"):
+        kw[k] = p[k]
+    return kw
+
+
+def _ftnsm_encode(g: FTNSMGains):
+    a1 = g.per_joint("a1", 2)
+    a2 = g.per_joint("a2", 2)
+    D = g.per_joint("Delta", 2)
+    if D[0] != D[1]:
+        raise ValueError("the FTNSM search space uses one Delta for both joints")
+    out = {"Lambda_a": g.Lambda_a, "Lambda_b": g.Lambda_b, "Lambda_c": g.Lambda_c,
+           "Theta2_k": (g.Theta2 - 1) // 2, "Theta1_gap": (g.Theta1 - g.Theta2) // 2,
+           "Theta3_k": (g.Theta3 - 1) // 2, "Theta4_gap": (g.Theta4 - g.Theta3) // 2,
+           "a1_1": float(a1[0]), "a1_2": float(a1[1]), "a2_1": float(a2[0]), "a2_2": float(a2[1]),
+           "Delta": float(D[0]), "phi2_k": (g.phi2 - 1) // 2, "phi1_gap": (g.phi1 - g.phi2) // 2,
+           "varphi": g.varphi}
+    for k in ("Psi", "nu", "mu", "alpha3", "alpha4", "alpha5", "Gamma", "ell1", "ell2", "d1", "d2"):
+        out[k] = getattr(g, k)
+    return out
+
+
+def ftnsm_space() -> SearchSpace:
+    """Adaptive FTNSM: 26 coordinates (odd integers and orderings built in)."""
+    params = [Param("Lambda_a", *_FTNSM_LOG["Lambda_a"], log=True),
+              Param("Lambda_b", *_FTNSM_LOG["Lambda_b"], log=True),
+              Param("Lambda_c", 1.0, 5.0, doc="Lambda_c >= 1 keeps chi_dot bounded"),
+              Param("Theta2_k", 0, 7, integer=True, doc="Theta2 = 2 k + 1 (1..15)"),
+              Param("Theta1_gap", 1, 5, integer=True, doc="Theta1 = Theta2 + 2 gap"),
+              Param("Theta3_k", 0, 7, integer=True, doc="Theta3 = 2 k + 1 (1..15)"),
+              Param("Theta4_gap", 1, 5, integer=True, doc="Theta4 = Theta3 + 2 gap"),
+              Param("phi2_k", 0, 7, integer=True, doc="phi2 = 2 k + 1 (1..15)"),
+              Param("phi1_gap", 1, 5, integer=True, doc="phi1 = phi2 + 2 gap"),
+              Param("varphi", 0.05, 0.95, doc="0 < varphi < 1"),
+              Param("mu", 0.5, 6.0)]
+    for name in ("a1_1", "a1_2", "a2_1", "a2_2", "Delta", "Psi", "nu", "alpha3", "alpha4", "alpha5",
+                 "Gamma", "ell1", "ell2", "d1", "d2"):
+        params.append(Param(name, *_FTNSM_LOG[name], log=True))
+    rules = ("Theta1 > Theta2, Theta4 > Theta3, phi1 > phi2, all odd", "0 < varphi < 1",
+             "Lambda_c >= 1", "every other gain > 0", "Delta shared by both joints")
+    return SearchSpace("ftnsm", FTNSMGains, tuple(params), _ftnsm_build, _ftnsm_encode, rules)

@@ -15,31 +15,7 @@ they were registered.
 
 from __future__ import annotations
 
-_FAMILIES: dict = {}
-
-
-def register(cls):
-    """Add the controller class ``cls`` under ``cls.name`` (also usable as a class
-    decorator; subclasses of ControllerBase that set ``name`` are added on their
-    own). A second class under a name already taken is refused, unless it is a
-    new definition of the same class (same module and qualified name, as when a
-    module is reloaded)."""
-    name = getattr(cls, "name", "")
-    if not isinstance(name, str) or not name.isidentifier():
-        raise ValueError(f"a controller's name must be a non-empty identifier (it names the controller on the "
-                         f"command line and in gains files), got {name!r} on {cls.__qualname__}")
-    old = _FAMILIES.get(name)
-    if old is not None and old is not cls and (old.__module__, old.__qualname__) != (cls.__module__,
-                                                                                     cls.__qualname__):
-        raise ValueError(f"controller name {name!r} is taken by {old.__module__}.{old.__qualname__}; "
-                         f"{cls.__module__}.{cls.__qualname__} needs another name")
-    for other in _FAMILIES.values():
-        if other.name != name and other.code == cls.code:
-            raise ValueError(f"engine law code {cls.code} of controller {name!r} is taken by controller "
-                             f"{other.name!r}")
-    _FAMILIES[name] = cls
-    return cls
-
+from .base import _FAMILIES, ordered_families, register  # noqa: F401 - register is this module's API
 
 def unregister(name):
     """Remove controller ``name`` (a family defined for a while, as in a test). The
@@ -61,9 +37,7 @@ def families() -> tuple:
     """Every registered controller class: built-ins by engine code, then the others in
     registration order."""
     _ensure_builtins()
-    order = list(_FAMILIES)
-    return tuple(sorted(_FAMILIES.values(),
-                        key=lambda c: (0, c.code) if 0 <= c.code < 1000 else (1, order.index(c.name))))
+    return ordered_families()
 
 
 def names() -> tuple:

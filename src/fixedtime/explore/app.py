@@ -16,8 +16,10 @@ import time
 import numpy as np
 
 from .. import metrics, paper
+from ..bounds import theorem1_bound
 from ..controllers import registry
 from ..controllers.factory import controller_names
+from ..controllers.ftnsm import FTNSMGains
 from ..interop import state_labels
 from .config import CONTROL_PERIODS, N_DOF, ExploreConfig, gains_toml, run_config, to_command
 
@@ -489,9 +491,8 @@ def make_document(doc, base: ExploreConfig | None = None):
         table.text = _metrics_html(msrc.data, cres is not None)
         mraw.data = {**{c: np.array([v[i] for v in vals]) for i, c in enumerate(jcols)},
                      **{c: np.array([v[i] for v in cvals]) for i, c in enumerate(ccols)}}
-        settle = ctrl.settling_bound()
-        if settle is not None:
-            per, total = settle
+        if isinstance(ctrl.gains, FTNSMGains):  # the theorem's gains
+            per, total = theorem1_bound(ctrl.gains, n)
             bound.text = (f"<b>Theorem 1 (15)</b>: on the sliding surface the error settles within "
                           f"<b>{total:.3f} s</b> ("
                           + (", ".join(f"joint {i + 1} {p:.3f} s" for i, p in enumerate(per)) if n <= 2
