@@ -327,14 +327,19 @@ def test_no_compiler_is_a_clear_error(toy, monkeypatch, tmp_path):
 
 def test_the_toy_lives_only_in_its_class_its_c_file_its_test_and_the_docs():
     """Adding a controller is one class and one C file: nothing in src/ names the toy, and
-    only this test, its C file and the docs page mention it."""
+    only this test, its C file and the docs pages mention it."""
     root = SRC.parents[1]
     files = [p for p in root.glob("*") if p.is_file()]
     for top in ("src", "docs", "tests", "examples"):
         files += [p for p in (root / top).rglob("*") if p.is_file() and "__pycache__" not in p.parts]
     hits = sorted(p.relative_to(root).as_posix() for p in files
                   if p.suffix not in (".so", ".pyc", ".png", ".db") and TOY in p.read_text(errors="ignore"))
-    assert hits == ["docs/controllers.md", "tests/controllers/test_registry.py", "tests/controllers/toy_pdbias.c"]
+    assert not [h for h in hits if h.startswith("src/")]
+    # its class (in this test), its C file, and the pages that document them (the catalogue
+    # of test files, docs/testing.md, describes this test)
+    assert {"tests/controllers/test_registry.py", "tests/controllers/toy_pdbias.c"} <= set(hits)
+    assert set(hits) <= {"tests/controllers/test_registry.py", "tests/controllers/toy_pdbias.c",
+                         "docs/controllers.md", "docs/testing.md"}, hits
 
 
 #: the built-in controllers' names

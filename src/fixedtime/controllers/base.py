@@ -17,6 +17,7 @@ fields and plot style), and defining the class registers it by name
 from __future__ import annotations
 
 import os
+import threading
 from dataclasses import fields
 
 import numpy as np
@@ -364,8 +365,9 @@ def _plain(v):
 
 # ---- laws compiled outside the package -------------------------------------------------
 
-#: {code: (source hash, shared library path)} of the laws loaded in this process
+#: {code: (source hash, shared library path, class)} of the laws loaded in this process
 _USER_LAWS: dict = {}
+_LOAD_LOCK = threading.Lock()
 #: flags of a law library (the same floating point as the engine: no fused multiply-add)
 LAW_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off")
 
@@ -434,6 +436,13 @@ def compile_law(cls, cc=None):
 
 
 def _load_user_law(cls):
+    if _USER_LAWS.get(cls.code, (None, None, None))[2] is cls:  # the usual case: loaded already
+        return
+    with _LOAD_LOCK:  # two threads' first use compile and register once
+        _load_user_law_locked(cls)
+
+
+def _load_user_law_locked(cls):
     import ctypes
 
     from .. import _engine
