@@ -395,3 +395,25 @@ def test_nothing_outside_a_controllers_module_compares_against_a_builtin_name():
             continue
         found += [f"{rel}:{ln}: {src}" for ln, src in name_comparisons(path)]
     assert found == []
+
+
+def test_a_variant_of_a_builtin_family_shares_its_law():
+    """A subclass under a new name runs the parent's compiled law with its own defaults."""
+
+    @dataclass(frozen=True)
+    class StiffCTC(ft.ComputedTorque):
+        gains: ft.CTCGains = ft.CTCGains(Kp=400.0, Kd=40.0)
+        name = "stiff_ctc"
+
+    try:
+        assert registry.names()[:3] == ("ctc", "ftnsm", "anftsmc") and "stiff_ctc" in registry.names()
+        c = make_controller("stiff_ctc")
+        assert c.kernel_spec()[0] == 0 and c.gains == ft.CTCGains(Kp=400.0, Kd=40.0)
+        ref = (np.array([0.1, 0.2]), np.zeros(2), np.zeros(2))
+        q, dq = np.array([0.3, -0.1]), np.array([0.2, 0.1])
+        tau, _ = c.output(0.0, q, dq, ref)
+        M0, b0 = c.model.mass_matrix(q), c.model.bias(q, dq)
+        assert np.allclose(tau, b0 + M0 @ (-40.0 * dq - 400.0 * (q - ref[0])), rtol=1e-13, atol=1e-12)
+    finally:
+        registry.unregister("stiff_ctc")
+    assert "stiff_ctc" not in registry.names()

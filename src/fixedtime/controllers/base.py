@@ -306,20 +306,21 @@ def register(cls):
                                                                                      cls.__qualname__):
         raise ValueError(f"controller name {name!r} is taken by {old.__module__}.{old.__qualname__}; "
                          f"{cls.__module__}.{cls.__qualname__} needs another name")
-    for other in _FAMILIES.values():
-        if other.name != name and other.code == cls.code:
-            raise ValueError(f"engine law code {cls.code} of controller {name!r} is taken by controller "
-                             f"{other.name!r}")
     _FAMILIES[name] = cls
     return cls
 
 
 def ordered_families() -> tuple:
-    """The registered classes: the built-in laws by engine code, then the others in
-    registration order."""
+    """The registered classes: fixedtime's own families by engine code, then the others
+    in registration order."""
     order = list(_FAMILIES)
     return tuple(sorted(_FAMILIES.values(),
-                        key=lambda c: (0, c.code) if 0 <= c.code < 1000 else (1, order.index(c.name))))
+                        key=lambda c: (0, c.code, 0) if is_builtin(c) else (1, 0, order.index(c.name))))
+
+
+def is_builtin(cls) -> bool:
+    """Whether ``cls`` is one of fixedtime's own families."""
+    return cls.__module__.startswith("fixedtime.")
 
 
 def renamed_keywords(**old_to_new):

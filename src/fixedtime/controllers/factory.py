@@ -9,7 +9,7 @@ bad values raise ``ValueError`` listing what is allowed.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import fields
+from dataclasses import fields, replace
 
 from . import registry
 
@@ -82,8 +82,11 @@ def make_controller(name: str, model=None, settings: dict | None = None):
         if k in cls.OPTIONS and v not in cls.OPTIONS[k]:
             raise ValueError(f"{name} option {k} must be one of {'|'.join(cls.OPTIONS[k])}; got {v!r}")
         opts[k] = v
+    # the class's own default gains (a variant of a family may change them), with the settings applied
+    f = getattr(cls, "__dataclass_fields__", {}).get("gains")
+    default = f.default if f is not None and isinstance(f.default, gcls) else None
     try:
-        g = gcls(**gains)
+        g = replace(default, **gains) if default is not None else gcls(**gains)
     except TypeError as exc:
         raise ValueError(f"bad gain value for {name}: {exc}") from exc
     kwargs = {"gains": g, **opts}

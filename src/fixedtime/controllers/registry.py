@@ -8,14 +8,14 @@ tuning, the explorer, the studies and the C export all read this table and never
 a list of their own.
 
 Lookups of a name that is not registered raise ``ValueError`` listing the
-registered names. The built-in families come first, in the order of their engine
-law codes (ctc, ftnsm, anftsmc); families registered later follow in the order
-they were registered.
+registered names. fixedtime's own families come first, in the order of their
+engine law codes (ctc, ftnsm, anftsmc); the others follow in the order they were
+registered.
 """
 
 from __future__ import annotations
 
-from .base import _FAMILIES, ordered_families, register  # noqa: F401 - register is this module's API
+from .base import _FAMILIES, is_builtin, ordered_families, register  # noqa: F401 - register is this module's API
 
 def unregister(name):
     """Remove controller ``name`` (a family defined for a while, as in a test). The
@@ -23,7 +23,7 @@ def unregister(name):
     loaded in the engine for the life of the process (a class registered again with
     the same code and the same source reuses it)."""
     cls = lookup(name)
-    if 0 <= cls.code < 1000 and cls.__module__.startswith("fixedtime."):
+    if is_builtin(cls):
         raise ValueError(f"controller {name!r} is built into fixedtime and cannot be unregistered")
     del _FAMILIES[name]
 
