@@ -3,8 +3,8 @@
 Runs one FTNSM Monte Carlo batch (paper case 1: true plant, disturbance (26),
 reference (27), initial states spread around Table 1) twice on the same cores:
 
-* in process: ``simulate_batch(executor=None)``, Numba's parallel kernel on
-  ``--workers`` threads;
+* in process: ``simulate_batch(executor=None, threads=--workers)``, the engine's
+  batch split over ``--workers`` threads (the GIL released);
 * on a local Dask cluster of ``--workers`` worker processes with one thread each,
   chunked by :func:`fixedtime.executors.auto_chunk_size` (or ``--chunk-size``).
 
@@ -85,25 +85,22 @@ def _same(a, b):
 
 
 def run(runs=10_000, t_final=10.0, workers=2, chunk_size=None):
-    import numba
-
     import fixedtime as ft
     from fixedtime import executors
 
     s, ctrl, q0 = _case(runs)
     kw = dict(t_final=t_final, disturbance=s.disturbance, window=(0.5 * t_final, t_final))
     steps = int(round(t_final / 1e-3))
-    numba.set_num_threads(min(workers, numba.config.NUMBA_NUM_THREADS))
     out = {"runs": runs, "t_final": t_final, "steps": steps, "workers": workers,
            "cpus": os.cpu_count(), "load_before": os.getloadavg()}
-    ft.simulate_batch(s.plant, ctrl, s.reference, q0=q0[:4], **kw)  # warm: load the compiled kernels
+    ft.simulate_batch(s.plant, ctrl, s.reference, q0=q0[:4], threads=workers, **kw)  # warm: imports, first buffers
     t0, c0 = time.perf_counter(), time.process_time()
-    here = ft.simulate_batch(s.plant, ctrl, s.reference, q0=q0, **kw)
+    here = ft.simulate_batch(s.plant, ctrl, s.reference, q0=q0, threads=workers, **kw)
     out["inprocess_s"] = time.perf_counter() - t0
     out["inprocess_cpu_s"] = time.process_time() - c0
     with executors.open_executor("dask", workers=workers) as ex:
         size = chunk_size or executors.auto_chunk_size(ex, runs, steps, s.q0.size)
-        # warm every worker (imports, kernel cache), untimed
+        # warm every worker (imports of fixedtime and its engine), untimed
         ft.simulate_batch(s.plant, ctrl, s.reference, q0=q0[:2 * workers], executor=ex, chunk_size=1, **kw)
         tex = TimingExecutor(ex)
         t0 = time.perf_counter()
@@ -140,7 +137,7 @@ def main(argv=None):
     r = run(a.runs, a.t_final, a.workers, a.chunk_size)
     print(f"{r['runs']} FTNSM runs of {r['t_final']:g} s, {r['workers']} workers, load "
           f"{r['load_before'][0]:.1f} -> {r['load_after'][0]:.1f}")
-    print(f"  in process (prange, {r['workers']} threads): {r['inprocess_s']:.1f} s ({r['runs_per_s_inprocess']:.0f} runs/s)")
+    print(f"  in process ({r['workers']} threads): {r['inprocess_s']:.1f} s ({r['runs_per_s_inprocess']:.0f} runs/s)")
     print(f"  Dask local cluster ({r['workers']} processes): {r['dask_s']:.1f} s ({r['runs_per_s_dask']:.0f} runs/s), "
           f"{r['chunks']} chunks of {r['chunk_size']}")
     print(f"  throughput ratio Dask / in process: {100 * r['throughput_ratio']:.1f} %  (target >= 80 %)")
