@@ -50,7 +50,7 @@ typedef struct {
         alpha4, alpha5, Gamma, ell1, ell2, d1, d2, sbar_tol;
 } ftnsm_gains;
 
-static void ftnsm_unpack(int n, const double *g, const ft_int *o, ftnsm_gains *G) {
+static FT_INLINE void ftnsm_unpack(int n, const double *g, const ft_int *o, ftnsm_gains *G) {
     const double *s = g + 3 * n;
     const double *j = g + FT_FTNSM_J(n, o[O_J_COEFF] != 0); /* any code but derived reads printed */
     G->a1 = g;
@@ -83,13 +83,13 @@ static void ftnsm_unpack(int n, const double *g, const ft_int *o, ftnsm_gains *G
 }
 
 /* Omega(s) = 1 + Psi - Psi exp(-nu ||s||^mu)                                     (22) */
-static double ftnsm_Omega(const ftnsm_gains *G, double norm_s) {
+static FT_INLINE double ftnsm_Omega(const ftnsm_gains *G, double norm_s) {
     return 1.0 + G->Psi - G->Psi * exp(-G->nu * ft_abspow(norm_s, G->mu));
 }
 
 /* ---- the sliding variable ----------------------------------------------------------- */
 
-static void ftnsm_surface(int n, const ftnsm_gains *G, const ft_int *o, double *W, double *chi_out,
+static FT_INLINE void ftnsm_surface(int n, const ftnsm_gains *G, const ft_int *o, double *W, double *chi_out,
                           double *chi_dot_out) {
     const double *z1 = W, *z2 = W + n;
     double *sigma = W + 2 * n, *S = W + 3 * n, *S_dot = W + 4 * n;
@@ -367,7 +367,7 @@ double ft_ftnsm_implicit_update(int n, const double *g, const ft_int *o, double 
 }
 
 /* tau = b0 + M0 u_acc (u_acc = W row 5)                                         (19) */
-static void ftnsm_torque(int n, const ft_law_in *in, const double *u_acc, double *tau) {
+static FT_INLINE void ftnsm_torque(int n, const ft_law_in *in, const double *u_acc, double *tau) {
     int i, j;
     for (i = 0; i < n; ++i) {
         double t = in->b0[i];
@@ -401,8 +401,9 @@ static FT_NOINLINE void ftnsm_implicit(int n, const ftnsm_gains *G, const ft_int
     dxc[1] = (h2_new - h2) / h;
 }
 
-double ft_ftnsm_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc, double *W) {
-    const int n = in->n;
+/* the law for n joints; ft_ftnsm_law calls it with n the constant 2 for the paper's arm */
+static FT_INLINE double ftnsm_law(const int n, const double *g, const ft_int *o, const ft_law_in *in, double *tau,
+                                  double *dxc, double *W) {
     double *z1 = W, *z2 = W + n, *u_acc = W + 5 * n;
     const double *sigma = W + 2 * n, *S = W + 3 * n, *S_dot = W + 4 * n;
     ftnsm_gains G;
@@ -462,6 +463,10 @@ double ft_ftnsm_law(const double *g, const ft_int *o, const ft_law_in *in, doubl
     dxc[0] = G.ell1 * (nsig - G.d1 * h1); /* (24) */
     dxc[1] = G.ell2 * (nsig * Gm - G.d2 * h2);
     return nsig;
+}
+
+double ft_ftnsm_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc, double *W) {
+    return in->n == 2 ? ftnsm_law(2, g, o, in, tau, dxc, W) : ftnsm_law(in->n, g, o, in, tau, dxc, W);
 }
 
 static int ftnsm_n_state(int n) {

@@ -3,6 +3,8 @@
 
 #include <math.h>
 
+#include "ft_math.h"
+
 static int nx_or_1(int nx) { return nx > 1 ? nx : 1; }
 
 size_t ft_metric_size(int n, int n_tols) { return (size_t)(5 * n + n_tols * n + 2); }
@@ -71,7 +73,7 @@ size_t ft_run_work_size(const ft_plant_family *plant, const ft_plant_family *mod
 
 size_t ft_run_iwork_size(int n, int n_tols) { return (size_t)(n_tols > 0 ? n_tols * n : 1); }
 
-static int all_finite(const double *v, int m) {
+static FT_INLINE int all_finite(const double *v, int m) {
     int i;
     for (i = 0; i < m; ++i)
         if (!isfinite(v[i])) return 0;
@@ -79,7 +81,7 @@ static int all_finite(const double *v, int m) {
 }
 
 /* app = cmd clipped to +-lim; returns 1 when any joint was clipped */
-static int saturate(int n, const double *cmd, const double *lim, double *app) {
+static FT_INLINE int saturate(int n, const double *cmd, const double *lim, double *app) {
     int i, sat = 0;
     for (i = 0; i < n; ++i) {
         double c = cmd[i], L = lim[i];
@@ -99,7 +101,7 @@ static int saturate(int n, const double *cmd, const double *lim, double *app) {
 /* The command as the plant receives it: with `delayed` the previous tick's
  * command (and cmd is kept for the next), saturated into app; anti-windup zeroes
  * dxc while any joint saturates. Returns whether app, cmd and dxc are finite. */
-static int apply_command(int n, int nx, int delayed, const double *lim, int anti_windup, const double *cmd,
+static FT_INLINE int apply_command(int n, int nx, int delayed, const double *lim, int anti_windup, const double *cmd,
                          double *prev_cmd, double *dxc, double *app) {
     int i, sat;
     if (delayed) {
@@ -115,7 +117,7 @@ static int apply_command(int n, int nx, int delayed, const double *lim, int anti
 
 /* The measurement of step k: noise (held over the step's stages), then the
  * encoder quantisation of q. */
-static void measure(int n, ft_int k, const double *q, const double *dq, const ft_run_settings *s, ft_int seed,
+static FT_INLINE void measure(int n, ft_int k, const double *q, const double *dq, const ft_run_settings *s, ft_int seed,
                     double *qm, double *dqm) {
     int i;
     for (i = 0; i < n; ++i) {
@@ -133,10 +135,11 @@ static void measure(int n, ft_int k, const double *q, const double *dq, const ft
     }
 }
 
-int ft_run(const ft_plant_family *plant, const ft_plant_family *model, const ft_law_family *law,
-           const ft_grid *grid, const ft_run_settings *s, const ft_run_rows *r, double *work, ft_int *lastbad,
-           ft_int *klast_out) {
-    const int n = s->n, nx = s->nx, K = s->n_tols;
+/* one run of n joints; ft_run calls it with n the constant 2 for two-joint plants */
+static FT_INLINE int run(const int n, const ft_plant_family *plant, const ft_plant_family *model,
+                         const ft_law_family *law, const ft_grid *grid, const ft_run_settings *s,
+                         const ft_run_rows *r, double *work, ft_int *lastbad, ft_int *klast_out) {
+    const int nx = s->nx, K = s->n_tols;
     const int nxx = nx_or_1(nx);
     const double dt = s->dt, t0 = s->t0;
     const ft_int N = s->N;
@@ -327,6 +330,13 @@ int ft_run(const ft_plant_family *plant, const ft_plant_family *model, const ft_
     }
     *klast_out = klast;
     return status;
+}
+
+int ft_run(const ft_plant_family *plant, const ft_plant_family *model, const ft_law_family *law,
+           const ft_grid *grid, const ft_run_settings *s, const ft_run_rows *r, double *work, ft_int *lastbad,
+           ft_int *klast_out) {
+    if (s->n == 2) return run(2, plant, model, law, grid, s, r, work, lastbad, klast_out);
+    return run(s->n, plant, model, law, grid, s, r, work, lastbad, klast_out);
 }
 
 /* ---- the live tick ----------------------------------------------------------------- */

@@ -11,13 +11,17 @@
 #define FT_PI 3.141592653589793
 
 /* code-layout hints (optimisation only, no effect on the results): FT_NOINLINE
- * keeps a path out of its caller, FT_UNLIKELY marks a branch the hot path does
+ * keeps a path out of its caller, FT_INLINE puts a function into each caller (a
+ * body written for any n, inlined where n is the constant 2, is compiled with its
+ * loops unrolled: the same operations in the same order, so the same bits), FT_UNLIKELY marks a branch the hot path does
  * not take */
 #if defined(__GNUC__) || defined(__clang__)
 #define FT_NOINLINE __attribute__((noinline))
+#define FT_INLINE inline __attribute__((always_inline))
 #define FT_UNLIKELY(c) __builtin_expect(!!(c), 0)
 #else
 #define FT_NOINLINE
+#define FT_INLINE inline
 #define FT_UNLIKELY(c) (c)
 #endif
 
