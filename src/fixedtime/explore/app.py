@@ -25,8 +25,11 @@ from .config import CONTROL_PERIODS, N_DOF, ExploreConfig, gains_toml, run_confi
 
 
 def n_state_lines(n: int) -> int:
-    """Controller-state lines of an ``n``-joint page: the most any controller has (ANFTSMC: 3 n)."""
-    return 3 * n
+    """Controller-state lines of an ``n``-joint page: the most any registered controller has at
+    ``n`` joints (of the built-in ones, ANFTSMC: 3 n), as its law reports it."""
+    from .. import _engine
+
+    return max(_engine.law_info(c.load_law(), n)[1] for c in registry.families())
 
 
 def columns(n: int) -> list:
