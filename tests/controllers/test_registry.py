@@ -108,7 +108,16 @@ def _define_toy():
 
 
 @pytest.fixture(scope="module")
-def toy():
+def law_cache(tmp_path_factory):
+    """The compiled-law cache of this module's tests: a temporary folder, not the user's."""
+    path = tmp_path_factory.mktemp("law-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("FIXEDTIME_CACHE_DIR", str(path))
+        yield path
+
+
+@pytest.fixture(scope="module")
+def toy(law_cache):
     cls = _define_toy()
     try:
         yield cls
@@ -188,8 +197,7 @@ def close(a, b, scale=1.0):
 # ---- the toy family through the package ------------------------------------------------
 
 @needs_cc
-def test_the_toy_runs_through_simulate_as_numpy_does(toy, tmp_path, monkeypatch):
-    monkeypatch.setenv("FIXEDTIME_CACHE_DIR", str(tmp_path / "cache"))
+def test_the_toy_runs_through_simulate_as_numpy_does(toy, law_cache):
     assert TOY in controller_names() and registry.lookup(TOY) is toy
     ctrl = make_controller(TOY, TwoLinkArm(MODEL), {"Kp": 60, "Kd": 15.0, "Ki": "8"})
     assert isinstance(ctrl, toy) and ctrl.gains == ToyGains()
@@ -208,9 +216,9 @@ def test_the_toy_runs_through_simulate_as_numpy_does(toy, tmp_path, monkeypatch)
     tq, dz = ctrl.output(0.3, Q0, DQ0, (*reference(0.3), np.zeros(2)), xc=[0.1, -0.2])
     tn, dzn = toy_law(ToyGains(), True, MODEL, Q0, DQ0, *reference(0.3), np.array([0.1, -0.2]))
     assert close(tq, tn) and close(dz, dzn)
-    # compiled once into the cache, keyed by the source's hash
-    libs = list((tmp_path / "cache" / "laws").rglob("*.so"))
-    assert len(libs) <= 1  # none when an earlier test of this process loaded it already
+    # compiled once into the cache, in a folder named by the source's hash
+    libs = list((law_cache / "laws").rglob("*.so"))
+    assert [p.name for p in libs] == ["libft_law_toy_pdbias.so"] and len(libs[0].parent.name) == 24
     assert ft._engine.registered_laws()[TOY_CODE] == TOY
 
 
