@@ -28,7 +28,7 @@ typedef struct {
     double alpha, beta, epsilon;
 } anftsmc_gains;
 
-static void anftsmc_unpack(int n, const double *g, anftsmc_gains *G) {
+static FT_INLINE void anftsmc_unpack(int n, const double *g, anftsmc_gains *G) {
     G->alpha1 = g;
     G->alpha2 = g + n;
     G->k = g + 2 * n;
@@ -41,9 +41,9 @@ static void anftsmc_unpack(int n, const double *g, anftsmc_gains *G) {
     G->epsilon = g[7 * n + 2];
 }
 
-double ft_anftsmc_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc,
-                      double *W) {
-    const int n = in->n;
+/* the law for n joints; ft_anftsmc_law calls it with n the constant 2 for the paper's arm */
+static FT_INLINE double anftsmc_law(const int n, const double *g, const ft_int *o, const ft_law_in *in, double *tau,
+                                    double *dxc, double *W) {
     const ft_int convention = o[0];
     const double *b0_hat = in->xc, *b1_hat = in->xc + n, *b2_hat = in->xc + 2 * n;
     double *u_acc = W + 5 * n, *u_out = W + 6 * n;
@@ -86,6 +86,10 @@ double ft_anftsmc_law(const double *g, const ft_int *o, const ft_law_in *in, dou
         tau[i] = t;
     }
     return sqrt(ns);
+}
+
+double ft_anftsmc_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc, double *W) {
+    return in->n == 2 ? anftsmc_law(2, g, o, in, tau, dxc, W) : anftsmc_law(in->n, g, o, in, tau, dxc, W);
 }
 
 static int anftsmc_n_state(int n) { return 3 * n; }

@@ -6,11 +6,13 @@
  * floating-point operations: both give the same bits. Gains row g: [Kp (n), Kd (n)].
  * No state; scratch row 5 of W holds the acceleration command. */
 #include "ft_laws.h"
+#include "ft_math.h"
 
 enum { FORM_STANDARD = 0, FORM_TORQUE_PD = 1 };
 
-double ft_ctc_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc, double *W) {
-    const int n = in->n;
+/* the law for n joints; ft_ctc_law calls it with n the constant 2 for the paper's arm */
+static FT_INLINE double ctc_law(const int n, const double *g, const ft_int *o, const ft_law_in *in, double *tau,
+                                double *dxc, double *W) {
     const ft_int form = o[0];
     const double *Kp = g, *Kd = g + n;
     double *u_acc = W + 5 * n;
@@ -30,6 +32,10 @@ double ft_ctc_law(const double *g, const ft_int *o, const ft_law_in *in, double 
         tau[i] = t;
     }
     return -1.0;
+}
+
+double ft_ctc_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc, double *W) {
+    return in->n == 2 ? ctc_law(2, g, o, in, tau, dxc, W) : ctc_law(in->n, g, o, in, tau, dxc, W);
 }
 
 static int ctc_n_state(int n) {
