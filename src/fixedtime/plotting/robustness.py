@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 
-from .._report import color_of, figure_maker
+from .._report import figure_maker, style_of
 
 __all__ = ["plot_factor"]
 
@@ -32,9 +32,11 @@ def plot_factor(factor, curves, baselines, metrics, rms_fail):
                 if x.size == 0:
                     continue
                 y = agg[m]
-                c = color_of(label, vi)
+                st = style_of(label, vi)  # a controller's own PLOT_STYLE
+                c = st["color"]
                 fin = np.isfinite(y) & (y > 0)
-                ax.plot(x[fin], y[fin], "o-", color=c, ms=3.5, lw=1.3, label=label)
+                ax.plot(x[fin], y[fin], color=c, linestyle=st["linestyle"], marker=st["marker"] or "o", ms=3.5,
+                        lw=1.3, label=label)
                 bad = agg["bad"] > 0
                 if m == "rms":
                     bad = bad | ~np.isfinite(y)
