@@ -164,12 +164,10 @@ def test_wrong_arrays_are_refused_naming_the_argument(fuzz_report):
 def test_what_the_raw_functions_accept(fuzz_report):
     """Accepted substitutions must be harmless values of the right kind only: NaN, inf
     and huge numbers in value arrays or scalars (the engine computes with them and
-    reports non-finite results), readonly/strided copies that are still valid, and
-    option codes (documented: the law reads a code it does not know as a neighbouring
-    reading; the Python classes are the ones that check option names). Never a
-    wrong dtype, a wrong length, None or a string."""
-    allowed = ("nan", "inf", "huge", "-1", "99", "2**40", "codes99", "codes-1", "codesbig", "list", "readonly",
-               "strided", "float")
+    reports non-finite results) and readonly/strided copies that are still valid. Never
+    an option code outside its option's values (each law family lists them; the engine's
+    bindings refuse the rest), a wrong dtype, a wrong length, None or a string."""
+    allowed = ("nan", "inf", "huge", "-1", "99", "2**40", "list", "readonly", "strided", "float")
     bad = [a for a in fuzz_report["accepted"] if a.split()[-1] not in allowed]
     assert bad == [], bad
 

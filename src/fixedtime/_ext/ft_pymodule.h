@@ -27,6 +27,9 @@ int ft_engine_check_params(int code, int n, const double *p, const char *what);
 #define FT_USER_LAW_MIN 1000
 const ft_law_family *ft_py_law_of(int code);
 
+/* 1 when every code of the option row o is one of its option's values (the law
+ * family's option_values); else a ValueError naming `what` */
+int ft_engine_check_options(int code, const ft_int *o, Py_ssize_t olen, const char *what);
 /* 1 when gains and option rows of these lengths fit law `code` at n joints */
 int ft_engine_check_law(int code, int n, Py_ssize_t glen, Py_ssize_t olen);
 

@@ -56,6 +56,19 @@ int ft_engine_check_law(int code, int n, Py_ssize_t glen, Py_ssize_t olen) {
     return 1;
 }
 
+int ft_engine_check_options(int code, const ft_int *o, Py_ssize_t olen, const char *what) {
+    const ft_law_family *f = ft_py_law_of(code);
+    Py_ssize_t k;
+    if (!f || !f->option_values) return 1;
+    for (k = 0; k < olen && k < f->n_options; ++k)
+        if (o[k] < 0 || o[k] >= f->option_values[k]) {
+            PyErr_Format(PyExc_ValueError, "%s: %s option code %zd must be in 0..%d, got %lld", what, f->name, k,
+                         f->option_values[k] - 1, (long long)o[k]);
+            return 0;
+        }
+    return 1;
+}
+
 /* ---- laws compiled outside the package ------------------------------------------------
  * A per-process table of law families that live in shared libraries loaded at run
  * time (a controller class with C_SOURCE): the engine keeps no global state, so the

@@ -33,13 +33,25 @@ static PyObject *py_law_eval(PyObject *self, PyObject *args) {
     /* n from q */
     if (!ft_buf_get(o[2], "q", 'd', 0, 1, &b[2])) return NULL;
     n = (int)b[2].row_len;
-    nx = n >= 1 ? law->n_state(n) : 0;
-    if (n < 1) {
-        PyErr_SetString(PyExc_ValueError, "q must have at least one joint");
+    if (n < 1 || n > 4096) {
+        PyErr_Format(PyExc_ValueError, "q must have 1 to 4096 entries (one per joint), got %d", n);
         goto done;
     }
-    if (!ft_buf_get(o[0], "g", 'd', 0, 1, &b[0]) || !ft_buf_get(o[1], "o", 'q', 0, 1, &b[1]) ||
-        !ft_engine_check_law(code, n, b[0].row_len, b[1].row_len))
+    nx = law->n_state(n);
+    if (!ft_buf_get(o[0], "g", 'd', 0, 1, &b[0]) || !ft_buf_get(o[1], "o", 'q', 0, 1, &b[1]))
+        goto done;
+    if (law->gains_size && b[0].row_len != (Py_ssize_t)law->gains_size(n)) {
+        /* name q when the gains row fits another joint count */
+        int m;
+        for (m = 1; m <= 4096; ++m)
+            if (law->gains_size(m) == (long)b[0].row_len) {
+                PyErr_Format(PyExc_ValueError, "q has %d entries, but the %s gains row (%zd values) is for %d joints",
+                             n, law->name, b[0].row_len, m);
+                goto done;
+            }
+    }
+    if (!ft_engine_check_law(code, n, b[0].row_len, b[1].row_len) ||
+        !ft_engine_check_options(code, (const ft_int *)b[1].data, b[1].row_len, "o"))
         goto done;
     if (!ft_buf_vector(o[3], "dq", 'd', 0, n, &b[3]) || !ft_buf_vector(o[4], "q_d", 'd', 0, n, &b[4]) ||
         !ft_buf_vector(o[5], "dq_d", 'd', 0, n, &b[5]) || !ft_buf_vector(o[6], "ddq_d", 'd', 0, n, &b[6]) ||
@@ -77,7 +89,8 @@ static int ftnsm_rows(PyObject *og, PyObject *oo, PyObject *oW, ft_buf *g, ft_bu
         return 0;
     }
     if (!ft_buf_get(og, "g", 'd', 0, 1, g) || !ft_buf_get(oo, "o", 'q', 0, 1, o)) return 0;
-    return ft_engine_check_law(FT_LAW_FTNSM, *n, g->row_len, o->row_len);
+    return ft_engine_check_law(FT_LAW_FTNSM, *n, g->row_len, o->row_len) &&
+           ft_engine_check_options(FT_LAW_FTNSM, (const ft_int *)o->data, o->row_len, "o");
 }
 
 /* ftnsm_surface(g, o, W) -> (chi, chi_dot): sigma and its parts into W rows 2-4 */

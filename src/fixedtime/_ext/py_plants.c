@@ -203,7 +203,12 @@ static const ft_plant_family *family_row(int code, int as_model, PyObject *op, f
         return NULL;
     }
     if (n < 1 || n > 4096) {
-        PyErr_Format(PyExc_ValueError, "n must be in [1, 4096], got %d", n);
+        PyErr_Format(PyExc_ValueError, "q must have 1 to 4096 entries (one per joint), got %d", n);
+        return NULL;
+    }
+    if (f->param_size && f->param_size(n, as_model) < 0) {
+        PyErr_Format(PyExc_ValueError, "q has %d entries, but plant family %s has no model with %d joints", n,
+                     f->name, n);
         return NULL;
     }
     if (!ft_buf_get(op, "p", 'd', 0, 1, p)) return NULL;

@@ -186,6 +186,8 @@ static PyObject *py_run_batch(PyObject *self, PyObject *args) {
         if (!ft_engine_check_params(pcode, n, ft_row_d(&PP, b), "PP")) goto done;
     for (b = 0; b < (MP.row_stride ? B : 1); ++b)
         if (!ft_engine_check_params(mcode, n, ft_row_d(&MP, b), "MP")) goto done;
+    for (b = 0; b < (CO.row_stride ? B : 1); ++b)
+        if (!ft_engine_check_options(ccode, ft_row_q(&CO, b), CO.row_len, "CO")) goto done;
     if (!PyTuple_Check(ogrid) || PyTuple_GET_SIZE(ogrid) != 4) {
         PyErr_SetString(PyExc_TypeError, "grid must be the tuple (q_d, dq_d, ddq_d, d)");
         goto done;
@@ -363,7 +365,8 @@ static int Tick_init(TickObject *o, PyObject *args, PyObject *kw) {
     if (!ft_buf_get(omp, "model_p", 'd', 0, 1, &o->mp) || !ft_engine_check_rows(mcode, 1, n, o->mp.row_len, "model_p"))
         return -1;
     if (!ft_buf_get(og, "gains", 'd', 0, 1, &o->gains) || !ft_buf_get(oo, "options", 'q', 0, 1, &o->options) ||
-        !ft_engine_check_law(ccode, n, o->gains.row_len, o->options.row_len))
+        !ft_engine_check_law(ccode, n, o->gains.row_len, o->options.row_len) ||
+        !ft_engine_check_options(ccode, (const ft_int *)o->options.data, o->options.row_len, "options"))
         return -1;
     if (!ft_buf_vector(olim, "torque_limit", 'd', 0, n, &o->lim)) return -1;
     if (!ft_buf_vector(oxc, "xc", 'd', 1, o->spec.nx, &o->xc)) return -1;

@@ -96,4 +96,8 @@ static int anftsmc_n_state(int n) { return 3 * n; }
 
 static long anftsmc_gains_size(int n) { return FT_ANFTSMC_ROW(n); }
 
-const ft_law_family ft_law_anftsmc = {"anftsmc", FT_LAW_ANFTSMC, ft_anftsmc_law, anftsmc_n_state, anftsmc_gains_size, 1};
+/* the values of o[0]: sign_convention 3 */
+static const int anftsmc_option_values[1] = {3};
+
+const ft_law_family ft_law_anftsmc = {"anftsmc", FT_LAW_ANFTSMC, ft_anftsmc_law, anftsmc_n_state, anftsmc_gains_size, 1,
+                                       anftsmc_option_values};

@@ -45,4 +45,7 @@ static int ctc_n_state(int n) {
 
 static long ctc_gains_size(int n) { return FT_CTC_ROW(n); }
 
-const ft_law_family ft_law_ctc = {"ctc", FT_LAW_CTC, ft_ctc_law, ctc_n_state, ctc_gains_size, 1};
+/* the values of o[0]: form 2 */
+static const int ctc_option_values[1] = {2};
+
+const ft_law_family ft_law_ctc = {"ctc", FT_LAW_CTC, ft_ctc_law, ctc_n_state, ctc_gains_size, 1, ctc_option_values};

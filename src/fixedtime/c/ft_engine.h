@@ -99,6 +99,10 @@ typedef struct ft_law_family {
     int (*n_state)(int n);
     long (*gains_size)(int n); /* length of the gains row at n joints */
     int n_options;             /* length of the option-code row */
+    /* n_options counts: option k takes the codes 0 .. option_values[k] - 1 (NULL: not
+     * checked); the law may read any other code as one of its values, so a caller that
+     * takes codes from outside checks them against this */
+    const int *option_values;
 } ft_law_family;
 
 #define FT_LAW_SCRATCH_ROWS 8

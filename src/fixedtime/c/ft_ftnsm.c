@@ -476,4 +476,9 @@ static int ftnsm_n_state(int n) {
 
 static long ftnsm_gains_size(int n) { return FT_FTNSM_ROW(n); }
 
-const ft_law_family ft_law_ftnsm = {"ftnsm", FT_LAW_FTNSM, ft_ftnsm_law, ftnsm_n_state, ftnsm_gains_size, FT_FTNSM_NOPT};
+/* the values of o[0..7]: j_coeff 2, sbar_switch 3, theta_switch 2, phi_switch 2, uv 3,
+ * second_exponent 2, surface 3, discretization 2 */
+static const int ftnsm_option_values[FT_FTNSM_NOPT] = {2, 3, 2, 2, 3, 2, 3, 2};
+
+const ft_law_family ft_law_ftnsm = {"ftnsm", FT_LAW_FTNSM, ft_ftnsm_law, ftnsm_n_state, ftnsm_gains_size, FT_FTNSM_NOPT,
+                                     ftnsm_option_values};
