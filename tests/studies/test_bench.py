@@ -12,7 +12,8 @@ from fixedtime.cli import main
 
 def _fake(ftnsm_call_s, speedup, batch_ns, rt_us, warm_s, mem_mib, t_final=30.0, cold_s=0.49,
           kernel_s=None):
-    c = {"call_s": ftnsm_call_s, "kernel_s": ftnsm_call_s if kernel_s is None else kernel_s, "python_scaled_s": speedup * ftnsm_call_s,
+    c = {"call_s": ftnsm_call_s, "kernel_s": ftnsm_call_s if kernel_s is None else kernel_s,
+         "python_scaled_s": speedup * ftnsm_call_s,
          "python_measured_s": 1.0, "python_horizon_s": 1.0, "speedup": speedup, "matlab_s": 3.51}
     return {"quick": False,
             "machine": {"cpu": "X", "cpus": 2, "threads": 2, "load_average_at_start": 0.0, "python": "3",
