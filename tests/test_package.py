@@ -6,7 +6,6 @@ import ast
 import pathlib
 import subprocess
 import sys
-import warnings
 
 import numpy as np
 import pytest
@@ -120,21 +119,15 @@ def test_the_robot_helpers_live_in_fixedtime_robots_only():
     assert ft.robots.robot_case and ft.disturbances.JointDisturbance
 
 
-def test_reference_keywords_are_q_ref_and_the_old_ones_warn():
+def test_reference_keywords_are_q_ref_and_the_old_names_are_gone():
     s = ft.paper_case(1)
     for ctrl in (ft.AdaptiveFTNSM(model=s.model), ft.ANFTSMC(model=s.model)):
         q, dq = s.q0, np.array([0.1, -0.2])
         qr, dqr, ddqr = s.reference(0.3)
         new = ctrl.sliding_variable(q, dq, q_ref=qr, dq_ref=dqr)
-        with pytest.warns(DeprecationWarning, match="'qd' is now 'q_ref'"):
-            old = ctrl.sliding_variable(q, dq, qd=qr, dqd=dqr)
-        np.testing.assert_array_equal(new, old)
+        np.testing.assert_array_equal(new, ctrl.sliding_variable(q, dq, qr, dqr))
         ddq = np.array([0.5, 0.4])
-        with pytest.warns(DeprecationWarning, match="'ddqd' is now 'ddq_ref'"):
-            old_d = ctrl.sliding_derivative(q, dq, ddq, q_ref=qr, dq_ref=dqr, ddqd=ddqr)
-        np.testing.assert_array_equal(old_d, ctrl.sliding_derivative(q, dq, ddq, qr, dqr, ddqr))
-        with pytest.raises(TypeError, match="both 'qd' and its new name 'q_ref'"):
-            ctrl.sliding_variable(q, dq, qd=qr, q_ref=qr, dq_ref=dqr)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            ctrl.sliding_variable(q, dq, qr, dqr)  # positional use never warns
+        np.testing.assert_array_equal(ctrl.sliding_derivative(q, dq, ddq, q_ref=qr, dq_ref=dqr, ddq_ref=ddqr),
+                                      ctrl.sliding_derivative(q, dq, ddq, qr, dqr, ddqr))
+        with pytest.raises(TypeError, match="qd"):
+            ctrl.sliding_variable(q, dq, qd=qr, dqd=dqr)

@@ -30,7 +30,7 @@ import numpy as np
 from .._validate import finite_float, vector
 from ..plants import TwoLinkArm
 from ._space import Param, SearchSpace, _pair
-from .base import REF_RENAMES, ControllerBase, _gain_array, renamed_keywords
+from .base import ControllerBase, _gain_array
 
 ANFTSMC_CODE = 2
 
@@ -151,7 +151,6 @@ class ANFTSMC(ControllerBase):
     def initial_state(self):
         return np.zeros(3 * self.n_dof)
 
-    @renamed_keywords(**REF_RENAMES)
     def sliding_variable(self, q, dq, q_ref, dq_ref):
         g = self.gains
         a1 = vector("alpha1", g.alpha1, self.n_dof)
@@ -160,7 +159,6 @@ class ANFTSMC(ControllerBase):
         z2 = np.asarray(dq, float) - np.asarray(dq_ref, float)
         return z1 + a1 * np.abs(z1) ** g.alpha * np.sign(z1) + a2 * np.abs(z2) ** g.beta * np.sign(z2)
 
-    @renamed_keywords(**REF_RENAMES)
     def sliding_derivative(self, q, dq, ddq, q_ref, dq_ref, ddq_ref):
         g = self.gains
         a1 = vector("alpha1", g.alpha1, self.n_dof)

@@ -323,30 +323,6 @@ def is_builtin(cls) -> bool:
     return cls.__module__.startswith("fixedtime.")
 
 
-def renamed_keywords(**old_to_new):
-    """Accept the old keyword names of a method (with a DeprecationWarning)."""
-    import functools
-    import warnings
-
-    def wrap(fn):
-        @functools.wraps(fn)
-        def inner(*args, **kwargs):
-            for old, new in old_to_new.items():
-                if old in kwargs:
-                    if new in kwargs:
-                        raise TypeError(f"{fn.__name__}() got both {old!r} and its new name {new!r}")
-                    warnings.warn(f"{fn.__name__}(): keyword {old!r} is now {new!r}", DeprecationWarning,
-                                  stacklevel=2)
-                    kwargs[new] = kwargs.pop(old)
-            return fn(*args, **kwargs)
-        return inner
-    return wrap
-
-
-#: the reference's old keyword names in the analysis helpers
-REF_RENAMES = dict(qd="q_ref", dqd="dq_ref", ddqd="ddq_ref")
-
-
 def _gain_array(name, v):
     """A gain value as a float array, or a ValueError that names the gain."""
     try:

@@ -54,7 +54,7 @@ import numpy as np
 from .._validate import finite_float, vector
 from ..plants import TwoLinkArm
 from ._space import Param, SearchSpace
-from .base import REF_RENAMES, ControllerBase, _gain_array, renamed_keywords
+from .base import ControllerBase, _gain_array
 
 FTNSM_CODE = 1
 
@@ -300,7 +300,6 @@ class AdaptiveFTNSM(ControllerBase):
         return np.array(self.h0, dtype=np.float64)
 
     # --- analysis helpers (Python) ------------------------------------------
-    @renamed_keywords(**REF_RENAMES)
     def sliding_variable(self, q, dq, q_ref, dq_ref):
         """sigma of (12) (or the chosen Remark 2 variable) at one state."""
         from .. import _engine
@@ -309,7 +308,6 @@ class AdaptiveFTNSM(ControllerBase):
         _engine.ftnsm_surface(self._gains_array(), self._option_codes(), W)
         return W[2].copy()
 
-    @renamed_keywords(**REF_RENAMES)
     def sliding_derivative(self, q, dq, ddq, q_ref, dq_ref, ddq_ref):
         """Analytic sigma_dot of (16) given the actual acceleration ``ddq``:
         z2_dot + chi_dot S + chi S_dot."""
