@@ -216,6 +216,11 @@ def test_the_toy_runs_through_simulate_as_numpy_does(toy, law_cache):
     tq, dz = ctrl.output(0.3, Q0, DQ0, (*reference(0.3), np.zeros(2)), xc=[0.1, -0.2])
     tn, dzn = toy_law(ToyGains(), True, MODEL, Q0, DQ0, *reference(0.3), np.array([0.1, -0.2]))
     assert close(tq, tn) and close(dz, dzn)
+    # the law file's option_values: the engine refuses a code the option does not have
+    code, g, _ = ctrl.kernel_spec()
+    with pytest.raises(ValueError, match="toy_pdbias option code 0 must be in 0..1, got 2"):
+        ft._engine.law_eval(code, g, np.array([2], dtype=np.int64), 0.0, Q0, DQ0, Q0, DQ0, np.zeros(2),
+                            np.zeros(2), np.eye(2), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros((8, 2)))
     # compiled once into the cache, in a folder named by the source's hash
     libs = list((law_cache / "laws").rglob("*.so"))
     assert [p.name for p in libs] == ["libft_law_toy_pdbias.so"] and len(libs[0].parent.name) == 24

@@ -31,4 +31,8 @@ static long toy_gains_size(int n) {
     return 3;
 }
 
-const ft_law_family ft_law_toy_pdbias = {"toy_pdbias", 1017, toy_eval, toy_n_state, toy_gains_size, 1};
+/* the one option (integral) takes the codes 0 and 1 */
+static const int toy_option_values[1] = {2};
+
+const ft_law_family ft_law_toy_pdbias = {"toy_pdbias", 1017, toy_eval, toy_n_state, toy_gains_size, 1,
+                                         toy_option_values};
