@@ -224,3 +224,14 @@ def test_gains_from_array_inverts_the_kernel_layout(gains, n):
     back = type(gains).from_array(arr, n)
     arr2 = back.as_array(n) if hasattr(back, "as_array") else np.concatenate(back.per_joint(n))
     assert np.array_equal(arr, arr2)
+
+
+@pytest.mark.parametrize("key", ["q0", "dq0"])
+def test_rows_of_strings_name_their_argument(key):
+    """A batch's initial state given as strings is a ValueError naming the argument and the
+    shape it must have, not NumPy's conversion message."""
+    s = ft.paper_case(1)
+    kw = dict(q0=[[0.1, 0.2], [0.3, 0.4]])
+    kw[key] = [["a", "b"], ["c", "d"]]
+    with pytest.raises(ValueError, match=rf"{key} must be numbers of shape \(.*2\)"):
+        ft.simulate_batch(s.plant, ft.AdaptiveFTNSM(model=s.model), s.reference, t_final=0.01, **kw)

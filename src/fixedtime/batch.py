@@ -144,7 +144,11 @@ def _check_discretization(c_tmpl, CO, setup):
 
 
 def _rows(name, arr, B, width, dtype=np.float64):
-    arr = np.asarray(arr, dtype=dtype)
+    try:
+        arr = np.asarray(arr, dtype=dtype)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be numbers of shape ({B}, {width}) (or ({width},) for every run), "
+                         f"got {type(arr).__name__}") from None
     if arr.ndim == 1:
         arr = np.broadcast_to(arr, (B, arr.shape[0]))
     if arr.shape != (B, width):
@@ -213,7 +217,11 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     setup = prepare(p_tmpl, c_tmpl, reference, disturbance=disturbance, options=run_opts, runs=max(runs, 1),
                     save_every=int(save_every), caller="simulate_batch", **run_options)
     n, N = setup.n, setup.N
-    Q0 = np.asarray(q0, dtype=np.float64)
+    try:
+        Q0 = np.asarray(q0, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"q0 must be numbers of shape (B, {n}) (one initial position per run and joint), "
+                         f"got {type(q0).__name__}") from None
     if Q0.ndim != 2 or Q0.shape[1] != n:
         raise ValueError(f"q0 must have shape (B, {n}), got {Q0.shape}")
     B = Q0.shape[0]
