@@ -164,6 +164,16 @@ ROBOT_ONLY_FLAGS = {"mass_error": ("--mass-error", 0.1), "lock": ("--lock", None
                     "scale_gains": ("--scale-gains", False)}
 
 
+#: the library's names of the robot settings, and the flags that set them
+ROBOT_FLAG_NAMES = {"locked_joints": "--lock", "mass_error": "--mass-error", "amplitude": "--amplitude",
+                    "omega": "--omega", "disturbance_scale": "--disturbance"}
+
+
+def robot_flags(message: str) -> str:
+    """Rewrite the robot settings' names in a library error message as their flags."""
+    return names_to_flags(message, ROBOT_FLAG_NAMES)
+
+
 def refuse_robot_only_flags(args):
     """Without ``--robot``, a robot-only flag given with another value than its default is an
     error naming it (the paper's arm takes its model error, reference and disturbance from the

@@ -6,7 +6,7 @@ import argparse
 import math
 
 from .. import paper
-from ._run_options import add_robot_arguments, refuse_robot_only_flags
+from ._run_options import add_robot_arguments, refuse_robot_only_flags, robot_flags
 
 
 def register(sub):
@@ -49,7 +49,10 @@ def base_config(args):
         refuse_robot_only_flags(args)  # flags that would otherwise be ignored
         return ExploreConfig(t_final=args.t_final)
     cfg = ExploreConfig(robot=spec, disturbance_scale=args.disturbance, t_final=args.t_final)
-    cfg.robot_setup()  # reads the URDF; checks mass error, amplitude, disturbance
+    try:
+        cfg.robot_setup()  # reads the URDF; checks mass error, amplitude, disturbance
+    except ValueError as exc:
+        raise ValueError(robot_flags(str(exc))) from None
     return cfg
 
 

@@ -9,7 +9,7 @@ from .._io import check_output, ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller
 from ..simulate import simulate
 from ._run_options import (add_robot_arguments, add_run_option_arguments, add_scale_argument,
-                           refuse_robot_only_flags,
+                           refuse_robot_only_flags, robot_flags,
                            given_run_option_flags, parse_sets, run_options_from_args, scaled_true_plant, to_flags)
 from . import input_path
 
@@ -99,8 +99,11 @@ def run(args):
     if args.robot is not None:
         from ..robots import robot_case, robust_gain_scale, scaled_gain_settings
 
-        setup = robot_case(args.robot, mass_error=args.mass_error, amplitude=args.amplitude, omega=args.omega,
-                           disturbance_scale=args.disturbance, locked_joints=args.lock)
+        try:
+            setup = robot_case(args.robot, mass_error=args.mass_error, amplitude=args.amplitude, omega=args.omega,
+                               disturbance_scale=args.disturbance, locked_joints=args.lock)
+        except ValueError as exc:
+            raise ValueError(robot_flags(str(exc))) from None
         if args.scale_gains:
             kappa = robust_gain_scale(setup.plant, setup.model, setup.disturbance)
             sets = {**scaled_gain_settings(args.controller, kappa), **sets}

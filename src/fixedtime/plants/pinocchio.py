@@ -25,6 +25,7 @@ scaling, :func:`~fixedtime.robots.robot_case`) is in :mod:`fixedtime.robots`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from pathlib import Path
@@ -115,6 +116,144 @@ def _resolve(robot) -> tuple:
     raise ValueError(f"unknown robot {s!r}; available: {', '.join(ROBOTS)} (or the path of a .urdf file)")
 
 
+
+# ---- the URDF's numbers, checked before Pinocchio reads them ------------------------------------
+def _numbers(where, attr, text, count):
+    """The ``count`` numbers of an attribute (``"0 0.1 0"``), each finite; a ValueError naming
+    ``where`` (the link or joint and its element) and the text otherwise."""
+    parts = str(text).split()
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        vals = None
+    if vals is None or len(vals) != count:
+        raise ValueError(f"{where}: {attr}={text!r} is not {count} number{'s' if count > 1 else ''}")
+    bad = [v for v in vals if not math.isfinite(v)]
+    if bad:
+        raise ValueError(f"{where}: {attr}={text!r} is not finite")
+    return vals
+
+
+def _origin(where, elem):
+    o = elem.find("origin")
+    if o is not None:
+        for attr in ("xyz", "rpy"):
+            if attr in o.attrib:
+                _numbers(f"{where} <origin>", attr, o.attrib[attr], 3)
+
+
+def check_urdf_numbers(path):
+    """Refuse a URDF whose numbers describe no physical robot, before Pinocchio sees it
+    (urdfdom drops an inertial element it cannot read, e.g. ``mass="nan"``, and the link
+    would then load massless; Pinocchio itself throws on an indefinite inertia).
+
+    Every link's inertial origin, mass and inertia and every joint's origin, axis and
+    limits must be finite numbers; a mass must be >= 0; a rotational inertia must be
+    positive semi-definite and its principal moments must meet the triangle inequality
+    (each at most the sum of the other two); effort and velocity limits must be >= 0.
+    The ValueError names the file, the link or joint, the attribute and its value."""
+    import xml.etree.ElementTree as ET
+
+    path = Path(path)
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ValueError(f"URDF {str(path)!r} could not be parsed: not well-formed XML ({exc})") from None
+    except OSError as exc:
+        raise FileNotFoundError(f"URDF {str(path)!r} cannot be read: {exc.strerror or exc}") from None
+    if root.tag != "robot":
+        raise ValueError(f"URDF {str(path)!r}: the root element is <{root.tag}>, not <robot>")
+    name = path.name
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"{name}: link {link.get('name')!r}"
+        _origin(f"{where} <inertial>", inertial)
+        m = inertial.find("mass")
+        if m is None or "value" not in m.attrib:
+            raise ValueError(f"{where}: <inertial> has no <mass value=...>")
+        (mass,) = _numbers(f"{where} <mass>", "value", m.attrib["value"], 1)
+        if mass < 0:
+            raise ValueError(f"{where}: negative mass {mass!r} kg (value={m.attrib['value']!r}; a mass must be >= 0)")
+        i = inertial.find("inertia")
+        if i is None:
+            continue
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        v = {k: _numbers(f"{where} <inertia>", k, i.attrib.get(k, "0"), 1)[0] for k in keys}
+        I = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
+                      [v["ixz"], v["iyz"], v["izz"]]])
+        shown = " ".join(f"{k}={i.attrib.get(k, '0')}" for k in keys)
+        lam = np.linalg.eigvalsh(I)
+        tol = 1e-9 * max(float(np.abs(I).max()), 1e-300)
+        if lam.min() < -tol:
+            raise ValueError(f"{where}: the rotational inertia ({shown}) is not symmetric positive semi-definite "
+                             f"(principal moments {np.round(lam, 12).tolist()})")
+        if lam[2] > lam[0] + lam[1] + tol:
+            raise ValueError(f"{where}: the rotational inertia ({shown}) breaks the triangle inequality: its "
+                             f"largest principal moment {lam[2]:.6g} exceeds the sum of the other two "
+                             f"({lam[0]:.6g} + {lam[1]:.6g}), which no body's mass distribution gives")
+    for joint in root.iter("joint"):
+        where = f"{name}: joint {joint.get('name')!r}"
+        _origin(where, joint)
+        axis = joint.find("axis")
+        if axis is not None and "xyz" in axis.attrib:
+            _numbers(f"{where} <axis>", "xyz", axis.attrib["xyz"], 3)
+        limit = joint.find("limit")
+        if limit is not None:
+            for k in ("lower", "upper", "effort", "velocity"):
+                if k in limit.attrib:
+                    (x,) = _numbers(f"{where} <limit>", k, limit.attrib[k], 1)
+                    if k in ("effort", "velocity") and x < 0:
+                        raise ValueError(f"{where} <limit>: {k}={limit.attrib[k]!r} is negative")
+
+
+@contextlib.contextmanager
+def _captured_stderr(lines: list):
+    """Collect what C++ code writes to file descriptor 2 (urdfdom's ``Error:`` lines)
+    into ``lines`` instead of the terminal."""
+    import sys
+    import tempfile
+
+    with contextlib.suppress(Exception):
+        sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:  # no stderr at all: nothing to capture
+        yield
+        return
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            lines.extend(ln.strip() for ln in tmp.read().decode("utf-8", "replace").splitlines() if ln.strip())
+
+
+def _build_model(pin, path):
+    """``pin.buildModelFromUrdf`` with urdfdom's messages in the one error: a URDF it reports
+    an error for (a link it dropped) is refused rather than loaded without that part."""
+    said: list = []
+    try:
+        with _captured_stderr(said):
+            full = pin.buildModelFromUrdf(str(path))
+    except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on a bad URDF
+        extra = f" (the URDF parser said: {' '.join(said)})" if said else ""
+        raise ValueError(f"URDF {str(path)!r} could not be parsed by Pinocchio: {exc}{extra}") from None
+    errors = [ln for ln in said if ln.lower().startswith("error")]
+    if errors:
+        raise ValueError(f"URDF {str(path)!r}: the URDF parser reported errors, so the model would miss "
+                         f"what it skipped: {' '.join(said)}")
+    if said:
+        import warnings
+
+        warnings.warn(f"URDF {str(path)!r}: {' '.join(said)}", stacklevel=3)
+    return full
+
+
 class PinocchioRobot(PlantBase):
     """A fixed-base robot from a URDF, as an Euler-Lagrange plant.
 
@@ -141,13 +280,14 @@ class PinocchioRobot(PlantBase):
         path, default_locked, home = _resolve(robot)
         self._robot = os.fspath(robot)
         self._path = path
-        try:
-            full = pin.buildModelFromUrdf(str(path))
-        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on a bad URDF
-            raise ValueError(f"URDF {str(path)!r} could not be parsed by Pinocchio: {exc}") from exc
+        check_urdf_numbers(path)  # before Pinocchio: urdfdom drops a link it cannot read and goes on
+        full = _build_model(pin, path)
         names = [full.names[i] for i in range(1, full.njoints)]
         locked = tuple(default_locked if locked_joints is None else
                        ((locked_joints,) if isinstance(locked_joints, str) else locked_joints))
+        twice = sorted({j for j in locked if locked.count(j) > 1})
+        if twice:
+            raise ValueError(f"locked_joints names {twice} more than once; name each joint to lock once")
         bad = [j for j in locked if j not in names]
         if bad:
             raise ValueError(f"locked_joints: no joint named {bad} in {path.name}; available joints: "
