@@ -19,7 +19,7 @@ import sys
 import threading
 import time
 
-__all__ = ["install_sigterm_handler"]
+__all__ = ["install_sigterm_handler", "sigterm_deferred", "sigterm_allowed", "Terminated"]
 
 PR_SET_PDEATHSIG = 1
 
@@ -61,6 +61,13 @@ def _die_with_parent(parent_pid: int, threads=None, then=None, then_args=()):
 
 def _terminate(ex):
     procs = list((getattr(ex, "_processes", None) or {}).values())
+    # the queue that feeds the workers: its feeder thread may be blocked writing into a full
+    # pipe that no terminated worker will read, and the pool's manager thread (which the
+    # interpreter joins at exit) waits for that feeder; drop what it still holds instead
+    queue = getattr(ex, "_call_queue", None)
+    if queue is not None:
+        with contextlib.suppress(Exception):
+            queue.cancel_join_thread()
     with contextlib.suppress(Exception):
         ex.shutdown(wait=False, cancel_futures=True)
     for p in procs:
@@ -78,13 +85,65 @@ class Terminated(KeyboardInterrupt):
     every ``with`` block (temporary files, worker pools) cleans up."""
 
 
+#: how deep this thread is inside :func:`sigterm_deferred` blocks, and a SIGTERM that came meanwhile
+_defer = {"depth": 0, "pending": None}
+
+
 def install_sigterm_handler():
-    """Turn SIGTERM into :class:`Terminated` (main thread only; returns the old handler)."""
+    """Turn SIGTERM into :class:`Terminated` (main thread only; returns the old handler).
+
+    Inside a :func:`sigterm_deferred` block the signal is only noted and raised when
+    the block ends (or at the next :func:`sigterm_allowed` inside it)."""
     if threading.current_thread() is not threading.main_thread():
         return None
 
     def handler(signum, frame):
         signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+        if _defer["depth"] > 0:
+            _defer["pending"] = signum
+            return
         raise Terminated(f"terminated by signal {signum}")
 
+    _defer["pending"] = None
     return signal.signal(signal.SIGTERM, handler)
+
+
+def _raise_pending():
+    signum = _defer["pending"]
+    if signum is not None:
+        _defer["pending"] = None
+        raise Terminated(f"terminated by signal {signum}")
+
+
+@contextlib.contextmanager
+def sigterm_deferred():
+    """Hold SIGTERM back while third-party code that cannot be interrupted at any
+    byte runs (Optuna's bookkeeping of a trial in its database, say): the signal is
+    raised as :class:`Terminated` when the block ends, or inside it where the caller
+    says it is safe (:func:`sigterm_allowed`). Main thread only; elsewhere a no-op."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _defer["depth"] += 1
+    try:
+        yield
+    finally:
+        _defer["depth"] -= 1
+    if _defer["depth"] == 0:
+        _raise_pending()
+
+
+@contextlib.contextmanager
+def sigterm_allowed():
+    """Inside a :func:`sigterm_deferred` block: let SIGTERM raise at once here (a
+    pending one raises on entry), e.g. in an Optuna objective, whose exception
+    Optuna records as a failed trial."""
+    if threading.current_thread() is not threading.main_thread() or _defer["depth"] == 0:
+        yield
+        return
+    depth, _defer["depth"] = _defer["depth"], 0
+    try:
+        _raise_pending()
+        yield
+    finally:
+        _defer["depth"] = depth

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-
 
 def _bokeh():
     try:
@@ -58,8 +56,8 @@ def serve(port: int = 5006, host: str = "127.0.0.1", open_browser: bool = True, 
         server.io_loop.add_callback(server.show, "/")
     try:
         server.io_loop.start()
-    except KeyboardInterrupt:
-        print("fixedtime explore: stopped", file=sys.stderr)
     finally:
+        # Ctrl-C and SIGTERM end it as they end every command: the command line says
+        # "interrupted" (exit code 130) or "terminated" (143)
         server.stop()
     return 0

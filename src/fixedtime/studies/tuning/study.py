@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -14,6 +15,7 @@ import numpy as np
 from ..._io import check_output, ensure_writable_dir, write_text, writing_folder
 from ..._report import save_figure
 from ..._validate import integer
+from ..._workers import sigterm_allowed, sigterm_deferred
 from ...controllers.spaces import robot_space, search_space
 from ...controllers.gains_file import write_gains_toml
 from .objective import PENALTY, TUNABLE, ObjectiveSpec, evaluate, objective_ensemble
@@ -72,6 +74,15 @@ def check_storage(url, *, flag="storage") -> str:
         raise ValueError(f"{flag} {shown!r}: unsupported storage; use a URL with one of the schemes "
                          f"{', '.join(STORAGE_SCHEMES)} (e.g. sqlite:///study.db)")
     if scheme.lower() != "sqlite":
+        from urllib.parse import urlsplit
+
+        try:
+            urlsplit(url).port  # noqa: B018 - parses the port; SQLAlchemy's own message names no flag
+        except ValueError:
+            netloc = urlsplit(url).netloc.rsplit("@", 1)[-1]
+            port = netloc.rsplit(":", 1)[-1] if ":" in netloc else ""
+            raise ValueError(f"{flag} {shown!r}: the port {port!r} is not a number in 0..65535 "
+                             "(e.g. postgresql://user@host:5432/db)") from None
         return url
     if not rest.startswith("/"):
         raise ValueError(f"{flag} {shown!r}: an SQLite URL is sqlite:///relative/path.db or sqlite:////absolute/path.db")
@@ -253,8 +264,9 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
         t0 = time.perf_counter()
         try:
             gains = space.gains(params)
-            ev = evaluate(controller, gains, ens, t_final=spec.t_final, dt=spec.dt, window=spec.window,
-                          limits=spec.limits, robot=spec.robot)
+            with sigterm_allowed():  # a SIGTERM here fails this trial (Optuna records it), then stops
+                ev = evaluate(controller, gains, ens, t_final=spec.t_final, dt=spec.dt, window=spec.window,
+                              limits=spec.limits, robot=spec.robot)
         except ValueError as exc:  # an invalid gain set is penalised, not fatal
             if trial.user_attrs.get("start") == "paper gains":
                 # the paper's own gains are valid: the settings fail, and would fail every trial alike
@@ -290,13 +302,47 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
         if progress is not None:
             progress(f"[{controller}] study {name!r} in {url}: {done} complete trials, running {remaining} more "
                      f"(sampler {sampler}, ensemble {spec.ensemble_size} x {spec.t_final:g} s at dt={spec.dt:g} s)")
-        with warnings.catch_warnings():
+        # SIGTERM / Ctrl-C: only inside the objective (above), never inside Optuna's own bookkeeping,
+        # so the trial it interrupts is marked FAIL in the database, not left RUNNING
+        with warnings.catch_warnings(), sigterm_deferred(), _no_interrupt_tracebacks():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             study.optimize(objective, n_trials=remaining, callbacks=[
                 optuna.study.MaxTrialsCallback(trials, states=(COMPLETE,)), report], gc_after_trial=False)
     elif progress is not None:
         progress(f"[{controller}] study {name!r} already holds {done} complete trials (>= {trials}); nothing to run")
     return _write_study_outputs(study, controller, space, spec, out, url, times)
+
+
+class _DropInterrupts:
+    """A logging filter: Optuna's "Trial N failed ... KeyboardInterrupt" record with its
+    traceback, for a trial that a SIGTERM or Ctrl-C ended (the command says it in one line)."""
+
+    def __init__(self):
+        self.dropped = None  # the trial whose interrupt record was dropped: its "failed with value" line goes too
+
+    def filter(self, record):
+        info = record.exc_info
+        msg = str(record.msg)
+        if info and info[0] is not None and issubclass(info[0], KeyboardInterrupt):
+            self.dropped = msg.split(" failed", 1)[0]
+            return False
+        if self.dropped is not None and msg.startswith(self.dropped + " failed with value"):
+            self.dropped = None
+            return False
+        return True
+
+
+@contextlib.contextmanager
+def _no_interrupt_tracebacks():
+    import logging
+
+    log = logging.getLogger("optuna.study._optimize")
+    f = _DropInterrupts()
+    log.addFilter(f)
+    try:
+        yield
+    finally:
+        log.removeFilter(f)
 
 
 READY_WAIT_S = 30.0  # how long a joining worker waits for the creator to seed a new study

@@ -1,0 +1,114 @@
+"""SIGTERM ends every long-running command cleanly, at whatever moment it comes:
+exit code 143 within seconds, one line on stderr ("fixedtime CMD: terminated"), no
+traceback, no process of its own left running, no temporary file, and no results
+folder that looks complete (no MANIFEST.json). Each command runs in a real
+subprocess; the signal is sent when a given line of its output appears.
+
+(PostgreSQL storage and a remote Dask scheduler: tests/scaleout/test_scaleout_sigterm.py.)"""
+
+from __future__ import annotations
+
+import sqlite3
+import subprocess
+import sys
+
+import pytest
+from sigterm_helpers import assert_clean_termination, env, terminate_when
+
+from fixedtime._io import MANIFEST_NAME, TEMP_PREFIX
+
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")]
+
+
+def _nothing_partial(out):
+    assert not (out / MANIFEST_NAME).exists(), "an interrupted folder must not look complete"
+    assert not [p for p in out.rglob(f"{TEMP_PREFIX}*")] if out.exists() else True
+
+
+# --- reproduce --------------------------------------------------------------------------
+@pytest.mark.parametrize("moment", [r"^\[1/4\]", r"figure "])
+def test_reproduce(tmp_path, moment):
+    out = tmp_path / "r"
+    r = terminate_when(["reproduce", "--out", out, "--t-final", "0.2"], moment, delay=0.2)
+    assert_clean_termination(r, "reproduce")
+    _nothing_partial(out)
+
+
+# --- robustness: in this process, on a process pool, on a local Dask cluster -------------
+ROBUSTNESS = ["robustness", "--quick", "--factor", "torque_limit", "--factor", "noise_q"]
+
+
+@pytest.mark.parametrize("executor,moment,delay", [
+    ("none", r"writing to", 0.5),
+    ("process", r"s +1/\d+ ", 0.0),     # just after its first result (it used to hang here)
+    ("process", r"s +1/\d+ ", 0.7),
+    ("process", r"writing to", 0.0),    # while the pool starts
+    ("dask", r"s +1/\d+ ", 0.0),
+])
+def test_robustness(tmp_path, executor, moment, delay):
+    out = tmp_path / "rob"
+    extra = [] if executor == "none" else ["--workers", "2"]
+    r = terminate_when(ROBUSTNESS + ["--out", out, "--executor", executor, *extra], moment, delay=delay)
+    assert_clean_termination(r, "robustness", within=20.0 if executor == "dask" else 10.0)
+    _nothing_partial(out)
+
+
+# --- certify -----------------------------------------------------------------------------
+CERTIFY = ["certify", "--samples", "60", "--closed-loop-samples", "60", "--configs", "ctc,ftnsm", "--chunk-size",
+           "10", "--t-final", "3", "--no-figures", "--continuous-samples", "0", "--radius-directions", "0"]
+
+
+@pytest.mark.parametrize("executor,moment", [("process", r"^\[ *1/"), ("none", r"^\[ *2/"), ("dask", r"^\[ *1/")])
+def test_certify(tmp_path, executor, moment):
+    out = tmp_path / "c"
+    extra = [] if executor == "none" else ["--workers", "2"]
+    r = terminate_when(CERTIFY + ["--out", out, "--executor", executor, *extra], moment)
+    assert_clean_termination(r, "certify", within=20.0 if executor == "dask" else 10.0)
+    _nothing_partial(out)
+    # the chunks saved so far are whole: a resume can use them
+    for f in (out / "chunks").glob("*"):
+        assert not f.name.startswith(TEMP_PREFIX)
+
+
+# --- tune on SQLite ------------------------------------------------------------------------
+TUNE = ["tune", "--controller", "ctc", "--trials", "500", "--ensemble", "4", "--t-final", "2", "--transient", "1"]
+
+
+def _states(db):
+    con = sqlite3.connect(db)
+    try:
+        return [s for (s,) in con.execute("select state from trials order by number")]
+    finally:
+        con.close()
+
+
+@pytest.mark.parametrize("moment,delay", [(r"study 'tune-ctc' in", 0.0), (r"trial +0 ", 0.0), (r"trial +2 ", 0.003)])
+def test_tune_sqlite(tmp_path, moment, delay):
+    out = tmp_path / "t"
+    r = terminate_when(TUNE + ["--out", out], moment, delay=delay)
+    assert_clean_termination(r, "tune")
+    _nothing_partial(out)
+    states = _states(out / "study.db")
+    assert "RUNNING" not in states, states  # the interrupted trial is FAIL, so a rerun need not wait for it
+    # and the study continues where it stopped
+    more = str(states.count("COMPLETE") + 1)
+    rerun = subprocess.run([sys.executable, "-m", "fixedtime", *TUNE[:4], more, *TUNE[5:], "--out", str(out)],
+                           env=env(), capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr
+    assert _states(out / "study.db").count("COMPLETE") == int(more)
+
+
+# --- explore -------------------------------------------------------------------------------
+def test_explore(tmp_path):
+    pytest.importorskip("bokeh")
+    r = terminate_when(["explore", "--no-browser", "--port", "0", "--t-final", "1"], r"serving http", delay=0.5)
+    assert_clean_termination(r, "explore")
+
+
+# --- bench ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("moment", [r"new process|start-up|startup", r"^"])
+def test_bench(tmp_path, moment):
+    r = terminate_when(["bench", "--quick", "--json", tmp_path / "b.json"], moment, delay=0.2)
+    assert_clean_termination(r, "bench")
+    assert not (tmp_path / "b.json").exists()
