@@ -16,7 +16,8 @@ def register(sub):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--json", type=str, default=None, metavar="FILE", help="also write every number as JSON")
     p.add_argument("--quick", action="store_true",
-                   help="shrink every size (seconds instead of minutes; a smoke test, not a measurement)")
+                   help="shrink every size (about a minute instead of many; a smoke test: nothing is judged "
+                        "against the targets)")
     p.add_argument("--markdown", type=str, default=None, metavar="FILE", help="also write the table as Markdown")
     p.set_defaults(func=run)
 
@@ -34,6 +35,10 @@ def run(args) -> int:
         raise ValueError("--json and --markdown name the same file")
     res = run_benchmark(quick=args.quick, log=lambda msg: print(msg, flush=True))
     table = format_report(res)
+    if args.quick:  # no verdicts: drop the targets' table, which has no rows
+        table = table.replace("\n\n| target | measured | limit |  |\n|---|---|---|---|", "")
+        table += ("\n\n--quick is a smoke test: its shrunk sizes are not judged against the targets "
+                  "(run 'fixedtime bench' without --quick to measure).")
     print()
     print(table)
     if args.json is not None:

@@ -453,7 +453,8 @@ def run_benchmark(quick=False, log=print) -> dict:
         res["startup"] = bench_startup(log=log)
         res["robot"] = bench_robot(log=log)
     res["c_step"] = bench_c_step(reps=31 if quick else 301, log=log)
-    res["targets"] = evaluate_targets(res)
+    # a smoke test is not a measurement: its shrunk sizes are never judged against the targets
+    res["targets"] = [] if quick else evaluate_targets(res)
     res["elapsed_s"] = time.perf_counter() - t0
     return res
 
