@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import logging
 import math
 import os
 import threading
@@ -33,8 +34,8 @@ from concurrent.futures.process import BrokenProcessPool, ProcessPoolExecutor
 from concurrent.futures import BrokenExecutor
 from contextlib import contextmanager
 
-__all__ = ["EXECUTORS", "open_executor", "ProcessPool", "RayExecutor", "map_chunks", "chunk_size_for",
-           "worker_count", "worker_died", "WorkerLost", "SECONDS_PER_STEP_DOF", "CHUNK_OVERHEAD_S",
+__all__ = ["EXECUTORS", "open_executor", "check_address", "is_loopback", "ProcessPool", "RayExecutor", "map_chunks",
+           "chunk_size_for", "worker_count", "worker_died", "WorkerLost", "SECONDS_PER_STEP_DOF", "CHUNK_OVERHEAD_S",
            "DEFAULT_RETRIES"]
 
 #: executor names understood by :func:`open_executor` (and the ``--executor`` flag)
@@ -404,6 +405,94 @@ def _require(module, extra):
                           f"pip install 'fixedtime[{extra}]'") from exc
 
 
+# ---------------------------------------------------------------------------------------
+# cluster addresses
+# ---------------------------------------------------------------------------------------
+#: the port a bare host name means, per executor (Dask's scheduler, Ray's GCS)
+DEFAULT_PORTS = {"dask": 8786, "ray": 6379}
+#: how long a cluster's port may take to accept a connection before the address is reported [s]
+CONNECT_TIMEOUT_S = 10.0
+_LOOPBACK_NAMES = ("localhost", "ip6-localhost", "ip6-loopback")
+
+
+def check_address(kind: str, address: str, *, flag: str = "address"):
+    """Parse a cluster address of executor ``kind`` ("dask" or "ray") and return
+    ``(host, port)``, or None for an address this module does not contact itself
+    (Ray's ``auto``, Dask's ``inproc://``). Dask: ``tcp://HOST:PORT``, ``tls://HOST:PORT``
+    or ``HOST[:PORT]``; Ray: ``ray://HOST:PORT`` (client), ``HOST[:PORT]`` or ``auto``.
+    A port that is not a number in 1..65535 is a ValueError naming ``flag``."""
+    if kind not in DEFAULT_PORTS:
+        raise ValueError(f"kind must be one of {', '.join(DEFAULT_PORTS)}, got {kind!r}")
+    if not isinstance(address, str) or not address.strip():
+        raise ValueError(f"{flag} must be a non-empty address, got {address!r}")
+    text = address.strip()
+    if kind == "ray" and text in ("auto", "local"):
+        return None
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "", text
+    allowed = ("tcp", "tls") if kind == "dask" else ("ray",)
+    if kind == "dask" and scheme in ("inproc", "ucx", "ws", "wss"):
+        return None
+    if scheme and scheme not in allowed:
+        raise ValueError(f"{flag} {address!r}: unknown scheme {scheme + '://'!r}; a {kind} address is "
+                         + ("tcp://HOST:PORT" if kind == "dask" else "ray://HOST:PORT, HOST:PORT or auto"))
+    hostport = rest.split("/", 1)[0]
+    if hostport.startswith("["):  # [IPv6]:port
+        host, _, tail = hostport[1:].partition("]")
+        port_text = tail[1:] if tail.startswith(":") else ("" if not tail else None)
+    elif hostport.count(":") == 1:
+        host, port_text = hostport.split(":")
+    else:
+        host, port_text = hostport, ""
+    if not host or port_text is None:
+        raise ValueError(f"{flag} {address!r}: no host name or address before the port")
+    if port_text == "":
+        return host, DEFAULT_PORTS[kind]
+    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+        raise ValueError(f"{flag} {address!r}: the port {port_text!r} is not a number in 1..65535")
+    return host, int(port_text)
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` names this machine's loopback interface (127.x.x.x, ::1, localhost)."""
+    import ipaddress
+
+    if host.lower() in _LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _reach(kind, address, flag="address", timeout=CONNECT_TIMEOUT_S):
+    """Fail at once, naming the address, when nothing listens there (a refused
+    connection would otherwise wait out the client's own connect timeout)."""
+    import socket
+
+    where = check_address(kind, address, flag=flag)
+    if where is None:
+        return None
+    host, port = where
+    what = "Dask scheduler" if kind == "dask" else "Ray cluster"
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except ConnectionRefusedError:
+        raise ConnectionError(f"{flag} {address!r}: connection refused at {host}:{port}; no {what} listens "
+                              "there (start it first, or check the host and port)") from None
+    except socket.gaierror as exc:
+        raise ConnectionError(f"{flag} {address!r}: unknown host {host!r} ({exc.strerror or exc})") from None
+    except (TimeoutError, socket.timeout):
+        raise ConnectionError(f"{flag} {address!r}: no answer from {host}:{port} within {timeout:g} s "
+                              f"(is the {what} up, and the port open?)") from None
+    except OSError as exc:
+        raise ConnectionError(f"{flag} {address!r}: cannot connect to {host}:{port} "
+                              f"({exc.strerror or exc})") from None
+    return where
+
+
 @contextmanager
 def open_executor(name: str = "process", *, workers: int | None = None, address: str | None = None):
     """Yield the executor named ``name`` (one of :data:`EXECUTORS`) and shut down
@@ -426,6 +515,7 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
             raise ValueError(f"address must be a non-empty string, got {address!r}")
         if name not in ("dask", "ray"):
             raise ValueError(f"an address is only used by the dask and ray executors, not by {name!r}")
+        where = _reach(name, address)  # a bad port or a closed one: an error now, naming the address
     if name == "none":
         yield None
     elif name == "process":
@@ -443,8 +533,11 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
 
         cluster = None
         if address is None:
+            # silence_logs: the workers' warnings (a task cancelled by a Ctrl-C or SIGTERM, a worker
+            # killed at close) are not the command's output; their errors still are
             cluster = LocalCluster(n_workers=workers or (os.cpu_count() or 1), threads_per_worker=1,
-                                   processes=True, host="127.0.0.1", dashboard_address=None)
+                                   processes=True, host="127.0.0.1", dashboard_address=None,
+                                   silence_logs=logging.ERROR)
             client = Client(cluster)
         else:
             client = Client(address)
@@ -463,6 +556,10 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
             if address is None:
                 ray.init(num_cpus=workers or (os.cpu_count() or 1), include_dashboard=False,
                          log_to_driver=False, _node_ip_address="127.0.0.1")
+            elif where is not None and is_loopback(where[0]) and not address.startswith("ray://"):
+                # Ray would otherwise announce this node by its interface address and reach the
+                # cluster there: a loopback address given stays loopback
+                ray.init(address=address, log_to_driver=False, _node_ip_address="127.0.0.1")
             else:
                 ray.init(address=address, log_to_driver=False)
             started = True

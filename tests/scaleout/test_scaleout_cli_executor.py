@@ -20,8 +20,9 @@ def _parse(argv, **kw):
 
 def test_defaults_and_choices():
     a = _parse([])
-    assert (a.executor, a.workers, a.scheduler, a.address) == ("process", None, None, None)
-    assert _parse([], default="none", workers_default=2).workers == 2
+    assert a.executor == "process"
+    assert not any(hasattr(a, k) for k in ("workers", "scheduler", "address"))  # absent unless given
+    assert _parse(["--workers", "3"]).workers == 3
     with pytest.raises(SystemExit) as e:
         _parse(["--executor", "mpi"])
     assert e.value.code == 2
@@ -64,10 +65,10 @@ def test_the_cli_turns_a_flag_error_into_exit_2(monkeypatch, capsys):
 
     real = cli.importlib.import_module
 
-    def fake(name):
+    def fake(name, *package):
         if name == "fixedtime.commands.xrun":
             return argparse.Namespace(register=register)
-        return real(name)
+        return real(name, *package)
 
     monkeypatch.setattr(cli, "COMMANDS", cli.COMMANDS + ["xrun"])
     monkeypatch.setattr(cli.importlib, "import_module", fake)

@@ -12,21 +12,33 @@ yields the executor (``None`` for ``none``) and shuts down what it started::
 from __future__ import annotations
 
 from ..executors import EXECUTORS, open_executor
+from ..executors import _reach as reach
 
 
-def add_executor_arguments(parser, *, default: str = "process", workers_default: int | None = None):
-    """Add the executor flags to ``parser`` (an argparse parser) in their own group."""
+#: the one default of ``--executor`` for every command that takes the flags
+DEFAULT_EXECUTOR = "process"
+
+
+def add_executor_arguments(parser):
+    """Add the executor flags to ``parser`` (an argparse parser) in their own group: one
+    declaration, the same flags and defaults for every command that runs batches."""
+    import argparse
+
     g = parser.add_argument_group(
         "where the runs go",
         "process: a pool of --workers processes on this machine; none: in this process; dask: a Dask "
         "cluster (--scheduler tcp://HOST:8786, or without it a local cluster of --workers processes); "
-        "ray: a Ray cluster (--address ray://HOST:10001 or auto, or without it a local Ray instance of "
-        "--workers CPUs)")
-    g.add_argument("--executor", choices=EXECUTORS, default=default, help="what runs the chunks")
-    g.add_argument("--workers", type=int, default=workers_default,
-                   help="processes of a local pool or cluster (default: the CPU count)")
-    g.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (--executor dask)")
-    g.add_argument("--address", default=None, metavar="ADDRESS", help="Ray cluster address (--executor ray)")
+        "ray: a Ray cluster (--address ray://HOST:10001, HOST:6379 or auto, or without it a local Ray "
+        "instance of --workers CPUs)")
+    g.add_argument("--executor", choices=EXECUTORS, default=DEFAULT_EXECUTOR, help="what runs the chunks")
+    # SUPPRESS: no value unless given (a remote cluster refuses --workers), and no "(default: None)" in the help
+    g.add_argument("--workers", type=int, default=argparse.SUPPRESS,
+                   help="processes of a local pool or cluster (default: the CPU count; not with --scheduler "
+                        "or --address, whose cluster has its own workers)")
+    g.add_argument("--scheduler", default=argparse.SUPPRESS, metavar="ADDRESS",
+                   help="Dask scheduler address, tcp://HOST:PORT (--executor dask)")
+    g.add_argument("--address", default=argparse.SUPPRESS, metavar="ADDRESS",
+                   help="Ray cluster address: ray://HOST:PORT (Ray client), HOST:PORT or auto (--executor ray)")
     return g
 
 
@@ -51,7 +63,13 @@ def executor_from_args(args):
     if scheduler is not None and address is not None:  # pragma: no cover - excluded above
         raise ValueError("give --scheduler or --address, not both")
     if name in ("dask", "ray") and (scheduler or address) and workers is not None:
-        raise ValueError("--workers sizes a local cluster; a cluster at --scheduler/--address has its own workers")
+        flag = "--scheduler" if scheduler else "--address"
+        raise ValueError(f"--workers sizes a local cluster; the cluster at {flag} has its own workers (drop --workers)")
+    # a port that is not a number, or one where nothing listens: an error now, naming the flag
+    if scheduler is not None:
+        reach("dask", scheduler, flag="--scheduler")
+    if address is not None:
+        reach("ray", address, flag="--address")
     return open_executor(name, workers=workers, address=scheduler if name == "dask" else address)
 
 

@@ -80,7 +80,7 @@ def register(sub):
     g.add_argument("--torque-limit", type=float, default=None,
                    help="actuator limit [N m] of the physical radius, every joint (0: skip it; default: 300 on the "
                         "paper's arm, the URDF's effort limits per joint with --robot)")
-    add_executor_arguments(p, default="process", workers_default=2)
+    add_executor_arguments(p)
     p.add_argument("--resume", action="store_true", help="reuse the chunks already in OUT/chunks")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.set_defaults(func=run)

@@ -29,7 +29,7 @@ def register(sub):
                    help="sweep a URDF robot (example-robot-data name such as panda, ur5, or a URDF path) "
                         "instead of the paper's arm; robust gains scaled by kappa")
     p.add_argument("--seeds", type=int, default=None, help="noise seeds per level (default 3, quick 2)")
-    add_executor_arguments(p, default="none")
+    add_executor_arguments(p)
     p.set_defaults(func=run)
     return p
 
