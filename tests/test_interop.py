@@ -180,8 +180,10 @@ def test_simulate_cli_writes_csv_that_reads_back_the_npz_bit_for_bit(tmp_path):
     assert main(["simulate", "--controller", "ftnsm", "--t-final", "0.5", "--out", str(tmp_path / "r.npz")]) == 0
     assert main(["simulate", "--controller", "ftnsm", "--t-final", "0.5", "--out", str(tmp_path / "r.csv")]) == 0
     ref = np.load(tmp_path / "r.npz")
-    header = (tmp_path / "r.csv").read_text().splitlines()[0].split(",")
-    data = np.loadtxt(tmp_path / "r.csv", delimiter=",", skiprows=1)
+    lines = (tmp_path / "r.csv").read_text().splitlines()
+    assert lines[0].startswith("# result: ") and lines[1].startswith("# settings: ")  # the run's status first
+    header = lines[2].split(",")
+    data = np.loadtxt(tmp_path / "r.csv", delimiter=",", skiprows=3)
     assert header[:3] == ["t", "q1", "q2"] and data.shape == (ref["t"].size, len(header))
     col = {name: data[:, i] for i, name in enumerate(header)}
     np.testing.assert_array_equal(col["t"], ref["t"])

@@ -46,8 +46,7 @@ def atomic_path(path, suffix=None):
         raise FileNotFoundError(f"output folder {str(folder)!r} does not exist")
     # temporaries of this same file left by a write that was killed (not by one still running)
     _remove_old(folder.glob(f"{TEMP_PREFIX}{glob_escape(path.name)}.*"), older_than=60.0)
-    fd, tmp = tempfile.mkstemp(prefix=f"{TEMP_PREFIX}{path.name}.", suffix=suffix or path.suffix or ".tmp",
-                               dir=folder)
+    fd, tmp = _mkstemp(path, suffix or path.suffix or ".tmp")
     os.close(fd)
     try:
         yield Path(tmp)
@@ -58,6 +57,99 @@ def atomic_path(path, suffix=None):
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+@contextlib.contextmanager
+def atomic_paths(paths):
+    """Several files written all or nothing: yield one temporary path per path (as
+    :func:`atomic_path`); once the body has written every one, check that each target
+    can take a file (not an existing folder), then rename them all into place. An
+    exception deletes every temporary file and writes none of the targets."""
+    paths = [Path(p) for p in paths]
+    with contextlib.ExitStack() as stack:
+        tmps = [stack.enter_context(_temporary(p)) for p in paths]
+        yield tmps
+        for p in paths:
+            _check_target(p)
+        for tmp, p in zip(tmps, paths):
+            os.chmod(tmp, 0o666 & ~_umask())
+            os.replace(tmp, p)
+
+
+@contextlib.contextmanager
+def _temporary(path):
+    """A temporary file next to ``path``, deleted on exit if it is still there."""
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"output folder {str(folder)!r} does not exist")
+    _remove_old(folder.glob(f"{TEMP_PREFIX}{glob_escape(path.name)}.*"), older_than=60.0)
+    fd, tmp = _mkstemp(path, path.suffix or ".tmp")
+    os.close(fd)
+    try:
+        yield Path(tmp)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def _check_target(path: Path):
+    if path.is_dir():
+        raise OutputPathError(f"{str(path)!r} is an existing folder, so the file of that name cannot be written; "
+                              "nothing was written (move the folder away)")
+    if path.exists() and not path.is_file():
+        raise OutputPathError(f"{str(path)!r} exists and is not a regular file; nothing was written")
+
+
+#: prefix of the staging folder of :func:`staged_folder`
+STAGE_PREFIX = TEMP_PREFIX + "stage-"
+
+
+@contextlib.contextmanager
+def staged_folder(folder):
+    """Write a set of files into ``folder`` all or nothing: yield an empty staging
+    folder on the same file system; once the body has written every file there, check
+    each target name (none may be an existing folder), then move the files into place:
+    a ``folder`` that did not exist is the staging folder renamed, in one step; in an
+    existing one each file is renamed over its namesake (files of other names stay). An
+    exception (or a kill) leaves ``folder`` as it was: only the staging folder, whose
+    name starts with :data:`TEMP_PREFIX`, is removed (a killed run's, at the next run)."""
+    import shutil
+
+    folder = Path(folder)
+    existed = folder.is_dir()
+    if folder.exists() and not existed:
+        raise OutputPathError(f"{str(folder)!r} is an existing file, but a folder is expected")
+    home = folder if existed else (folder.parent if str(folder.parent) else Path("."))
+    home.mkdir(parents=True, exist_ok=True)
+    now = time.time()
+    for old in home.glob(f"{STAGE_PREFIX}*"):  # left by a killed run
+        with contextlib.suppress(OSError):
+            if old.is_dir() and now - old.stat().st_mtime >= 60.0:
+                shutil.rmtree(old)
+    stage = Path(tempfile.mkdtemp(prefix=f"{STAGE_PREFIX}{folder.name}.", dir=home))
+    try:
+        yield stage
+        names = sorted(p.name for p in stage.iterdir())
+        if not existed and not folder.exists():
+            os.chmod(stage, 0o777 & ~_umask())
+            os.rename(stage, folder)
+            return
+        for name in names:
+            _check_target(folder / name)
+        for name in names:
+            os.replace(stage / name, folder / name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _mkstemp(path: Path, suffix: str):
+    """The temporary file of ``path``; an error names ``path`` (what the caller asked to
+    write), not the temporary name the user never gave."""
+    folder = path.parent if str(path.parent) else Path(".")
+    try:
+        return tempfile.mkstemp(prefix=f"{TEMP_PREFIX}{path.name}.", suffix=suffix, dir=folder)
+    except OSError as exc:
+        raise type(exc)(exc.errno, f"cannot write {str(path)!r}: {exc.strerror or exc}", str(path)) from None
 
 
 def glob_escape(name: str) -> str:

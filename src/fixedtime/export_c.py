@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import ensure_writable_dir, write_text
+from ._io import check_output, staged_folder, write_text
 from .controllers.anftsmc import ANFTSMC
 from .controllers.base import ControllerBase
 from .controllers.ctc import ComputedTorque
@@ -257,15 +257,14 @@ def export_c(controller, out, *, torque_limit=None, anti_windup: str = "none", s
     builds ``./example``."""
     _name_of(controller)
     header = render_header(controller, torque_limit=torque_limit, anti_windup=anti_windup, source=source)
-    out = ensure_writable_dir(out)
+    out = check_output(out, kind="dir", flag="out")
     written = []
-    for fname in SHIPPED_FILES:
-        dest = out / fname
-        write_text(dest, (C_DIR / fname).read_text())
-        written.append(dest)
-    dest = out / "ft_export.h"
-    write_text(dest, header)
-    written.append(dest)
+    with staged_folder(out) as stage:  # all or nothing: every file is ready before one lands in out
+        for fname in SHIPPED_FILES:
+            write_text(stage / fname, (C_DIR / fname).read_text())
+            written.append(out / fname)
+        write_text(stage / "ft_export.h", header)
+        written.append(out / "ft_export.h")
     return written
 
 

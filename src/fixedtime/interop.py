@@ -22,7 +22,8 @@ import math
 
 import numpy as np
 
-__all__ = ["result_columns", "write_csv", "result_to_pandas", "batch_to_pandas", "result_to_timeresponse", "state_labels"]
+__all__ = ["result_columns", "write_csv", "read_csv_comments", "csv_comments",
+           "result_to_pandas", "batch_to_pandas", "result_to_timeresponse", "state_labels"]
 
 #: settings entries that are descriptions (reprs) rather than values; kept in ``DataFrame.attrs``
 _DESCRIPTIONS = ("plant", "model", "reference", "disturbance")
@@ -76,16 +77,52 @@ def result_columns(res) -> dict:
     return cols
 
 
+#: the first characters of the comment lines of :func:`write_csv`
+CSV_COMMENT = "# "
+
+
+def csv_comments(res) -> list:
+    """The comment lines :func:`write_csv` puts above the column header: the run's status,
+    ``t_stop`` and message (a diverged run is told from a short ok one), then its settings
+    as JSON. ``pandas.read_csv(path, comment="#")`` and ``numpy.loadtxt`` skip them."""
+    import json
+
+    from . import __version__
+    from ._io import _plain
+
+    head = {"fixedtime": __version__, "status": str(res.status), "t_stop": float(res.t_stop),
+            "message": str(res.message or "")}
+    return [f"result: {json.dumps(_plain(head))}",
+            f"settings: {json.dumps(_plain(dict(res.settings)), default=str)}"]
+
+
+def read_csv_comments(path) -> dict:
+    """{"result": {...}, "settings": {...}} from the comment lines of a :func:`write_csv` file."""
+    import json
+
+    out = {}
+    with open(path) as fh:
+        for line in fh:
+            if not line.startswith(CSV_COMMENT):
+                break
+            key, _, value = line[len(CSV_COMMENT):].partition(": ")
+            out[key] = json.loads(value)
+    return out
+
+
 def write_csv(res, path):
-    """Write one run as CSV: a header ``t,q1,...`` (the columns of
-    :func:`result_columns`) and one row per sample, every value with 17
-    significant digits (it reads back bit for bit). Needs no pandas."""
+    """Write one run as CSV: comment lines with its status, t_stop, message and settings
+    (:func:`csv_comments`), a header ``t,q1,...`` (the columns of :func:`result_columns`)
+    and one row per sample, every value with 17 significant digits (it reads back bit for
+    bit). Read it with ``pandas.read_csv(path, comment="#")`` or
+    ``numpy.loadtxt(path, delimiter=",", skiprows=3)``. Needs no pandas."""
     from ._io import atomic_path
 
     cols = result_columns(res)
     data = np.column_stack([np.asarray(res.t, dtype=np.float64)] + list(cols.values()))
+    header = [CSV_COMMENT + c for c in csv_comments(res)] + [",".join(["t", *cols])]
     with atomic_path(path) as tmp:
-        np.savetxt(tmp, data, delimiter=",", fmt="%.17g", header=",".join(["t", *cols]), comments="")
+        np.savetxt(tmp, data, delimiter=",", fmt="%.17g", header="\n".join(header), comments="")
     return path
 
 
@@ -172,17 +209,21 @@ def batch_to_pandas(batch, **per_run):
         for i in range(n):
             cols[f"{name}{i + 1}"] = arr[:, i]
     cols["sigma_time"] = batch.sigma_time
+    own = set(cols)
+    settings = _flatten_settings(batch.settings, n)
     for key, value in per_run.items():
         arr = np.asarray(value)
         if arr.ndim == 0 or arr.shape[0] != B or arr.ndim > 2:
             raise ValueError(f"per-run column {key!r} must have one entry (or one row) per run: shape ({B},) "
                              f"or ({B}, k), got {arr.shape}")
-        if arr.ndim == 1:
-            cols[key] = arr
-        else:
-            for j in range(arr.shape[1]):
-                cols[f"{key}{j + 1}"] = arr[:, j]
-    common = {k: v for k, v in _flatten_settings(batch.settings, n).items() if k not in cols}
+        names = [key] if arr.ndim == 1 else [f"{key}{j + 1}" for j in range(arr.shape[1])]
+        taken = [c for c in names if c in own or c in settings or (c in cols and c not in own)]
+        if taken:
+            raise ValueError(f"per-run column {key!r} would replace the batch's own column {taken[0]!r} (a result "
+                             "or a setting); give it another name, e.g. my_" + key)
+        for j, c in enumerate(names):
+            cols[c] = arr if arr.ndim == 1 else arr[:, j]
+    common = {k: v for k, v in settings.items() if k not in cols}
     for k, v in common.items():
         cols[k] = [v] * B
     df = pd.DataFrame(cols, index=pd.RangeIndex(B, name="run"))

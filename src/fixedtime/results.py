@@ -48,7 +48,29 @@ class Result:
             arr = np.asarray(getattr(self, name))
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        self._check_shapes()
         object.__setattr__(self, "status", Status.parse(self.status))
+
+    def _check_shapes(self):
+        """The arrays must agree: t (N,), q, dq, q_ref, dq_ref, tau (N, n), controller_state
+        (N, nx), sigma_norm None or (N,); a ValueError naming the array otherwise (rather
+        than a failure later, in metrics or pandas)."""
+        t, q = self.t, self.q
+        if t.ndim != 1 or t.size == 0:
+            raise ValueError(f"Result: t must be a non-empty 1-D array of times, got shape {t.shape}")
+        N = t.size
+        if q.ndim != 2 or q.shape[0] != N or q.shape[1] < 1:
+            raise ValueError(f"Result: q must have shape ({N}, n) to match t ({N} samples), got {q.shape}")
+        n = q.shape[1]
+        for k in ("dq", "q_ref", "dq_ref", "tau"):
+            a = getattr(self, k)
+            if a.shape != (N, n):
+                raise ValueError(f"Result: {k} must have shape ({N}, {n}) like q, got {a.shape}")
+        xc = self.controller_state
+        if xc.ndim != 2 or xc.shape[0] != N:
+            raise ValueError(f"Result: controller_state must have shape ({N}, nx), got {xc.shape}")
+        if self.sigma_norm is not None and np.shape(self.sigma_norm) != (N,):
+            raise ValueError(f"Result: sigma_norm must have shape ({N},) or be None, got {np.shape(self.sigma_norm)}")
 
     @property
     def ok(self) -> bool:

@@ -189,6 +189,22 @@ def refuse_robot_only_flags(args):
                          "give --robot NAME|URDF or drop " + ("it" if len(given) == 1 else "them"))
 
 
+#: the paper-arm-only flags and their defaults (the counterpart of ROBOT_ONLY_FLAGS)
+PAPER_ONLY_FLAGS = {"case": ("--case", 1)}
+
+
+def refuse_paper_only_flags(args):
+    """With ``--robot``, a flag of the paper's arm given another value than its default is
+    an error naming it (a robot starts at its home posture: ``--case`` would be ignored)."""
+    if getattr(args, "robot", None) is None:
+        return
+    given = [name for dest, (name, default) in PAPER_ONLY_FLAGS.items()
+             if hasattr(args, dest) and getattr(args, dest) != default]
+    if given:
+        raise ValueError(f"{', '.join(given)} applies to the paper's arm only (a --robot run starts at the robot's "
+                         "home posture, q0 = home, dq0 = 0); drop it or the --robot flag")
+
+
 def parse_sets(items, controller):
     """['NAME=VALUE', ...] -> dict; a malformed item is an error naming it."""
     out = {}

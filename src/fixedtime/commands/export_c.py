@@ -38,7 +38,6 @@ def register(sub):
 
 
 def run(args):
-    from .._io import ensure_writable_dir
     from ..controllers.factory import make_controller
     from ..export_c import export_c
     from ..plants import TwoLinkArm
@@ -70,7 +69,11 @@ def run(args):
                 if "length 2" in str(exc) else "")
         raise ValueError(f"{where}: {exc}{hint}") from None
     limit = _torque_limit(args.torque_limit)
-    ensure_writable_dir(args.out)
+    if args.anti_windup == "freeze" and limit is None:
+        # as RunOptions rules: without a limit the freeze could never act
+        raise ValueError("--anti-windup freeze needs --torque-limit (without a limit it could never act; "
+                         "give --torque-limit inf to export it explicitly unlimited)")
+    # export_c writes every file into a staging folder first: all of them or none land in --out
     written = export_c(ctrl, args.out, source=source, torque_limit=limit, anti_windup=args.anti_windup)
     print(f"{args.controller}: wrote {len(written)} files to {args.out} "
           f"(ft_export.h holds the gains and options); build the example with: make -C {args.out}")

@@ -9,7 +9,7 @@ from .._io import check_output, ensure_writable_dir
 from ..controllers.factory import controller_names, make_controller
 from ..simulate import simulate
 from ._run_options import (add_robot_arguments, add_run_option_arguments, add_scale_argument,
-                           refuse_robot_only_flags, robot_flags,
+                           refuse_paper_only_flags, refuse_robot_only_flags, robot_flags,
                            given_run_option_flags, parse_sets, run_options_from_args, scaled_true_plant, to_flags)
 from . import input_path
 
@@ -78,6 +78,7 @@ def run(args):
         args.out = check_output(args.out, kind="dir" if getattr(args, "scenario", None) is not None else "file", flag="--out")
     reject_with_scenario(args)
     refuse_robot_only_flags(args)
+    refuse_paper_only_flags(args)
     if getattr(args, "scenario", None) is not None:
         return run_scenario(args)
     options = run_options_from_args(args)

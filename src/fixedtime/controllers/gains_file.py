@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .._io import input_path, write_text
-from .factory import controller_names, make_controller
+from .factory import _lookup, controller_names, make_controller
 
 __all__ = ["read_gains_toml", "write_gains_toml"]
 
@@ -72,6 +72,16 @@ def read_gains_toml(path, controller: str | None = None):
     if nested:
         raise ValueError(f"gains file {str(path)!r} must be a flat table of gain = value; nested tables: {nested}")
     gains = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+    # a TOML string is text: only an option takes one (j_coeff = "printed"); a gain written
+    # Gamma = "0.02" would otherwise pass as the number the command line's --set parses
+    options = _lookup(name)[0].OPTIONS
+    quoted = [k for k, v in gains.items() if k not in options
+              and (isinstance(v, str) or (isinstance(v, tuple) and any(isinstance(x, str) for x in v)))]
+    if quoted:
+        k = quoted[0]
+        raise ValueError(f"gains file {str(path)!r}: {k} = {data[k]!r} is text (in quotes), but {k} is a number "
+                         f"of {name}; write it without quotes, e.g. {k} = "
+                         + (f"{data[k].strip()}" if isinstance(data[k], str) else "[1.5, 1.5]"))
     from ..plants import NLinkPlanarArm, TwoLinkArm
 
     # per-joint lists of n != 2 entries (a robot's gains): check them on an n-joint arm

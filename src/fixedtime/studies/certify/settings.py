@@ -275,9 +275,16 @@ class CertifySettings:
 
             name, base = CLOSED_LOOP_CONFIGS["ftnsm"]
             try:
-                make_controller(name, None, dict(base, **dict(pairs)))
+                ctrl = make_controller(name, None, dict(base, **dict(pairs)))
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"radius_controller_settings: {exc}") from None
+            # the ladder's 'paper' entry evaluates the controller at every RK stage: refuse here
+            # what its runs would refuse after the chunks before it were computed
+            if (self.radius_directions and "paper" in self.radius_steps
+                    and getattr(ctrl, "discretization", "explicit") == "implicit"):
+                raise ValueError("radius_controller_settings: discretization='implicit' is a sampled-controller "
+                                 "law, but radius_steps holds 'paper' (RK4 with the controller at every stage); "
+                                 "drop 'paper' from radius_steps or the implicit setting")
         object.__setattr__(self, "radius_controller_settings", pairs)
         if pairs and self.robot is not None:  # per-joint settings must fit the robot's joints
             from .case import case_of, controller
