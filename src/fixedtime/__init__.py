@@ -11,32 +11,53 @@ reproduction.
 ``import fixedtime`` does not need the optional Pinocchio library.
 """
 
-from ._cache import kernel_cache
-
-with kernel_cache():
-    # every module with compiled kernels is imported here, inside the cache context
-    from . import _kernels  # noqa: F401
-    from ._kernels import loop as _loop  # noqa: F401
-    from ._kernels import families as _families  # noqa: F401
-    from ._kernels import batch as _batch  # noqa: F401
-
-from .controllers import (ANFTSMC, ANFTSMCGains, AdaptiveFTNSM, ComputedTorque, CTCGains,
-                          FTNSMGains)
-from .controllers.factory import make_controller
-from .disturbances import (CallableDisturbance, PaperDisturbance, ScaledDisturbance,
-                           SinusoidalDisturbance, ZeroDisturbance)
-from .plants import NLinkPlanarArm, TwoLinkArm, TwoLinkParams
-from .references import (CallableReference, ConstantReference, PaperReference, QuinticReference,
-                         SinusoidReference)
-from .batch import BatchResult, simulate_batch
-from .options import RunOptions
-from .paper import paper_case
-from .results import Result
-from .simulate import simulate
-from .status import Status
-from .realtime import RealTimeController
+# ruff: noqa: F401  (the imports of _load_api are the package's API, bound through globals())
+from ._startup import version_only as _version_only
 
 __version__ = "0.1.0"
+
+
+def _load_api():
+    """Import the public API into this module (every module with compiled kernels inside the
+    cache context)."""
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True  # first: the imports below look attributes up on this module
+    try:
+        _import_api()
+    except BaseException:
+        _loaded = False
+        raise
+
+
+def _import_api():
+    from ._cache import kernel_cache
+
+    with kernel_cache():
+        # every module with compiled kernels is imported here, inside the cache context
+        from . import _kernels  # noqa: F401
+        from ._kernels import loop as _loop  # noqa: F401
+        from ._kernels import families as _families  # noqa: F401
+        from ._kernels import batch as _batch  # noqa: F401
+
+    from .controllers import (ANFTSMC, ANFTSMCGains, AdaptiveFTNSM, ComputedTorque, CTCGains,
+                              FTNSMGains)
+    from .controllers.factory import make_controller
+    from .disturbances import (CallableDisturbance, PaperDisturbance, ScaledDisturbance,
+                               SinusoidalDisturbance, ZeroDisturbance)
+    from .plants import NLinkPlanarArm, TwoLinkArm, TwoLinkParams
+    from .references import (CallableReference, ConstantReference, PaperReference, QuinticReference,
+                             SinusoidReference)
+    from .batch import BatchResult, simulate_batch
+    from .options import RunOptions
+    from .paper import paper_case
+    from .results import Result
+    from .simulate import simulate
+    from .status import Status
+    from .realtime import RealTimeController
+    globals().update({k: v for k, v in locals().items() if not k.startswith("__")})
+
 
 __all__ = [
     "simulate", "Result", "simulate_batch", "BatchResult", "RealTimeController", "RunOptions", "Status",
@@ -53,7 +74,16 @@ _LAZY = {"PinocchioRobot": (".plants.pinocchio", "PinocchioRobot"),
          "metrics": (".metrics", None), "bounds": (".bounds", None), "robots": (".robots", None)}
 
 
+_loaded = False
+if not _version_only():
+    _load_api()
+
+
 def __getattr__(name):
+    if not _loaded and not name.startswith("__"):
+        _load_api()
+        if name in globals():
+            return globals()[name]
     if name in _LAZY:
         import importlib
 

@@ -86,11 +86,13 @@ def csv_comments(res) -> list:
     ``t_stop`` and message (a diverged run is told from a short ok one), then its settings
     as JSON. ``pandas.read_csv(path, comment="#")`` and ``numpy.loadtxt`` skip them."""
     import json
+    import sys
 
-    from . import __version__
     from ._io import _plain
 
-    head = {"fixedtime": __version__, "status": str(res.status), "t_stop": float(res.t_stop),
+    # the package's version as _io's manifest reads it (importing the package here would close a circle)
+    version = getattr(sys.modules.get(__package__), "__version__", None)
+    head = {"fixedtime": version, "status": str(res.status), "t_stop": float(res.t_stop),
             "message": str(res.message or "")}
     return [f"result: {json.dumps(_plain(head))}",
             f"settings: {json.dumps(_plain(dict(res.settings)), default=str)}"]

@@ -73,7 +73,8 @@ def read_gains_toml(path, controller: str | None = None):
         raise ValueError(f"gains file {str(path)!r} must be a flat table of gain = value; nested tables: {nested}")
     gains = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
     # a TOML string is text: only an option takes one (j_coeff = "printed"); a gain written
-    # Gamma = "0.02" would otherwise pass as the number the command line's --set parses
+    # Gamma = "0.02" would otherwise pass as a number (make_controller parses the strings
+    # of the command line)
     options = _lookup(name)[0].OPTIONS
     quoted = [k for k, v in gains.items() if k not in options
               and (isinstance(v, str) or (isinstance(v, tuple) and any(isinstance(x, str) for x in v)))]
