@@ -45,13 +45,32 @@ ROBUSTNESS = ["robustness", "--quick", "--factor", "torque_limit", "--factor", "
     ("process", r"s +1/\d+ ", 0.7),
     ("process", r"writing to", 0.0),    # while the pool starts
     ("dask", r"s +1/\d+ ", 0.0),
+    ("ray", r"s +1/\d+ ", 0.0),        # ray.init installs a SIGTERM handler of its own: put back
 ])
 def test_robustness(tmp_path, executor, moment, delay):
+    if executor in ("dask", "ray"):
+        pytest.importorskip("distributed" if executor == "dask" else "ray")
     out = tmp_path / "rob"
     extra = [] if executor == "none" else ["--workers", "2"]
     r = terminate_when(ROBUSTNESS + ["--out", out, "--executor", executor, *extra], moment, delay=delay)
-    assert_clean_termination(r, "robustness", within=20.0 if executor == "dask" else 10.0)
+    assert_clean_termination(r, "robustness", within=20.0 if executor in ("dask", "ray") else 10.0)
     _nothing_partial(out)
+
+
+@pytest.mark.parametrize("executor", ["process", "dask"])
+def test_sigkill_leaves_no_worker(tmp_path, executor):
+    """SIGKILL runs no clean-up at all: the workers still end with the command (a pool's
+    workers through the kernel's parent-death signal, a local Dask cluster's with it)."""
+    import signal
+
+    if executor == "dask":
+        pytest.importorskip("distributed")
+    out = tmp_path / "rob"
+    r = terminate_when(ROBUSTNESS + ["--out", out, "--executor", executor, "--workers", "2"], r"s +1/\d+ ",
+                       sig=signal.SIGKILL)
+    assert r.signalled and r.returncode == -signal.SIGKILL
+    assert r.leftover == []
+    assert not (out / MANIFEST_NAME).exists()
 
 
 # --- certify -----------------------------------------------------------------------------

@@ -493,6 +493,23 @@ def _reach(kind, address, flag="address", timeout=CONNECT_TIMEOUT_S):
     return where
 
 
+def _python_sigterm():
+    """A function that puts back this process's SIGTERM handler: ``ray.init`` installs
+    Ray's own (it prints a stack dump and exits with 15), which would bypass the clean-up
+    the command line does on SIGTERM."""
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    before = signal.getsignal(signal.SIGTERM)
+
+    def restore():
+        if before is not None:
+            signal.signal(signal.SIGTERM, before)
+
+    return restore
+
+
 @contextmanager
 def open_executor(name: str = "process", *, workers: int | None = None, address: str | None = None):
     """Yield the executor named ``name`` (one of :data:`EXECUTORS`) and shut down
@@ -552,6 +569,7 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
     else:
         ray = _require("ray", "ray")
         started = False
+        keep = _python_sigterm()
         if not ray.is_initialized():
             if address is None:
                 ray.init(num_cpus=workers or (os.cpu_count() or 1), include_dashboard=False,
@@ -563,6 +581,7 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
             else:
                 ray.init(address=address, log_to_driver=False)
             started = True
+            keep()
         try:
             yield RayExecutor()
         finally:

@@ -23,7 +23,7 @@ def register(sub):
 
 
 def run(args) -> int:
-    from .._io import write_text
+    from .._io import atomic_paths
     from ..studies.bench import format_report, run_benchmark
 
     from .._io import check_output
@@ -41,8 +41,12 @@ def run(args) -> int:
                   "(run 'fixedtime bench' without --quick to measure).")
     print()
     print(table)
+    texts = {}
     if args.json is not None:
-        write_text(args.json, json.dumps(res, indent=2) + "\n")
+        texts[args.json] = json.dumps(res, indent=2) + "\n"
     if args.markdown is not None:
-        write_text(args.markdown, table + "\n")
+        texts[args.markdown] = table + "\n"
+    with atomic_paths(list(texts)) as tmps:  # both files or neither
+        for tmp, text in zip(tmps, texts.values()):
+            tmp.write_text(text)
     return 0
