@@ -264,3 +264,37 @@ def test_export_c_freeze_needs_a_torque_limit(tmp_path, capsys):
     assert "--anti-windup freeze needs --torque-limit" in capsys.readouterr().err
     assert not (tmp_path / "c").exists()
     assert main(["export-c", "--anti-windup", "freeze", "--torque-limit", "inf", "--out", str(tmp_path / "c")]) == 0
+
+
+# --- certify's estimate of the time left ------------------------------------------------------
+def test_certify_estimates_the_time_left_from_the_work_of_each_phase():
+    """The estimate weighs each chunk by its runs x RK4 steps: after the cheap reduced chunks
+    it does not say ~0 s while the radius ladder's fine rungs are still to run."""
+    from fixedtime.studies.certify import CertifySettings
+    from fixedtime.studies.certify.study import _WorkClock, chunk_work
+
+    s = CertifySettings(samples=100, closed_loop_samples=100, radius_directions=4, radius_steps=(1e-3, 1e-5),
+                        radius_iters=8, radius_t_final=2.0)
+    closed = chunk_work(dict(kind="closed", a=0, b=50), s)
+    assert closed == 50 * 25.0 / 1e-3
+    coarse = chunk_work(dict(kind="radius", step=1e-3, a=0, b=4), s)
+    fine = chunk_work(dict(kind="radius", step=1e-5, a=0, b=4), s)
+    assert fine == pytest.approx(100 * coarse) and coarse == pytest.approx(4 * 8 * 2.0 / 1e-3)
+    assert chunk_work(dict(kind="radius", step="paper", a=0, b=4), s) == pytest.approx(coarse)  # RK4 at dt
+    assert chunk_work(dict(kind="reduced", a=0, b=100), s) < 2 * closed
+    clock = _WorkClock(2 * closed + coarse + fine)
+    clock.t0 = time.perf_counter() - 10.0  # 10 s spent on the two closed-loop chunks
+    clock.did(2 * closed)
+    # by chunk count, 2 of 4 chunks done in 10 s would leave 10 s; by work about 26 s (the fine rung)
+    assert clock.left() == pytest.approx(10.0 * (coarse + fine) / (2 * closed), rel=0.05)
+    clock.skip(coarse)  # a reused chunk is no longer left and took no time
+    assert clock.left() == pytest.approx(10.0 * fine / (2 * closed), rel=0.05)
+
+
+def test_the_cli_progress_line_shows_that_estimate(capsys):
+    from fixedtime.commands.certify import _progress
+
+    _progress(2, 4, "closed ctc runs 0-9", 10.0, left=123.0)
+    assert "~  123 s left" in capsys.readouterr().err
+    _progress(2, 4, "closed ctc runs 0-9", 10.0)  # a caller without the estimate: by count
+    assert "~   10 s left" in capsys.readouterr().err

@@ -87,8 +87,10 @@ def register(sub):
     return p
 
 
-def _progress(done, total, label, seconds):
-    eta = seconds / done * (total - done) if done else float("nan")
+def _progress(done, total, label, seconds, left=None):
+    """One line per chunk; ``left``: the study's estimate of the seconds left, from the work
+    (runs x RK4 steps) of the chunks still to run in each phase, not from their count."""
+    eta = left if left is not None else (seconds / done * (total - done) if done else float("nan"))
     print(f"[{done:3d}/{total}] {label}  ({seconds:6.1f} s elapsed, ~{eta:5.0f} s left)", file=sys.stderr,
           flush=True)
 

@@ -13,7 +13,7 @@ from ...executors import map_chunks
 from ..._io import ensure_writable_dir, write_text
 from .chunks import _calibrate_band, _load_chunk, _run_chunk, _save_chunk, radius_grid
 from .reduced import reduced_times
-from .sampled import ladder_label, ray_directions
+from .sampled import ladder_label, ladder_run, ray_directions
 from .settings import SURFACES, CertifySettings, sample_initial_errors
 from .verdicts import summarize
 
@@ -112,6 +112,12 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
     results = {}
     counters = {"computed": 0, "reused": 0, "done": 0}
     t0 = time.perf_counter()
+    n_check_runs = s.dt_check_runs if s.dt_check_runs else 0
+    # the estimate of the time left: the work of every chunk in RK4 steps, each phase by its
+    # own size, so cheap reduced chunks and dear radius rungs do not count alike
+    clock = _WorkClock(sum(chunk_work(sp, s) for sp in specs)
+                       + len(s.configs) * chunk_work(dict(kind="dtcheck", a=0, b=n_check_runs), s))
+    tell = _progress_caller(progress, clock)
 
     def key(sp):
         return f"{sp['kind']}_{sp['name']}_{sp['a']:06d}_{sp['b']:06d}"
@@ -129,12 +135,15 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
                     results[k] = got
                     counters["reused"] += 1
                     counters["done"] += 1
+                    clock.skip(chunk_work(sp, s))
                     continue
             full = dict(sp, settings=sdict, threads=threads, e0=e0[sp["a"]:sp["b"]], de0=de0[sp["a"]:sp["b"]])
             pending.append((k, sp, full))
         if counters["reused"] and progress:
-            progress(counters["done"], total, f"reused {counters['reused']} chunks from {chunk_dir}",
-                     time.perf_counter() - t0)
+            clock.start()
+            tell(counters["done"], total, f"reused {counters['reused']} chunks from {chunk_dir}",
+                 time.perf_counter() - t0)
+        clock.start()
 
         def finish(k, sp, arrays):
             if chunk_dir is not None:
@@ -142,8 +151,9 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
             results[k] = arrays
             counters["computed"] += 1
             counters["done"] += 1
+            clock.did(chunk_work(sp, s))
             if progress:
-                progress(counters["done"], total, _label(sp, s), time.perf_counter() - t0)
+                tell(counters["done"], total, _label(sp, s), time.perf_counter() - t0)
 
         # in this process or on any executor; a chunk whose worker died is resubmitted
         map_chunks(executor, _run_chunk, [(full,) for _, _, full in pending],
@@ -188,12 +198,16 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
                 if chunk_dir is not None:
                     _save_chunk(chunk_dir / f"{k}.npz", got, meta(sp))
                 counters["computed"] += 1
-            elif got is not None:
-                counters["reused"] += 1
+                clock.did(chunk_work(sp, s))
+                clock.skip(chunk_work(dict(sp, b=n_check_runs - int(idx.size)), s))
+            else:
+                clock.skip(chunk_work(dict(sp, b=n_check_runs), s))
+                if got is not None:
+                    counters["reused"] += 1
             counters["done"] += 1
             if progress:
-                progress(counters["done"], total, f"dt/10 re-run of {idx.size} failed {c} runs",
-                         time.perf_counter() - t0)
+                tell(counters["done"], total, f"dt/10 re-run of {idx.size} failed {c} runs",
+                     time.perf_counter() - t0)
             data[f"{c}/dtcheck_index"] = idx
             data[f"{c}/dtcheck_status"] = (got["status"] if got is not None else np.zeros(0, np.int8))
             data[f"{c}/dtcheck_max_error"] = (got["max_error"] if got is not None else np.zeros(0))
@@ -249,6 +263,68 @@ def _part_specs(s):
     for a in range(0, s.continuous_samples, CONTINUOUS_CHUNK):
         out.append(dict(kind="continuous", name="ftnsm", a=a, b=min(a + CONTINUOUS_CHUNK, s.continuous_samples)))
     return out
+
+
+#: the cost of one RK4 step of each phase relative to a closed-loop step (the reduced
+#: dynamics integrate one scalar sliding variable; the continuous-time check takes
+#: error-controlled steps, several evaluations each)
+_PHASE_COST = {"closed": 1.0, "dtcheck": 1.0, "reduced": 0.05, "radius": 1.0, "grid": 1.0, "continuous": 6.0}
+
+
+def chunk_work(sp, s) -> float:
+    """The work of one chunk in closed-loop RK4 steps (runs x steps x the phase's cost)."""
+    kind = sp["kind"]
+    runs = sp["b"] - sp["a"]
+    if kind in ("closed", "reduced"):
+        steps = s.t_final / s.dt
+    elif kind == "dtcheck":
+        steps = s.t_final / (s.dt / 10)
+    elif kind in ("radius", "grid"):
+        dt = ladder_run(sp["step"], s.dt)[0]
+        runs *= s.radius_iters if kind == "radius" else s.radius_grid
+        steps = s.radius_t_final / dt
+    else:  # continuous
+        steps = s.continuous_t_final / s.dt
+    return float(runs * steps * _PHASE_COST.get(kind, 1.0))
+
+
+class _WorkClock:
+    """Seconds left = the time per unit of work so far x the work left."""
+
+    def __init__(self, total):
+        self.total, self.done, self.skipped, self.t0 = float(total), 0.0, 0.0, None
+
+    def start(self):
+        if self.t0 is None:
+            self.t0 = time.perf_counter()
+
+    def skip(self, work):  # a reused chunk: no time, no longer left
+        self.skipped += work
+
+    def did(self, work):
+        self.done += work
+
+    def left(self):
+        if self.t0 is None or self.done <= 0:
+            return float("nan")
+        rate = (time.perf_counter() - self.t0) / self.done
+        return max(0.0, rate * (self.total - self.done - self.skipped))
+
+
+def _progress_caller(progress, clock):
+    """``progress(done, total, label, seconds)``, with ``left=`` (the seconds left by the
+    work still to do) for a callback that takes it."""
+    if progress is None:
+        return None
+    import inspect
+
+    try:
+        takes_left = "left" in inspect.signature(progress).parameters
+    except (TypeError, ValueError):
+        takes_left = False
+    if not takes_left:
+        return progress
+    return lambda done, total, label, seconds: progress(done, total, label, seconds, left=clock.left())
 
 
 def _label(sp, s):
