@@ -22,7 +22,10 @@ def register(sub):
                     "chattering), rows.csv and a Markdown summary ROBUSTNESS.md.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", type=str, default="robustness", help="output folder")
-    p.add_argument("--quick", action="store_true", help="short horizon and few levels (seconds; for tests)")
+    p.add_argument("--quick", action="store_true",
+                   help="a smoke test, not a result: a 3 s horizon and few levels (113 runs); about 10-30 s on "
+                        "2 cores once the compiled kernels are cached, a minute or more on a first run, "
+                        "which compiles them")
     p.add_argument("--factor", action="append", choices=tuple(R.FACTORS), default=None,
                    help="run only this factor (repeatable); default: all")
     p.add_argument("--robot", default=None, metavar="NAME",
