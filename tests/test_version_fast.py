@@ -12,7 +12,9 @@ from sigterm_helpers import env
 
 import fixedtime
 
-HEAVY = ("numba", "numpy", "fixedtime._kernels", "fixedtime.simulate", "fixedtime.controllers", "fixedtime.commands")
+#: the engine (compiled kernels or the C extension) and every numerical module
+HEAVY = ("numba", "numpy", "fixedtime._kernels", "fixedtime._engine", "fixedtime._core", "fixedtime.simulate",
+         "fixedtime.controllers", "fixedtime.commands")
 
 
 def _imported(argv):
@@ -42,7 +44,7 @@ def test_the_console_script_version(tmp_path):
 @pytest.mark.parametrize("argv", [["-m", "fixedtime", "--help"], ["-c", "import fixedtime; print(fixedtime.simulate)"]])
 def test_other_starts_import_the_package_as_before(argv):
     out, rc, mods = _imported(argv)
-    assert rc == 0 and "fixedtime._kernels.loop" in mods, out
+    assert rc == 0 and {"fixedtime.simulate", "fixedtime.batch", "fixedtime.realtime"} <= set(mods), out
 
 
 def test_a_version_only_process_still_reaches_the_api():
