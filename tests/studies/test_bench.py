@@ -92,16 +92,21 @@ def test_bench_quick_runs_end_to_end_and_writes_json(tmp_path, capsys):
     assert 0 < res["realtime"]["median_us"] <= res["realtime"]["p99_us"]
     assert res["startup"]["warm_s"] > 0 and res["startup"]["cold_s"] is None
     assert res["memory"]["peak_rss_mib"] >= res["memory"]["baseline_rss_mib"] > 0
-    # the seven targets of the Python core, four of the Panda (Pinocchio is installed on every CI
-    # machine; a quick run measures no cold start) and the exported C step (so is a C compiler)
-    assert len(res["targets"]) == 12
-    assert res["c_step"]["median_ns"] > 0 and "C step" in res["targets"][-1]["target"]
+    # a smoke test is judged against no target: no verdict in the file or on the screen
+    assert res["targets"] == []
+    assert "MISSED" not in printed and "| met |" not in printed and "smoke test" in printed
+    # its numbers still fill every row of the targets' table: the seven of the Python core,
+    # four of the Panda (Pinocchio is installed on every CI machine; a quick run measures no
+    # cold start) and the exported C step (so is a C compiler)
+    targets = evaluate_targets(res)
+    assert len(targets) == 12
+    assert res["c_step"]["median_ns"] > 0 and "C step" in targets[-1]["target"]
     rb = res["robot"]
     assert rb["robot"] == "panda" and rb["n_dof"] == 7 and rb["status"] == "ok"
     assert 0 < rb["kernel_s"] and 0 < rb["paper_kernel_s"] and rb["python_status"] == "ok"
     assert rb["compiled_speedup"] > 1.0 and rb["forward_us"] > 0
     assert [r["ok"] for r in rb["batch"]] == [r["B"] for r in rb["batch"]]
-    assert sum("panda" in r["target"] for r in res["targets"]) == 4
+    assert sum("panda" in r["target"] for r in targets) == 4
     assert md.read_text().strip() in printed
     assert "QUICK MODE" in printed
 
