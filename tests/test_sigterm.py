@@ -131,3 +131,16 @@ def test_bench(tmp_path, moment):
     r = terminate_when(["bench", "--quick", "--json", tmp_path / "b.json"], moment, delay=0.2)
     assert_clean_termination(r, "bench")
     assert not (tmp_path / "b.json").exists()
+
+
+def test_tune_ctrl_c_fails_the_trial_too(tmp_path):
+    """Ctrl-C (SIGINT) is held back inside Optuna's bookkeeping like SIGTERM: exit 130,
+    "interrupted", and no trial left RUNNING."""
+    import signal
+
+    out = tmp_path / "t"
+    r = terminate_when(TUNE + ["--out", out], r"trial +1 ", delay=0.003, sig=signal.SIGINT)
+    assert r.signalled and r.returncode == 130, r.stderr
+    assert r.after == ["fixedtime tune: interrupted"], r.stderr
+    assert "Traceback" not in r.stderr and r.leftover == []
+    assert "RUNNING" not in _states(out / "study.db")

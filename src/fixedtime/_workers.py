@@ -112,23 +112,40 @@ def _raise_pending():
     signum = _defer["pending"]
     if signum is not None:
         _defer["pending"] = None
+        if signum == signal.SIGINT:
+            raise KeyboardInterrupt
         raise Terminated(f"terminated by signal {signum}")
+
+
+def _on_sigint(signum, frame):
+    """Ctrl-C inside a :func:`sigterm_deferred` block: noted like SIGTERM (a second one
+    interrupts at once)."""
+    if _defer["depth"] > 0 and _defer["pending"] is None:
+        _defer["pending"] = signum
+        return
+    raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
 def sigterm_deferred():
-    """Hold SIGTERM back while third-party code that cannot be interrupted at any
-    byte runs (Optuna's bookkeeping of a trial in its database, say): the signal is
-    raised as :class:`Terminated` when the block ends, or inside it where the caller
-    says it is safe (:func:`sigterm_allowed`). Main thread only; elsewhere a no-op."""
+    """Hold SIGTERM and Ctrl-C back while third-party code that cannot be interrupted
+    at any byte runs (Optuna's bookkeeping of a trial in its database, say): the signal
+    is raised (:class:`Terminated`, KeyboardInterrupt) when the block ends, or inside it
+    where the caller says it is safe (:func:`sigterm_allowed`). Main thread only;
+    elsewhere a no-op."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    old_int = None
+    if _defer["depth"] == 0 and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        old_int = signal.signal(signal.SIGINT, _on_sigint)
     _defer["depth"] += 1
     try:
         yield
     finally:
         _defer["depth"] -= 1
+        if old_int is not None:
+            signal.signal(signal.SIGINT, old_int)
     if _defer["depth"] == 0:
         _raise_pending()
 
