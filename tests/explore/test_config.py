@@ -259,7 +259,7 @@ def test_explore_robot_errors_are_one_line(capsys):
     assert "unknown robot 'no_such_robot'" in err and "panda" in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
     assert cli.main(["explore", "--robot", "panda", "--mass-error", "1.5", "--no-browser"]) == 2
-    assert "mass_error must be in (-1, 1)" in capsys.readouterr().err
+    assert "--mass-error must be in (-1, 1)" in capsys.readouterr().err  # the flag, not the argument
     assert cli.main(["explore", "--lock", "panda_joint7", "--no-browser"]) == 2
     assert "--lock applies to --robot runs only" in capsys.readouterr().err
 
