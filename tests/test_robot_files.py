@@ -104,6 +104,7 @@ def test_every_robot_command_refuses_the_file_before_running(tmp_path, capfd, co
     rc = main(argv)
     out, err = capfd.readouterr()
     assert rc == 2, (out, err)
+    assert out == "", out  # not even a first progress line
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "link 'l1'" in lines[0] and "not finite" in lines[0], err
     assert not (tmp_path / "out" / "MANIFEST.json").exists()

@@ -54,6 +54,10 @@ def run(args):
         changes["robot"] = args.robot
     if changes:
         cfg = replace(cfg, **changes)
+    if cfg.robot is not None:  # the robot file read (and refused if wrong) before the first line and the pool
+        from ..plants.pinocchio import PinocchioRobot
+
+        PinocchioRobot(cfg.robot)
     t0 = time.perf_counter()
     with executor_from_args(args) as ex:  # its flags checked before the first line is printed
         _say(f"writing to {out}; horizon {cfg.t_final:g} s, factors: {', '.join(cfg.factors)}")
