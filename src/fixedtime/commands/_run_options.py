@@ -164,6 +164,16 @@ ROBOT_ONLY_FLAGS = {"mass_error": ("--mass-error", 0.1), "lock": ("--lock", None
                     "scale_gains": ("--scale-gains", False)}
 
 
+#: the library's names of the robot settings, and the flags that set them
+ROBOT_FLAG_NAMES = {"locked_joints": "--lock", "mass_error": "--mass-error", "amplitude": "--amplitude",
+                    "omega": "--omega", "disturbance_scale": "--disturbance"}
+
+
+def robot_flags(message: str) -> str:
+    """Rewrite the robot settings' names in a library error message as their flags."""
+    return names_to_flags(message, ROBOT_FLAG_NAMES)
+
+
 def refuse_robot_only_flags(args):
     """Without ``--robot``, a robot-only flag given with another value than its default is an
     error naming it (the paper's arm takes its model error, reference and disturbance from the
@@ -177,6 +187,22 @@ def refuse_robot_only_flags(args):
         raise ValueError(f"{', '.join(given)} appl{'ies' if len(given) == 1 else 'y'} to --robot runs only (the "
                          "paper's arm takes its model error, reference and disturbance from the paper); "
                          "give --robot NAME|URDF or drop " + ("it" if len(given) == 1 else "them"))
+
+
+#: the paper-arm-only flags and their defaults (the counterpart of ROBOT_ONLY_FLAGS)
+PAPER_ONLY_FLAGS = {"case": ("--case", 1)}
+
+
+def refuse_paper_only_flags(args):
+    """With ``--robot``, a flag of the paper's arm given another value than its default is
+    an error naming it (a robot starts at its home posture: ``--case`` would be ignored)."""
+    if getattr(args, "robot", None) is None:
+        return
+    given = [name for dest, (name, default) in PAPER_ONLY_FLAGS.items()
+             if hasattr(args, dest) and getattr(args, dest) != default]
+    if given:
+        raise ValueError(f"{', '.join(given)} applies to the paper's arm only (a --robot run starts at the robot's "
+                         "home posture, q0 = home, dq0 = 0); drop it or the --robot flag")
 
 
 def parse_sets(items, controller):

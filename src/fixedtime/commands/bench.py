@@ -16,13 +16,14 @@ def register(sub):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--json", type=str, default=None, metavar="FILE", help="also write every number as JSON")
     p.add_argument("--quick", action="store_true",
-                   help="shrink every size (seconds instead of minutes; a smoke test, not a measurement)")
+                   help="shrink every size (about a minute instead of many; a smoke test: nothing is judged "
+                        "against the targets)")
     p.add_argument("--markdown", type=str, default=None, metavar="FILE", help="also write the table as Markdown")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from .._io import write_text
+    from .._io import atomic_paths
     from ..studies.bench import format_report, run_benchmark
 
     from .._io import check_output
@@ -34,10 +35,18 @@ def run(args) -> int:
         raise ValueError("--json and --markdown name the same file")
     res = run_benchmark(quick=args.quick, log=lambda msg: print(msg, flush=True))
     table = format_report(res)
+    if args.quick:  # no verdicts: drop the targets' table, which has no rows
+        table = table.replace("\n\n| target | measured | limit |  |\n|---|---|---|---|", "")
+        table += ("\n\n--quick is a smoke test: its shrunk sizes are not judged against the targets "
+                  "(run 'fixedtime bench' without --quick to measure).")
     print()
     print(table)
+    texts = {}
     if args.json is not None:
-        write_text(args.json, json.dumps(res, indent=2) + "\n")
+        texts[args.json] = json.dumps(res, indent=2) + "\n"
     if args.markdown is not None:
-        write_text(args.markdown, table + "\n")
+        texts[args.markdown] = table + "\n"
+    with atomic_paths(list(texts)) as tmps:  # both files or neither
+        for tmp, text in zip(tmps, texts.values()):
+            tmp.write_text(text)
     return 0

@@ -80,15 +80,17 @@ def register(sub):
     g.add_argument("--torque-limit", type=float, default=None,
                    help="actuator limit [N m] of the physical radius, every joint (0: skip it; default: 300 on the "
                         "paper's arm, the URDF's effort limits per joint with --robot)")
-    add_executor_arguments(p, default="process", workers_default=2)
+    add_executor_arguments(p)
     p.add_argument("--resume", action="store_true", help="reuse the chunks already in OUT/chunks")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.set_defaults(func=run)
     return p
 
 
-def _progress(done, total, label, seconds):
-    eta = seconds / done * (total - done) if done else float("nan")
+def _progress(done, total, label, seconds, left=None):
+    """One line per chunk; ``left``: the study's estimate of the seconds left, from the work
+    (runs x RK4 steps) of the chunks still to run in each phase, not from their count."""
+    eta = left if left is not None else (seconds / done * (total - done) if done else float("nan"))
     print(f"[{done:3d}/{total}] {label}  ({seconds:6.1f} s elapsed, ~{eta:5.0f} s left)", file=sys.stderr,
           flush=True)
 

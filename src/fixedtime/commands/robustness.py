@@ -22,14 +22,17 @@ def register(sub):
                     "chattering), rows.csv and a Markdown summary ROBUSTNESS.md.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", type=str, default="robustness", help="output folder")
-    p.add_argument("--quick", action="store_true", help="short horizon and few levels (seconds; for tests)")
+    p.add_argument("--quick", action="store_true",
+                   help="a smoke test, not a result: a 3 s horizon and few levels (113 runs); about 10-30 s on "
+                        "2 cores once the compiled kernels are cached, a minute or more on a first run, "
+                        "which compiles them")
     p.add_argument("--factor", action="append", choices=tuple(R.FACTORS), default=None,
                    help="run only this factor (repeatable); default: all")
     p.add_argument("--robot", default=None, metavar="NAME",
                    help="sweep a URDF robot (example-robot-data name such as panda, ur5, or a URDF path) "
                         "instead of the paper's arm; robust gains scaled by kappa")
     p.add_argument("--seeds", type=int, default=None, help="noise seeds per level (default 3, quick 2)")
-    add_executor_arguments(p, default="none")
+    add_executor_arguments(p)
     p.set_defaults(func=run)
     return p
 
@@ -51,6 +54,10 @@ def run(args):
         changes["robot"] = args.robot
     if changes:
         cfg = replace(cfg, **changes)
+    if cfg.robot is not None:  # the robot file read (and refused if wrong) before the first line and the pool
+        from ..plants.pinocchio import PinocchioRobot
+
+        PinocchioRobot(cfg.robot)
     t0 = time.perf_counter()
     with executor_from_args(args) as ex:  # its flags checked before the first line is printed
         _say(f"writing to {out}; horizon {cfg.t_final:g} s, factors: {', '.join(cfg.factors)}")
