@@ -1,6 +1,6 @@
 """Plumbing shared by every study and figure: number formatting, Markdown
-tables, JSON-safe conversion, figure saving, the colour table and atomic
-writes. Studies (``fixedtime.studies``) and figures (``fixedtime.plotting``)
+tables, JSON-safe conversion, figure saving in each format and atomic
+writes (the figures' look is :mod:`fixedtime.plotting.style`). Studies (``fixedtime.studies``) and figures (``fixedtime.plotting``)
 both build on this module; it imports nothing of theirs.
 """
 
@@ -15,8 +15,8 @@ import numpy as np
 
 from ._io import atomic_path, check_output, ensure_writable_dir, write_text, writing_folder
 
-__all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table", "save_figure",
-           "FIGURE_LOCK", "figure_maker", "COLOR_CYCLE", "STYLE_CYCLE", "CONTROLLER_COLORS", "color_of",
+__all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table", "save_figure", "save_figures",
+           "FIGURE_LOCK", "figure_maker", "FIGURE_FORMATS", "DEFAULT_FORMATS", "FIGURE_DPI", "parse_formats",
            "atomic_path", "write_text", "ensure_writable_dir", "check_output", "writing_folder"]
 
 
@@ -101,23 +101,30 @@ def md_table(header, rows, *, escape=True) -> str:
 
 
 # ---- figures -------------------------------------------------------------------------------
-#: colour cycle of the line plots (k-th series), and its line styles
-COLOR_CYCLE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
-STYLE_CYCLE = ("-", "-", "-", "--", "-.", ":")
-
-#: one colour per controller / variant / sliding variable, the same in every study's figures
-CONTROLLER_COLORS = {
-    "ctc": "tab:blue", "CTC": "tab:blue",
-    "anftsmc": "tab:orange", "ANFTSMC": "tab:orange",
-    "ftnsm": "tab:green", "FTNSM": "tab:green",
-    "ftnsm_printed": "tab:red", "FTNSM printed": "tab:red",
-    "huang_jia": "tab:red", "ni": "tab:purple",
-}
+#: the file formats a figure can be written in (``--format``), and the default
+FIGURE_FORMATS = ("png", "pdf", "svg")
+DEFAULT_FORMATS = ("png", "pdf")
+#: raster resolution of the PNG figures [dots per inch]
+FIGURE_DPI = 300
 
 
-def color_of(name, k=0):
-    """The colour of a controller / variant name, else the k-th cycle colour."""
-    return CONTROLLER_COLORS.get(name, COLOR_CYCLE[k % len(COLOR_CYCLE)])
+def parse_formats(formats):
+    """``"pdf,png"`` or an iterable of names -> a tuple of distinct formats in the order
+    given (None: :data:`DEFAULT_FORMATS`); an unknown or empty format raises ValueError."""
+    if formats is None:
+        return DEFAULT_FORMATS
+    items = formats.split(",") if isinstance(formats, str) else list(formats)
+    out = []
+    for f in items:
+        f = str(f).strip().lower().lstrip(".")
+        if f not in FIGURE_FORMATS:
+            raise ValueError(f"figure format must be one of {', '.join(FIGURE_FORMATS)} (comma-separated), "
+                             f"got {f!r} in {formats!r}")
+        if f not in out:
+            out.append(f)
+    if not out:
+        raise ValueError(f"give at least one figure format of {', '.join(FIGURE_FORMATS)}")
+    return tuple(out)
 
 
 #: Matplotlib is not thread-safe: its pyplot figure registry and its shared text
@@ -140,12 +147,82 @@ def figure_maker(fn):
     return locked
 
 
-def save_figure(fig, path, dpi=110):
-    """Write ``fig`` as PNG to ``path`` atomically and close it; returns ``path``."""
+def save_figures(fig, path, formats=None, dpi=FIGURE_DPI):
+    """Write ``fig`` once per format (``path`` with its suffix replaced: ``fig05.png``,
+    ``fig05.pdf``, ...), each atomically, at the figure's own size (no cropping, so its
+    width is the column width it was drawn for), PNG at ``dpi``; close it and return the
+    paths written, in the order of ``formats`` (None: :data:`DEFAULT_FORMATS`)."""
     import matplotlib.pyplot as plt
+    from pathlib import Path
 
+    formats = parse_formats(formats)
+    path = Path(path)
+    stem = path.with_suffix("") if path.suffix.lstrip(".").lower() in FIGURE_FORMATS else path
+    paths = []
     with FIGURE_LOCK:
-        with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, format="png", dpi=dpi)
-        plt.close(fig)
-    return path
+        try:
+            for f in formats:
+                p = stem.with_name(stem.name + "." + f)
+                with atomic_path(p, suffix="." + f) as tmp:
+                    fig.savefig(tmp, format=f, dpi=dpi, metadata=_metadata(f))
+                paths.append(p)
+        finally:
+            plt.close(fig)
+    return paths
+
+
+def _metadata(fmt_):
+    # no creation date: the same figure gives the same file
+    return {"pdf": {"CreationDate": None}, "svg": {"Date": None}, "png": {}}[fmt_]
+
+
+def save_figure(fig, path, dpi=FIGURE_DPI, formats=("png",)):
+    """Write ``fig`` as :func:`save_figures` does (by default as PNG only) and return the
+    first path written."""
+    return save_figures(fig, path, formats=formats, dpi=dpi)[0]
+
+
+# ---- provenance ----------------------------------------------------------------------------
+def provenance() -> dict:
+    """What a report says about where it came from: package version, git commit of the
+    source tree (None when not run from a checkout), UTC date, machine (CPU model,
+    logical CPUs, platform, Python, NumPy) and the 1-minute load average at the call."""
+    import datetime
+    import os
+    import platform
+    import subprocess
+    from pathlib import Path
+
+    from . import __version__
+
+    commit = None
+    src = Path(__file__).resolve().parent
+    try:
+        p = subprocess.run(["git", "-C", str(src), "rev-parse", "--short=12", "HEAD"], capture_output=True,
+                           text=True, timeout=5, check=False)
+        if p.returncode == 0 and p.stdout.strip():
+            commit = p.stdout.strip()
+            d = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--untracked-files=no", "--", "."],
+                               capture_output=True, text=True, timeout=5, check=False)
+            if d.returncode == 0 and d.stdout.strip():
+                commit += " (with local changes)"
+    except (OSError, subprocess.SubprocessError):
+        commit = None
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cpus = os.cpu_count()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return {"fixedtime": __version__, "commit": commit,
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "cpu": cpu, "cpus": cpus, "platform": platform.platform(), "python": platform.python_version(),
+            "numpy": np.__version__, "load_average": load}

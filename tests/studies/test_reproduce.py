@@ -1,5 +1,6 @@
-"""``fixedtime reproduce`` on a short horizon: every promised file is written and
-the report's tables agree with metrics.json."""
+"""``fixedtime reproduce`` on a short horizon: every promised file is written (each
+figure in each requested format, the PDF a readable PDF at a journal column width),
+the report's tables agree with metrics.json, and no figure text is under 8 pt."""
 
 import csv
 import json
@@ -11,11 +12,13 @@ import pytest
 from fixedtime import cli
 from fixedtime._report import fmt, from_json_number
 
-FIGURES = ["fig04_tracking.png", "fig05_errors.png", "fig06_control_ctc.png", "fig07_control_anftsmc.png",
-           "fig08_control_ftnsm.png", "fig09_tracking_cases.png", "fig10_errors_cases.png",
-           "fig04_tracking_printed.png", "fig05_errors_printed.png", "fig08_control_ftnsm_printed.png",
-           "fig09_tracking_cases_printed.png", "fig10_errors_cases_printed.png",
-           "fig07_anftsmc_printed_divergence.png", "readings_errors.png", "theorem1_check.png"]
+STEMS = ["fig04_tracking", "fig05_errors", "fig06_control_ctc", "fig07_control_anftsmc",
+         "fig08_control_ftnsm", "fig09_tracking_cases", "fig10_errors_cases",
+         "fig04_tracking_printed", "fig05_errors_printed", "fig08_control_ftnsm_printed",
+         "fig09_tracking_cases_printed", "fig10_errors_cases_printed",
+         "fig07_anftsmc_printed_divergence", "readings_errors", "theorem1_check"]
+FIGURES = [s + ".png" for s in STEMS]
+MAGIC = {"png": b"\x89PNG\r\n\x1a\n", "pdf": b"%PDF-", "svg": b"<?xml"}
 
 
 @pytest.fixture(scope="module")
@@ -25,11 +28,30 @@ def out(tmp_path_factory):
     return d
 
 
-def md_table(md, first_header):
-    """Rows (lists of cells) of the Markdown table whose first header cell is ``first_header``."""
+def pdf_pages(data: bytes):
+    """What a PDF reader checks first, done independently of matplotlib: the header, the
+    cross-reference table that ``startxref`` points at, every in-use object found at its
+    offset, and the page sizes [pt] (MediaBox). Raises AssertionError where it fails."""
+    assert data.startswith(b"%PDF-1.") and data.rstrip().endswith(b"%%EOF")
+    start = int(re.findall(rb"startxref\s+(\d+)\s+%%EOF", data)[-1])
+    assert data[start:start + 4] == b"xref", "startxref does not point at the xref table"
+    head = re.match(rb"xref\s+(\d+)\s+(\d+)\s+", data[start:])
+    first, count = int(head.group(1)), int(head.group(2))
+    table = data[start + head.end():start + head.end() + 20 * count]
+    for k in range(count):
+        entry = table[20 * k:20 * k + 20]
+        off, _, kind = entry[:10], entry[11:16], entry[17:18]
+        if kind == b"n":
+            assert re.match(rb"%d 0 obj" % (first + k), data[int(off):int(off) + 20]), f"object {first + k}"
+    return [tuple(float(x) for x in m) for m in re.findall(
+        rb"/MediaBox\s*\[\s*0\s+0\s+([\d.]+)\s+([\d.]+)\s*\]", data)]
+
+
+def md_table(md, first_header, nth=0):
+    """Rows (lists of cells) of the ``nth`` Markdown table whose first header cell is ``first_header``."""
     lines = md.splitlines()
     for k, ln in enumerate(lines):
-        if ln.startswith("| " + first_header + " |"):
+        if ln.startswith("| " + first_header + " |") and (nth := nth - 1) < 0:
             rows = []
             for row in lines[k + 2:]:
                 if not row.startswith("|"):
@@ -43,8 +65,10 @@ def test_every_promised_file_is_written(out):
     for name in ["REPORT.md", "REPORT.html", "metrics.csv", "metrics.json", "bounds.json"] + FIGURES:
         p = out / name
         assert p.is_file() and p.stat().st_size > 0, name
-    for name in FIGURES:
-        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for stem in STEMS:                       # the default formats: png and pdf
+        for kind in ("png", "pdf"):
+            assert (out / f"{stem}.{kind}").read_bytes()[:len(MAGIC[kind])] == MAGIC[kind], (stem, kind)
+        assert not (out / f"{stem}.svg").exists()
     md = (out / "REPORT.md").read_text()
     for name in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md):
         assert (out / name).is_file()
@@ -53,10 +77,86 @@ def test_every_promised_file_is_written(out):
     assert not list(out.glob(".*"))          # no temporary files left behind
 
 
+def test_every_pdf_opens_at_a_journal_column_width(out):
+    from fixedtime.plotting import ONE_COLUMN, TWO_COLUMN
+
+    for stem in STEMS:
+        pages = pdf_pages((out / f"{stem}.pdf").read_bytes())
+        assert len(pages) == 1, stem
+        w, h = pages[0]
+        assert min(abs(w - 72 * ONE_COLUMN), abs(w - 72 * TWO_COLUMN)) < 0.5, (stem, w)
+        assert 0.2 * w < h < 1.5 * w, (stem, w, h)
+        # the PNG is the same figure at 300 dpi
+        png = (out / f"{stem}.png").read_bytes()
+        pw, ph = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+        assert pw == round(300 * w / 72) and abs(ph - 300 * h / 72) <= 1, (stem, pw, ph, w, h)
+
+
+def test_the_format_flag_writes_each_requested_format(tmp_path, monkeypatch):
+    """--format svg,pdf: every figure in exactly those formats, none in PNG; the report shows
+    the SVG; a bad format is refused before anything runs."""
+    import pickle
+
+    from fixedtime.studies import reproduce as R
+
+    data = R.run(R.ReproduceSettings(t_final=0.5, timing_repeats=1))
+    R.write(pickle.loads(pickle.dumps(data)), tmp_path / "svg", formats="svg,pdf")
+    for stem in STEMS:
+        assert (tmp_path / "svg" / f"{stem}.svg").read_bytes()[:5] == MAGIC["svg"]
+        pdf_pages((tmp_path / "svg" / f"{stem}.pdf").read_bytes())
+        assert not (tmp_path / "svg" / f"{stem}.png").exists()
+    html = (tmp_path / "svg" / "REPORT.html").read_text()
+    assert html.count("data:image/svg+xml;base64,") == len(STEMS)
+    with pytest.raises(ValueError, match="png, pdf, svg"):
+        R.write(data, tmp_path / "bad", formats="png,jpg")
+    assert cli.main(["reproduce", "--t-final", "2", "--format", "eps", "--out", str(tmp_path / "cli")]) == 2
+    assert not (tmp_path / "cli" / "metrics.json").exists()
+
+
+def test_no_figure_text_is_under_8_pt(tmp_path, monkeypatch):
+    """Every figure of the reproduction is one or two journal columns wide and its smallest
+    text, as matplotlib will draw it, is at least 8 pt at that width; REPORT.html states both."""
+    import importlib
+
+    import matplotlib.text
+
+    from fixedtime import _report
+    from fixedtime.plotting import ONE_COLUMN, TWO_COLUMN
+    from fixedtime.studies import reproduce as R
+    W = importlib.import_module("fixedtime.studies.reproduce.write")
+
+    seen = {}
+    real = _report.save_figures
+
+    def spy(fig, path, formats=None, dpi=300):
+        fig.canvas.draw()
+        sizes = [(t.get_fontsize(), t.get_text()) for t in fig.findobj(matplotlib.text.Text)
+                 if t.get_visible() and t.get_text().strip()]
+        seen[path.name] = (fig.get_size_inches()[0], min(sizes))
+        return real(fig, path, formats=formats, dpi=dpi)
+
+    monkeypatch.setattr(W, "save_figures", spy)
+    data = R.run(R.ReproduceSettings(t_final=0.5, timing_repeats=1))
+    R.write(data, tmp_path, formats="png")
+    assert sorted(seen) == sorted(STEMS)
+    for name, (width, (size, text)) in seen.items():
+        assert width in (ONE_COLUMN, TWO_COLUMN), (name, width)
+        assert size >= 8.0, f"{name}: {text!r} is {size} pt"
+    html = (tmp_path / "REPORT.html").read_text()
+    stated = re.findall(r"data-width-in='([\d.]+)' data-min-text-pt='([\d.]+)'", html)
+    assert len(stated) == len(STEMS) and all(float(p) >= 8.0 for _, p in stated)
+
+
 def test_metrics_table_agrees_with_metrics_json(out):
     data = json.loads((out / "metrics.json").read_text())
     md = (out / "REPORT.md").read_text()
-    header, rows = md_table(md, "run")
+    # the report splits the metrics into parts that fit the page; joined by run they are the full table
+    parts = [md_table(md, "run", nth=k) for k in range(2)]
+    assert [len(h) for h, _ in parts] == [9, 11]
+    header = parts[0][0][:8] + parts[1][0][1:] + parts[0][0][8:]
+    rows = [a[:8] + b[1:] + a[8:] for a, b in zip(parts[0][1], parts[1][1])]
+    assert all(a[0] == b[0] for a, b in zip(parts[0][1], parts[1][1]))
+    assert header[2] == "RMS e1" and header[8] == "peak tau1" and header[-1] == "wall [ms]"
     assert len(rows) == len(data["runs"])
     keys = [("rms_error", 2), ("max_error", 2), ("convergence_time", 2), ("peak_tau", 2), ("tv_rate", 2),
             ("hf_rms", 2), ("hf_rms_no_dist", 2), ("effort", 2)]
@@ -80,10 +180,18 @@ def test_metrics_table_agrees_with_metrics_json(out):
 def test_claims_table_agrees_with_metrics_json(out):
     data = json.loads((out / "metrics.json").read_text())
     md = (out / "REPORT.md").read_text()
-    _, rows = md_table(md, "#")
-    assert [int(r[0]) for r in rows] == [1, 2, 3, 4, 5, 6]
-    for row, c in zip(rows, data["claims"]):
-        assert row[3] == f"**{c['default']['verdict']}**" and row[5] == f"**{c['printed']['verdict']}**"
+    header, rows = md_table(md, "#")
+    assert header[2:] == ["reading", "verdict", "deciding value", "value", "threshold", "margin"]
+    assert len(rows) == 2 * len(data["claims"])       # a verdict cell per claim and reading
+    for k, c in enumerate(data["claims"]):
+        for row, rd in zip(rows[2 * k:2 * k + 2], ("default", "printed")):
+            assert row[2] == rd and row[3] == f"**{c[rd]['verdict']}**"
+            # the deciding value is the margin nearest to its threshold, printed with it
+            near = min(c[rd]["margins"], key=lambda m: -1 if m["margin"] is None else abs(from_json_number(m["margin"])))
+            assert row[4] == near["name"] and row[6] == fmt(near["threshold"], 3)
+            assert row[5] == fmt(from_json_number(near["value"]), 3)
+        assert rows[2 * k][0] == f"[{c['id']}](#claim-{c['id']}-in-detail)" and rows[2 * k + 1][0] == ""
+        assert f"### Claim {c['id']} in detail" in md
         for rd in ("default", "printed"):
             v = c[rd]
             assert v["verdict"] in ("holds", "fails", "partly", "borderline")
@@ -96,6 +204,8 @@ def test_claims_table_agrees_with_metrics_json(out):
                 if math.isfinite(x) and "spread" not in m:
                     assert m["borderline"] == (abs(x - m["threshold"]) <= 0.1 * abs(m["threshold"]))
                 assert f"vs {fmt(m['threshold'], 4)}" in v["measured"]
+                cell = m["name"].replace("|", "\\|")
+                assert f"| {cell} | {fmt(from_json_number(m['value']), 4)} |" in md   # in the detail
     # claim 1's verdict follows from the RMS numbers in metrics.json
     rms = {k: [from_json_number(x) for x in data["runs"][k]["metrics"]["rms_error"]] for k in ("ctc", "anftsmc", "ftnsm")}
     n_ok = sum(rms["ftnsm"][i] < rms["anftsmc"][i] for i in range(2)) + sum(

@@ -7,6 +7,7 @@ import sys
 import time
 
 from .._io import check_output
+from . import add_format_flag, formats_from_args
 from ._executor import add_executor_arguments, chunk_threads, executor_from_args
 
 
@@ -29,6 +30,7 @@ def register(sub):
                     "they finish; --resume continues an interrupted run. --robot runs it on a URDF robot.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", type=str, default="certify-out", help="output folder")
+    add_format_flag(p)
     p.add_argument("--samples", type=int, default=10_000, help="sampled initial errors (reduced dynamics: all)")
     p.add_argument("--closed-loop-samples", type=int, default=None,
                    help="how many of the samples each closed-loop configuration runs (default: 2000, or "
@@ -97,6 +99,7 @@ def run(args):
     from ..studies.certify import CertifySettings, certify
 
     args.out = check_output(args.out, kind="dir", flag="--out")
+    formats = formats_from_args(args)
     configs = tuple(c.strip() for c in args.configs.split(",") if c.strip())
     if not configs:
         raise ValueError(f"--configs names no closed-loop configuration (got {args.configs!r}); give a comma-"
@@ -151,7 +154,7 @@ def run(args):
     # workers of a pool or cluster run one Numba thread each: the pool already uses the cores
     with executor_from_args(args) as ex:
         cert = certify(args.out, settings=settings, executor=ex, resume=args.resume, progress=_progress,
-                       threads=chunk_threads(args), figures=not args.no_figures)
+                       threads=chunk_threads(args), figures=not args.no_figures, formats=formats)
     S = cert.summary
     print(f"certify: {cert.computed_chunks} chunks computed, {cert.reused_chunks} reused, "
           f"{time.perf_counter() - t0:.1f} s -> {args.out / 'CERTIFICATE.md'}")

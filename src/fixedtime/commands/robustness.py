@@ -9,6 +9,7 @@ from dataclasses import replace
 from .._io import check_output
 from .._validate import integer
 from ..studies import robustness as R
+from . import add_format_flag, formats_from_args
 from ._executor import add_executor_arguments, executor_from_args
 
 
@@ -22,6 +23,7 @@ def register(sub):
                     "chattering), rows.csv and a Markdown summary ROBUSTNESS.md.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", type=str, default="robustness", help="output folder")
+    add_format_flag(p)
     p.add_argument("--quick", action="store_true", help="short horizon and few levels (seconds; for tests)")
     p.add_argument("--factor", action="append", choices=tuple(R.FACTORS), default=None,
                    help="run only this factor (repeatable); default: all")
@@ -40,6 +42,7 @@ def _say(msg):
 
 def run(args):
     out = check_output(args.out, kind="dir", flag="--out")  # fail before computing anything
+    formats = formats_from_args(args)
     cfg = R.SweepConfig.quick() if args.quick else R.SweepConfig()
     changes = {}
     if args.factor:
@@ -59,6 +62,6 @@ def run(args):
         + "".join(f" --factor {f}" for f in (args.factor or [])) \
         + (f" --seeds {args.seeds}" if args.seeds is not None else "") \
         + (f" --robot {args.robot}" if getattr(args, "robot", None) is not None else "")
-    R.write(data, out, command=cmd, progress=_say)
+    R.write(data, out, command=cmd, progress=_say, formats=formats)
     _say(f"done in {time.perf_counter() - t0:.1f} s: {len(data.rows)} runs -> {out / 'ROBUSTNESS.md'}")
     return 0

@@ -6,7 +6,7 @@ import argparse
 
 from .._io import check_output
 from .._validate import integer
-from . import input_path
+from . import add_format_flag, formats_from_args, input_path
 from ._run_options import names_to_flags
 
 
@@ -49,6 +49,7 @@ def register(sub):
                    help="Optuna storage URL (default sqlite:///OUT/study.db), e.g. postgresql://user:pw@host/db")
     p.add_argument("--study", default=None, help="study name (default tune-<controller>)")
     p.add_argument("--out", type=str, default="tune-out", help="output folder")
+    add_format_flag(p)
     p.add_argument("--sampler", choices=("cmaes", "tpe"), default="cmaes",
                    help="Optuna sampler: cmaes (CMA-ES, for continuous gains) or tpe (tree-structured Parzen "
                         "estimator)")
@@ -82,11 +83,12 @@ def _run(args):
     progress = None if args.quiet else tuning._print
     integer("--heldout (held-out runs)", args.heldout, minimum=1)
     integer("--trials", args.trials, minimum=1)
+    formats = formats_from_args(args)
     if args.compare is not None:
         if not args.compare.is_dir():
             raise ValueError(f"--compare {str(args.compare)!r}: not a folder (give the --out folder of a tune run)")
         check_output(args.compare, kind="dir", flag="--compare")
-        tuning.compare(args.compare, heldout_size=args.heldout, progress=progress)
+        tuning.compare(args.compare, heldout_size=args.heldout, progress=progress, formats=formats)
         print(f"comparison written to {args.compare}/SUMMARY.md, comparison.md, comparison.png")
         return 0
     args.controller = getattr(args, "controller", None)
@@ -110,7 +112,7 @@ def _run(args):
     for name in names:
         try:
             r = tuning.tune(name, trials=args.trials, out=args.out, storage=args.storage, study_name=args.study,
-                            sampler=args.sampler, spec=spec, progress=progress)
+                            sampler=args.sampler, spec=spec, progress=progress, formats=formats)
         except ValueError as exc:  # the library names its argument; say the flag here
             raise ValueError(str(exc).replace("give another study_name", "pass another --study")) from exc
         state = "within limits" if r.best_feasible else "BREAKS A LIMIT"
@@ -122,6 +124,6 @@ def _run(args):
         print("the paper-vs-tuned comparison (--compare) covers the paper's arm only; "
               f"run 'fixedtime simulate --robot {args.robot} --gains FILE' on each gains file")
     elif args.controller == "all":
-        tuning.compare(args.out, heldout_size=args.heldout, progress=progress)
+        tuning.compare(args.out, heldout_size=args.heldout, progress=progress, formats=formats)
         print(f"comparison written to {args.out}/SUMMARY.md")
     return 0

@@ -9,19 +9,19 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .._report import color_of, figure_maker
+from .style import TWO_COLUMN, caption, color_of, journal_figure, wrap_title
 
 __all__ = ["plot_certify_closed_loop", "plot_certify_reduced", "plot_certify_remark2", "quantile_curves",
            "plot_certify_continuous", "plot_certify_sampled", "plot_certify_physical"]
 
 _BOUND_STYLE = {
     "Theorem 1 (15)": dict(color="k", ls="-"),
-    "Remark 2 T_a": dict(color="tab:red", ls="--"),
-    "Remark 2 T_b printed": dict(color="tab:purple", ls="-."),
-    "Remark 2 T_b derived": dict(color="tab:olive", ls=":"),
-    "T_bar+T_sigma (reconstructed, min over l)": dict(color="tab:brown", ls="--"),
-    "T_bar+T_sigma (reconstructed, max over l)": dict(color="tab:brown", ls=":"),
-    "paper's T = T_bar+T_sigma claim": dict(color="tab:gray", ls="-"),
+    "Remark 2 T_a": dict(color="#D55E00", ls="--"),
+    "Remark 2 T_b printed": dict(color="#CC79A7", ls="-."),
+    "Remark 2 T_b derived": dict(color="#009E73", ls=":"),
+    "T_bar+T_sigma (reconstructed, min over l)": dict(color="#E69F00", ls="--"),
+    "T_bar+T_sigma (reconstructed, max over l)": dict(color="#E69F00", ls=":"),
+    "paper's T = T_bar+T_sigma claim": dict(color="0.45", ls="-"),
 }
 
 
@@ -56,13 +56,13 @@ def _log_xlim(ax, x):
         ax.set_xlim(1e-3, 1e2)
 
 
-def _panel(ax, x, y, horizon, bl, title, xlabel, show_bounds=True, color="tab:blue", logy=False):
+def _panel(ax, x, y, horizon, bl, title, xlabel, show_bounds=True, color="#0072B2", logy=False):
     fin = np.isfinite(y)
     yy = np.maximum(y, _FLOOR) if logy else y
     ax.scatter(x[fin], yy[fin], s=3, alpha=0.35, color=color, lw=0, rasterized=True)
     top = (horizon * 1.25 if logy else horizon * 1.08) if math.isfinite(horizon) else None
     if (~fin).any() and top is not None:
-        ax.scatter(x[~fin], np.full((~fin).sum(), top), s=6, marker="x", color="tab:red", lw=0.6,
+        ax.scatter(x[~fin], np.full((~fin).sum(), top), s=6, marker="x", color="#D55E00", lw=0.6,
                    label="did not settle / failed (drawn above the horizon)")
     edges = np.logspace(math.log10(max(x.min(), 1e-12)), math.log10(x.max()) + 1e-9, 16)
     c, curves = quantile_curves(x, yy, edges)
@@ -70,18 +70,17 @@ def _panel(ax, x, y, horizon, bl, title, xlabel, show_bounds=True, color="tab:bl
         v = curves[q]
         if v.size:
             ok = np.isfinite(v)
-            ax.plot(c[ok], v[ok], ls, color="navy", lw=1.4, label=f"{'max' if q == 1 else f'{int(q * 100)}%'} per bin")
+            ax.plot(c[ok], v[ok], ls, color="#000000", lw=1.4, label=f"{'max' if q == 1 else f'{int(q * 100)}%'} per bin")
     ymax = (top * (1.6 if logy else 1.04)) if top is not None else None
     if show_bounds:
         for name, v in bl.items():
-            off = " (above the plot in some panels)" if ymax is not None and v > ymax else ""
-            ax.axhline(v, lw=1.0, label=f"{name} = {v:.3g} s{off}", **_BOUND_STYLE.get(name, {}))
+            ax.axhline(v, lw=1.0, label=f"{name} = {v:.3g} s", **_BOUND_STYLE.get(name, {}))
     ax.set_xscale("log")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("settling time [s]")
     if (~fin).any() and top is not None:
         title += f"\n{100 * (~fin).mean():.1f}% did not settle / failed"
-    ax.set_title(title, fontsize=9)
+    wrap_title(ax, title)
     if top is not None:
         ax.axhline(horizon, color="0.6", lw=0.6)
         if logy:
@@ -92,7 +91,7 @@ def _panel(ax, x, y, horizon, bl, title, xlabel, show_bounds=True, color="tab:bl
     ax.grid(alpha=0.3)
 
 
-@figure_maker
+@journal_figure
 def plot_certify_closed_loop(mag, data, configs, tolerances, t_final, bounds):
     """Closed loop: settling time against the initial error, one row per
     tolerance (+ the ||sigma|| band), one column per configuration.
@@ -104,7 +103,7 @@ def plot_certify_closed_loop(mag, data, configs, tolerances, t_final, bounds):
     # closed loop: one row per tolerance (+ sigma), one column per configuration
     rows = len(tolerances) + 1
     cols = len(configs)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.8 * cols, 3.2 * rows), squeeze=False, sharex=True)
+    fig, axes = plt.subplots(rows, cols, figsize=(TWO_COLUMN, (TWO_COLUMN / cols) * 0.9 * rows + 1.0), squeeze=False, sharex=True)
     for j, c in enumerate(configs):
         for k, tol in enumerate(tolerances):
             _panel(axes[k, j], mag, d[f"{c}/conv"][:, k], t_final, bl, f"{c}: max|e_i| <= {tol:g} rad",
@@ -123,22 +122,21 @@ def plot_certify_closed_loop(mag, data, configs, tolerances, t_final, bounds):
             if ll.split(" = ")[0] not in [x.split(" = ")[0] for x in lab]:
                 h.append(hh)
                 lab.append(ll)
-    fig.legend(h, lab, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle(f"Closed loop, {B} starts per configuration, horizon {t_final:g} s (grey line); red x: did "
-                 f"not settle or failed; runs within tolerance from t = 0 drawn at {_FLOOR * 1e3:g} ms", fontsize=11)
-    fig.tight_layout(rect=(0, 0.07, 1, 0.97))
+    fig.legend(h, lab, loc="outside lower center", ncol=2, frameon=False)
+    caption(fig, f"Closed loop, {B} starts per configuration, horizon {t_final:g} s (grey line); red x: did "
+                 f"not settle or failed; runs within tolerance from t = 0 drawn at {_FLOOR * 1e3:g} ms")
     return fig, axes
 
 
-@figure_maker
+@journal_figure
 def plot_certify_reduced(mag_r, data, tolerances, samples, bounds, surfaces, surface_bound):
     """Reduced sliding dynamics: time to each tolerance and to z1 = 0 against
     ||e0||, one panel per surface. Returns (fig, axes)."""
     d, bl = data, bounds
     SURFACES, SURFACE_BOUND = tuple(surfaces), dict(surface_bound)
     # reduced dynamics: one panel per surface
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8), squeeze=False, sharey=True)
-    colors = ("tab:green", "tab:orange", "tab:blue")
+    fig, axes = plt.subplots(1, 3, figsize=(TWO_COLUMN, 3.4), squeeze=False, sharey=True)
+    colors = ("#009E73", "#E69F00", "#0072B2")
     for j, surf in enumerate(SURFACES):
         ax = axes[0, j]
         T = d[f"reduced_{surf}/time"]
@@ -151,14 +149,13 @@ def plot_certify_reduced(mag_r, data, tolerances, samples, bounds, surfaces, sur
                "||e0|| [rad]", color="k")
         ax.set_ylim(-0.3, 1.1 * max(max(sub.values()), np.nanmax(T0)))
     h, lab = axes[0, 0].get_legend_handles_labels()
-    fig.legend(h, lab, loc="lower center", ncol=5, fontsize=8, frameon=False, markerscale=4)
-    fig.suptitle(f"Reduced sliding dynamics of Theorem 1 from {samples} starts: time to tolerance (colours) and "
-                 f"to z1 = 0 (black)", fontsize=11)
-    fig.tight_layout(rect=(0, 0.13, 1, 0.95))
+    fig.legend(h, lab, loc="outside lower center", ncol=3, frameon=False, markerscale=4)
+    caption(fig, f"Reduced sliding dynamics of Theorem 1 from {samples} starts: time to tolerance (colours) and "
+                 f"to z1 = 0 (black)")
     return fig, axes
 
 
-@figure_maker
+@journal_figure
 def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds, surfaces, late_fraction):
     """Remark 2: median and max time per bin of every sliding variable, on the
     reduced dynamics and in the closed loop (a run that settles after
@@ -172,7 +169,7 @@ def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds,
         return np.where(t > late_fraction * horizon, np.inf, t)
 
     # Remark 2 overlay: median and max per bin, every surface, both levels
-    fig, axes = plt.subplots(1, 3, figsize=(18, 5.0), squeeze=False)
+    fig, axes = plt.subplots(1, 3, figsize=(TWO_COLUMN, 4.4), squeeze=False)
     sc = {surf: color_of(surf, k) for k, surf in enumerate(SURFACES)}
     ax = axes[0, 0]
     edges = np.logspace(math.log10(mag_r.min()), math.log10(mag_r.max()) + 1e-9, 16)
@@ -190,9 +187,8 @@ def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds,
         ax.text(0.5, 0.5, "too few starts per bin (5 needed)", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel("||e0|| [rad]")
     ax.set_ylabel("time to z1 = 0 [s]")
-    ax.set_title("Reduced dynamics (on the surface)", fontsize=10)
+    wrap_title(ax, "Reduced dynamics (on the surface)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
     surf_cl = [x for x in SURFACES if x in configs]
     panels = [(axes[0, 1], "conv", f"time to max|e_i| <= {tolerances[0]:g} rad [s]",
                f"Closed loop, tolerance {tolerances[0]:g} rad"),
@@ -203,6 +199,7 @@ def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds,
             continue
         edges = np.logspace(math.log10(mag.min()), math.log10(mag.max()) + 1e-9, 13)
         drew = False
+        settled = []
         for surf in surf_cl:
             y = d[f"{surf}/{fld}"]
             y = _confirmed(y[:, 0] if y.ndim == 2 else y, t_final)
@@ -211,8 +208,7 @@ def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds,
                 ok = np.isfinite(cur[q])
                 drew = drew or bool(ok.any())
                 ax.plot(c[ok], cur[q][ok], ls, color=sc[surf], label=f"{surf} {'median' if q == 0.5 else 'max'}")
-            ax.plot([], [], " ", label=f"{surf}: {100 * np.isfinite(y).mean():.1f}% settled before "
-                                       f"{LATE_FRACTION * t_final:g} s")
+            settled.append(f"{surf} {100 * np.isfinite(y).mean():.0f}%")
         ax.set_xscale("log")
         _log_xlim(ax, mag)
         ax.set_xlabel("||(e0, de0)||")
@@ -221,17 +217,23 @@ def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds,
             ax.set_yscale("log")
         else:
             ax.text(0.5, 0.5, "no bin of 5 or more runs settled", ha="center", va="center", transform=ax.transAxes)
-        ax.set_title(title + "\n(median / max per bin, drawn while half / all of the bin settled)", fontsize=9)
+        wrap_title(ax, f"{title}; settled before {LATE_FRACTION * t_final:g} s: " + ", ".join(settled))
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle("Remark 2: which sliding variable converges fastest under the same gains?", fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1, 0.94))
+    h, lab = [], []
+    for a in axes.ravel():
+        for hh, ll in zip(*a.get_legend_handles_labels()):
+            if ll not in lab:
+                h.append(hh)
+                lab.append(ll)
+    fig.legend(h, lab, loc="outside lower center", ncol=3, frameon=False)
+    caption(fig, "Remark 2: which sliding variable converges fastest under the same gains? Median (solid) and "
+                 "max (dotted) per bin, drawn while half / all of the bin settled.")
     return fig, axes
 
 
 # ---- the three-part verdict --------------------------------------------------------------------
 
-_VERDICT_COLORS = {"holds": "tab:green", "fails": "tab:red", "inconclusive": "tab:orange"}
+_VERDICT_COLORS = {"holds": "#009E73", "fails": "#D55E00", "inconclusive": "#E69F00"}
 _THEOREM1 = "Theorem 1 (15)"
 
 
@@ -241,7 +243,7 @@ def _theorem1_line(ax, bounds, **kw):
         ax.axhline(v, lw=1.0, label=f"{_THEOREM1} = {v:.3g} s", **{**_BOUND_STYLE[_THEOREM1], **kw})
 
 
-@figure_maker
+@journal_figure
 def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, horizon, bound_time=None,
                             error_label="max_i |e_i|"):
     """Continuous-time part: settling time (error-controlled integration) against
@@ -250,7 +252,7 @@ def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, ho
     mag = np.asarray(mag, dtype=float)
     settle_time = np.asarray(settle_time, dtype=float)
     verdict = np.asarray(verdict).astype(str)
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), squeeze=False)
+    fig, axes = plt.subplots(1, 2, figsize=(TWO_COLUMN, 3.4), squeeze=False)
     ax = axes[0, 0]
     top = horizon * 1.25
     for v, col in _VERDICT_COLORS.items():
@@ -261,7 +263,7 @@ def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, ho
         ax.scatter(mag[m], y, s=18, color=col, label=f"{v}: {int(m.sum())}", zorder=3)
     _theorem1_line(ax, bounds)
     if bound_time is not None and not (_THEOREM1 in bounds and abs(bounds[_THEOREM1] - bound_time) < 1e-12):
-        ax.axhline(bound_time, color="tab:gray", lw=1.0, ls="--", label=f"bound tested = {bound_time:.3g} s")
+        ax.axhline(bound_time, color="0.45", lw=1.0, ls="--", label=f"bound tested = {bound_time:.3g} s")
     ax.axhline(horizon, color="0.6", lw=0.6)
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -269,10 +271,10 @@ def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, ho
     ax.set_ylim(_FLOOR * 0.7, top * 1.6)
     ax.set_xlabel("||(e0, de0)||")
     ax.set_ylabel(f"time to {error_label} <= {tol:g} rad for good [s]")
-    ax.set_title(f"Continuous time: settling time per start\n(not settled: drawn above the {horizon:g} s horizon "
-                 f"(grey); settled at t = 0: drawn at {_FLOOR * 1e3:g} ms)", fontsize=9)
+    wrap_title(ax, f"Continuous time: settling time per start\n(not settled: drawn above the {horizon:g} s horizon "
+                 f"(grey); settled at t = 0: drawn at {_FLOOR * 1e3:g} ms)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend()
     ax = axes[0, 1]
     ms = np.asarray(min_step, dtype=float)
     ok = np.isfinite(ms) & (ms > 0)
@@ -286,11 +288,10 @@ def plot_certify_continuous(mag, settle_time, verdict, min_step, bounds, tol, ho
         ax.set_yscale("log")
     ax.set_xlabel("||(e0, de0)||")
     ax.set_ylabel("smallest accepted step [s]")
-    ax.set_title("Continuous time: how small the error control had to step\n(inconclusive: the minimum step "
-                 "or the step budget was reached)", fontsize=9)
+    wrap_title(ax, "Continuous time: how small the error control had to step\n(inconclusive: the minimum step "
+                 "or the step budget was reached)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    ax.legend()
     return fig, axes
 
 
@@ -299,7 +300,7 @@ def _ladder_x(steps, dt_paper):
     return np.array([dt_paper if st == "paper" else float(st) for st in steps])
 
 
-@figure_maker
+@journal_figure
 def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_settle, grid_converged, bounds,
                          horizon, tol, dt_paper=1e-3, limited=None, torque_limit=None, limit_label=None):
     """Sampled part. Left: survivable radius against the step (log-log), one line per
@@ -317,7 +318,7 @@ def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_
     S, D = radius.shape
     x = _ladder_x(steps, dt_paper)
     zoh = np.array([st != "paper" for st in steps])
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.0), squeeze=False)
+    fig, axes = plt.subplots(1, 2, figsize=(TWO_COLUMN, 3.6), squeeze=False)
     ax = axes[0, 0]
     shown = np.where(bracket == "below", r_lo, np.where(bracket == "above", r_hi, radius))
     order = np.argsort(x)
@@ -354,10 +355,10 @@ def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_
     ax.set_xlim(x.min() / 3, x.max() * 3)
     ax.set_xlabel("step = control period [s]")
     ax.set_ylabel("survivable radius ||(e0, de0)||")
-    ax.set_title(f"Sampled: largest initial error that converges (max_i |e_i| <= {tol:g} rad over the last quarter "
-                 f"of {horizon:g} s)", fontsize=9)
+    wrap_title(ax, f"Sampled: largest initial error that converges (max_i |e_i| <= {tol:g} rad over the last quarter "
+                 f"of {horizon:g} s)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(loc="upper right")
     ax = axes[0, 1]
     grid = np.asarray(grid, dtype=float)
     top = horizon * 1.25
@@ -381,14 +382,13 @@ def plot_certify_sampled(steps, labels, radius, bracket, r_lo, r_hi, grid, grid_
     ax.set_ylim(_FLOOR * 0.7, max(top * 1.6, bounds.get(_THEOREM1, 0) * 1.3))
     ax.set_xlabel("||(e0, de0)|| (runs along the same directions, a grid of radii)")
     ax.set_ylabel(f"time to max_i |e_i| <= {tol:g} rad for good [s]")
-    ax.set_title("Sampled: settling time against the initial error, per step", fontsize=9)
+    wrap_title(ax, "Sampled: settling time against the initial error, per step")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
+    ax.legend(loc="lower right")
     return fig, axes
 
 
-@figure_maker
+@journal_figure
 def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radius=None, limited=None,
                           r_lo=None, r_hi=None, limit_label=None, ylabel=None):
     """Physical part. Left: peak torque max_t max_i |tau_i| against ||(e0, de0)|| per
@@ -400,7 +400,7 @@ def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radi
     grid = np.asarray(grid, dtype=float)
     S = len(labels)
     right = radius is not None and limited is not None
-    fig, axes = plt.subplots(1, 2 if right else 1, figsize=(13 if right else 7, 5.0), squeeze=False)
+    fig, axes = plt.subplots(1, 2 if right else 1, figsize=(TWO_COLUMN, 3.6), squeeze=False)
     ax = axes[0, 0]
     drew = False
     for i in range(S):
@@ -423,16 +423,16 @@ def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radi
     _log_xlim(ax, grid)
     ax.set_xlabel("||(e0, de0)||")
     ax.set_ylabel(ylabel or "peak torque max_t max_i |tau_i| [N m]")
-    ax.set_title("Physical: the torque a converging run needs (runs that do not converge are left out)", fontsize=9)
+    wrap_title(ax, "Physical: the torque a converging run needs (runs that do not converge are left out)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(loc="upper left")
     if right:
         ax = axes[0, 1]
         rad = np.asarray(radius, dtype=float)
         lim = np.asarray(limited, dtype=float)
         D = rad.shape[1]
         xs = np.arange(S)
-        for arr, off, name, col in ((rad, -0.12, "unlimited", "tab:blue"),
+        for arr, off, name, col in ((rad, -0.12, "unlimited", "#0072B2"),
                                     (lim, 0.12, limit_label or f"|tau_i| <= {torque_limit:g} N m", "k")):
             med = np.array([np.sort(arr[i])[(D - 1) // 2] for i in range(S)])
             for i in range(S):
@@ -446,10 +446,9 @@ def plot_certify_physical(labels, grid, peak, converged, torque_limit=None, radi
         ax.set_ylim(ylo, yhi)
         ax.set_yscale("log")
         ax.set_xticks(xs)
-        ax.set_xticklabels(labels, fontsize=7, rotation=15, ha="right")
+        ax.set_xticklabels(labels, rotation=15, ha="right")
         ax.set_ylabel("survivable radius ||(e0, de0)||")
-        ax.set_title("Physical: survivable radius with the actuator limited", fontsize=9)
+        wrap_title(ax, "Physical: survivable radius with the actuator limited")
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
-    fig.tight_layout()
+        ax.legend()
     return fig, axes

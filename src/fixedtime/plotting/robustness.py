@@ -6,12 +6,12 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 
-from .._report import color_of, figure_maker
+from .style import TWO_COLUMN, caption, color_of, journal_figure, wrap_title
 
 __all__ = ["plot_factor"]
 
 
-@figure_maker
+@journal_figure
 def plot_factor(factor, curves, baselines, metrics, rms_fail):
     """One row per series of the factor, one column per metric.
 
@@ -22,8 +22,8 @@ def plot_factor(factor, curves, baselines, metrics, rms_fail):
     failure threshold drawn dashed. Returns (fig, axes)."""
     key = factor.key
     series = list(curves)
-    fig, axes = plt.subplots(len(series), len(metrics), figsize=(4.2 * len(metrics), 3.3 * len(series)),
-                             squeeze=False, constrained_layout=True)
+    fig, axes = plt.subplots(len(series), len(metrics), figsize=(TWO_COLUMN, (TWO_COLUMN / len(metrics)) * 0.85 * len(series) + 0.6),
+                             squeeze=False)
     for i, s in enumerate(series):
         for j, (m, mlabel) in enumerate(metrics):
             ax = axes[i, j]
@@ -63,8 +63,8 @@ def plot_factor(factor, curves, baselines, metrics, rms_fail):
             ax.set_xlabel(factor.label)
             ax.set_ylabel(mlabel)
             ttl = mlabel.split(" [")[0]
-            ax.set_title(f"{ttl}" + (f" ({s})" if s else ""), fontsize=10)
-    axes[0, 0].legend(fontsize=8, loc="best")
-    fig.suptitle(f"{key} sweep, paper case 1 (dotted: {factor.baseline_label}; dashed: RMS failure threshold "
-                 f"{rms_fail:g} rad; x: diverged/non-finite)", fontsize=10)
+            wrap_title(ax, f"{ttl}" + (f" ({s})" if s else ""))
+    axes[0, 0].legend(loc="best")
+    caption(fig, f"{key} sweep, paper case 1 (dotted: {factor.baseline_label}; dashed: RMS failure threshold "
+                 f"{rms_fail:g} rad; x: diverged/non-finite)")
     return fig, axes

@@ -7,12 +7,12 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .._report import color_of, figure_maker
+from .style import TWO_COLUMN, caption, color_of, journal_figure, wrap_title
 
 __all__ = ["plot_history", "plot_comparison"]
 
 
-@figure_maker
+@journal_figure
 def plot_history(trials, controller):
     """Score per trial (feasible / penalised) and the best so far; ``trials``:
     Optuna frozen trials (``number``, ``value``, ``user_attrs``). Returns (fig, ax)."""
@@ -21,12 +21,12 @@ def plot_history(trials, controller):
     feas = np.array([bool(t.user_attrs.get("feasible", False)) for t in trials])
     order = np.argsort(num)
     num, val, feas = num[order], val[order], feas[order]
-    fig, ax = plt.subplots(figsize=(7, 4.8))
+    fig, ax = plt.subplots(figsize=(TWO_COLUMN, 3.6))
     if feas.any():
-        ax.semilogy(num[feas], val[feas], "o", ms=3, color="C0", label="feasible trial: worst-case RMS")
+        ax.semilogy(num[feas], val[feas], "o", ms=3, color="#0072B2", label="feasible trial: worst-case RMS")
         best = np.minimum.accumulate(np.where(feas, val, np.inf))
         ok = np.isfinite(best)
-        ax.semilogy(num[ok], best[ok], "-", color="C3", lw=2, label="best so far")
+        ax.semilogy(num[ok], best[ok], "-", color="#D55E00", lw=2, label="best so far")
         top = np.max(val[feas])
     else:
         top = 1.0
@@ -40,19 +40,18 @@ def plot_history(trials, controller):
                     label="paper gains" + ("" if t.user_attrs.get("feasible") else " (break a limit)"))
     ax.set_xlabel("trial")
     ax.set_ylabel("worst-case RMS error over the ensemble [rad]")
-    ax.set_title(f"{controller}: optimisation history ({len(trials)} trials)")
+    wrap_title(ax, f"{controller}: optimisation history ({len(trials)} trials)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
-    fig.tight_layout()
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     return fig, ax
 
 
-@figure_maker
+@journal_figure
 def plot_comparison(rows, found, spec):
     """Paper vs tuned gains: case 1 error and torque, and the worst-case RMS on
     case 1 and the held-out ensemble. ``rows``: {(controller, "paper"|"tuned"):
     {"case1": Evaluation, "heldout": Evaluation, "result": Result}}. Returns (fig, axes)."""
-    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    fig, axes = plt.subplots(2, 2, figsize=(TWO_COLUMN, 5.6))
     colors = {c: color_of(c, k) for k, c in enumerate(found)}
     ax = axes[0, 0]
     for c in found:
@@ -62,8 +61,8 @@ def plot_comparison(rows, found, spec):
             ax.semilogy(res.t, np.maximum(en, 1e-9), ls, color=colors[c], lw=1, label=f"{c} {label}")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("||q - q_d|| [rad]")
-    ax.set_title("paper case 1: tracking error")
-    ax.legend(fontsize=7, ncol=2)
+    wrap_title(ax, "paper case 1: tracking error")
+    ax.legend(ncol=2)
     ax.grid(True, which="both", alpha=0.3)
     ax = axes[0, 1]
     for c in found:
@@ -73,8 +72,8 @@ def plot_comparison(rows, found, spec):
     ax.set_xlim(0, 10)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("tau_1 [N m]")
-    ax.set_title("paper case 1: joint-1 torque (first 10 s)")
-    ax.legend(fontsize=7, ncol=2)
+    wrap_title(ax, "paper case 1: joint-1 torque (first 10 s)")
+    ax.legend(ncol=2)
     ax.grid(True, alpha=0.3)
     for ax, key, title in ((axes[1, 0], "case1", "paper case 1: RMS error [5, 30] s"),
                            (axes[1, 1], "heldout", "held-out ensemble: worst-case RMS error")):
@@ -88,13 +87,12 @@ def plot_comparison(rows, found, spec):
                 ax.bar(x[i] + off, h, width=0.38, color=colors[found[i]], alpha=0.45 if label == "paper" else 0.95,
                        hatch=None if f else "xx", edgecolor="k")
                 ax.text(x[i] + off, h, ("%.2e" % v if math.isfinite(v) else "diverged") + ("" if f else "\n(limit)"),
-                        ha="center", va="bottom", fontsize=7)
+                        ha="center", va="bottom")
         ax.set_yscale("log")
         ax.set_xticks(x, [f"{c}\npaper | tuned" for c in found])
         ax.set_ylabel("RMS error [rad]")
-        ax.set_title(title + " (hatched: breaks a limit)")
+        wrap_title(ax, title + " (hatched: breaks a limit)")
         ax.grid(True, axis="y", which="both", alpha=0.3)
-    fig.suptitle(f"paper vs tuned gains (limits: peak {spec.limits.peak_torque:g} N m, "
+    caption(fig, f"paper vs tuned gains (limits: peak {spec.limits.peak_torque:g} N m, "
                  f"TV {spec.limits.chattering:g} N m/s)")
-    fig.tight_layout()
     return fig, axes

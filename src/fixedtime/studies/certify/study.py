@@ -207,10 +207,11 @@ def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=F
 
 
 def certify(out=None, *, settings=None, executor=None, resume=False, progress=None, threads=None,
-            figures=True, **kwargs) -> Certificate:
+            figures=True, formats=None, **kwargs) -> Certificate:
     """Run the certification (:func:`run`) and, with ``out``, write the chunks
     (``out/chunks``), ``certificate.npz``, figures and ``CERTIFICATE.md`` into
-    the folder ``out`` (:func:`~.write.write`). ``resume`` reuses the chunks
+    the folder ``out`` (:func:`~.write.write`; figures in each of ``formats``, default png
+    and pdf). ``resume`` reuses the chunks
     already in ``out/chunks`` that belong to the same settings; the other
     arguments are those of :func:`run`."""
     from .write import write
@@ -224,7 +225,7 @@ def certify(out=None, *, settings=None, executor=None, resume=False, progress=No
     cert = run(settings, executor=executor, progress=progress, chunk_dir=chunk_dir, resume=resume,
                threads=threads, **kwargs)
     if out is not None:
-        write(cert, out, figures=figures)
+        write(cert, out, figures=figures, formats=formats)
     return cert
 
 

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..._report import atomic_path, fmt, md_table, save_figure, write_text, writing_folder
+from ..._report import atomic_path, fmt, md_table, save_figures, write_text, writing_folder
 from .settings import SURFACES
 from .verdicts import CLOSED_LOOP_BOUND, LATE_FRACTION, SURFACE_BOUND, initial_magnitude
 
@@ -221,7 +221,7 @@ def render_markdown(cert: Certificate) -> str:
                        for c in s.configs for row in S["closed"][c]["tolerances"][0]["verdict"].get("decades", [])]))
     L.append("")
     if cert.files:
-        L.append("Figures: " + ", ".join(f"`{Path(f).name}`" for f in cert.files if str(f).endswith(".png")) + ".\n")
+        L.append("Figures: " + ", ".join(f"`{Path(f).name}`" for f in cert.files if str(f).endswith((".png", ".pdf", ".svg"))) + ".\n")
     return "\n".join(L) + "\n"
 
 
@@ -402,8 +402,9 @@ def _remark2_line(frac):
             + f" -> {'the proposed ftnsm surface is' if best == 'ftnsm' else best + ' is'} fastest most often")
 
 
-def make_figures(cert, folder):
-    """Write the certificate's figures into ``folder``; returns their paths."""
+def make_figures(cert, folder, formats=None):
+    """Write the certificate's figures into ``folder``, each in every one of ``formats``
+    (png, pdf, svg; default png and pdf); returns their paths."""
     from ... import plotting as P
 
     s, d, bl = cert.settings, cert.data, cert.bounds
@@ -414,16 +415,16 @@ def make_figures(cert, folder):
     folder = Path(folder)
     if B and s.configs:
         fig, _ = P.plot_certify_closed_loop(mag, d, s.configs, s.tolerances, s.t_final, bl)
-        files.append(save_figure(fig, folder / "certify_closed_loop.png"))
+        files.extend(save_figures(fig, folder / "certify_closed_loop", formats=formats))
     fig, _ = P.plot_certify_reduced(mag_r, d, s.tolerances, s.samples, bl, SURFACES, SURFACE_BOUND)
-    files.append(save_figure(fig, folder / "certify_reduced.png"))
+    files.extend(save_figures(fig, folder / "certify_reduced", formats=formats))
     fig, _ = P.plot_certify_remark2(mag, mag_r, d, s.configs, s.tolerances, s.t_final, bl, SURFACES, LATE_FRACTION)
-    files.append(save_figure(fig, folder / "certify_remark2.png"))
-    files.extend(_part_figures(cert, folder))
+    files.extend(save_figures(fig, folder / "certify_remark2", formats=formats))
+    files.extend(_part_figures(cert, folder, formats))
     return files
 
 
-def _part_figures(cert, folder):
+def _part_figures(cert, folder, formats=None):
     """The figures of the three verdicts (those whose part ran)."""
     from ...plotting import certify as P
     from .sampled import ladder_label
@@ -435,7 +436,7 @@ def _part_figures(cert, folder):
         fig, _ = P.plot_certify_continuous(initial_magnitude(d["e0"][:m], d["de0"][:m]), d["continuous/settle_time"],
                                            d["continuous/verdict"], d["continuous/min_step"], bl, s.converge_tol,
                                            s.continuous_t_final, float(d["continuous/bound_time"][0]))
-        files.append(save_figure(fig, folder / "certify_continuous.png"))
+        files.extend(save_figures(fig, folder / "certify_continuous", formats=formats))
     if "radius/steps" in d:
         steps = s.radius_steps
         labels = [ladder_label(x, s.dt) for x in steps]
@@ -456,7 +457,7 @@ def _part_figures(cert, folder):
                                         s.radius_t_final, s.converge_tol, dt_paper=s.dt, limited=limited,
                                         torque_limit=None if s.per_joint_limit else s.torque_limit,
                                         limit_label=lim_label)
-        files.append(save_figure(fig, folder / "certify_sampled.png"))
+        files.extend(save_figures(fig, folder / "certify_sampled", formats=formats))
         shown = np.where(bracket == "below", s.radius_low, np.where(bracket == "above", s.radius_high, radius))
         if per_joint:  # peak over each joint's own limit, against 1
             peak = np.stack([d[f"grid_{i}/limit_usage"] for i in range(S)])
@@ -471,11 +472,11 @@ def _part_figures(cert, folder):
                                          np.stack([d[f"grid_{i}/converged"] for i in range(S)]), limit_value,
                                          radius=shown if limited is not None else None, limited=limited,
                                          r_lo=s.radius_low, r_hi=s.radius_high, **extra)
-        files.append(save_figure(fig, folder / "certify_physical.png"))
+        files.extend(save_figures(fig, folder / "certify_physical", formats=formats))
     return files
 
 
-def write(cert, out_dir, *, figures=True):
+def write(cert, out_dir, *, figures=True, formats=None):
     """Write ``certificate.npz`` (every per-run array), the figures and
     ``CERTIFICATE.md`` into ``out_dir``; returns the paths (also added to
     ``cert.files``)."""
@@ -487,7 +488,7 @@ def write(cert, out_dir, *, figures=True):
                                 **{k.replace("/", "__"): v for k, v in cert.data.items()})
         files.append(folder / "certificate.npz")
         if figures:
-            files.extend(make_figures(cert, folder))
+            files.extend(make_figures(cert, folder, formats))
         write_text(folder / "CERTIFICATE.md", render_markdown(cert))
         files.append(folder / "CERTIFICATE.md")
         # the chunks and calibrated bands this result was built from belong to it too

@@ -9,7 +9,7 @@ from dataclasses import asdict, is_dataclass
 from pathlib import Path
 
 
-from ..._report import fmt, md_table, save_figure, write_text, writing_folder
+from ..._report import fmt, md_table, save_figures, write_text, writing_folder
 from .study import DEGRADE_FACTOR, FACTORS, HF_CUTOFF, REDUCERS, RMS_FAIL, VARIANTS, SweepConfig
 from .verdicts import _first, _range, aggregate, baseline, curves, thresholds, tolerated_range
 
@@ -119,17 +119,18 @@ def write_rows(path, rows):
     return path
 
 
-def plot_factor(rows, key, path):
-    """Write the figure of one factor (:func:`fixedtime.plotting.plot_factor`) to ``path``."""
+def plot_factor(rows, key, path, formats=None):
+    """Write the figure of one factor (:func:`fixedtime.plotting.plot_factor`) to ``path``
+    (its suffix replaced) in each of ``formats``; returns the paths."""
     from ...plotting import plot_factor as _plot
 
     base = {label: baseline(rows, label) for label, *_ in VARIANTS}
     fig, _ = _plot(FACTORS[key], curves(rows, key), base, METRICS, RMS_FAIL)
-    return save_figure(fig, path)
+    return save_figures(fig, path, formats=formats)
 
 
-def write(data, out_dir, *, command="fixedtime robustness", progress=None):
-    """Write rows.csv, robustness_<factor>.png and ROBUSTNESS.md into ``out_dir``;
+def write(data, out_dir, *, command="fixedtime robustness", progress=None, formats=None):
+    """Write rows.csv, robustness_<factor>.png / .pdf (``formats``) and ROBUSTNESS.md into ``out_dir``;
     returns the paths written."""
     say = progress or (lambda msg: None)
     out = Path(out_dir)
@@ -139,9 +140,10 @@ def write(data, out_dir, *, command="fixedtime robustness", progress=None):
         files.append(write_rows(out / "rows.csv", rows))
         figs = []
         for key in cfg.factors:
-            figs.append(plot_factor(rows, key, out / f"robustness_{key}.png"))
-            files.append(figs[-1])
-            say(f"figure {figs[-1]}")
+            paths = plot_factor(rows, key, out / f"robustness_{key}", formats=formats)
+            figs += paths
+            files += paths
+            say("figure " + ", ".join(str(p) for p in paths))
         md = summarize(rows, cfg, wall_time=data.wall_time, command=command)
         md += "\n## Files\n\n" + "\n".join(f"- `{Path(f).name}`" for f in figs) + "\n- `rows.csv`: one row per run\n"
         write_text(out / "ROBUSTNESS.md", md)

@@ -10,7 +10,7 @@ import numpy as np
 
 from ... import paper
 from ..._io import input_path, write_text, writing_folder
-from ..._report import fmt, md_table, save_figure
+from ..._report import fmt, md_table, save_figures
 from ..._validate import integer
 from ...controllers.gains_file import read_gains_toml
 from .objective import (REDUCERS, TUNABLE, Ensemble, ObjectiveSpec, build_controller, evaluate, heldout_ensemble,
@@ -36,7 +36,8 @@ def _case1(controller, gains, limits):
     return ev, res
 
 
-def compare(out, *, heldout_size: int = 32, heldout_seed_: int | None = None, progress=_print) -> dict:
+def compare(out, *, heldout_size: int = 32, heldout_seed_: int | None = None, progress=_print,
+            formats=None) -> dict:
     """Paper vs tuned gains for every ``best_gains_<c>.toml`` in ``out``; writes
     ``comparison.md``, ``comparison.json``, ``comparison.png`` and ``SUMMARY.md``."""
     out = input_path(out, "tuning folder")
@@ -84,7 +85,7 @@ def compare(out, *, heldout_size: int = 32, heldout_seed_: int | None = None, pr
         write_text(out / "comparison.json", json.dumps(data, indent=2, default=float) + "\n")
         write_text(out / "comparison.md", table)
         fig, _ = plot_comparison(rows, found, spec)
-        save_figure(fig, out / "comparison.png")
+        save_figures(fig, out / "comparison", formats=formats)
         summary = _summary(rows, found, spec, held, metas, table)
         write_text(out / "SUMMARY.md", summary)
     return data

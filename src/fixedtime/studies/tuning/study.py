@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..._io import check_output, ensure_writable_dir, write_text, writing_folder
-from ..._report import save_figure
+from ..._report import save_figures
 from ..._validate import integer
 from ...controllers.spaces import robot_space, search_space
 from ...controllers.gains_file import write_gains_toml
@@ -152,12 +152,12 @@ def _print(msg):
 
 def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | None = None,
          study_name: str | None = None, sampler: str = "cmaes", spec: ObjectiveSpec = ObjectiveSpec(),
-         progress=_print) -> TuneResult:
+         progress=_print, formats=None) -> TuneResult:
     """Run (or continue) the study of ``controller`` until it holds ``trials`` complete trials.
 
     Writes into ``out``: ``study.db`` (default storage), ``best_gains_<controller>.toml``,
     ``study_<controller>.json`` (objective settings and best trial) and
-    ``history_<controller>.png``. ``progress`` gets one line per trial (None: silent)."""
+    ``history_<controller>.png`` (and .pdf: ``formats``, default png and pdf). ``progress`` gets one line per trial (None: silent)."""
     optuna = _optuna()
     if controller not in TUNABLE:
         raise ValueError(f"controller must be one of {'|'.join(TUNABLE)}, got {controller!r}")
@@ -332,13 +332,13 @@ def _write_study_outputs(study, controller, space, spec, out, url, times):
     files = {"gains": out / f"best_gains_{controller}.toml", "study": out / f"study_{controller}.json",
              "history": out / f"history_{controller}.png"}
     with writing_folder(out, settings=spec.as_dict(), command=f"fixedtime tune --controller {controller}"):
-        _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times)
+        _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times, formats)
     return TuneResult(controller=controller, study_name=study.study_name, storage=url, n_complete=len(trials),
                       best_value=float(best.value), best_feasible=feasible, best_gains=gains, files=files,
                       trial_time=float(np.median(times)) if times else float("nan"))
 
 
-def _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times):
+def _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times, formats=None):
     write_gains_toml(files["gains"], controller, gains, comment)
     meta = {"controller": controller, "study": study.study_name, "storage": url, "objective": spec.as_stored(),
             "n_complete": len(trials), "best_trial": best.number, "best_value": best.value,
@@ -348,6 +348,6 @@ def _write_files(files, controller, gains, comment, study, url, spec, trials, be
     from ...plotting import plot_history
 
     fig, _ = plot_history(trials, controller)
-    save_figure(fig, files["history"])
+    save_figures(fig, files["history"], formats=formats)
 
 
