@@ -213,3 +213,23 @@ def test_cli_writes_certificate(tmp_path):
     assert "Verdicts" in text and "Theorem 1 (15)" in text
     assert (out / "certificate.npz").exists()
     assert main(["certify", "--out", str(out), "--samples", "0", "--executor", "none"]) == 2
+
+
+@pytest.mark.parametrize("growth, code, borderline", [(1.09, "bounded", True), (1.16, "grows", True),
+                                                      (1.40, "grows", False), (1.00, "bounded", False)])
+def test_certify_verdict_has_a_borderline_band(growth, code, borderline):
+    """The growth test of the closed-loop verdict (largest settling time of the top decade over the
+    one below, against 1.15) reports its margin and is borderline within 10 % of 1.15, as the
+    reproduction's claims are; the rule's own answer stays in ``code``."""
+    import numpy as np
+
+    from fixedtime.studies.certify.verdicts import GROWTH_LIMIT, _verdict
+
+    mag = np.logspace(-3, 2, 1000, endpoint=False)        # 200 runs in each of five decades
+    times = np.where(mag >= 10.0, growth, 1.0)
+    v = _verdict(mag, times, 30.0, 7.02, "Theorem 1 (15)", 1e-3, 1e2)
+    assert v["top_decade_ratio"] == pytest.approx(growth)
+    assert v["margins"]["growth"] == pytest.approx((growth - GROWTH_LIMIT) / GROWTH_LIMIT)
+    assert v["margins"]["bound"] == pytest.approx((growth - 7.02) / 7.02)
+    assert v["code"] == code and v["borderline"] is borderline
+    assert v["text"].startswith("BORDERLINE") is borderline

@@ -225,3 +225,19 @@ def test_default_continuous_samples_fit_small_sample_counts():
     assert CertifySettings().continuous_samples == 12
     assert CertifySettings(samples=5, closed_loop_samples=5).continuous_samples == 5
     assert CertifySettings(samples=5, closed_loop_samples=5, continuous_samples=0).continuous_samples == 0
+
+
+def test_median_radius_is_the_usual_median_with_brackets_kept():
+    """8 directions: the mean of the 4th and 5th radius (not the lower one); a middle value that
+    is only a bracket (below the range = 0, above = inf) keeps the lower median's meaning."""
+    import numpy as np
+
+    from fixedtime.studies.certify.verdicts import lower_median, median_radius
+
+    v = np.array([5.05, 1.6, 2.2, 3.48, 2.64, 4.0, 1.9, 3.04])
+    assert median_radius(v) == pytest.approx((2.64 + 3.04) / 2)          # by hand: sorted ..., 2.64, 3.04, ...
+    assert lower_median(v) == 2.64
+    assert median_radius(np.array([1.0, 2.0, 3.0])) == 2.0
+    assert median_radius(np.array([0.0, 0.0, 0.0, 0.0, 2.0, 3.0, 4.0, 5.0])) == 0.0   # "below" in the middle
+    assert median_radius(np.array([1.0, 2.0, np.inf, np.inf])) == 2.0              # one middle value "above"
+    assert np.isnan(median_radius(np.array([])))

@@ -174,3 +174,67 @@ def test_library_errors_do_not_name_cli_flags():
             continue
         for m in re.finditer(r"raise \w+\((?:[^()]|\([^()]*\))*\)", p.read_text()):
             assert not re.search(r"--[a-z]", m.group(0)), f"{p.relative_to(SRC)}: {m.group(0)[:80]}"
+
+
+def _package_imports(package_dir, package):
+    """{module: {modules of the same package it imports}}, every import statement counted,
+    those inside functions too (a lazy import still ties two modules together)."""
+    import ast
+
+    graph = {}
+    for path in sorted(package_dir.glob("*.py")):
+        name = path.stem
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                if node.module:
+                    deps.add(node.module.split(".")[0])
+                else:
+                    deps.update(a.name for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").startswith(package + "."):
+                deps.add(node.module[len(package) + 1:].split(".")[0])
+        graph[name] = {d for d in deps if (package_dir / f"{d}.py").exists() and d != name}
+    return graph
+
+
+def test_certify_modules_form_no_import_circle():
+    """studies/certify: no module imports, directly or through others, a module that imports it
+    (case / settings, chunks / continuous and study / write once did); the shared data lives
+    in certify/data.py, which imports none of them."""
+    from pathlib import Path
+
+    import fixedtime.studies.certify as C
+
+    graph = _package_imports(Path(C.__file__).parent, "fixedtime.studies.certify")
+    graph.pop("__init__", None)
+    assert graph["data"] == set()
+    for g in graph.values():
+        g.discard("__init__")
+    # depth-first search for a cycle, reporting it
+    state, stack = {}, []
+
+    def visit(m):
+        state[m] = "open"
+        stack.append(m)
+        for d in sorted(graph[m]):
+            if state.get(d) == "open":
+                raise AssertionError("import circle: " + " -> ".join(stack[stack.index(d):] + [d]))
+            if d not in state:
+                visit(d)
+        stack.pop()
+        state[m] = "done"
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+    # the finder sees a circle when there is one
+    try:
+        graph["data"].add("study")
+        state.clear()
+        for m in sorted(graph):
+            if m not in state:
+                visit(m)
+    except AssertionError as e:
+        assert "data" in str(e)
+    else:
+        raise AssertionError("the circle finder missed data -> study -> data")

@@ -323,4 +323,7 @@ def test_robustness_rows_state_their_reducers(tmp_path):
     files = R.write(data, tmp_path)
     md = (tmp_path / "ROBUSTNESS.md").read_text()
     assert "Reducers over joints: rms norm, peak max, tv max, hf norm." in md
-    assert {p.name for p in files} == {"rows.csv", "robustness_quantization.png", "ROBUSTNESS.md"}
+    assert {p.name for p in files} == {"rows.csv", "robustness_quantization.png", "robustness_quantization.pdf",
+                                       "ROBUSTNESS.md"}                  # the default formats: png, pdf
+    files = R.write(data, tmp_path / "svg", formats="svg")
+    assert {p.name for p in files} == {"rows.csv", "robustness_quantization.svg", "ROBUSTNESS.md"}

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .settings import CLOSED_LOOP_CONFIGS
+from .data import CLOSED_LOOP_CONFIGS
 
 
 @dataclass(frozen=True)
@@ -92,3 +92,31 @@ def limits_array(torque_limit, n):
     if torque_limit is None:
         return None
     return np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
+
+
+# ---- shared by the chunks and the continuous-time part ---------------------------------------
+def _paper_setup():
+    from ... import paper
+
+    return paper.paper_case(1)
+
+
+def _case(s):
+    """The :class:`~.case.Case` of a settings dict (the paper's arm or its robot)."""
+    return case_of(s.get("robot"), s.get("scale_gains", True))
+
+
+def _controller(config, model, theta_switch, extra=None, case=None):
+    """The controller of a configuration; ``extra``: more settings for make_controller
+    (they override the configuration's own); ``case``: the robot case whose base
+    gains it starts from (None: the paper's gains on ``model``)."""
+    if case is None:
+        case = Case(setup=_Model(model))
+    return controller(case, config, theta_switch, extra)
+
+
+class _Model:
+    """A setup stand-in holding only the controller's model."""
+
+    def __init__(self, model):
+        self.model = model

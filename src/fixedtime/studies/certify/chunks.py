@@ -10,38 +10,8 @@ import numpy as np
 
 from ..._io import atomic_path
 from .reduced import reduced_times
-from .settings import STATUS_CODES
-
-def _paper_setup():
-    from ... import paper
-
-    return paper.paper_case(1)
-
-
-def _case(s):
-    """The :class:`~.case.Case` of a settings dict (the paper's arm or its robot)."""
-    from .case import case_of
-
-    return case_of(s.get("robot"), s.get("scale_gains", True))
-
-
-def _controller(config, model, theta_switch, extra=None, case=None):
-    """The controller of a configuration; ``extra``: more settings for make_controller
-    (they override the configuration's own); ``case``: the robot case whose base
-    gains it starts from (None: the paper's gains on ``model``)."""
-    from .case import Case, controller
-
-    if case is None:
-        case = Case(setup=_Model(model))
-    return controller(case, config, theta_switch, extra)
-
-
-class _Model:
-    """A setup stand-in holding only the controller's model."""
-
-    def __init__(self, model):
-        self.model = model
-
+from .case import _case, _controller, _Model, _paper_setup  # noqa: F401  (used here and by continuous)
+from .data import STATUS_CODES
 
 def _initial_states(setup, e0, de0):
     qd, dqd, _ = setup.reference(0.0)

@@ -187,8 +187,8 @@ def closed_loop_system(config="ftnsm", theta_switch="norm", norm="2"):
     from ..._kernels.tree import tree_work_size
     from ...disturbances import PaperDisturbance
     from ...references import PaperReference
-    from .chunks import _controller, _paper_setup
-    from .settings import CLOSED_LOOP_CONFIGS
+    from .case import _controller, _paper_setup
+    from .data import CLOSED_LOOP_CONFIGS
 
     if config not in CLOSED_LOOP_CONFIGS:
         raise ValueError(f"config must be one of {list(CLOSED_LOOP_CONFIGS)}, got {config!r}")

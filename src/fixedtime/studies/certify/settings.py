@@ -10,22 +10,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..._validate import integer, whole_steps
-from ...status import STATUS_VALUES, Status
 
-SURFACES = ("ftnsm", "huang_jia", "ni")
-
-#: closed-loop configurations: name -> (controller, settings for make_controller)
-CLOSED_LOOP_CONFIGS = {
-    "ftnsm": ("ftnsm", {"surface": "ftnsm"}),
-    "huang_jia": ("ftnsm", {"surface": "huang_jia"}),
-    "ni": ("ftnsm", {"surface": "ni"}),
-    "ctc": ("ctc", {}),
-    "anftsmc": ("anftsmc", {}),
-}
-
-#: The status codes stored in the chunks: the kernels' own codes of :class:`fixedtime.Status`.
-STATUS_CODES = {s.value: s.code for s in Status}
-STATUS_NAMES = STATUS_VALUES
+from .data import CLOSED_LOOP_CONFIGS, STATUS_CODES, STATUS_NAMES, SURFACES  # noqa: E402,F401  (re-exported)
 
 
 #: default number of starts of the continuous-time check (each is one adaptive integration,

@@ -11,6 +11,7 @@ import numpy as np
 
 from ...executors import map_chunks
 from ..._io import ensure_writable_dir, write_text
+from .data import Certificate, limit_text  # noqa: F401  (re-exported)
 from .chunks import _calibrate_band, _load_chunk, _run_chunk, _save_chunk, radius_grid
 from .reduced import reduced_times
 from .sampled import ladder_label, ray_directions
@@ -35,20 +36,6 @@ def bound_lines(n=2, gains=None):
         out["T_bar+T_sigma (reconstructed, max over l)"] = float(e["T_max"])
         out["paper's T = T_bar+T_sigma claim"] = float(e.get("paper_T", 21.0))
     return out
-
-
-@dataclass
-class Certificate:
-    """Outcome of :func:`certify`: ``data`` holds every per-run array, ``summary``
-    the numbers of CERTIFICATE.md, ``files`` what was written."""
-
-    settings: CertifySettings
-    data: dict
-    summary: dict
-    bounds: dict
-    files: list = field(default_factory=list)
-    computed_chunks: int = 0
-    reused_chunks: int = 0
 
 
 def run(settings=None, *, executor=None, progress=None, chunk_dir=None, resume=False, threads=None,
@@ -291,13 +278,6 @@ def _bounds_of(s):
 
     case = case_of(s.robot, s.scale_gains)
     return bound_lines(case.n, ftnsm_gains(case, s.theta_switch))
-
-
-def limit_text(limit):
-    """A torque limit as the report names it: "300 N m" or "the per-joint limits [87, ...] N m"."""
-    if isinstance(limit, (tuple, list)):
-        return "|tau_i| <= L_i = [" + ", ".join(f"{x:g}" for x in limit) + "] N m"
-    return f"{limit:g} N m"
 
 
 def _extreme_starts(s):

@@ -65,6 +65,12 @@ def _decade_table(mag, times, low, high):
     return rows
 
 
+#: growth of the largest settling time between the two largest decades that counts as still growing
+GROWTH_LIMIT = 1.15
+#: a deciding value within this fraction of its threshold makes a verdict borderline (as in reproduce)
+BORDERLINE = 0.10
+
+
 def _verdict(mag, times, horizon, bound_value, bound_name, low, high):
     """A plain-language verdict on 'settling time independent of the initial state',
     computed from (magnitude, settling time) pairs; inf = did not settle.
@@ -74,7 +80,13 @@ def _verdict(mag, times, horizon, bound_value, bound_name, low, high):
     (2) no settled run exceeds the claimed bound, (3) the largest settling time
     has stopped growing over the top decades of initial error (saturation:
     max of the largest decade / max of the one below < 1.15, over decades that
-    hold at least 5% of the runs)."""
+    hold at least 5% of the runs).
+
+    As the reproduction's claims do, the verdict reports the margin of its deciding
+    values, (value - threshold) / threshold, for the growth ratio against 1.15 and the
+    largest settling time against the bound; within 10 % of a threshold it is
+    borderline: ``borderline`` is True, ``code`` stays the rule's answer and the text
+    starts with BORDERLINE and says what the rule alone would say."""
     fin = np.isfinite(times)
     n = times.size
     if n == 0:
@@ -107,7 +119,15 @@ def _verdict(mag, times, horizon, bound_value, bound_name, low, high):
                           f"(max {tmax:.3g} s){part}."))
         return info
     within = f", within {bound_name} = {bound_value:.3g} s" if bound_value is not None else ""
-    if not math.isnan(top) and top >= 1.15:
+    margins = {}
+    if not math.isnan(top):
+        margins["growth"] = (top - GROWTH_LIMIT) / GROWTH_LIMIT
+    if bound_value:
+        margins["bound"] = (tmax - bound_value) / bound_value
+    info["margins"] = margins
+    near = [k for k, m in margins.items() if abs(m) <= BORDERLINE]
+    info["borderline"] = bool(near)
+    if not math.isnan(top) and top >= GROWTH_LIMIT:
         info.update(code="grows",
                     text=(f"NOT SHOWN: every run settled{within} (max {tmax:.3g} s), but the largest settling time "
                           f"still grows {top:.2f}x from the second-largest to the largest decade of initial error "
@@ -117,6 +137,12 @@ def _verdict(mag, times, horizon, bound_value, bound_name, low, high):
                     text=(f"YES within the sample: every run settled{within}; the largest settling time is "
                           f"{tmax:.3g} s and it has saturated (largest decade / the one below = {top:.2f}; "
                           f"Spearman rho over all runs = {rho:.2f}){part}."))
+    if near:
+        what = {"growth": f"growth {top:.3g}x vs {GROWTH_LIMIT:g}x ({100 * margins['growth']:+.1f} %)",
+                "bound": f"largest time {tmax:.3g} s vs {bound_name} = {bound_value:.3g} s "
+                         f"({100 * margins.get('bound', 0.0):+.1f} %)"}
+        info["text"] = (f"BORDERLINE ({', '.join(what[k] for k in near)}: within {BORDERLINE:.0%} of the threshold; "
+                        f"the rule alone says: {info['text']})")
     return info
 
 
@@ -268,10 +294,23 @@ def lower_median(v):
     return float(np.sort(v)[(v.size - 1) // 2]) if v.size else math.nan
 
 
+def median_radius(v):
+    """The usual median of radii in :func:`_order_value` form (the mean of the two middle
+    values for an even count); where a middle value is only a bracket ("below" = 0,
+    "above" = inf) the lower median, which keeps that meaning."""
+    if not v.size:
+        return math.nan
+    s = np.sort(v)
+    a, b = s[(v.size - 1) // 2], s[v.size // 2]
+    if a == b or not (0 < a < math.inf and 0 < b < math.inf):
+        return float(a)
+    return float(0.5 * (a + b))
+
+
 def _radius_row(data, prefix, r_hi):
     rad, br = data[f"{prefix}/radius"], data[f"{prefix}/bracket"]
     v = _order_value(rad, br, r_hi)
-    return {"min": float(v.min()), "median": lower_median(v), "max": float(v.max()),
+    return {"min": float(v.min()), "median": median_radius(v), "lower_median": lower_median(v), "max": float(v.max()),
             "below": int((br == "below").sum()), "above": int((br == "above").sum()),
             "inside": int((br == "inside").sum()), "directions": int(br.size),
             "argmin": int(np.argmin(v)),

@@ -10,11 +10,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..._report import atomic_path, fmt, md_table, save_figures, write_text, writing_folder
-from .settings import SURFACES
+from .data import SURFACES, limit_text
 from .verdicts import CLOSED_LOOP_BOUND, LATE_FRACTION, SURFACE_BOUND, initial_magnitude
 
 if TYPE_CHECKING:
-    from .study import Certificate
+    from .data import Certificate
 
 def _fmt(v, nd=3):
     """CERTIFICATE.md's numbers: ``nd`` significant digits, "never" for an
@@ -34,7 +34,6 @@ def _robot_lines(cert):
     """The Setup lines of a robot certificate: the robot, its joints, the gains, the limits,
     and which parts ran."""
     from .case import case_of, ftnsm_gains
-    from .study import limit_text
 
     s = cert.settings
     case = case_of(s.robot, s.scale_gains)
@@ -138,7 +137,6 @@ def render_markdown(cert: Certificate) -> str:
                        "median peak torque of ok runs [N m]"], rows))
     lim_rows = [(c, S["closed"][c]["limit"]) for c in s.configs if "limit" in S["closed"][c]]
     if lim_rows:
-        from .study import limit_text
 
         L.append(f"\nClosed-loop runs against the torque limit {limit_text(s.torque_limit)} (a run breaks it when "
                  "any joint's peak |tau_i| exceeds that joint's limit; ok runs only):\n")
@@ -292,6 +290,10 @@ def _three_parts(cert):
              "the plant (control period = step). The paper's setting evaluates the controller at every RK4 "
              "stage instead.")
     rows = []
+    L.append(f"* Reaching law of the sampled FTNSM: the {_discretization(s)} discretisation "
+             f"(`discretization={_discretization(s)}`). Median radius: the usual median over the directions "
+             "(the mean of the two middle radii for an even count; the lower of them where one is only a "
+             "bracket, below or above the search range).")
     for r in Sm["rows"]:
         rows.append([r["label"], r["directions"], _radius(r["min"], lo, hi), _radius(r["median"], lo, hi),
                      _radius(r["max"], lo, hi), r["below"], r["above"]])
@@ -306,7 +308,7 @@ def _three_parts(cert):
         L.append(f"* **Verdict (sampled): NO.** A law whose settling time does not depend on the initial state "
                  f"converges from every initial error. Sampled, the FTNSM loop has a finite survivable radius at "
                  f"{len(fin)} of the {len(Sm['rows'])} settings of the ladder ({parts}). Beyond that radius it "
-                 f"diverges or does not settle, whatever the settling-time bound says.{_step_trend(Sm)}")
+                 f"diverges or does not settle, whatever the settling-time bound says.{_step_trend(Sm, s)}")
         worst = min(fin, key=lambda r: r["min"])
         j = worst["argmin"]
         dd = d["radius/directions"][j]
@@ -318,7 +320,6 @@ def _three_parts(cert):
     L.append("### Physical\n")
     P = S["physical"]
     lim = P["torque_limit"]
-    from .study import limit_text
 
     ltxt = limit_text(lim) if lim is not None else None
     # per-joint limits are listed once (in the bullet below); the table's headers name them L_i
@@ -372,7 +373,12 @@ def _three_parts(cert):
     return L
 
 
-def _step_trend(Sm):
+def _discretization(s):
+    """The reaching-law discretisation of the sampled FTNSM: "explicit" (the default) or "implicit"."""
+    return str(dict(getattr(s, "radius_controller_settings", None) or {}).get("discretization", "explicit"))
+
+
+def _step_trend(Sm, s=None):
     """How the median survivable radius moves with the sampled step (a power-law fit over the
     zero-order-hold rungs whose median is a number), as a sentence; "" if it cannot be fitted."""
     rows = sorted((r for r in Sm["rows"] if r["step"] != "paper" and 0 < r["median"] < math.inf),
@@ -389,7 +395,11 @@ def _step_trend(Sm):
     if slope < -1e-3 and b["median"] < Sm["r_hi"]:
         need = b["step"] * (Sm["r_hi"] / b["median"]) ** (1.0 / slope)
         txt += (f" Extrapolated, a median radius of {Sm['r_hi']:g} would need a step of about {need:.1g} s: "
-                "no practical fixed step removes the radius.")
+                + ("no practical fixed step removes the radius of the explicit discretisation (the default, "
+                   "`discretization=explicit`; `--radius-set discretization=implicit` solves the reaching law "
+                   "implicitly each step and is a separate run)."
+                   if _discretization(s) == "explicit" else
+                   f"no practical fixed step removes the radius of the {_discretization(s)} discretisation."))
     return txt
 
 

@@ -37,7 +37,8 @@ RECON_TOL = 0.10      # claim 4 (c): the reconstruction must pin T within 10 % o
 
 CLAIM_RULES = {
     1: "holds if RMS(FTNSM) < RMS(ANFTSMC) and RMS(ANFTSMC) < RMS(CTC) on both joints (4 comparisons, "
-       "each a ratio against 1); fails if none of the 4 holds; partly otherwise.",
+       "each a ratio against 1); fails if none of the 4 holds; partly otherwise. The paper prints no "
+       "tracking-error numbers: the order tested is the one read from its Figs. 4-5.",
     2: "per joint, the FTNSM torque over the whole run (transient included) must pass two tests: (i) "
        "continuity: the largest one-step change |tau[k] - tau[k-1]| of a run at dt/2 divided by that of the "
        f"run at dt is below {STEP_RATIO:g} (a continuous law's step change halves with the step, ratio ~0.5; "
@@ -56,8 +57,8 @@ CLAIM_RULES = {
        "under the printed reading), each a ratio against 1; fails if neither; partly if one.",
     6: f"from the medians of repeated interleaved runs (CTC, ANFTSMC, FTNSM, FTNSM printed, in turn): "
        f"holds if ANFTSMC/CTC and FTNSM/ANFTSMC both exceed {1 + TIE_MARGIN:g} (the paper's order CTC < "
-       f"ANFTSMC < FTNSM, smaller gaps are timing noise); partly if only FTNSM/CTC exceeds {1 + TIE_MARGIN:g}; "
-       "fails otherwise. A ratio whose min-max over the repeats crosses the threshold is borderline. "
+       f"ANFTSMC < FTNSM, smaller gaps are timing noise); partly if FTNSM/CTC exceeds {1 + TIE_MARGIN:g} and "
+       "the holds condition fails; fails otherwise. A ratio whose min-max over the repeats crosses the threshold is borderline. "
        "Absolute times are not comparable (compiled code here, MATLAB/Simulink there).",
 }
 COMMON_RULE = (f"Every rule reports its margin, (value - threshold) / threshold, for each value that decides "
