@@ -30,10 +30,14 @@ import numpy as np  # noqa: E402
 
 from fixedtime import simulate  # noqa: E402
 from fixedtime.controllers.factory import make_controller  # noqa: E402
+from fixedtime.plotting.style import TWO_COLUMN, journal, style_of  # noqa: E402
 from fixedtime.robots import robot_case, robust_gain_scale, scaled_gain_settings  # noqa: E402
 
-COLORS = {"FTNSM (paper gains)": "tab:orange", "FTNSM (scaled)": "tab:red", "ANFTSMC (scaled)": "tab:blue",
-          "CTC": "tab:green"}
+# the package's one look (colour-blind-safe colour and line style per controller, 7.2 in wide, text >= 8 pt)
+_STYLE = {"FTNSM (paper gains)": style_of("ftnsm_printed"), "FTNSM (scaled)": style_of("ftnsm"),
+          "ANFTSMC (scaled)": style_of("anftsmc"), "CTC": style_of("ctc")}
+COLORS = {k: v[0] for k, v in _STYLE.items()}
+LINES = {k: v[1] for k, v in _STYLE.items()}
 
 
 def run_all(t_final, dt, mass_error):
@@ -75,12 +79,18 @@ def summarise(results, window):
 
 
 def joint_grid(n, title):
-    fig, axes = plt.subplots(n, 1, figsize=(8, 1.55 * n + 0.8), sharex=True)
-    fig.suptitle(title)
+    """One panel per joint; ``title`` is kept as the figure's label (captions live in the docs)."""
+    fig, axes = plt.subplots(n, 1, figsize=(TWO_COLUMN, 1.05 * n + 0.8), sharex=True)
+    fig.set_label(title)
     return fig, axes
 
 
 def figures(case, results, out: Path, effort_limits):
+    with journal():
+        return _figures(case, results, out, effort_limits)
+
+
+def _figures(case, results, out: Path, effort_limits):
     n = case.plant.n_dof
     names = [f"joint {i + 1}" for i in range(n)]
     paths = []
@@ -91,76 +101,71 @@ def figures(case, results, out: Path, effort_limits):
     for i, ax in enumerate(axes):
         ax.plot(first.t, first.q_ref[:, i], "k--", lw=1.2, label="reference")
         for label, r in results.items():
-            ax.plot(r.t, r.q[:, i], color=COLORS[label], lw=0.9, label=label)
+            ax.plot(r.t, r.q[:, i], color=COLORS[label], ls=LINES[label], lw=0.9, label=label)
         ax.set_ylabel(f"q{i + 1} [rad]")
-    axes[0].legend(loc="upper right", fontsize=7, ncol=3)
+    axes[0].legend(loc="upper right", ncol=3)
     axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
     paths.append(out / "panda_tracking.png")
-    fig.savefig(paths[-1], dpi=110)
+    fig.savefig(paths[-1], dpi=300)
     plt.close(fig)
 
     # Figs. 6-7: tracking errors (log scale shows the steady level)
     fig, axes = joint_grid(n, "Panda tracking error |q - q_d|")
     for i, ax in enumerate(axes):
         for label, r in results.items():
-            ax.semilogy(r.t, np.maximum(np.abs(r.error[:, i]), 1e-7), color=COLORS[label], lw=0.8, label=label)
+            ax.semilogy(r.t, np.maximum(np.abs(r.error[:, i]), 1e-7), color=COLORS[label], ls=LINES[label], lw=0.8, label=label)
         ax.set_ylabel(f"|e{i + 1}|")
         ax.set_ylim(1e-6, 1.0)
-    axes[0].legend(loc="upper right", fontsize=7, ncol=2)
+    axes[0].legend(loc="upper right", ncol=2)
     axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
     paths.append(out / "panda_errors.png")
-    fig.savefig(paths[-1], dpi=110)
+    fig.savefig(paths[-1], dpi=300)
     plt.close(fig)
 
     # Fig. 8: control inputs of each controller (all joints), with the Panda's effort limits
-    fig, axes = plt.subplots(len(results), 1, figsize=(8, 2.2 * len(results) + 0.6), sharex=True)
-    fig.suptitle("Panda joint torques")
+    fig, axes = plt.subplots(len(results), 1, figsize=(TWO_COLUMN, 1.5 * len(results) + 0.6), sharex=True)
+    fig.set_label("Panda joint torques")
     for ax, (label, r) in zip(axes, results.items()):
         for i in range(n):
             ax.plot(r.t, r.tau[:, i], lw=0.7, label=names[i])
-        ax.set_title(label, fontsize=9)
+        ax.set_title(label, loc="left")
         ax.set_ylabel("tau [N m]")
-    axes[0].legend(loc="upper right", fontsize=6, ncol=7)
+    axes[0].legend(loc="upper right", ncol=4)
     axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
     paths.append(out / "panda_torques.png")
-    fig.savefig(paths[-1], dpi=110)
+    fig.savefig(paths[-1], dpi=300)
     plt.close(fig)
 
     # zoom on the first second of the torques: chattering shows here
-    fig, axes = plt.subplots(len(results), 1, figsize=(8, 2.0 * len(results) + 0.6), sharex=True)
-    fig.suptitle("Panda joint torques, first 1 s, joints 4 and 6")
+    fig, axes = plt.subplots(len(results), 1, figsize=(TWO_COLUMN, 1.4 * len(results) + 0.6), sharex=True)
+    fig.set_label("Panda joint torques, first 1 s, joints 4 and 6")
     for ax, (label, r) in zip(axes, results.items()):
         m = r.t <= 1.0
         for i in (3, 5):
             ax.plot(r.t[m], r.tau[m, i], lw=0.8, label=names[i])
-        ax.set_title(label, fontsize=9)
+        ax.set_title(label, loc="left")
         ax.set_ylabel("tau [N m]")
-    axes[0].legend(loc="upper right", fontsize=7)
+    axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
     paths.append(out / "panda_torques_zoom.png")
-    fig.savefig(paths[-1], dpi=110)
+    fig.savefig(paths[-1], dpi=300)
     plt.close(fig)
 
     # the FTNSM's adaptive estimates and ||sigma||
-    fig, axes = plt.subplots(2, 1, figsize=(8, 4.6), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(TWO_COLUMN, 3.6), sharex=True)
     for label, r in results.items():
         if not label.startswith("FTNSM"):
             continue
         axes[0].plot(r.t, r.controller_state[:, 0], color=COLORS[label], lw=1, label=f"h1, {label}")
         axes[0].plot(r.t, r.controller_state[:, 1], color=COLORS[label], lw=1, ls=":", label=f"h2, {label}")
-        axes[1].semilogy(r.t, np.maximum(r.sigma_norm, 1e-8), color=COLORS[label], lw=0.8, label=label)
+        axes[1].semilogy(r.t, np.maximum(r.sigma_norm, 1e-8), color=COLORS[label], ls=LINES[label], lw=0.8, label=label)
     axes[0].set_ylabel("adaptive gains")
-    axes[0].legend(fontsize=7)
+    axes[0].legend()
     axes[1].set_ylabel("||sigma||")
     axes[1].set_xlabel("t [s]")
-    axes[1].legend(fontsize=7)
-    fig.tight_layout()
+    axes[1].legend()
     paths.append(out / "panda_adaptation.png")
-    fig.savefig(paths[-1], dpi=110)
+    fig.savefig(paths[-1], dpi=300)
     plt.close(fig)
     return paths
 

@@ -40,11 +40,14 @@ from fixedtime import metrics, simulate  # noqa: E402
 from fixedtime.controllers.factory import make_controller  # noqa: E402
 from fixedtime.controllers.gains_file import read_gains_toml  # noqa: E402
 from fixedtime.controllers.spaces import robot_space  # noqa: E402
+from fixedtime.plotting.style import PALETTE, TWO_COLUMN, journal  # noqa: E402
 from fixedtime.robots import robot_case, robust_gain_scale, scaled_gain_settings  # noqa: E402
 
 CONTROLLERS = ("ctc", "anftsmc", "ftnsm")
 LABELS = {"ctc": "CTC", "anftsmc": "ANFTSMC", "ftnsm": "FTNSM"}
-COLORS = {"kappa": "tab:gray", "tuned": "tab:red"}
+# the package's look: colour-blind-safe colours and a line style per gain set, 7.2 in wide, text >= 8 pt
+COLORS = {"kappa": PALETTE["blue"], "tuned": PALETTE["vermillion"]}
+LINES = {"kappa": "--", "tuned": "-"}
 
 
 def kappa_gains(controller, kappa):
@@ -140,31 +143,35 @@ def main(argv=None):
 
 
 def figures(name, case, runs, summary, window, effort, out: Path):
+    with journal():
+        return _figures(name, case, runs, summary, window, effort, out)
+
+
+def _figures(name, case, runs, summary, window, effort, out: Path):
     paths = []
-    fig, axes = plt.subplots(len(CONTROLLERS), 1, figsize=(7.5, 6.6), sharex=True)
+    fig, axes = plt.subplots(len(CONTROLLERS), 1, figsize=(TWO_COLUMN, 6.0), sharex=True)
     vs = " against tuned" if any("tuned" in summary[c] for c in CONTROLLERS) else ""
-    fig.suptitle(f"{name}: worst joint's tracking error, paper gains x kappa{vs}")
+    fig.set_label(f"{name}: worst joint's tracking error, paper gains x kappa{vs}")
     for ax, c in zip(axes, CONTROLLERS):
         for which, s in summary[c].items():
             r = runs[c, which]
             j = (s["worst_joint"] or 1) - 1
             step = max(1, len(r.t) // 2000)  # the curves are smooth at this resolution
             rms = "" if s["worst_rms_rad"] is None else f", RMS {s['worst_rms_rad']:.1e} rad"
-            ax.semilogy(r.t[::step], np.maximum(np.abs(r.error[::step, j]), 1e-7), color=COLORS[which], lw=0.9,
+            ax.semilogy(r.t[::step], np.maximum(np.abs(r.error[::step, j]), 1e-7), color=COLORS[which], ls=LINES[which], lw=0.9,
                         label=f"{which}: joint {j + 1}{rms}")
         ax.axvspan(*window, color="0.93", zorder=0)
         ax.set_ylim(1e-6, 1.0)
         ax.set_ylabel(f"{LABELS[c]}\n|e| [rad]")
-        ax.legend(loc="upper right", fontsize=7)
+        ax.legend(loc="upper right")
     axes[-1].set_xlabel("t [s] (shaded: the RMS window)")
-    fig.tight_layout()
     paths.append(out / f"{name}_errors_kappa_vs_tuned.png")
-    fig.savefig(paths[-1], dpi=90)
+    fig.savefig(paths[-1], dpi=300)
     plt.close(fig)
 
     which = "tuned" if all("tuned" in summary[c] for c in CONTROLLERS) else "kappa"
-    fig, axes = plt.subplots(len(CONTROLLERS), 1, figsize=(7.5, 6.6), sharex=True)
-    fig.suptitle(f"{name}: joint torques with the {which} gains")
+    fig, axes = plt.subplots(len(CONTROLLERS), 1, figsize=(TWO_COLUMN, 6.0), sharex=True)
+    fig.set_label(f"{name}: joint torques with the {which} gains")
     for ax, c in zip(axes, CONTROLLERS):
         r = runs[c, which]
         step = max(1, len(r.t) // 4000)
@@ -173,13 +180,12 @@ def figures(name, case, runs, summary, window, effort, out: Path):
         s = summary[c][which]
         info = "" if s["peak_tau_over_effort"] is None else (
             f": peak |tau|/effort {s['peak_tau_over_effort']:.2f}, max TV {s['max_tv_Nm_per_s']:.3g} N m/s")
-        ax.set_title(f"{LABELS[c]}, {which} gains{info}", fontsize=9)
+        ax.set_title(f"{LABELS[c]}, {which} gains{info}", loc="left")
         ax.set_ylabel("tau [N m]")
-    axes[0].legend(loc="upper right", fontsize=6, ncol=case.plant.n_dof)
+    axes[0].legend(loc="upper right", ncol=min(4, case.plant.n_dof))
     axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
     paths.append(out / f"{name}_torques_{which}.png")
-    fig.savefig(paths[-1], dpi=90)
+    fig.savefig(paths[-1], dpi=300)
     plt.close(fig)
     return paths
 

@@ -33,7 +33,7 @@ LOCAL_RAY = 'open_executor("ray", workers=1)'
 
 # file -> [(block index, old, new)]: applied before exec; every one must match in its block.
 SUBS: dict[str, list[tuple[int, str, str]]] = {
-    "README.md": [
+    "docs/usage.md": [
         (0, "t_final=30.0", "t_final=6.0"),
         (1, "1_000", "8"),
         (1, "t_final=30.0", "t_final=6.0"),
@@ -95,7 +95,7 @@ SUBS: dict[str, list[tuple[int, str, str]]] = {
 
 # (file, block index) -> code run just before the block: the values a live robot would measure.
 PRELUDE: dict[tuple[str, int], str] = {
-    ("README.md", 3): "t, q_measured, dq_measured = 0.0, setup.q0.copy(), setup.dq0.copy()\n",
+    ("docs/usage.md", 3): "t, q_measured, dq_measured = 0.0, setup.q0.copy(), setup.dq0.copy()\n",
     ("docs/benchmark.md", 4): "t, q, dq = 0.0, s.q0.copy(), s.dq0.copy()\n",
 }
 
@@ -109,7 +109,7 @@ EPILOGUE: dict[tuple[str, int], str] = {
 SKIP: dict[tuple[str, int], str] = {}
 
 # files whose blocks start processes or clusters: slow, still run by default
-SLOW = {"README.md", "docs/benchmark.md", "docs/certify.md", "docs/reproduction.md", "docs/scale-out.md",
+SLOW = {"docs/usage.md", "docs/benchmark.md", "docs/certify.md", "docs/reproduction.md", "docs/scale-out.md",
         "docs/tuning.md", "docs/robots.md"}
 
 # the import that an optional block needs -> the extra that provides it
@@ -294,3 +294,81 @@ def test_no_user_file_names_developer_notes():
             if bad.search(line):
                 hits.append(f"{p.relative_to(ROOT)}:{n}: {line.strip()}")
     assert not hits, "user-visible files name the developers' notes:\n" + "\n".join(hits)
+
+
+# ---- the front door --------------------------------------------------------------------------
+README_BUDGET = 150   # lines: the README reads in two minutes; everything else lives in docs/
+LINK = re.compile(r"(?<!!)\[[^\]]*\]\(([^)\s]+)\)|!\[[^\]]*\]\(([^)\s]+)\)")
+
+
+def github_slug(heading: str) -> str:
+    """The anchor GitHub gives a Markdown heading: lower case, punctuation dropped, spaces -> '-'."""
+    text = re.sub(r"`|\*\*|\*", "", heading.strip().lower())
+    return re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+
+
+def _anchors(md_path: Path) -> set[str]:
+    heads = re.findall(r"^#+ (.+?)\s*$", md_path.read_text(encoding="utf-8"), re.MULTILINE)
+    return {github_slug(h) for h in heads}
+
+
+def test_github_slug_matches_known_anchors():
+    assert github_slug("Claim verdict rules") == "claim-verdict-rules"
+    assert github_slug("Claim 4: settling-time estimate") == "claim-4-settling-time-estimate"
+    assert github_slug("`fixedtime certify`: is it fixed-time?") == "fixedtime-certify-is-it-fixed-time"
+
+
+def test_readme_stays_within_its_line_budget():
+    n = len((ROOT / "README.md").read_text(encoding="utf-8").splitlines())
+    assert n <= README_BUDGET, f"README.md has {n} lines (budget {README_BUDGET}): move detail to docs/"
+
+
+@pytest.mark.parametrize("doc", ["README.md", "docs/usage.md", "docs/reproduction.md", "docs/benchmark.md",
+                                 "docs/benchmark-history.md"])
+def test_every_link_resolves(doc):
+    """Every relative link and image of the page names a file of the repository and, with a
+    #fragment, a heading of that file; the page links only inside the repository."""
+    page = ROOT / doc
+    bad = []
+    for m in LINK.finditer(page.read_text(encoding="utf-8")):
+        target = m.group(1) or m.group(2)
+        if re.match(r"^[a-z]+://", target):
+            bad.append(f"{target}: an external link (the page must work offline)")
+            continue
+        path, _, frag = target.partition("#")
+        file = (page.parent / path).resolve() if path else page
+        if not file.exists():
+            bad.append(f"{target}: no file {file.relative_to(ROOT) if ROOT in file.parents else file}")
+        elif frag and file.suffix == ".md" and frag not in _anchors(file):
+            bad.append(f"{target}: no heading #{frag} in {file.relative_to(ROOT)}")
+    assert not bad, f"{doc}: " + "; ".join(bad)
+
+
+def test_readme_commands_are_exactly_true():
+    """The README's two commands: an install of this checkout (with extras that pyproject.toml
+    defines) followed by a command whose arguments the CLI / pytest accept."""
+    import shlex
+    import tomllib
+
+    from fixedtime import cli
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    cmds = re.findall(r"^```bash\n(.*?)^```", text, re.DOTALL | re.MULTILINE)
+    assert [c.strip() for c in cmds] == [
+        "pip install -e . && fixedtime reproduce --out fixedtime-results",
+        "pip install -e '.[test,robots,tune,dask,ray,postgres,explore,pandas,control]' && python -m pytest -q"]
+    extras = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"])
+    for c in cmds:
+        install, run = (shlex.split(p) for p in c.strip().split(" && "))
+        assert install[:3] == ["pip", "install", "-e"]
+        target = install[3]
+        assert target.split("[")[0] == "."
+        if "[" in target:
+            wanted = set(target[target.index("[") + 1:-1].split(","))
+            assert wanted <= extras, f"extras {sorted(wanted - extras)} are not in pyproject.toml"
+        if run[0] == "fixedtime":
+            args = cli.build_parser().parse_args(run[1:])
+            assert args.command == "reproduce"
+            assert args.out == "fixedtime-results" and args.func.__module__.endswith("commands.reproduce")
+        else:
+            assert run == ["python", "-m", "pytest", "-q"] and (ROOT / "tests").is_dir()

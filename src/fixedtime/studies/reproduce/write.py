@@ -159,9 +159,9 @@ def markdown(data, figures, elapsed=None, about=None):
                  f"metrics use {fmt(data['window'][0])}-{fmt(data['window'][1])} s and the verdicts below "
                  "are not the paper's.**\n")
     L.append("## Claims\n")
-    L.append("One row per claim and reading: the verdict, the quantity that decides it (of those the rule "
-             "tests, the one nearest to its threshold), the threshold and the margin (value - threshold) / "
-             "threshold. " + COMMON_RULE + " Every number behind a verdict is in its detail below.\n")
+    L.append("One row per claim and reading: the verdict and the quantity that decides it (of those the rule "
+             "tests, the one nearest to its threshold, whose change would flip the verdict first). "
+             + COMMON_RULE + " Every number behind a verdict is in the claim's detail below.\n")
     rows, prev = [], None
     for r in claim_rows(data):
         first = r["id"] != prev
@@ -306,7 +306,9 @@ def markdown(data, figures, elapsed=None, about=None):
         others = ", ".join(f"[{Path(f).suffix.lstrip('.').upper()}]({f})" for f in e["files"] if f != shown)
         if shown:
             L.append(f"![{e['caption']}]({shown})\n")
-        L.append(f"**{e['caption']}**" + (f" ({others})" if others else "") + "\n")
+        head, dot, rest = e["caption"].partition(". ")
+        cap = f"**{head}.** {rest}" if dot else f"**{e['caption']}**"
+        L.append(cap + (f" ({others})" if others else "") + "\n")
     return "\n".join(L) + "\n"
 
 
