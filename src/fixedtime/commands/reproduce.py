@@ -13,8 +13,9 @@ def register(sub):
     p = sub.add_parser(
         "reproduce", help="reproduce the paper: simulations, figures 4-10, metrics, bounds, claims report",
         description="Run the paper's Section 4.1 comparison (CTC, ANFTSMC, FTNSM, case 1), Section 4.2 "
-                    "(FTNSM, Table 1 cases 1-3) and the printed readings of docs/paper-notes.md; write the figures (PNG at 300 dpi and PDF by default), "
-                    "metrics.csv, metrics.json, bounds.json, REPORT.md and REPORT.html to DIR.",
+                    "(FTNSM, Table 1 cases 1-3) and the printed readings of docs/paper-notes.md; write the figures "
+                    "(PNG at 300 dpi and PDF by default), metrics.csv, metrics.json, bounds.json, REPORT.md and "
+                    "REPORT.html to DIR.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", type=str, default="fixedtime-results", metavar="DIR",
                    help="output folder (created if needed)")

@@ -22,7 +22,8 @@ def plot_factor(factor, curves, baselines, metrics, rms_fail):
     failure threshold drawn dashed. Returns (fig, axes)."""
     key = factor.key
     series = list(curves)
-    fig, axes = plt.subplots(len(series), len(metrics), figsize=(TWO_COLUMN, (TWO_COLUMN / len(metrics)) * 0.85 * len(series) + 0.6),
+    height = (TWO_COLUMN / len(metrics)) * 0.85 * len(series) + 0.6
+    fig, axes = plt.subplots(len(series), len(metrics), figsize=(TWO_COLUMN, height),
                              squeeze=False)
     for i, s in enumerate(series):
         for j, (m, mlabel) in enumerate(metrics):

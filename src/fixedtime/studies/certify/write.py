@@ -219,7 +219,8 @@ def render_markdown(cert: Certificate) -> str:
                        for c in s.configs for row in S["closed"][c]["tolerances"][0]["verdict"].get("decades", [])]))
     L.append("")
     if cert.files:
-        L.append("Figures: " + ", ".join(f"`{Path(f).name}`" for f in cert.files if str(f).endswith((".png", ".pdf", ".svg"))) + ".\n")
+        figs = [f"`{Path(f).name}`" for f in cert.files if str(f).endswith((".png", ".pdf", ".svg"))]
+        L.append("Figures: " + ", ".join(figs) + ".\n")
     return "\n".join(L) + "\n"
 
 

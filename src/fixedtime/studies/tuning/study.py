@@ -157,7 +157,8 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
 
     Writes into ``out``: ``study.db`` (default storage), ``best_gains_<controller>.toml``,
     ``study_<controller>.json`` (objective settings and best trial) and
-    ``history_<controller>.png`` (and .pdf: ``formats``, default png and pdf). ``progress`` gets one line per trial (None: silent)."""
+    ``history_<controller>.png`` (and .pdf: ``formats``, default png and pdf). ``progress`` gets one
+    line per trial (None: silent)."""
     optuna = _optuna()
     if controller not in TUNABLE:
         raise ValueError(f"controller must be one of {'|'.join(TUNABLE)}, got {controller!r}")
@@ -296,7 +297,7 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
                 optuna.study.MaxTrialsCallback(trials, states=(COMPLETE,)), report], gc_after_trial=False)
     elif progress is not None:
         progress(f"[{controller}] study {name!r} already holds {done} complete trials (>= {trials}); nothing to run")
-    return _write_study_outputs(study, controller, space, spec, out, url, times)
+    return _write_study_outputs(study, controller, space, spec, out, url, times, formats)
 
 
 READY_WAIT_S = 30.0  # how long a joining worker waits for the creator to seed a new study
@@ -313,7 +314,7 @@ def _wait_until_ready(study, timeout):
         time.sleep(0.05)
 
 
-def _write_study_outputs(study, controller, space, spec, out, url, times):
+def _write_study_outputs(study, controller, space, spec, out, url, times, formats=None):
     optuna = _optuna()
     trials = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
     best = study.best_trial
