@@ -186,9 +186,11 @@ def test_claims_table_agrees_with_metrics_json(out):
     for k, c in enumerate(data["claims"]):
         for row, rd in zip(rows[2 * k:2 * k + 2], ("default", "printed")):
             assert row[2] == rd and row[3] == f"**{c[rd]['verdict']}**"
-            # the deciding value is the margin nearest to its threshold, printed with it
-            near = min(c[rd]["margins"], key=lambda m: -1 if m["margin"] is None else abs(from_json_number(m["margin"])))
-            assert row[4] == near["name"] and row[6] == fmt(near["threshold"], 3)
+            # the deciding value: a borderline margin first, then the one nearest to its threshold
+            near = min(c[rd]["margins"], key=lambda m: (not m["borderline"], -1 if m["margin"] is None
+                                                        else abs(from_json_number(m["margin"]))))
+            assert row[4].split(" (min-max ")[0] == near["name"] and row[6] == fmt(near["threshold"], 3)
+            assert ("spread" in near) == (" (min-max " in row[4])
             assert row[5] == fmt(from_json_number(near["value"]), 3)
         assert rows[2 * k][0] == f"[{c['id']}](#claim-{c['id']}-in-detail)" and rows[2 * k + 1][0] == ""
         assert f"### Claim {c['id']} in detail" in md

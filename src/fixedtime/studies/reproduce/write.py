@@ -91,11 +91,12 @@ def _pct(m):
 
 
 def deciding(margins):
-    """The deciding quantity of a verdict: the one of ``margins`` nearest to its threshold
-    (smallest |margin|; NaN first), i.e. the first whose change would flip the verdict."""
+    """The deciding quantity of a verdict: of ``margins``, the borderline ones first (a
+    borderline verdict shows why), then the one nearest to its threshold (smallest
+    |margin|; NaN first), i.e. the first whose change would flip the verdict."""
     def key(m):
         x = m["margin"]
-        return -1.0 if math.isnan(x) else abs(x)
+        return (not m["borderline"], -1.0 if math.isnan(x) else abs(x))
     return min(margins, key=key)
 
 
@@ -111,6 +112,7 @@ def claim_rows(data):
             rows.append({"id": c["id"], "claim": c["claim"], "reading": rd, "verdict": v["verdict"],
                          "rule_verdict": v["rule_verdict"], "name": d["name"], "value": d["value"],
                          "threshold": d["threshold"], "margin": d["margin"], "borderline": d["borderline"],
+                         "spread": d.get("spread"),
                          "color": VERDICT_COLORS[v["verdict"]]})
     return rows
 
@@ -167,7 +169,8 @@ def markdown(data, figures, elapsed=None, about=None):
         first = r["id"] != prev
         prev = r["id"]
         rows.append([f"[{r['id']}](#claim-{r['id']}-in-detail)" if first else "",
-                     r["claim"] if first else "", r["reading"], f"**{r['verdict']}**", r["name"],
+                     r["claim"] if first else "", r["reading"], f"**{r['verdict']}**",
+                     r["name"] + (f" (min-max {fmt(r['spread'][0], 3)}-{fmt(r['spread'][1], 3)})" if r.get("spread") else ""),
                      fmt(r["value"], 3), fmt(r["threshold"], 3), _pct(r)])
     L.append(md_table(["#", "the paper's claim", "reading", "verdict", "deciding value", "value", "threshold",
                        "margin"], rows) + "\n")
