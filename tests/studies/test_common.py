@@ -238,3 +238,40 @@ def test_certify_modules_form_no_import_circle():
         assert "data" in str(e)
     else:
         raise AssertionError("the circle finder missed data -> study -> data")
+
+
+def test_figure_style_never_sets_text_under_8_pt():
+    """Every figure module builds on plotting.style: its rc text sizes are >= 8 pt and no module
+    sets a smaller size by hand (the reproduction's figures are measured in test_reproduce)."""
+    import ast
+    from pathlib import Path
+
+    import fixedtime.plotting as P
+    from fixedtime.plotting import style
+
+    for k, v in style.RC.items():
+        if k.endswith(("size", "fontsize")) and "marker" not in k and isinstance(v, (int, float)):
+            assert v >= style.MIN_TEXT_PT, (k, v)
+    for path in sorted(Path(P.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.keyword) and node.arg in ("fontsize", "size", "labelsize") \
+                    and isinstance(node.value, ast.Constant) and isinstance(node.value.value, (int, float)):
+                assert node.value.value >= style.MIN_TEXT_PT, f"{path.name}:{node.lineno} {node.arg}={node.value.value}"
+    # and the figure functions of the studies all hold the lock and the journal style
+    for mod in (P.certify, P.robustness, P.tuning, P.paper):
+        for name in mod.__all__:
+            fn = getattr(mod, name)
+            if name.startswith("plot_"):
+                assert getattr(fn, "holds_figure_lock", False), f"{mod.__name__}.{name}"
+
+
+def test_style_lookup_is_one_place():
+    """One colour, line style and marker per controller, whatever the spelling of its name."""
+    from fixedtime.plotting.style import CONTROLLER_STYLES, PALETTE, style_of
+
+    assert style_of("CTC") == style_of("ctc") == CONTROLLER_STYLES["ctc"]
+    assert style_of("Adaptive FTNSM") == style_of("FTNSM") == CONTROLLER_STYLES["ftnsm"]
+    assert style_of("FTNSM printed") == CONTROLLER_STYLES["ftnsm_printed"]
+    assert len({s for s in CONTROLLER_STYLES.values()}) == len(CONTROLLER_STYLES)      # all distinct
+    assert {c for c, _, _ in CONTROLLER_STYLES.values()} <= set(PALETTE.values())     # Okabe-Ito only
+    assert style_of("case 2", 1) != style_of("case 3", 2)

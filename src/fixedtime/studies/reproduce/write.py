@@ -338,7 +338,7 @@ _CSS = (
     ".table-wrap{max-width:100%;overflow-x:auto;margin:0.5em 0}"
     "table{border-collapse:collapse;font-size:0.85em}"
     "td,th{border:1px solid #bbb;padding:3px 6px;vertical-align:top}th{background:#eee;text-align:left}"
-    "td.num{text-align:right;white-space:nowrap}"
+    "td.num{text-align:right;white-space:nowrap}td.id{white-space:nowrap;overflow-wrap:normal}"
     "td.verdict{font-weight:bold;white-space:nowrap;color:#fff}"
     + "".join(f"td.v-{k}{{background:{c}}}" for k, c in VERDICT_COLORS.items())
     + "details{border:1px solid #ddd;border-radius:4px;padding:0 0.8em;margin:0.6em 0}"
@@ -410,6 +410,8 @@ def markdown_to_html(md, folder, title="fixedtime reproduction report", figures=
                         cells.append(f"<td class='verdict v-{v.group(1)}'>{v.group(1)}{_inline(v.group(2))}</td>")
                     elif re.fullmatch(r"[-+]?(\d[\d.]*(e[-+]?\d+)?|inf|n/a)( %)?", c):
                         cells.append(f"<td class='num'>{_inline(c)}</td>")
+                    elif re.fullmatch(r"[a-z][a-z0-9_]*", c) and "_" in c:   # a run id: never broken
+                        cells.append(f"<td class='id'>{_inline(c)}</td>")
                     else:
                         cells.append(f"<td>{_inline(c)}</td>")
                 out.append("<tr>" + "".join(cells) + "</tr>")
