@@ -133,6 +133,11 @@ def test_no_figure_text_is_under_8_pt(tmp_path, monkeypatch):
         sizes = [(t.get_fontsize(), t.get_text()) for t in fig.findobj(matplotlib.text.Text)
                  if t.get_visible() and t.get_text().strip()]
         seen[path.name] = (fig.get_size_inches()[0], min(sizes))
+        # no legend runs past the figure's edge (it would be cut off in the file)
+        box = fig.bbox
+        for leg in list(fig.legends) + [a.get_legend() for a in fig.axes if a.get_legend()]:
+            e = leg.get_window_extent()
+            assert box.x0 - 1 <= e.x0 and e.x1 <= box.x1 + 1 and box.y0 - 1 <= e.y0, (path.name, e, box)
         return real(fig, path, formats=formats, dpi=dpi)
 
     monkeypatch.setattr(W, "save_figures", spy)

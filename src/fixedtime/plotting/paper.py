@@ -18,6 +18,7 @@ caption the report prints under it. Save with
 
 from __future__ import annotations
 
+import matplotlib
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
@@ -73,7 +74,13 @@ def _legend_below(fig, axes, ncol=4):
                 h.append(hh)
                 lab.append(ll)
     if h:
-        fig.legend(h, lab, loc="outside lower center", ncol=min(ncol, len(h)))
+        # as many columns as the longest entry lets fit across the figure (about 0.55 em per character)
+        size = float(matplotlib.rcParams["legend.fontsize"]) if isinstance(matplotlib.rcParams["legend.fontsize"],
+                                                                           (int, float)) else 8.0
+        width_pt = 72 * fig.get_size_inches()[0]
+        entry_pt = max(len(s) for s in lab) * 0.55 * size + 4.5 * size
+        fit = max(1, int(width_pt // entry_pt))
+        fig.legend(h, lab, loc="outside lower center", ncol=max(1, min(ncol, len(h), fit)))
 
 
 @journal_figure
