@@ -131,8 +131,10 @@ def test_certificate_has_three_verdicts_and_the_radius_table(tmp_path):
     rad = cert.data["sampled_0/radius"]
     assert f"| zoh 1e-03 s | 2 | {np.nanmin(rad):.3g} |" in text
     # the figures of the sampled and physical parts (the others are drawn by test_certify.py's runs)
-    files = _part_figures(cert, tmp_path / "c")
-    assert [f.name for f in files] == ["certify_sampled.png", "certify_physical.png"]
+    files = _part_figures(cert, tmp_path / "c")   # each in the default formats, png and pdf
+    assert [f.name for f in files] == ["certify_sampled.png", "certify_sampled.pdf", "certify_physical.png",
+                                       "certify_physical.pdf"]
+    assert all(f.read_bytes()[:5] == b"%PDF-" for f in files if f.suffix == ".pdf")
     for f in files:
         assert f.stat().st_size > 10_000
     with np.load(tmp_path / "c" / "certificate.npz") as f:
@@ -217,8 +219,9 @@ def test_continuous_part_in_the_certificate(tmp_path):
     assert f"**Verdict (continuous time): {verdict.upper()}" in text.replace("HOLDS on these starts", "HOLDS")
     assert ", ".join(f"{k} {v}" for k, v in counts.items()) in text
     assert "### Sampled" in text and "not run (radius_directions = 0)" in text
-    files = _part_figures(cert, tmp_path / "c")
-    assert [f.name for f in files] == ["certify_continuous.png"]
+    files = _part_figures(cert, tmp_path / "c", formats="svg")
+    assert [f.name for f in files] == ["certify_continuous.svg"]
+    assert files[0].read_bytes()[:5] == b"<?xml"
 
 
 def test_default_continuous_samples_fit_small_sample_counts():

@@ -309,8 +309,8 @@ def markdown(data, figures, elapsed=None, about=None):
         others = ", ".join(f"[{Path(f).suffix.lstrip('.').upper()}]({f})" for f in e["files"] if f != shown)
         if shown:
             L.append(f"![{e['caption']}]({shown})\n")
-        head, dot, rest = e["caption"].partition(". ")
-        cap = f"**{head}.** {rest}" if dot else f"**{e['caption']}**"
+        m = re.match(r"^(Fig\. \S+(?: \([^)]*\))?|[^.]+)\. (.+)$", e["caption"])   # "Fig. 4 (reading)." leads
+        cap = f"**{m.group(1)}.** {m.group(2)}" if m else e["caption"]
         L.append(cap + (f" ({others})" if others else "") + "\n")
     return "\n".join(L) + "\n"
 
