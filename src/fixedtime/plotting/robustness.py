@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 
-from .style import TWO_COLUMN, caption, color_of, journal_figure, wrap_title
+from .style import TWO_COLUMN, caption, color_of, journal_figure, style_of, wrap_title
 
 __all__ = ["plot_factor"]
 
@@ -22,7 +22,7 @@ def plot_factor(factor, curves, baselines, metrics, rms_fail):
     failure threshold drawn dashed. Returns (fig, axes)."""
     key = factor.key
     series = list(curves)
-    height = (TWO_COLUMN / len(metrics)) * 0.85 * len(series) + 0.6
+    height = (TWO_COLUMN / len(metrics)) * 0.95 * len(series) + 0.9
     fig, axes = plt.subplots(len(series), len(metrics), figsize=(TWO_COLUMN, height),
                              squeeze=False)
     for i, s in enumerate(series):
@@ -35,7 +35,8 @@ def plot_factor(factor, curves, baselines, metrics, rms_fail):
                 y = agg[m]
                 c = color_of(label, vi)
                 fin = np.isfinite(y) & (y > 0)
-                ax.plot(x[fin], y[fin], "o-", color=c, ms=3.5, lw=1.3, label=label)
+                _, ls, mk = style_of(label, vi)
+                ax.plot(x[fin], y[fin], color=c, ls=ls, marker=mk, ms=3.5, mfc="white", lw=1.1, label=label)
                 bad = agg["bad"] > 0
                 if m == "rms":
                     bad = bad | ~np.isfinite(y)
@@ -60,12 +61,21 @@ def plot_factor(factor, curves, baselines, metrics, rms_fail):
                 ax.set_xticks(ticks)
                 ax.set_xticklabels([f"{v:g}" for v in ticks])
                 ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-            ax.grid(True, which="both", alpha=0.25)
-            ax.set_xlabel(factor.label)
-            ax.set_ylabel(mlabel)
+            ax.grid(True, which="major", alpha=0.25)
+            ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            if i == len(series) - 1:
+                ax.set_xlabel(factor.label)
+            unit = mlabel[mlabel.index(" ["):].strip() if " [" in mlabel else ""
+            ax.set_ylabel(unit)
             ttl = mlabel.split(" [")[0]
             wrap_title(ax, f"{ttl}" + (f" ({s})" if s else ""))
-    axes[0, 0].legend(loc="best")
+    h, lab = [], []
+    for a in axes.ravel():
+        for hh, ll in zip(*a.get_legend_handles_labels()):
+            if ll not in lab:
+                h.append(hh)
+                lab.append(ll)
+    fig.legend(h, lab, loc="outside lower center", ncol=min(4, len(h)))
     caption(fig, f"{key} sweep, paper case 1 (dotted: {factor.baseline_label}; dashed: RMS failure threshold "
                  f"{rms_fail:g} rad; x: diverged/non-finite)")
     return fig, axes

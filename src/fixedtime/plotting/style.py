@@ -174,6 +174,11 @@ def enforce_min_text(fig, minimum=MIN_TEXT_PT):
     return fig
 
 
+def _fill(text, width):
+    """Wrap at spaces only: a name such as ``anti_windup=freeze`` is never cut."""
+    return textwrap.fill(text, width, break_long_words=False, break_on_hyphens=False)
+
+
 def _chars(length_in, size):
     return max(12, int(length_in * 72 / (0.52 * size)))
 
@@ -185,12 +190,12 @@ def _wrap_labels(ax):
     pos = ax.get_position()
     xl, yl = ax.xaxis.label, ax.yaxis.label
     if xl.get_text():
-        xl.set_text(textwrap.fill(xl.get_text(), _chars(pos.width * w * 1.1, xl.get_fontsize())))
+        xl.set_text(_fill(xl.get_text(), _chars(pos.width * w * 1.1, xl.get_fontsize())))
     if yl.get_text():
-        yl.set_text(textwrap.fill(yl.get_text(), _chars(pos.height * h * 1.2, yl.get_fontsize())))
+        yl.set_text(_fill(yl.get_text(), _chars(pos.height * h * 1.2, yl.get_fontsize())))
     for t in (ax.title, ax._left_title, ax._right_title):
         if t.get_text():
-            t.set_text("\n".join(textwrap.fill(part, _chars(pos.width * w, t.get_fontsize()))
+            t.set_text("\n".join(_fill(part, _chars(pos.width * w, t.get_fontsize()))
                                  for part in t.get_text().split("\n")))
 
 
@@ -202,7 +207,7 @@ def wrap_title(ax, text, **kw):
     size = float(kw.get("fontsize", matplotlib.rcParams["axes.titlesize"]
                         if isinstance(matplotlib.rcParams["axes.titlesize"], (int, float)) else RC["axes.titlesize"]))
     chars = max(12, int(width_in * 72 / (0.52 * size)))
-    lines = [textwrap.fill(part, chars) for part in str(text).split("\n")]
+    lines = [_fill(part, chars) for part in str(text).split("\n")]
     kw.setdefault("loc", "left")
     return ax.set_title("\n".join(lines), **kw)
 
