@@ -62,7 +62,6 @@ def plot_comparison(rows, found, spec):
     ax.set_xlabel("t [s]")
     ax.set_ylabel("||q - q_d|| [rad]")
     wrap_title(ax, "paper case 1: tracking error")
-    ax.legend(ncol=2)
     ax.grid(True, which="both", alpha=0.3)
     ax = axes[0, 1]
     for c in found:
@@ -73,7 +72,8 @@ def plot_comparison(rows, found, spec):
     ax.set_xlabel("t [s]")
     ax.set_ylabel("tau_1 [N m]")
     wrap_title(ax, "paper case 1: joint-1 torque (first 10 s)")
-    ax.legend(ncol=2)
+    h, lab = axes[0, 0].get_legend_handles_labels()
+    fig.legend(h, lab, loc="outside lower center", ncol=min(3, len(h)))
     ax.grid(True, alpha=0.3)
     for ax, key, title in ((axes[1, 0], "case1", "paper case 1: RMS error [5, 30] s"),
                            (axes[1, 1], "heldout", "held-out ensemble: worst-case RMS error")):
@@ -86,9 +86,12 @@ def plot_comparison(rows, found, spec):
                 h = v if math.isfinite(v) else top
                 ax.bar(x[i] + off, h, width=0.38, color=colors[found[i]], alpha=0.45 if label == "paper" else 0.95,
                        hatch=None if f else "xx", edgecolor="k")
-                ax.text(x[i] + off, h, ("%.2e" % v if math.isfinite(v) else "diverged") + ("" if f else "\n(limit)"),
-                        ha="center", va="bottom")
+                # the value on its bar, turned upright so that neighbouring bars' labels never overlap
+                ax.text(x[i] + off, h, " " + ("%.2g" % v if math.isfinite(v) else "diverged") + ("" if f else " (limit)"),
+                        ha="center", va="bottom", rotation=90)
         ax.set_yscale("log")
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo, hi * (hi / lo) ** 0.6)     # room above the bars for their upright labels
         ax.set_xticks(x, [f"{c}\npaper | tuned" for c in found])
         ax.set_ylabel("RMS error [rad]")
         wrap_title(ax, title + " (hatched: breaks a limit)")
