@@ -273,11 +273,11 @@ def test_the_toy_through_the_factory_a_gains_file_and_the_tuner(toy, tmp_path):
     assert TOY in registry.tunable_names()
     from fixedtime.interop import state_labels
     from fixedtime.robots import scaled_gain_settings
-    from fixedtime._report import style_of
+    from fixedtime.plotting import style_of
 
     assert state_labels(TOY, 2, 2) == ["z1", "z2"]
     assert scaled_gain_settings(TOY, 2.0) == {"Kd": 30.0}
-    assert style_of(TOY)["marker"] == "D"
+    assert style_of(TOY)[2] == "D"
     # no C export: refused, naming the controllers that have one
     from fixedtime.export_c import export_c
 

@@ -178,3 +178,104 @@ def test_library_errors_do_not_name_cli_flags():
             continue
         for m in re.finditer(r"raise \w+\((?:[^()]|\([^()]*\))*\)", p.read_text()):
             assert not re.search(r"--[a-z]", m.group(0)), f"{p.relative_to(SRC)}: {m.group(0)[:80]}"
+
+
+def _package_imports(package_dir, package):
+    """{module: {modules of the same package it imports}}, every import statement counted,
+    those inside functions too (a lazy import still ties two modules together)."""
+    import ast
+
+    graph = {}
+    for path in sorted(package_dir.glob("*.py")):
+        name = path.stem
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                if node.module:
+                    deps.add(node.module.split(".")[0])
+                else:
+                    deps.update(a.name for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").startswith(package + "."):
+                deps.add(node.module[len(package) + 1:].split(".")[0])
+        graph[name] = {d for d in deps if (package_dir / f"{d}.py").exists() and d != name}
+    return graph
+
+
+def test_certify_modules_form_no_import_circle():
+    """studies/certify: no module imports, directly or through others, a module that imports it
+    (case / settings, chunks / continuous and study / write once did); the shared data lives
+    in certify/data.py, which imports none of them."""
+    from pathlib import Path
+
+    import fixedtime.studies.certify as C
+
+    graph = _package_imports(Path(C.__file__).parent, "fixedtime.studies.certify")
+    graph.pop("__init__", None)
+    assert graph["data"] == set()
+    for g in graph.values():
+        g.discard("__init__")
+    # depth-first search for a cycle, reporting it
+    state, stack = {}, []
+
+    def visit(m):
+        state[m] = "open"
+        stack.append(m)
+        for d in sorted(graph[m]):
+            if state.get(d) == "open":
+                raise AssertionError("import circle: " + " -> ".join(stack[stack.index(d):] + [d]))
+            if d not in state:
+                visit(d)
+        stack.pop()
+        state[m] = "done"
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+    # the finder sees a circle when there is one
+    try:
+        graph["data"].add("study")
+        state.clear()
+        for m in sorted(graph):
+            if m not in state:
+                visit(m)
+    except AssertionError as e:
+        assert "data" in str(e)
+    else:
+        raise AssertionError("the circle finder missed data -> study -> data")
+
+
+def test_figure_style_never_sets_text_under_8_pt():
+    """Every figure module builds on plotting.style: its rc text sizes are >= 8 pt and no module
+    sets a smaller size by hand (the reproduction's figures are measured in test_reproduce)."""
+    import ast
+    from pathlib import Path
+
+    import fixedtime.plotting as P
+    from fixedtime.plotting import style
+
+    for k, v in style.RC.items():
+        if k.endswith(("size", "fontsize")) and "marker" not in k and isinstance(v, (int, float)):
+            assert v >= style.MIN_TEXT_PT, (k, v)
+    for path in sorted(Path(P.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.keyword) and node.arg in ("fontsize", "size", "labelsize") \
+                    and isinstance(node.value, ast.Constant) and isinstance(node.value.value, (int, float)):
+                assert node.value.value >= style.MIN_TEXT_PT, f"{path.name}:{node.lineno} {node.arg}={node.value.value}"
+    # and the figure functions of the studies all hold the lock and the journal style
+    for mod in (P.certify, P.robustness, P.tuning, P.paper):
+        for name in mod.__all__:
+            fn = getattr(mod, name)
+            if name.startswith("plot_"):
+                assert getattr(fn, "holds_figure_lock", False), f"{mod.__name__}.{name}"
+
+
+def test_style_lookup_is_one_place():
+    """One colour, line style and marker per controller, whatever the spelling of its name."""
+    from fixedtime.plotting.style import CONTROLLER_STYLES, PALETTE, style_of
+
+    assert style_of("CTC") == style_of("ctc") == CONTROLLER_STYLES["ctc"]
+    assert style_of("Adaptive FTNSM") == style_of("FTNSM") == CONTROLLER_STYLES["ftnsm"]
+    assert style_of("FTNSM printed") == CONTROLLER_STYLES["ftnsm_printed"]
+    assert len({s for s in CONTROLLER_STYLES.values()}) == len(CONTROLLER_STYLES)      # all distinct
+    assert {c for c, _, _ in CONTROLLER_STYLES.values()} <= set(PALETTE.values())     # Okabe-Ito only
+    assert style_of("case 2", 1) != style_of("case 3", 2)

@@ -9,6 +9,7 @@ from dataclasses import replace
 from .._io import check_output
 from .._validate import integer
 from ..studies import robustness as R
+from . import add_format_flag, formats_from_args
 from ._executor import add_executor_arguments, executor_from_args
 
 
@@ -22,10 +23,9 @@ def register(sub):
                     "chattering), rows.csv and a Markdown summary ROBUSTNESS.md.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--out", type=str, default="robustness", help="output folder")
+    add_format_flag(p)
     p.add_argument("--quick", action="store_true",
-                   help="a smoke test, not a result: a 3 s horizon and few levels (113 runs); about 10-30 s on "
-                        "2 cores once the compiled kernels are cached, a minute or more on a first run, "
-                        "which compiles them")
+                   help="a smoke test, not a result: a 3 s horizon and few levels (113 runs)")
     p.add_argument("--factor", action="append", choices=tuple(R.FACTORS), default=None,
                    help="run only this factor (repeatable); default: all")
     p.add_argument("--robot", default=None, metavar="NAME",
@@ -43,6 +43,7 @@ def _say(msg):
 
 def run(args):
     out = check_output(args.out, kind="dir", flag="--out")  # fail before computing anything
+    formats = formats_from_args(args)
     cfg = R.SweepConfig.quick() if args.quick else R.SweepConfig()
     changes = {}
     if args.factor:
@@ -66,6 +67,6 @@ def run(args):
         + "".join(f" --factor {f}" for f in (args.factor or [])) \
         + (f" --seeds {args.seeds}" if args.seeds is not None else "") \
         + (f" --robot {args.robot}" if getattr(args, "robot", None) is not None else "")
-    R.write(data, out, command=cmd, progress=_say)
+    R.write(data, out, command=cmd, progress=_say, formats=formats)
     _say(f"done in {time.perf_counter() - t0:.1f} s: {len(data.rows)} runs -> {out / 'ROBUSTNESS.md'}")
     return 0

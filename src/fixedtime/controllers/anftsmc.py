@@ -103,7 +103,7 @@ class ANFTSMC(ControllerBase):
     OPTIONS = {"sign_convention": ("standard", "printed", "outside")}
     LABEL = "ANFTSMC"
     DESCRIPTION = "ANFTSMC (28)-(30)"
-    PLOT_STYLE = {"color": "#D55E00", "linestyle": "-.", "marker": "^"}
+    PLOT_STYLE = {"color": "#009E73", "linestyle": "-.", "marker": "s"}
     SHARED_GAINS = {"alpha1": ("alpha1_1", "alpha1_2"), "alpha2": ("alpha2_1", "alpha2_2"), "k": ("k_1", "k_2")}
     TUNE_RANK = 1
     C_EXPORT = {"options": ("sign_convention",),

@@ -70,7 +70,7 @@ class ComputedTorque(ControllerBase):
     n_state = 0
     LABEL = "CTC"
     DESCRIPTION = "computed torque"
-    PLOT_STYLE = {"color": "#0072B2", "linestyle": "--", "marker": "s"}
+    PLOT_STYLE = {"color": "#0072B2", "linestyle": "--", "marker": "o"}
     SHARED_GAINS = {"Kp": ("Kp1", "Kp2"), "Kd": ("Kd1", "Kd2")}
     TUNE_RANK = 2
     C_EXPORT = {"options": ("form",), "state": (("ticks", "ulong"),), "state_vector": ()}

@@ -223,7 +223,7 @@ class AdaptiveFTNSM(ControllerBase):
     EXTRA_SETTINGS = {"h0": "two non-negative numbers 'h1,h2'"}
     LABEL = "FTNSM"
     DESCRIPTION = "adaptive FTNSM (19)-(24)"
-    PLOT_STYLE = {"color": "#009E73", "linestyle": "-", "marker": "o"}
+    PLOT_STYLE = {"color": "#D55E00", "linestyle": "-", "marker": "^"}
     SHARED_GAINS = {"a1": ("a1_1", "a1_2"), "a2": ("a2_1", "a2_2")}
     TUNE_RANK = 0
     C_EXPORT = {"options": ("j_coeff", "sbar_switch", "theta_switch", "phi_switch", "uv", "second_exponent",

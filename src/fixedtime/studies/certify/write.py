@@ -9,12 +9,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..._report import atomic_path, fmt, md_table, save_figure, write_text, writing_folder
-from .settings import SURFACES
+from ..._report import atomic_path, fmt, md_table, save_figures, write_text, writing_folder
+from .data import SURFACES, limit_text
 from .verdicts import CLOSED_LOOP_BOUND, LATE_FRACTION, SURFACE_BOUND, initial_magnitude
 
 if TYPE_CHECKING:
-    from .study import Certificate
+    from .data import Certificate
 
 def _fmt(v, nd=3):
     """CERTIFICATE.md's numbers: ``nd`` significant digits, "never" for an
@@ -34,7 +34,6 @@ def _robot_lines(cert):
     """The Setup lines of a robot certificate: the robot, its joints, the gains, the limits,
     and which parts ran."""
     from .case import case_of, ftnsm_gains
-    from .study import limit_text
 
     s = cert.settings
     case = case_of(s.robot, s.scale_gains)
@@ -138,7 +137,6 @@ def render_markdown(cert: Certificate) -> str:
                        "median peak torque of ok runs [N m]"], rows))
     lim_rows = [(c, S["closed"][c]["limit"]) for c in s.configs if "limit" in S["closed"][c]]
     if lim_rows:
-        from .study import limit_text
 
         L.append(f"\nClosed-loop runs against the torque limit {limit_text(s.torque_limit)} (a run breaks it when "
                  "any joint's peak |tau_i| exceeds that joint's limit; ok runs only):\n")
@@ -221,7 +219,8 @@ def render_markdown(cert: Certificate) -> str:
                        for c in s.configs for row in S["closed"][c]["tolerances"][0]["verdict"].get("decades", [])]))
     L.append("")
     if cert.files:
-        L.append("Figures: " + ", ".join(f"`{Path(f).name}`" for f in cert.files if str(f).endswith(".png")) + ".\n")
+        figs = [f"`{Path(f).name}`" for f in cert.files if str(f).endswith((".png", ".pdf", ".svg"))]
+        L.append("Figures: " + ", ".join(figs) + ".\n")
     return "\n".join(L) + "\n"
 
 
@@ -292,6 +291,10 @@ def _three_parts(cert):
              "the plant (control period = step). The paper's setting evaluates the controller at every RK4 "
              "stage instead.")
     rows = []
+    L.append(f"* Reaching law of the sampled FTNSM: the {_discretization(s)} discretisation "
+             f"(`discretization={_discretization(s)}`). Median radius: the usual median over the directions "
+             "(the mean of the two middle radii for an even count; the lower of them where one is only a "
+             "bracket, below or above the search range).")
     for r in Sm["rows"]:
         rows.append([r["label"], r["directions"], _radius(r["min"], lo, hi), _radius(r["median"], lo, hi),
                      _radius(r["max"], lo, hi), r["below"], r["above"]])
@@ -306,7 +309,7 @@ def _three_parts(cert):
         L.append(f"* **Verdict (sampled): NO.** A law whose settling time does not depend on the initial state "
                  f"converges from every initial error. Sampled, the FTNSM loop has a finite survivable radius at "
                  f"{len(fin)} of the {len(Sm['rows'])} settings of the ladder ({parts}). Beyond that radius it "
-                 f"diverges or does not settle, whatever the settling-time bound says.{_step_trend(Sm)}")
+                 f"diverges or does not settle, whatever the settling-time bound says.{_step_trend(Sm, s)}")
         worst = min(fin, key=lambda r: r["min"])
         j = worst["argmin"]
         dd = d["radius/directions"][j]
@@ -318,7 +321,6 @@ def _three_parts(cert):
     L.append("### Physical\n")
     P = S["physical"]
     lim = P["torque_limit"]
-    from .study import limit_text
 
     ltxt = limit_text(lim) if lim is not None else None
     # per-joint limits are listed once (in the bullet below); the table's headers name them L_i
@@ -372,7 +374,12 @@ def _three_parts(cert):
     return L
 
 
-def _step_trend(Sm):
+def _discretization(s):
+    """The reaching-law discretisation of the sampled FTNSM: "explicit" (the default) or "implicit"."""
+    return str(dict(getattr(s, "radius_controller_settings", None) or {}).get("discretization", "explicit"))
+
+
+def _step_trend(Sm, s=None):
     """How the median survivable radius moves with the sampled step (a power-law fit over the
     zero-order-hold rungs whose median is a number), as a sentence; "" if it cannot be fitted."""
     rows = sorted((r for r in Sm["rows"] if r["step"] != "paper" and 0 < r["median"] < math.inf),
@@ -389,7 +396,11 @@ def _step_trend(Sm):
     if slope < -1e-3 and b["median"] < Sm["r_hi"]:
         need = b["step"] * (Sm["r_hi"] / b["median"]) ** (1.0 / slope)
         txt += (f" Extrapolated, a median radius of {Sm['r_hi']:g} would need a step of about {need:.1g} s: "
-                "no practical fixed step removes the radius.")
+                + ("no practical fixed step removes the radius of the explicit discretisation (the default, "
+                   "`discretization=explicit`; `--radius-set discretization=implicit` solves the reaching law "
+                   "implicitly each step and is a separate run)."
+                   if _discretization(s) == "explicit" else
+                   f"no practical fixed step removes the radius of the {_discretization(s)} discretisation."))
     return txt
 
 
@@ -403,8 +414,9 @@ def _remark2_line(frac):
             + " fastest most often")
 
 
-def make_figures(cert, folder):
-    """Write the certificate's figures into ``folder``; returns their paths."""
+def make_figures(cert, folder, formats=None):
+    """Write the certificate's figures into ``folder``, each in every one of ``formats``
+    (png, pdf, svg; default png and pdf); returns their paths."""
     from ... import plotting as P
 
     s, d, bl = cert.settings, cert.data, cert.bounds
@@ -415,16 +427,16 @@ def make_figures(cert, folder):
     folder = Path(folder)
     if B and s.configs:
         fig, _ = P.plot_certify_closed_loop(mag, d, s.configs, s.tolerances, s.t_final, bl)
-        files.append(save_figure(fig, folder / "certify_closed_loop.png"))
+        files.extend(save_figures(fig, folder / "certify_closed_loop", formats=formats))
     fig, _ = P.plot_certify_reduced(mag_r, d, s.tolerances, s.samples, bl, SURFACES, SURFACE_BOUND)
-    files.append(save_figure(fig, folder / "certify_reduced.png"))
+    files.extend(save_figures(fig, folder / "certify_reduced", formats=formats))
     fig, _ = P.plot_certify_remark2(mag, mag_r, d, s.configs, s.tolerances, s.t_final, bl, SURFACES, LATE_FRACTION)
-    files.append(save_figure(fig, folder / "certify_remark2.png"))
-    files.extend(_part_figures(cert, folder))
+    files.extend(save_figures(fig, folder / "certify_remark2", formats=formats))
+    files.extend(_part_figures(cert, folder, formats))
     return files
 
 
-def _part_figures(cert, folder):
+def _part_figures(cert, folder, formats=None):
     """The figures of the three verdicts (those whose part ran)."""
     from ...plotting import certify as P
     from .sampled import ladder_label
@@ -436,7 +448,7 @@ def _part_figures(cert, folder):
         fig, _ = P.plot_certify_continuous(initial_magnitude(d["e0"][:m], d["de0"][:m]), d["continuous/settle_time"],
                                            d["continuous/verdict"], d["continuous/min_step"], bl, s.converge_tol,
                                            s.continuous_t_final, float(d["continuous/bound_time"][0]))
-        files.append(save_figure(fig, folder / "certify_continuous.png"))
+        files.extend(save_figures(fig, folder / "certify_continuous", formats=formats))
     if "radius/steps" in d:
         steps = s.radius_steps
         labels = [ladder_label(x, s.dt) for x in steps]
@@ -457,7 +469,7 @@ def _part_figures(cert, folder):
                                         s.radius_t_final, s.converge_tol, dt_paper=s.dt, limited=limited,
                                         torque_limit=None if s.per_joint_limit else s.torque_limit,
                                         limit_label=lim_label)
-        files.append(save_figure(fig, folder / "certify_sampled.png"))
+        files.extend(save_figures(fig, folder / "certify_sampled", formats=formats))
         shown = np.where(bracket == "below", s.radius_low, np.where(bracket == "above", s.radius_high, radius))
         if per_joint:  # peak over each joint's own limit, against 1
             peak = np.stack([d[f"grid_{i}/limit_usage"] for i in range(S)])
@@ -472,11 +484,11 @@ def _part_figures(cert, folder):
                                          np.stack([d[f"grid_{i}/converged"] for i in range(S)]), limit_value,
                                          radius=shown if limited is not None else None, limited=limited,
                                          r_lo=s.radius_low, r_hi=s.radius_high, **extra)
-        files.append(save_figure(fig, folder / "certify_physical.png"))
+        files.extend(save_figures(fig, folder / "certify_physical", formats=formats))
     return files
 
 
-def write(cert, out_dir, *, figures=True):
+def write(cert, out_dir, *, figures=True, formats=None):
     """Write ``certificate.npz`` (every per-run array), the figures and
     ``CERTIFICATE.md`` into ``out_dir``; returns the paths (also added to
     ``cert.files``)."""
@@ -488,7 +500,7 @@ def write(cert, out_dir, *, figures=True):
                                 **{k.replace("/", "__"): v for k, v in cert.data.items()})
         files.append(folder / "certificate.npz")
         if figures:
-            files.extend(make_figures(cert, folder))
+            files.extend(make_figures(cert, folder, formats))
         write_text(folder / "CERTIFICATE.md", render_markdown(cert))
         files.append(folder / "CERTIFICATE.md")
         # the chunks and calibrated bands this result was built from belong to it too

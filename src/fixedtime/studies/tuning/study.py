@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..._io import check_output, ensure_writable_dir, write_text, writing_folder
-from ..._report import save_figure
+from ..._report import save_figures
 from ..._validate import integer
 from ..._workers import sigterm_allowed, sigterm_deferred
 from ...controllers.registry import tunable_names
@@ -164,12 +164,13 @@ def _print(msg):
 
 def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | None = None,
          study_name: str | None = None, sampler: str = "cmaes", spec: ObjectiveSpec = ObjectiveSpec(),
-         progress=_print) -> TuneResult:
+         progress=_print, formats=None) -> TuneResult:
     """Run (or continue) the study of ``controller`` until it holds ``trials`` complete trials.
 
     Writes into ``out``: ``study.db`` (default storage), ``best_gains_<controller>.toml``,
     ``study_<controller>.json`` (objective settings and best trial) and
-    ``history_<controller>.png``. ``progress`` gets one line per trial (None: silent)."""
+    ``history_<controller>.png`` (and .pdf: ``formats``, default png and pdf). ``progress`` gets one
+    line per trial (None: silent)."""
     optuna = _optuna()
     tunable = tunable_names()
     if controller not in tunable:
@@ -312,7 +313,7 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
                 optuna.study.MaxTrialsCallback(trials, states=(COMPLETE,)), report], gc_after_trial=False)
     elif progress is not None:
         progress(f"[{controller}] study {name!r} already holds {done} complete trials (>= {trials}); nothing to run")
-    return _write_study_outputs(study, controller, space, spec, out, url, times)
+    return _write_study_outputs(study, controller, space, spec, out, url, times, formats)
 
 
 class _DropInterrupts:
@@ -361,7 +362,7 @@ def _wait_until_ready(study, timeout):
         time.sleep(0.05)
 
 
-def _write_study_outputs(study, controller, space, spec, out, url, times):
+def _write_study_outputs(study, controller, space, spec, out, url, times, formats=None):
     optuna = _optuna()
     trials = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
     best = study.best_trial
@@ -380,13 +381,13 @@ def _write_study_outputs(study, controller, space, spec, out, url, times):
     files = {"gains": out / f"best_gains_{controller}.toml", "study": out / f"study_{controller}.json",
              "history": out / f"history_{controller}.png"}
     with writing_folder(out, settings=spec.as_dict(), command=f"fixedtime tune --controller {controller}"):
-        _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times)
+        _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times, formats)
     return TuneResult(controller=controller, study_name=study.study_name, storage=url, n_complete=len(trials),
                       best_value=float(best.value), best_feasible=feasible, best_gains=gains, files=files,
                       trial_time=float(np.median(times)) if times else float("nan"))
 
 
-def _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times):
+def _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times, formats=None):
     write_gains_toml(files["gains"], controller, gains, comment)
     meta = {"controller": controller, "study": study.study_name, "storage": url, "objective": spec.as_stored(),
             "n_complete": len(trials), "best_trial": best.number, "best_value": best.value,
@@ -396,6 +397,6 @@ def _write_files(files, controller, gains, comment, study, url, spec, trials, be
     from ...plotting import plot_history
 
     fig, _ = plot_history(trials, controller)
-    save_figure(fig, files["history"])
+    save_figures(fig, files["history"], formats=formats)
 
 
