@@ -270,12 +270,20 @@ def test_figure_style_never_sets_text_under_8_pt():
 
 
 def test_style_lookup_is_one_place():
-    """One colour, line style and marker per controller, whatever the spelling of its name."""
+    """One colour, line style and marker per controller, whatever the spelling of its name:
+    a family's is its class's PLOT_STYLE, a variant's or surface's the style table's."""
+    from fixedtime.controllers import registry
     from fixedtime.plotting.style import CONTROLLER_STYLES, PALETTE, style_of
 
-    assert style_of("CTC") == style_of("ctc") == CONTROLLER_STYLES["ctc"]
-    assert style_of("Adaptive FTNSM") == style_of("FTNSM") == CONTROLLER_STYLES["ftnsm"]
+    def own(name):
+        st = registry.lookup(name).PLOT_STYLE
+        return (st["color"], st["linestyle"], st["marker"])
+
+    assert style_of("CTC") == style_of("ctc") == own("ctc")
+    assert style_of("Adaptive FTNSM") == style_of("FTNSM") == own("ftnsm")
+    assert style_of("ANFTSMC") == own("anftsmc")
     assert style_of("FTNSM printed") == CONTROLLER_STYLES["ftnsm_printed"]
-    assert len({s for s in CONTROLLER_STYLES.values()}) == len(CONTROLLER_STYLES)      # all distinct
-    assert {c for c, _, _ in CONTROLLER_STYLES.values()} <= set(PALETTE.values())     # Okabe-Ito only
+    every = list(CONTROLLER_STYLES.values()) + [own(n) for n in ("ctc", "anftsmc", "ftnsm")]
+    assert len(set(every)) == len(every)                                   # all distinct
+    assert {c for c, _, _ in every} <= set(PALETTE.values())               # Okabe-Ito only
     assert style_of("case 2", 1) != style_of("case 3", 2)
