@@ -130,12 +130,22 @@ def terminate_when(argv, pattern, *, delay=0.0, start_timeout=600, exit_timeout=
     return Ended(p.returncode, "".join(out), "".join(err), seconds, True, left, after)
 
 
+#: a chunk's progress line on stderr ("[  3/17] closed ctc runs 20-29  (...)", certify's)
+PROGRESS = re.compile(r"^\[ *\d+/\d+\] ")
+
+
 def assert_clean_termination(r: Ended, command: str, *, within=10.0):
     """Exit 143 within ``within`` seconds, one line on stderr after the signal (its progress
     lines before it aside), no traceback, no process left."""
     assert r.signalled, f"{command} finished before the signal:\n{r.stdout}\n{r.stderr}"
     assert r.returncode == 143, (r.returncode, r.stderr)
-    assert r.after == [f"fixedtime {command}: terminated"], r.stderr
+    # a progress line of a chunk that finished before the signal may reach the pipe reader
+    # after it was sent (chunks take milliseconds): it is work done, not a reaction to the
+    # signal; anything else after the signal but the one line is a failure
+    after = list(r.after)
+    while len(after) > 1 and PROGRESS.match(after[0]):
+        after.pop(0)
+    assert after == [f"fixedtime {command}: terminated"], r.stderr
     assert "Traceback" not in r.stderr and "Traceback" not in r.stdout, r.stderr
     assert r.seconds <= within, r.seconds
     assert r.leftover == [], r.leftover

@@ -89,6 +89,12 @@ class Terminated(KeyboardInterrupt):
 _defer = {"depth": 0, "pending": None}
 
 
+#: set once this process has been told to stop (SIGTERM): from then on what the libraries
+#: underneath log about their own teardown (a cluster's cancelled tasks and closed
+#: connections) is not the command's output (see fixedtime.executors)
+STOPPING = threading.Event()
+
+
 def install_sigterm_handler():
     """Turn SIGTERM into :class:`Terminated` (main thread only; returns the old handler).
 
@@ -99,6 +105,7 @@ def install_sigterm_handler():
 
     def handler(signum, frame):
         signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+        STOPPING.set()
         if _defer["depth"] > 0:
             _defer["pending"] = signum
             return

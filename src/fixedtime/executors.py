@@ -408,6 +408,26 @@ def _require(module, extra):
 # ---------------------------------------------------------------------------------------
 # cluster addresses
 # ---------------------------------------------------------------------------------------
+class _CancelledRace(logging.Filter):
+    """Drops what a Dask client, its local cluster and their event loop log about the
+    teardown of an interrupted run: once the process has been told to stop (SIGTERM, see
+    fixedtime._workers.STOPPING), every record; before it, the errors of a result delivered
+    to a future that an interruption (Ctrl-C, an error) has cancelled. The race is expected
+    when a run stops, and its traceback is not the command's output. Every other record
+    passes."""
+
+    def filter(self, record):
+        from concurrent.futures import CancelledError, InvalidStateError
+
+        from ._workers import STOPPING
+
+        if STOPPING.is_set():
+            return False
+        exc = record.exc_info[1] if record.exc_info else None
+        return not (isinstance(exc, (InvalidStateError, CancelledError))
+                    or type(exc).__name__ == "FutureCancelledError")
+
+
 #: the port a bare host name means, per executor (Dask's scheduler, Ray's GCS)
 DEFAULT_PORTS = {"dask": 8786, "ray": 6379}
 #: how long a cluster's port may take to accept a connection before the address is reported [s]
@@ -558,6 +578,12 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
             client = Client(cluster)
         else:
             client = Client(address)
+        quiet = _CancelledRace()
+        noisy = [logging.getLogger(name) for name in ("tornado.application", "distributed", "distributed.scheduler",
+                                                      "distributed.client", "distributed.core",
+                                                      "distributed.comm", "distributed.worker", "distributed.nanny")]
+        for log in noisy:
+            log.addFilter(quiet)
         try:
             # pure=False: every submission is a new task, so a resubmitted chunk runs again
             with client.get_executor(pure=False) as ex:
@@ -566,6 +592,8 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
             client.close()
             if cluster is not None:
                 cluster.close()
+            for log in noisy:
+                log.removeFilter(quiet)
     else:
         ray = _require("ray", "ray")
         started = False
