@@ -69,10 +69,35 @@ def _dispatch(args) -> int:
         return 2
     except Terminated:
         print(f"fixedtime {args.command}: terminated", file=sys.stderr)
+        _exit_soon(143)
         return 143
     except KeyboardInterrupt:
         print(f"fixedtime {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+#: seconds a terminated command's interpreter may take to shut down before it is ended
+EXIT_GRACE_S = 5.0
+
+
+def _exit_soon(code):
+    """After a SIGTERM every ``with`` block of the command has run (temporary files gone,
+    pools terminated, clusters closed); what is left is the interpreter's own shutdown,
+    which joins the threads of concurrent.futures. A process pool's manager thread can
+    wait there for a worker queue that a terminated worker will never drain: a daemon
+    timer ends the process with ``code`` if the shutdown has not finished in
+    EXIT_GRACE_S seconds, so that SIGTERM always ends the command in a few seconds."""
+    import os
+    import threading
+
+    def end():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+
+    t = threading.Timer(EXIT_GRACE_S, end)
+    t.daemon = True
+    t.start()
 
 
 def _one_line(exc) -> str:
