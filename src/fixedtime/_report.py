@@ -17,7 +17,8 @@ from ._io import atomic_path, check_output, ensure_writable_dir, write_text, wri
 
 __all__ = ["fmt", "vec", "jsonable", "from_json_number", "dump_json", "md_table", "save_figure", "save_figures",
            "FIGURE_LOCK", "figure_maker", "FIGURE_FORMATS", "DEFAULT_FORMATS", "FIGURE_DPI", "parse_formats",
-           "atomic_path", "write_text", "ensure_writable_dir", "check_output", "writing_folder"]
+           "atomic_path", "write_text", "ensure_writable_dir", "check_output", "writing_folder", "provenance",
+           "machine_info"]
 
 
 # ---- numbers -------------------------------------------------------------------------------
@@ -188,8 +189,6 @@ def provenance() -> dict:
     source tree (None when not run from a checkout), UTC date, machine (CPU model,
     logical CPUs, platform, Python, NumPy) and the 1-minute load average at the call."""
     import datetime
-    import os
-    import platform
     import subprocess
     from pathlib import Path
 
@@ -208,6 +207,17 @@ def provenance() -> dict:
                 commit += " (with local changes)"
     except (OSError, subprocess.SubprocessError):
         commit = None
+    return {"fixedtime": __version__, "commit": commit,
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            **machine_info()}
+
+
+def machine_info() -> dict:
+    """The machine as the reports and the benchmark describe it: CPU model, logical CPUs
+    this process may use, platform, Python, NumPy and the 1-minute load average now."""
+    import os
+    import platform
+
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as f:
@@ -222,7 +232,5 @@ def provenance() -> dict:
     except AttributeError:  # pragma: no cover - not Linux
         cpus = os.cpu_count()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return {"fixedtime": __version__, "commit": commit,
-            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-            "cpu": cpu, "cpus": cpus, "platform": platform.platform(), "python": platform.python_version(),
+    return {"cpu": cpu, "cpus": cpus, "platform": platform.platform(), "python": platform.python_version(),
             "numpy": np.__version__, "load_average": load}

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -97,24 +96,12 @@ def _child_json(code, args, env, timeout):
 def machine() -> dict:
     """CPU model, logical CPUs, the batch thread count and the software versions."""
     from ... import _core, _engine
+    from ..._report import machine_info
 
-    model = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    try:
-        avail = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        avail = os.cpu_count()
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return {"cpu": model, "cpus": avail, "threads": _core.get_threads(),
-            "python": platform.python_version(), "compiler": getattr(_engine, "COMPILER", "unknown"),
-            "numpy": np.__version__, "platform": platform.platform(), "load_average_at_start": load}
+    m = machine_info()
+    return {"cpu": m["cpu"], "cpus": m["cpus"], "threads": _core.get_threads(), "python": m["python"],
+            "compiler": getattr(_engine, "COMPILER", "unknown"), "numpy": m["numpy"], "platform": m["platform"],
+            "load_average_at_start": m["load_average"]}
 
 
 def bench_single(t_final=30.0, repeats=5, py_t_final=1.0, log=print) -> dict:
