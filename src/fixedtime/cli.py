@@ -91,6 +91,7 @@ def _exit_soon(code):
     import threading
 
     def end():
+        _release_semaphores()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
@@ -98,6 +99,28 @@ def _exit_soon(code):
     t = threading.Timer(EXIT_GRACE_S, end)
     t.daemon = True
     t.start()
+
+
+def _release_semaphores():
+    """Unlink the named semaphores of this process's multiprocessing queues and locks, and
+    tell the resource tracker: a process ended by :func:`_exit_soon` skips the shutdown
+    that does it, and the tracker would otherwise report them as leaked on stderr."""
+    import gc
+
+    try:
+        import _multiprocessing
+        from multiprocessing import resource_tracker, synchronize
+    except ImportError:  # pragma: no cover - a Python without multiprocessing
+        return
+    for obj in gc.get_objects():
+        if isinstance(obj, synchronize.SemLock):
+            name = getattr(getattr(obj, "_semlock", None), "name", None)
+            if name:
+                try:
+                    _multiprocessing.sem_unlink(name)
+                    resource_tracker.unregister(name, "semaphore")
+                except Exception:  # already unlinked, or the tracker is gone
+                    pass
 
 
 def _one_line(exc) -> str:
