@@ -24,7 +24,7 @@ def env():
     return e
 
 
-def _children(pid):
+def children(pid):
     kids = []
     for d in Path("/proc").iterdir():
         if d.name.isdigit():
@@ -40,7 +40,7 @@ def _children(pid):
 def descendants(pid):
     out, todo = [], [pid]
     while todo:
-        kids = _children(todo.pop())
+        kids = children(todo.pop())
         out += kids
         todo += kids
     return out

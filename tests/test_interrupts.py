@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from sigterm_helpers import alive, children
 
 from fixedtime._io import (INCOMPLETE_NAME, MANIFEST_NAME, TEMP_PREFIX, atomic_path, begin_output, finish_output,
                            remove_stale_temporaries, verify_manifest)
@@ -85,28 +86,6 @@ def test_sigkill_reproduce_then_rerun(tmp_path):
     assert {"REPORT.md", "metrics.csv", "metrics.json", "bounds.json"} <= names
 
 
-def _children(pid):
-    kids = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit():
-            try:
-                stat = (d / "stat").read_text()
-            except OSError:
-                continue
-            ppid = int(stat.rsplit(")", 1)[1].split()[1])
-            if ppid == pid:
-                kids.append(int(d.name))
-    return kids
-
-
-def _alive(pid):
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat.rsplit(")", 1)[1].split()[0] != "Z"
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
 def test_killed_certify_leaves_no_worker(sig, tmp_path):
@@ -117,13 +96,13 @@ def test_killed_certify_leaves_no_worker(sig, tmp_path):
     kids = []
     deadline = time.time() + 120
     while time.time() < deadline and p.poll() is None:
-        kids = _children(p.pid)
+        kids = children(p.pid)
         if len(kids) >= 3:  # the resource tracker and two workers
             break
         time.sleep(0.2)
     if p.poll() is not None:
         pytest.skip("certify finished before it could be interrupted")
-    grandkids = [g for k in kids for g in _children(k)]
+    grandkids = [g for k in kids for g in children(k)]
     time.sleep(1.0)
     p.send_signal(sig)
     p.wait(60)
@@ -133,7 +112,7 @@ def test_killed_certify_leaves_no_worker(sig, tmp_path):
     deadline = time.time() + 15
     left = kids + grandkids
     while time.time() < deadline:
-        left = [k for k in left if _alive(k)]
+        left = [k for k in left if alive(k)]
         if not left:
             break
         time.sleep(0.2)

@@ -9,7 +9,7 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .style import TWO_COLUMN, caption, color_of, journal_figure, wrap_title
+from .style import TWO_COLUMN, caption, color_of, journal_figure, legend_entries, wrap_title
 
 __all__ = ["plot_certify_closed_loop", "plot_certify_reduced", "plot_certify_remark2", "quantile_curves",
            "plot_certify_continuous", "plot_certify_sampled", "plot_certify_physical"]
@@ -219,12 +219,7 @@ def plot_certify_remark2(mag, mag_r, data, configs, tolerances, t_final, bounds,
             ax.text(0.5, 0.5, "no bin of 5 or more runs settled", ha="center", va="center", transform=ax.transAxes)
         wrap_title(ax, f"{title}; settled before {LATE_FRACTION * t_final:g} s: " + ", ".join(settled))
         ax.grid(alpha=0.3)
-    h, lab = [], []
-    for a in axes.ravel():
-        for hh, ll in zip(*a.get_legend_handles_labels()):
-            if ll not in lab:
-                h.append(hh)
-                lab.append(ll)
+    h, lab = legend_entries(axes)
     fig.legend(h, lab, loc="outside lower center", ncol=3, frameon=False)
     caption(fig, "Remark 2: which sliding variable converges fastest under the same gains? Median (solid) and "
                  "max (dotted) per bin, drawn while half / all of the bin settled.")

@@ -22,7 +22,7 @@ import matplotlib
 import numpy as np
 from matplotlib.ticker import MaxNLocator
 
-from .style import PALETTE, TWO_COLUMN, figure, journal_figure, line_kw
+from .style import PALETTE, TWO_COLUMN, figure, journal_figure, legend_entries, line_kw
 
 __all__ = ["plot_tracking", "plot_errors", "plot_control", "plot_bounds_check", "largest_step_window"]
 
@@ -67,12 +67,7 @@ def _letter(i):
 
 def _legend_below(fig, axes, ncol=4):
     """One legend for the figure, under its panels (the lines are the same in every panel)."""
-    h, lab = [], []
-    for ax in np.ravel(axes):
-        for hh, ll in zip(*ax.get_legend_handles_labels()):
-            if ll not in lab:
-                h.append(hh)
-                lab.append(ll)
+    h, lab = legend_entries(axes)
     if h:
         # as many columns as the longest entry lets fit across the figure (about 0.55 em per character)
         size = float(matplotlib.rcParams["legend.fontsize"]) if isinstance(matplotlib.rcParams["legend.fontsize"],

@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import matplotlib.ticker
 import numpy as np
 
-from .style import TWO_COLUMN, caption, color_of, journal_figure, style_of, wrap_title
+from .style import TWO_COLUMN, caption, color_of, journal_figure, legend_entries, style_of, wrap_title
 
 __all__ = ["plot_factor"]
 
@@ -69,12 +69,7 @@ def plot_factor(factor, curves, baselines, metrics, rms_fail):
             ax.set_ylabel(unit)
             ttl = mlabel.split(" [")[0]
             wrap_title(ax, f"{ttl}" + (f" ({s})" if s else ""))
-    h, lab = [], []
-    for a in axes.ravel():
-        for hh, ll in zip(*a.get_legend_handles_labels()):
-            if ll not in lab:
-                h.append(hh)
-                lab.append(ll)
+    h, lab = legend_entries(axes)
     fig.legend(h, lab, loc="outside lower center", ncol=min(4, len(h)))
     caption(fig, f"{key} sweep, paper case 1 (dotted: {factor.baseline_label}; dashed: RMS failure threshold "
                  f"{rms_fail:g} rad; x: diverged/non-finite)")

@@ -98,6 +98,20 @@ def style_of(name, k=0):
     return CONTROLLER_STYLES.get(key, SERIES_STYLES[k % len(SERIES_STYLES)])
 
 
+def legend_entries(axes):
+    """(handles, labels) of every panel of ``axes``, each label once, in the order met:
+    the one legend a multi-panel figure shows below its panels."""
+    import numpy as np
+
+    h, lab = [], []
+    for a in np.ravel(axes):
+        for hh, ll in zip(*a.get_legend_handles_labels()):
+            if ll not in lab:
+                h.append(hh)
+                lab.append(ll)
+    return h, lab
+
+
 def color_of(name, k=0):
     """The colour of :func:`style_of`."""
     return style_of(name, k)[0]
