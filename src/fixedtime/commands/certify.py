@@ -93,8 +93,10 @@ def _progress(done, total, label, seconds, left=None):
     """One line per chunk; ``left``: the study's estimate of the seconds left, from the work
     (runs x RK4 steps) of the chunks still to run in each phase, not from their count."""
     eta = left if left is not None else (seconds / done * (total - done) if done else float("nan"))
-    print(f"[{done:3d}/{total}] {label}  ({seconds:6.1f} s elapsed, ~{eta:5.0f} s left)", file=sys.stderr,
-          flush=True)
+    # one write of the whole line: print() writes the text and the newline apart, and a
+    # SIGTERM raised between them glued the command's last line to this one
+    sys.stderr.write(f"[{done:3d}/{total}] {label}  ({seconds:6.1f} s elapsed, ~{eta:5.0f} s left)\n")
+    sys.stderr.flush()
 
 
 def run(args):
