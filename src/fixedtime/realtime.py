@@ -29,7 +29,6 @@ Example::
 from __future__ import annotations
 
 import math
-import weakref
 
 import numpy as np
 
@@ -133,14 +132,13 @@ class RealTimeController:
         self._R = np.zeros((3, self._block, n))
         # the engine's scratch of one tick (M0, b0, the law's rows, dxc, the model family's own)
         self._work = np.zeros(_engine.tick_work_size(int(mcode), int(ccode), n))
-        me = weakref.ref(self)  # the tick calls back into _slow without keeping self alive
-
-        def slow(t, q, dq, code):
-            return me()._slow(t, q, dq, code)
-
+        # The tick holds its slow path, and with it this controller, strongly: a kept
+        # ``step`` keeps working after everything else is dropped (block refills and
+        # converted inputs go through _slow). The cycle self -> tick -> self._slow is
+        # the cyclic collector's to break (the Tick supports it).
         self._tick = _engine.Tick(int(mcode), int(ccode), n, self.period, float(self.t0), self._mp, self._cg, self._co,
                                   self._lim, _ANTI_WINDUP.index(aw), self._xc, self._cmd, self._tau, self._R,
-                                  self._work, self._tau_out, slow)
+                                  self._work, self._tau_out, self._slow)
         #: step(t, q, dq) -> tau: the engine's tick, called from Python without a Python frame
         self.step = self._tick.step
         self.reset()
@@ -156,6 +154,34 @@ class RealTimeController:
         self._cmd[:] = 0.0
         self._tick.reset()
         self._fill(0)
+
+    # ------------------------------------------------------------------------------
+    def __copy__(self):
+        """An independent controller in the same state: its own adaptive state,
+        command, reference block and last tick; stepping or resetting one leaves the
+        other as it was. The controller, reference and options are immutable
+        descriptions and are shared."""
+        new = RealTimeController(self.controller, self.reference, self.period, block=self._block,
+                                 xc0=self._xc0, options=self.options)
+        new._xc[:] = self._xc
+        new._cmd[:] = self._cmd
+        new._tau[:] = self._tau
+        new._R[:] = self._R
+        new._tick.k_lo = self._tick.k_lo
+        new._tick.last_t = self._tick.last_t
+        new._tick.sigma_norm = self._tick.sigma_norm
+        return new
+
+    def __deepcopy__(self, memo):
+        """As :meth:`__copy__`: everything that evolves is copied, the immutable
+        descriptions (controller, reference, options) are shared."""
+        new = self.__copy__()
+        memo[id(self)] = new
+        return new
+
+    def __reduce__(self):
+        raise TypeError("a RealTimeController cannot be pickled (it holds a live tick); build one "
+                        "in each process from its controller and reference")
 
     @property
     def state(self) -> np.ndarray:

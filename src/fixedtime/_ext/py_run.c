@@ -319,7 +319,25 @@ static void tick_forget(TickObject *o) {
     }
 }
 
+/* The fallback is the RealTimeController's slow path, a bound method that holds the
+ * controller, which holds this Tick: a cycle, so the Tick takes part in the cyclic
+ * garbage collector (traverse and clear) and a controller nothing else references is
+ * collected with its tick, while a kept `step` keeps both alive. */
+static int Tick_traverse(TickObject *o, visitproc visit, void *arg) {
+    Py_VISIT(o->fallback);
+    Py_VISIT(o->tau_view);
+    Py_VISIT(o->last_q);
+    Py_VISIT(o->last_dq);
+    return 0;
+}
+
+static int Tick_clear(TickObject *o) {
+    Py_CLEAR(o->fallback);
+    return 0;
+}
+
 static void Tick_dealloc(TickObject *o) {
+    PyObject_GC_UnTrack((PyObject *)o);
     tick_forget(o);
     ft_buf_release(&o->mp);
     ft_buf_release(&o->gains);
@@ -416,6 +434,10 @@ static int tick_vector(PyObject *v, Py_ssize_t n, PyObject **last, Py_buffer *vi
 }
 
 static PyObject *tick_fallback(TickObject *o, PyObject *t, PyObject *q, PyObject *dq, int code) {
+    if (!o->fallback) {
+        PyErr_SetString(PyExc_RuntimeError, "this tick's controller has been cleared");
+        return NULL;
+    }
     return PyObject_CallFunction(o->fallback, "OOOi", t, q, dq, code);
 }
 
@@ -512,6 +534,13 @@ static PyObject *Tick_get_sigma(TickObject *o, void *c) {
     (void)c;
     return PyFloat_FromDouble(o->sigma_norm);
 }
+static int Tick_set_sigma(TickObject *o, PyObject *v, void *c) {
+    double x = v ? PyFloat_AsDouble(v) : -1.0;
+    (void)c;
+    if (x == -1.0 && PyErr_Occurred()) return -1;
+    o->sigma_norm = x;
+    return 0;
+}
 static PyObject *Tick_get_last_t(TickObject *o, void *c) {
     (void)c;
     return PyFloat_FromDouble(o->last_t);
@@ -539,7 +568,7 @@ static PyMethodDef Tick_methods[] = {
 
 static PyGetSetDef Tick_getset[] = {
     {"k_lo", (getter)Tick_get_k_lo, (setter)Tick_set_k_lo, "tick index of the reference block's first row", NULL},
-    {"sigma_norm", (getter)Tick_get_sigma, NULL, "||sigma|| of the last tick", NULL},
+    {"sigma_norm", (getter)Tick_get_sigma, (setter)Tick_set_sigma, "||sigma|| of the last tick", NULL},
     {"last_t", (getter)Tick_get_last_t, (setter)Tick_set_last_t, "time of the last tick", NULL},
     {NULL, NULL, NULL, NULL, NULL}};
 
@@ -547,7 +576,9 @@ PyTypeObject ft_TickType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "fixedtime._engine.Tick",
     .tp_basicsize = sizeof(TickObject),
     .tp_dealloc = (destructor)Tick_dealloc,
-    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
+    .tp_traverse = (traverseproc)Tick_traverse,
+    .tp_clear = (inquiry)Tick_clear,
     .tp_doc = "one sampled controller's tick, for fixedtime.RealTimeController",
     .tp_methods = Tick_methods,
     .tp_getset = Tick_getset,
