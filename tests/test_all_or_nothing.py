@@ -298,3 +298,19 @@ def test_the_cli_progress_line_shows_that_estimate(capsys):
     assert "~  123 s left" in capsys.readouterr().err
     _progress(2, 4, "closed ctc runs 0-9", 10.0)  # a caller without the estimate: by count
     assert "~   10 s left" in capsys.readouterr().err
+
+
+def test_a_resumed_run_prints_no_nan_before_its_first_computed_chunk(capsys):
+    """A resumed certify whose first chunks are all reused has no rate yet: its progress
+    line says so instead of '~ nan s left', and the library's estimate is None, not nan."""
+    from fixedtime.commands.certify import _progress
+    from fixedtime.studies.certify.study import _WorkClock
+
+    clock = _WorkClock(100.0)
+    clock.start()
+    clock.skip(40.0)
+    assert clock.left() is None
+    _progress(4, 10, "closed ctc runs 0-9", 0.0, left=clock.left())
+    _progress(0, 10, "closed ctc runs 0-9", 0.0)  # a caller without the estimate, nothing done yet
+    err = capsys.readouterr().err
+    assert "nan" not in err.lower() and err.count("time left: after the first chunk") == 2

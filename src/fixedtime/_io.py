@@ -223,12 +223,15 @@ def input_path(path, what="path") -> Path:
     return Path(_path_text(path, what))
 
 
-def check_output(path, *, kind="file", flag="--out", create=False) -> Path:
+def check_output(path, *, kind="file", flag="--out", create=False, suffixes=None) -> Path:
     """Check an output path before any work and return it as a :class:`Path`.
 
     ``kind="file"``: ``path`` must not be an existing folder nor end with a
     slash (which names a folder), its folder must exist and accept new files,
-    and an existing file must be writable. ``kind="dir"``: ``path`` must not be
+    and an existing file must be writable. ``suffixes``: a mapping of the
+    suffixes the writer chooses its format by (".npz", ".csv") to what each
+    holds; a file name ending otherwise (or with none) is refused, since it
+    would hold bytes of another format than its name says. ``kind="dir"``: ``path`` must not be
     an existing file; it may not exist yet (it is created when written, or now
     with ``create=True``) but its nearest existing parent must be a folder that
     accepts new entries. Errors are :class:`OutputPathError` (a ValueError)
@@ -249,6 +252,10 @@ def check_output(path, *, kind="file", flag="--out", create=False) -> Path:
             fail("is an existing folder, but a file is expected (give a file name inside it)")
         if p.exists() and not p.is_file():
             fail("exists and is not a regular file")
+        if suffixes and p.suffix.lower() not in suffixes:
+            what = f"the suffix {p.suffix!r}" if p.suffix else "no suffix"
+            allowed = "; ".join(f"{k} ({v})" for k, v in suffixes.items())
+            fail(f"has {what}, which names no format written here; the suffix chooses the format: {allowed}")
         folder = p.parent if str(p.parent) else Path(".")
         if not folder.exists():
             anc = folder

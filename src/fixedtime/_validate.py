@@ -63,6 +63,35 @@ def integer(name: str, value, *, minimum: int = 0, maximum: int = MAX_COUNT) -> 
     return v
 
 
+def _ragged(value):
+    """The row lengths of a nested sequence whose rows differ in length, else None."""
+    if isinstance(value, (str, bytes, np.ndarray)) or not hasattr(value, "__len__"):
+        return None
+    try:
+        lengths = [len(row) if hasattr(row, "__len__") and not isinstance(row, (str, bytes)) else None
+                   for row in value]
+    except TypeError:
+        return None
+    return lengths if len(set(lengths)) > 1 else None
+
+
+def float_array(name: str, value, expected: str, dtype=np.float64) -> np.ndarray:
+    """``value`` as an array of ``dtype`` (float64), or a ValueError naming ``name`` and the ``expected``
+    shape (e.g. "(B, 2): one row per run") when it holds no numbers or its rows differ
+    in length (NumPy's own message speaks of an "inhomogeneous shape")."""
+    if value is None or isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be numbers of shape {expected}, got {type(value).__name__}")
+    lengths = _ragged(value)
+    if lengths is not None:
+        shown = ", ".join("a number" if k is None else str(k) for k in lengths[:8])
+        raise ValueError(f"{name} must be numbers of shape {expected}; its rows differ in length "
+                         f"({shown}{', ...' if len(lengths) > 8 else ''})")
+    try:
+        return np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be numbers of shape {expected}, got {type(value).__name__}") from None
+
+
 def vector(name: str, value, n: int, *, positive: bool = False, nonnegative: bool = False,
            allow_inf: bool = False) -> np.ndarray:
     """Return ``value`` as a float64 vector of length ``n``.

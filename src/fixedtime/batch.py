@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validate import finite_float, integer, symmetric_psd
+from ._validate import finite_float, float_array, integer, symmetric_psd
 from .options import RunOptions
 from .results import Result
 from .simulate import prepare
@@ -144,11 +144,7 @@ def _check_discretization(c_tmpl, CO, setup):
 
 
 def _rows(name, arr, B, width, dtype=np.float64):
-    try:
-        arr = np.asarray(arr, dtype=dtype)
-    except (TypeError, ValueError, OverflowError):
-        raise ValueError(f"{name} must be numbers of shape ({B}, {width}) (or ({width},) for every run), "
-                         f"got {type(arr).__name__}") from None
+    arr = float_array(name, arr, f"({B}, {width}) (or ({width},) for every run)", dtype)
     if arr.ndim == 1:
         arr = np.broadcast_to(arr, (B, arr.shape[0]))
     if arr.shape != (B, width):
@@ -212,16 +208,12 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     check_executor(executor)
     threads = _core.get_threads() if threads is None else integer("threads", threads, minimum=1)
     save_every = integer("save_every", save_every)
-    shape = np.shape(q0) if not isinstance(q0, (str, bytes)) else ()
-    runs = shape[0] if len(shape) == 2 else 1
+    n = getattr(p_tmpl, "n_dof", "n")
+    Q0 = float_array("q0", q0, f"(B, {n}) (one initial position per run and joint)")
+    runs = Q0.shape[0] if Q0.ndim == 2 else 1
     setup = prepare(p_tmpl, c_tmpl, reference, disturbance=disturbance, options=run_opts, runs=max(runs, 1),
                     save_every=int(save_every), caller="simulate_batch", **run_options)
     n, N = setup.n, setup.N
-    try:
-        Q0 = np.asarray(q0, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"q0 must be numbers of shape (B, {n}) (one initial position per run and joint), "
-                         f"got {type(q0).__name__}") from None
     if Q0.ndim != 2 or Q0.shape[1] != n:
         raise ValueError(f"q0 must have shape (B, {n}), got {Q0.shape}")
     B = Q0.shape[0]

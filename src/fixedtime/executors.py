@@ -435,12 +435,24 @@ CONNECT_TIMEOUT_S = 10.0
 _LOOPBACK_NAMES = ("localhost", "ip6-localhost", "ip6-loopback")
 
 
+#: the ports a client may connect to (0 asks the system for a free port to listen on,
+#: which only a server may do: ``fixedtime explore --port 0``)
+PORT_RANGE = "1..65535"
+
+
+def connect_port(text):
+    """The port number in ``text`` when it is one a client can connect to (PORT_RANGE),
+    else None."""
+    text = str(text)
+    return int(text) if text.isdigit() and 1 <= int(text) <= 65535 else None
+
+
 def check_address(kind: str, address: str, *, flag: str = "address"):
     """Parse a cluster address of executor ``kind`` ("dask" or "ray") and return
     ``(host, port)``, or None for an address this module does not contact itself
     (Ray's ``auto``, Dask's ``inproc://``). Dask: ``tcp://HOST:PORT``, ``tls://HOST:PORT``
     or ``HOST[:PORT]``; Ray: ``ray://HOST:PORT`` (client), ``HOST[:PORT]`` or ``auto``.
-    A port that is not a number in 1..65535 is a ValueError naming ``flag``."""
+    A port that is not a number in PORT_RANGE is a ValueError naming ``flag``."""
     if kind not in DEFAULT_PORTS:
         raise ValueError(f"kind must be one of {', '.join(DEFAULT_PORTS)}, got {kind!r}")
     if not isinstance(address, str) or not address.strip():
@@ -469,9 +481,10 @@ def check_address(kind: str, address: str, *, flag: str = "address"):
         raise ValueError(f"{flag} {address!r}: no host name or address before the port")
     if port_text == "":
         return host, DEFAULT_PORTS[kind]
-    if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
-        raise ValueError(f"{flag} {address!r}: the port {port_text!r} is not a number in 1..65535")
-    return host, int(port_text)
+    port = connect_port(port_text)
+    if port is None:
+        raise ValueError(f"{flag} {address!r}: the port {port_text!r} is not a number in {PORT_RANGE}")
+    return host, port
 
 
 def is_loopback(host: str) -> bool:

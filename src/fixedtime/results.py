@@ -8,8 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import atomic_path, input_path
+from ._io import atomic_path, check_output, input_path
 from .status import STATUS_VALUES, Status
+
+#: what Result.save writes, by the file's suffix
+SAVE_SUFFIXES = {".npz": "NumPy arrays t, q, dq, ... and the metadata, read by Result.load"}
 
 ARRAY_NAMES = ("t", "q", "dq", "q_ref", "dq_ref", "tau", "controller_state")
 #: The status strings in kernel-code order (kept for old imports; see :class:`Status`).
@@ -104,7 +107,7 @@ class Result:
         """Write a ``.npz`` with arrays t, q, dq, q_ref, dq_ref, tau,
         controller_state and a JSON ``metadata`` entry (status, message,
         t_stop, wall_time, settings). The write is atomic."""
-        path = Path(path)
+        path = check_output(path, flag="path", suffixes=SAVE_SUFFIXES)
         meta = {"status": self.status.value, "message": self.message, "t_stop": self.t_stop,
                 "wall_time": self.wall_time, "settings": self.settings}
         with atomic_path(path, suffix=".npz") as tmp:

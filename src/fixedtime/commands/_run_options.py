@@ -84,11 +84,19 @@ def _one(name, text, **rule):
     return v
 
 
-def names_to_flags(message: str, flags) -> str:
+def names_to_flags(message: str, flags, nested=()) -> str:
     """Rewrite the argument names in a library error message as the command's flags:
     ``flags`` maps a name (a settings field) to its flag, or is a sequence of names whose
-    flag is :func:`flag` of the name. Whole words only (not inside another name or a flag)."""
+    flag is :func:`flag` of the name. Whole words only (not inside another name or a flag).
+
+    ``nested``: fields whose value is a set of NAME=VALUE settings of their own (certify's
+    ``radius_controller_settings`` is ``--radius-set``). A message ``"field: ..."`` about
+    one of them has only that field renamed: the rest names the user's settings, which a
+    command's flag of the same name (``theta_switch``, ``--theta-switch``) must not replace."""
     flags = dict(flags) if isinstance(flags, dict) else {n: flag(n) for n in flags}
+    head, sep, rest = message.partition(": ")
+    if sep and head in nested and head in flags:
+        return f"{flags[head]}: {rest}"
     names = sorted(flags, key=len, reverse=True)
     if not names:
         return message

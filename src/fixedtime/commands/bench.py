@@ -29,8 +29,10 @@ def run(args) -> int:
     from .._io import check_output
 
     # both files checked before the benchmark runs (minutes)
-    args.json = None if args.json is None else check_output(args.json, kind="file", flag="--json")
-    args.markdown = None if args.markdown is None else check_output(args.markdown, kind="file", flag="--markdown")
+    args.json = None if args.json is None else check_output(args.json, kind="file", flag="--json",
+                                                                suffixes={".json": "the measurements as JSON"})
+    args.markdown = None if args.markdown is None else check_output(
+        args.markdown, kind="file", flag="--markdown", suffixes={".md": "the table as Markdown"})
     if args.json is not None and args.markdown is not None and args.json.resolve() == args.markdown.resolve():
         raise ValueError("--json and --markdown name the same file")
     res = run_benchmark(quick=args.quick, log=lambda msg: print(msg, flush=True))

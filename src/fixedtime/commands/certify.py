@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 
@@ -89,13 +90,21 @@ def register(sub):
     return p
 
 
-def _progress(done, total, label, seconds, left=None):
+_BY_COUNT = object()  # a caller that gives no estimate of its own: estimated from the chunk count
+
+
+def _progress(done, total, label, seconds, left=_BY_COUNT):
     """One line per chunk; ``left``: the study's estimate of the seconds left, from the work
-    (runs x RK4 steps) of the chunks still to run in each phase, not from their count."""
-    eta = left if left is not None else (seconds / done * (total - done) if done else float("nan"))
+    (runs x RK4 steps) of the chunks still to run in each phase, not from their count (None:
+    no estimate yet)."""
+    if left is _BY_COUNT:
+        left = seconds / done * (total - done) if done else None
+    eta = left
+    # no estimate before the first chunk computed here (a resumed run's reused chunks took no time)
+    ahead = f"~{eta:5.0f} s left" if eta is not None and math.isfinite(eta) else "time left: after the first chunk"
     # one write of the whole line: print() writes the text and the newline apart, and a
     # SIGTERM raised between them glued the command's last line to this one
-    sys.stderr.write(f"[{done:3d}/{total}] {label}  ({seconds:6.1f} s elapsed, ~{eta:5.0f} s left)\n")
+    sys.stderr.write(f"[{done:3d}/{total}] {label}  ({seconds:6.1f} s elapsed, {ahead})\n")
     sys.stderr.flush()
 
 
@@ -153,7 +162,7 @@ def run(args):
             torque_limit=limit, robot=robot, scale_gains=True if args.scale_gains is None else args.scale_gains)
     except ValueError as exc:
         # name the flags: a settings field f is the flag --f with dashes
-        raise ValueError(names_to_flags(str(exc), _SETTINGS_FLAGS)) from None
+        raise ValueError(names_to_flags(str(exc), _SETTINGS_FLAGS, nested=("radius_controller_settings",))) from None
     t0 = time.perf_counter()
     # workers of a pool or cluster run one batch thread each: the pool already uses the cores
     with executor_from_args(args) as ex:

@@ -58,7 +58,7 @@ def base_config(args):
 
 def run(args):
     if not 0 <= args.port <= 65535:
-        raise ValueError(f"--port must be in 0..65535, got {args.port}")
+        raise ValueError(f"--port must be in 0..65535 (0: any free port), got {args.port}")
     base = base_config(args)
     try:
         import bokeh  # noqa: F401

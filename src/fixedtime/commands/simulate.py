@@ -13,6 +13,10 @@ from ._run_options import (add_robot_arguments, add_run_option_arguments, add_sc
                            given_run_option_flags, parse_sets, run_options_from_args, scaled_true_plant, to_flags)
 from . import input_path
 
+#: the formats --out writes, chosen by the file's suffix
+OUT_SUFFIXES = {".npz": "arrays and metadata, read by Result.load",
+                ".csv": "one row per sample: t,q1,...,tau1,..."}
+
 
 def register(sub):
     p = sub.add_parser(
@@ -75,7 +79,10 @@ def reject_with_scenario(args):
 
 def run(args):
     if args.out is not None:  # before any work: a folder with --scenario, else a file
-        args.out = check_output(args.out, kind="dir" if getattr(args, "scenario", None) is not None else "file", flag="--out")
+        if getattr(args, "scenario", None) is not None:
+            args.out = check_output(args.out, kind="dir", flag="--out")
+        else:
+            args.out = check_output(args.out, kind="file", flag="--out", suffixes=OUT_SUFFIXES)
     reject_with_scenario(args)
     refuse_robot_only_flags(args)
     refuse_paper_only_flags(args)

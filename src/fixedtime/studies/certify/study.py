@@ -277,7 +277,9 @@ def chunk_work(sp, s) -> float:
 
 
 class _WorkClock:
-    """Seconds left = the time per unit of work so far x the work left."""
+    """Seconds left = the time per unit of work so far x the work left; None until a
+    chunk has been computed in this process (reused chunks of a resumed run take no time
+    and tell nothing of the rate)."""
 
     def __init__(self, total):
         self.total, self.done, self.skipped, self.t0 = float(total), 0.0, 0.0, None
@@ -294,14 +296,14 @@ class _WorkClock:
 
     def left(self):
         if self.t0 is None or self.done <= 0:
-            return float("nan")
+            return None
         rate = (time.perf_counter() - self.t0) / self.done
         return max(0.0, rate * (self.total - self.done - self.skipped))
 
 
 def _progress_caller(progress, clock):
     """``progress(done, total, label, seconds)``, with ``left=`` (the seconds left by the
-    work still to do) for a callback that takes it."""
+    work still to do, None while there is no estimate) for a callback that takes it."""
     if progress is None:
         return None
     import inspect

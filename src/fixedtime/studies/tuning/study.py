@@ -77,13 +77,15 @@ def check_storage(url, *, flag="storage") -> str:
     if scheme.lower() != "sqlite":
         from urllib.parse import urlsplit
 
-        try:
-            urlsplit(url).port  # noqa: B018 - parses the port; SQLAlchemy's own message names no flag
-        except ValueError:
-            netloc = urlsplit(url).netloc.rsplit("@", 1)[-1]
-            port = netloc.rsplit(":", 1)[-1] if ":" in netloc else ""
-            raise ValueError(f"{flag} {shown!r}: the port {port!r} is not a number in 0..65535 "
-                             "(e.g. postgresql://user@host:5432/db)") from None
+        from ...executors import PORT_RANGE, connect_port
+
+        # the port as the URL writes it (SQLAlchemy's own message names no flag)
+        netloc = urlsplit(url).netloc.rsplit("@", 1)[-1]
+        host_port = netloc.rsplit("]", 1)[-1]  # past an [IPv6] host
+        port = host_port.rsplit(":", 1)[-1] if ":" in host_port else None
+        if port is not None and connect_port(port) is None:
+            raise ValueError(f"{flag} {shown!r}: the port {port!r} is not a number in {PORT_RANGE} "
+                             "(e.g. postgresql://user@host:5432/db)")
         return url
     if not rest.startswith("/"):
         raise ValueError(f"{flag} {shown!r}: an SQLite URL is sqlite:///relative/path.db or sqlite:////absolute/path.db")
