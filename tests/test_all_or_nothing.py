@@ -195,6 +195,7 @@ def batch():
                             window=(0.0, 0.05)), Q0
 
 
+@pytest.mark.extra("pandas")
 @pytest.mark.parametrize("column", ["status", "t_stop", "rms_error", "dt"])
 def test_to_pandas_refuses_to_replace_its_own_columns(batch, column):
     b, _ = batch
@@ -204,6 +205,7 @@ def test_to_pandas_refuses_to_replace_its_own_columns(batch, column):
         b.to_pandas(**{column: value})
 
 
+@pytest.mark.extra("pandas")
 def test_to_pandas_still_adds_new_columns(batch):
     b, Q0 = batch
     df = b.to_pandas(q0=Q0, label=np.array(["a", "b"]))

@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import missing_extras, require_extras
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC_FILES = ["README.md"] + sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))
@@ -194,6 +195,11 @@ def test_doc_blocks_run(doc, tmp_path):
     proc = subprocess.run([sys.executable, str(path)], cwd=tmp_path, env=_env(), capture_output=True, text=True,
                           timeout=900, check=False)
     if proc.returncode != 0:
+        # the library's own message for a missing extra: a skip where that extra is not installed
+        # (a failure in CI, which installs them all); any other failure is the page's
+        extras = sorted(set(re.findall(r"pip install 'fixedtime\[(\w+)\]'", proc.stderr)))
+        if extras and missing_extras(*extras):
+            require_extras(*extras)
         lines = source.splitlines()
         raise AssertionError(f"{doc} failed (script lines below):\n{proc.stdout[-3000:]}\n{proc.stderr[-6000:]}\n"
                              + "\n".join(f"{n:4d} {t}" for n, t in enumerate(lines, 1)))

@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import gc
 import inspect
+import re
 import threading
 import weakref
 
@@ -87,6 +88,8 @@ def test_the_table_covers_every_public_class():
 
 
 def _same(a, b):
+    if isinstance(a, str):  # a summary: the same but for the wall time it reports
+        return re.sub(r"wall=\S+ \w+", "", a) == re.sub(r"wall=\S+ \w+", "", b)
     if isinstance(a, tuple):
         return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
     if isinstance(a, ft.Result):

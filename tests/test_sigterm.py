@@ -84,7 +84,8 @@ CERTIFY = ["certify", "--samples", "60", "--closed-loop-samples", "60", "--confi
            "10", "--t-final", "3", "--no-figures", "--continuous-samples", "0", "--radius-directions", "0"]
 
 
-@pytest.mark.parametrize("executor,moment", [("process", r"^\[ *1/"), ("none", r"^\[ *2/"), ("dask", r"^\[ *1/")])
+@pytest.mark.parametrize("executor,moment", [("process", r"^\[ *1/"), ("none", r"^\[ *2/"),
+                                            pytest.param("dask", r"^\[ *1/", marks=pytest.mark.extra("dask"))])
 def test_certify(tmp_path, executor, moment):
     out = tmp_path / "c"
     extra = [] if executor == "none" else ["--workers", "2"]
@@ -108,6 +109,7 @@ def _states(db):
         con.close()
 
 
+@pytest.mark.extra("tune")
 @pytest.mark.parametrize("moment,delay", [(r"study 'tune-ctc' in", 0.0), (r"trial +0 ", 0.0), (r"trial +2 ", 0.003)])
 def test_tune_sqlite(tmp_path, moment, delay):
     out = tmp_path / "t"
@@ -139,6 +141,7 @@ def test_bench(tmp_path, moment):
     assert not (tmp_path / "b.json").exists()
 
 
+@pytest.mark.extra("tune")
 def test_tune_ctrl_c_fails_the_trial_too(tmp_path):
     """Ctrl-C (SIGINT) is held back inside Optuna's bookkeeping like SIGTERM: exit 130,
     "interrupted", and no trial left RUNNING."""

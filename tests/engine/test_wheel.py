@@ -2,9 +2,13 @@
 reproduction: the compiled engine travels inside the wheel.
 
 The wheel is built from the repository this file belongs to, installed into a fresh
-virtual environment with ``--no-deps --no-index`` (its dependencies, numpy and
-matplotlib, come from the interpreter's own site-packages: the environment is made
-with ``--system-site-packages``). So that the editable development install of the
+virtual environment with ``--no-deps --no-index``. Its dependencies, numpy and
+matplotlib, are the ones the running test has: a ``.pth`` file in the new environment
+lists the site-packages folders of the environment that runs the suite (a virtualenv's
+or the base interpreter's, whichever it is; ``--system-site-packages`` would give the
+base interpreter's even when the suite runs in a virtualenv, where they may be missing).
+A ``.pth`` line adds a folder without running the ``.pth`` files inside it, so the
+development install's editable hook is not loaded from there. So that the editable development install of the
 same interpreter cannot be what gets imported, the environment's ``sitecustomize``
 removes the editable redirect finder from ``sys.meta_path`` and the repository from
 ``sys.path``; the test then checks that ``fixedtime`` and ``fixedtime._engine`` are
@@ -41,6 +45,14 @@ for _name in [m for m in sys.modules if m == "fixedtime" or m.startswith("fixedt
 '''
 
 
+def suite_site_packages():
+    """The site-packages folders on the running interpreter's path (its environment's,
+    and the base interpreter's only where that environment includes them)."""
+    dirs = [p for p in sys.path if Path(p).name in ("site-packages", "dist-packages") and Path(p).is_dir()]
+    assert dirs, sys.path
+    return dirs
+
+
 def run(cmd, **kw):
     proc = subprocess.run(cmd, capture_output=True, text=True, **kw)
     assert proc.returncode == 0, f"{cmd}\nrc {proc.returncode}\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
@@ -58,10 +70,11 @@ def test_wheel_runs_reproduce_without_a_compiler(tmp_path):
     assert "-py3-none-any" not in wheel.name  # a platform wheel: it holds the compiled engine
 
     venv = tmp_path / "venv"
-    run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], timeout=300)
+    run([sys.executable, "-m", "venv", str(venv)], timeout=300)
     vpy = venv / "bin" / "python"
     site = run([str(vpy), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip()
     Path(site, "sitecustomize.py").write_text(SITECUSTOMIZE)
+    Path(site, "running-suite-packages.pth").write_text("\n".join(suite_site_packages()) + "\n")
     run([str(vpy), "-m", "pip", "install", "--no-deps", "--no-index", "--no-build-isolation", str(wheel)],
         timeout=300)
 

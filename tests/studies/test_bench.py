@@ -82,6 +82,7 @@ def test_robot_and_cold_start_targets_follow_the_issue_limits():
     assert "| ftnsm | 40.0 ms | nan ms | 40.0 ms |" in text and "MISSED" in text and "| met |" in text
 
 
+@pytest.mark.extra("robots")  # its rows of the Panda
 def test_bench_quick_runs_end_to_end_and_writes_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
     md = tmp_path / "bench.md"

@@ -84,19 +84,20 @@ def _one(name, text, **rule):
     return v
 
 
-def names_to_flags(message: str, flags, nested=()) -> str:
+def names_to_flags(message: str, flags, nested=None) -> str:
     """Rewrite the argument names in a library error message as the command's flags:
     ``flags`` maps a name (a settings field) to its flag, or is a sequence of names whose
     flag is :func:`flag` of the name. Whole words only (not inside another name or a flag).
 
-    ``nested``: fields whose value is a set of NAME=VALUE settings of their own (certify's
-    ``radius_controller_settings`` is ``--radius-set``). A message ``"field: ..."`` about
-    one of them has only that field renamed: the rest names the user's settings, which a
-    command's flag of the same name (``theta_switch``, ``--theta-switch``) must not replace."""
+    ``nested``: {field: setting names} for fields whose value is a set of NAME=VALUE
+    settings of their own (certify's ``radius_controller_settings`` is ``--radius-set``,
+    whose settings are the controller's). In a message ``"field: ..."`` about one of them
+    those setting names stay as the user wrote them, even where the command has a flag of
+    the same name (``theta_switch`` is also certify's ``--theta-switch``)."""
     flags = dict(flags) if isinstance(flags, dict) else {n: flag(n) for n in flags}
-    head, sep, rest = message.partition(": ")
-    if sep and head in nested and head in flags:
-        return f"{flags[head]}: {rest}"
+    head, sep, _ = message.partition(": ")
+    if sep and nested and head in nested:
+        flags = {k: v for k, v in flags.items() if k not in set(nested[head])}
     names = sorted(flags, key=len, reverse=True)
     if not names:
         return message

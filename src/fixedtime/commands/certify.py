@@ -10,6 +10,7 @@ import time
 from .._io import check_output
 from . import add_format_flag, formats_from_args
 from ._executor import add_executor_arguments, chunk_threads, executor_from_args
+from ._run_options import add_inertia_argument, refuse_inertia_without_robot
 
 
 #: the CertifySettings fields this command sets, and their flags (the field with dashes)
@@ -55,6 +56,7 @@ def register(sub):
     p.add_argument("--scale-gains", action=argparse.BooleanOptionalAction, default=None,
                    help="with --robot: the paper's gains with the robust terms scaled by kappa, as 'robustness "
                         "--robot' runs them (default); --no-scale-gains: the paper's gains unchanged")
+    add_inertia_argument(p)
     g = p.add_argument_group(
         "the three verdicts",
         "continuous time (error-controlled integration of the first starts), sampled (survivable radius per "
@@ -138,6 +140,7 @@ def run(args):
     if robot is None and args.scale_gains is not None:
         raise ValueError("--scale-gains / --no-scale-gains apply to --robot only (the paper's arm runs the paper's "
                          "gains)")
+    refuse_inertia_without_robot(args)
     if robot is not None and args.continuous_samples:
         raise ValueError(f"--continuous-samples {args.continuous_samples}: the continuous-time part runs on the "
                          "paper's arm only (its compiled right-hand side has the paper's reference (27) and "
@@ -159,10 +162,14 @@ def run(args):
             converge_tol=args.converge_tol, radius_directions=args.radius_directions, radius_steps=tuple(steps),
             radius_t_final=args.radius_t_final, radius_iters=args.radius_iters, radius_low=args.radius_low,
             radius_high=args.radius_high, radius_grid=args.radius_grid, radius_controller_settings=sets,
-            torque_limit=limit, robot=robot, scale_gains=True if args.scale_gains is None else args.scale_gains)
+            torque_limit=limit, robot=robot, scale_gains=True if args.scale_gains is None else args.scale_gains,
+            inertia=args.inertia)
     except ValueError as exc:
         # name the flags: a settings field f is the flag --f with dashes
-        raise ValueError(names_to_flags(str(exc), _SETTINGS_FLAGS, nested=("radius_controller_settings",))) from None
+        from ..controllers.ftnsm import AdaptiveFTNSM
+
+        nested = {"radius_controller_settings": AdaptiveFTNSM.settable_names()}
+        raise ValueError(names_to_flags(str(exc), _SETTINGS_FLAGS, nested=nested)) from None
     t0 = time.perf_counter()
     # workers of a pool or cluster run one batch thread each: the pool already uses the cores
     with executor_from_args(args) as ex:
