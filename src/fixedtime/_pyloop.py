@@ -153,7 +153,10 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     xc = np.zeros(nxb)
     xc[:nx] = xc0
     xcs = np.empty(nxb)
-    W = np.zeros((8, n))
+    from .controllers.base import law_info
+
+    info = law_info(ccode, n)
+    W = np.zeros(max(info.work_size, 1))
     cmd = np.empty(n)
     app = np.zeros(n)
     prev_cmd = np.zeros(n)
@@ -184,7 +187,11 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
             cmd[:] = np.nan
             dxc[:] = np.nan
             return -1.0
-        return _engine.law_eval(ccode, cg, co, hc, qm, dqm, Rq[gs], Rdq[gs], Rddq[gs], xcs, M0, b0, cmd, dxc, W)
+        G0 = np.ascontiguousarray(model.gravity(qm), dtype=np.float64) if info.needs_G0 else None
+        C0 = np.ascontiguousarray(model.coriolis(qm, dqm), dtype=np.float64) if info.needs_C0 else None
+        ts = t0 + (0.5 * gs) * dt  # row gs of the half-step grid, as the compiled loop
+        return _engine.law_eval(ccode, cg, co, hc, ts, qm, dqm, Rq[gs], Rdq[gs], Rddq[gs], xcs, M0, b0, G0, C0,
+                                cmd, dxc, W)
 
     status = STATUS_OK
     klast = -1

@@ -166,8 +166,8 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     parameters: ``plant_params`` (B, P) for the true plant, ``model_params``
     (B, P) for the controller's nominal model, ``gains`` (B, G) and ``options``
     (B, O) for the controller (``controller.gains_row()`` shows the layout of a
-    gains row; rows of ``controller.kernel_spec()[1]``, which may append constants the law
-    derives from its gains, are accepted too, the constants recomputed from each row).
+    gains row; the engine prepares the law's parameters, the constants derived from the
+    gains among them, from each row).
     A 1-D array applies to every run. Robots
     (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`) batch as the other
     compiled plants: a list of ``robot.scaled(mass=...)`` plants, or rows of
@@ -249,12 +249,8 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
         MP = _stack("controller model", ctrls, lambda c: c.model.kernel_spec()[1])
         XC = np.stack([c.initial_state() for c in ctrls]) if xc0 is None else xc0
     else:
-        G = c_tmpl.gains_row().size  # the gains; the kernel's rows may append constants
-        if gains is None:
-            CG = _rows("gains", cg, B, cg.size)
-        else:
-            width = np.shape(gains)[-1] if np.ndim(gains) in (1, 2) else -1
-            CG = _rows("gains", gains, B, G if width != cg.size else cg.size)
+        G = c_tmpl.gains_row().size  # the gains row; the engine prepares the law's parameters from it
+        CG = _rows("gains", cg if gains is None else gains, B, G)
         CO = _rows("options", co if options is None else _pad_options(options, co.size), B, co.size,
                    dtype=np.int64)
         MP = _rows("model_params", mp if model_params is None else model_params, B, mp.size)
@@ -267,8 +263,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     _check_params("model_params", c_tmpl.model, MP)
     if not ctrls and gains is not None:
         if check_gains:
-            _check_gains(c_tmpl, CG[:, :G])
-        CG = c_tmpl.kernel_gains(CG[:, :G])  # constants derived from the gains: never taken from the rows
+            _check_gains(c_tmpl, CG)
     for j, (opt, allowed) in enumerate(getattr(c_tmpl, "OPTIONS", {}).items()):
         bad = np.flatnonzero((CO[:, j] < 0) | (CO[:, j] >= len(allowed)))
         if bad.size:

@@ -268,9 +268,16 @@ _STATE_KINDS = {"double": _D, "int": ctypes.c_int, "ulong": ctypes.c_ulong, "dou
                 "double[2]": _D * 2}
 
 
-def _state_fields(cls):
-    """The ctypes members of the C state struct of controller class ``cls`` (its C_EXPORT)."""
-    return [(m, _STATE_KINDS[kind]) for m, kind in cls.C_EXPORT["state"]]
+def _state_fields(controller, gains_type, options_type):
+    """The ctypes members of the C state struct of ``controller``'s class (its C_EXPORT):
+    besides the kinds above, "gains" and "options" are copies of the step's gains and
+    options structs (the key of the prepared parameters) and "params" the law's prepared
+    parameters (params_size doubles at N_DOF joints)."""
+    from .controllers.base import law_info
+
+    kinds = dict(_STATE_KINDS, gains=gains_type, options=options_type,
+                 params=_D * law_info(controller.load_law(), N_DOF).params_size)
+    return [(m, kinds[kind]) for m, kind in type(controller).C_EXPORT["state"]]
 
 
 class CLibrary:
@@ -315,7 +322,8 @@ class CController:
         lim = [math.inf] * N_DOF if torque_limit is None else [float(v) for v in torque_limit]
         self.loop = _Loop(float(period), _DN(*lim), _ANTI_WINDUP.index(anti_windup))
         self._state_vector = type(controller).C_EXPORT["state_vector"]
-        self.state = type(f"ft_{name}_state", (ctypes.Structure,), {"_fields_": _state_fields(type(controller))})()
+        self.state = type(f"ft_{name}_state", (ctypes.Structure,),
+                          {"_fields_": _state_fields(controller, type(self.gains), type(self.options))})()
         p = controller.model.params
         self.model = _TwoLinkParams(p.m1, p.m2, p.l1, p.l2, p.J1, p.J2, p.g)
         self.input = _Input()

@@ -132,46 +132,49 @@ def test_j_coefficients_helper():
     np.testing.assert_allclose(j2, w2, rtol=1e-15)
 
 
-def test_kernel_gains_carry_the_j_constants_of_both_readings():
-    """The kernel reads j1, j2 of (13) from the gains rows (kernel_gains appends them, the law
-    no longer evaluates two pows per joint per stage): they must be the transcription's values
-    for both readings, per joint, and a batch must recompute them from each row's Delta."""
-    from fixedtime.controllers.ftnsm import kernel_gains
+def _prepared(c):
+    """The engine's prepared FTNSM parameters of controller ``c`` (ft_ftnsm_params, then
+    a1, a2, Delta, j1, j2 of n each)."""
+    from fixedtime.controllers.base import law_info
 
-    c = AdaptiveFTNSM(model=TwoLinkArm.paper_nominal(), gains=FTNSMGains(Delta=(0.01, 0.03)))
+    code, g, o = c.kernel_spec()
+    P = np.zeros(law_info(code, c.n_dof).params_size)
+    assert ft._engine.law_prepare(code, g, o, P) == c.n_dof
+    return P
+
+
+@pytest.mark.parametrize("reading", ["derived", "printed"])
+def test_the_prepared_parameters_carry_the_j_constants_of_the_reading(reading):
+    """The law reads j1, j2 of (13) from its prepared parameters (computed once per run,
+    not two pows per joint per stage): they are the transcription's values for the
+    reading, per joint, after the gains row's own a1, a2, Delta."""
+    c = AdaptiveFTNSM(model=TwoLinkArm.paper_nominal(), gains=FTNSMGains(Delta=(0.01, 0.03)), j_coeff=reading)
     row = c.gains_row()
     assert row.size == 3 * 2 + 22
-    k = c.kernel_spec()[1]
-    assert k.size == row.size + 8 and np.array_equal(k[:row.size], row)
-    for reading, tail in (("derived", k[row.size:row.size + 4]), ("printed", k[row.size + 4:])):
-        w1, w2 = ref.j_coeffs(G0, np.array([0.01, 0.03]), reading)
-        np.testing.assert_allclose(tail[:2], w1, rtol=1e-15)
-        np.testing.assert_allclose(tail[2:], w2, rtol=1e-15)
-    rows = np.stack([row, row])
-    rows[1, 4] = 0.05  # joint 1's Delta of the second row
-    K = kernel_gains(rows, 2)
-    np.testing.assert_array_equal(K[0], k)
-    w1, w2 = ref.j_coeffs(G0, np.array([0.05, 0.03]), "derived")
-    np.testing.assert_allclose(K[1, row.size:row.size + 2], w1, rtol=1e-15)
-    with pytest.raises(ValueError, match="must have 28 entries for n = 2"):
-        kernel_gains(row[:-1], 2)
+    P = _prepared(c)
+    tail = P[P.size - 5 * 2:]
+    np.testing.assert_array_equal(tail[:6], row[:6])  # a1, a2, Delta
+    w1, w2 = ref.j_coeffs(G0, np.array([0.01, 0.03]), reading)
+    np.testing.assert_allclose(tail[6:8], w1, rtol=1e-15)
+    np.testing.assert_allclose(tail[8:10], w2, rtol=1e-15)
+    with pytest.raises(ValueError, match="fit no joint count"):
+        ft._engine.law_prepare(c.kernel_spec()[0], row[:-1], c.kernel_spec()[2], P)
 
 
 def test_batch_recomputes_the_j_constants_from_each_gains_row():
-    """Rows in the kernel layout whose appended constants are garbage run exactly as the
-    gains rows alone: the constants are never taken from the input."""
+    """Each row of a batch's gains is prepared on its own: a row with another Delta runs
+    as a single run with that Delta, and a row longer than the gains (the constants the
+    engine derives appended, as in older versions) is refused."""
     s = ft.paper_case(1)
     c = ft.make_controller("ftnsm", s.model, {})
     row = c.gains_row()
     rows = np.tile(row, (2, 1))
     rows[1, 5] = 0.02
-    kern = c.kernel_gains(rows)
-    kern_bad = kern.copy()
-    kern_bad[:, row.size:] = 123.0
     kw = dict(q0=np.tile(s.q0, (2, 1)), t_final=1.0, window=(0.0, 1.0), disturbance=s.disturbance, save_every=1)
     a = ft.simulate_batch(s.plant, c, s.reference, gains=rows, **kw)
-    b = ft.simulate_batch(s.plant, c, s.reference, gains=kern_bad, **kw)
-    assert np.array_equal(a.q, b.q) and not np.array_equal(a.q[0], a.q[1])
+    assert not np.array_equal(a.q[0], a.q[1])
+    with pytest.raises(ValueError, match=r"gains must have shape \(2, 28\)"):
+        ft.simulate_batch(s.plant, c, s.reference, gains=np.hstack([rows, np.zeros((2, 8))]), **kw)
     one = ft.simulate(s.plant, ft.make_controller("ftnsm", s.model, {"Delta": [0.01, 0.02]}), s.reference,
                       q0=s.q0, t_final=1.0, disturbance=s.disturbance)
     assert np.array_equal(a.q[1], one.q)

@@ -1,7 +1,8 @@
 """The controller registry, and a controller family that lives outside the package.
 
-The toy family here (PD plus the nominal bias with an integral term, law in
-``toy_pdbias.c`` beside this file) exists only in this test: its class is defined
+The toy family here (PD with a time-varying position gain plus the nominal model's
+G0 and C0 dq, taken apart, with an integral term; law in ``toy_pdbias.c`` beside this
+file: it reads G0, C0 and t, every input of the law contract beyond b0) exists only in this test: its class is defined
 in the fixture below, its law is compiled on first use and registered with the
 engine. It runs through simulate, simulate_batch, RealTimeController, the factory,
 a gains file and the tuning search space, and every result is compared with an
@@ -43,6 +44,7 @@ class ToyGains:
     Kp: float = 60.0
     Kd: float = 15.0
     Ki: float = 8.0
+    ROW = ("Kp", "Kd", "Ki")  # the gains row's layout, as the law file's gain_names
 
     def __post_init__(self):
         for k in ("Kp", "Kd", "Ki"):
@@ -140,10 +142,10 @@ def mcg(p: TwoLinkParams, q, dq):
     return M, C, G
 
 
-def toy_law(g, integral, model: TwoLinkParams, q, dq, qr, dqr, z):
+def toy_law(g, integral, model: TwoLinkParams, q, dq, qr, dqr, z, t):
     _, C0, G0 = mcg(model, q, dq)
     e, de = q - qr, dq - dqr
-    tau = C0 @ dq + G0 - g.Kp * e - g.Kd * de - (g.Ki * z if integral else 0.0)
+    tau = C0 @ dq + G0 - g.Kp * (1.0 + math.sin(t) / 4.0) * e - g.Kd * de - (g.Ki * z if integral else 0.0)
     return tau, (e if integral else np.zeros(2))
 
 
@@ -161,7 +163,7 @@ def numpy_loop(plant: TwoLinkParams, model: TwoLinkParams, g, integral, q0, dq0,
     def f(t, x):
         q, dq, z = x[:2], x[2:4], x[4:]
         qr, dqr = reference(t)
-        tau, dz = toy_law(g, integral, model, q, dq, qr, dqr, z)
+        tau, dz = toy_law(g, integral, model, q, dq, qr, dqr, z, t)
         M, C, G = mcg(plant, q, dq)
         return np.concatenate([dq, np.linalg.solve(M, tau - C @ dq - G), dz]), tau
 
@@ -214,13 +216,14 @@ def test_the_toy_runs_through_simulate_as_numpy_does(toy, law_cache):
     assert not close(off.q, q)
     # one evaluation of the law from Python, against the formula
     tq, dz = ctrl.output(0.3, Q0, DQ0, (*reference(0.3), np.zeros(2)), xc=[0.1, -0.2])
-    tn, dzn = toy_law(ToyGains(), True, MODEL, Q0, DQ0, *reference(0.3), np.array([0.1, -0.2]))
+    tn, dzn = toy_law(ToyGains(), True, MODEL, Q0, DQ0, *reference(0.3), np.array([0.1, -0.2]), 0.3)
     assert close(tq, tn) and close(dz, dzn)
     # the law file's option_values: the engine refuses a code the option does not have
     code, g, _ = ctrl.kernel_spec()
     with pytest.raises(ValueError, match="toy_pdbias option code 0 must be in 0..1, got 2"):
-        ft._engine.law_eval(code, g, np.array([2], dtype=np.int64), 0.0, Q0, DQ0, Q0, DQ0, np.zeros(2),
-                            np.zeros(2), np.eye(2), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros((8, 2)))
+        ft._engine.law_eval(code, g, np.array([2], dtype=np.int64), 0.0, 0.0, Q0, DQ0, Q0, DQ0, np.zeros(2),
+                            np.zeros(2), np.eye(2), np.zeros(2), np.zeros(2), np.zeros(4), np.zeros(2), np.zeros(2),
+                            np.zeros(1))
     # compiled once into the cache, in a folder named by the source's hash
     libs = list((law_cache / "laws").rglob("*.so"))
     assert [p.name for p in libs] == ["libft_law_toy_pdbias.so"] and len(libs[0].parent.name) == 24
@@ -244,7 +247,7 @@ def test_the_toy_in_a_batch_and_in_the_live_loop(toy):
     for k in range(50):
         q, dq = Q0 + 0.05 * rng.standard_normal(2), DQ0 + 0.1 * rng.standard_normal(2)
         tau = np.array(rt.step(k * h, q, dq))
-        tn, dz = toy_law(ToyGains(), True, MODEL, q, dq, *reference(k * h), z)
+        tn, dz = toy_law(ToyGains(), True, MODEL, q, dq, *reference(k * h), z, k * h)
         assert close(tau, tn), k
         z = z + h * dz
         assert close(rt.state, z, 1e-6), k

@@ -146,11 +146,15 @@ static int one_run(const char *name, int pc, const double *pp, int mc, const dou
     double *SIG = calloc((size_t)S, sizeof(double)), *MET = calloc(ft_metric_size(n, 1), sizeof(double));
     double *work;
     ft_int *iwork, klast = -2, k;
+    double *P;
     ft_grid grid;
     ft_run_settings s;
+    ft_run_model m;
     ft_run_rows r;
     int i, st;
     if (!plant || !model || !law) { printf("%s: unknown family\n", name); return 1; }
+    P = calloc((size_t)law->params_size(n), sizeof(double));
+    if (!law->prepare(n, g, o, P)) { printf("%s: prepare refused the gains\n", name); return 1; }
     for (k = 0; k <= 2 * N; ++k)
         for (i = 0; i < n; ++i) {
             const double t = 0.5 * DT * (double)k, w = 0.7 + 0.1 * i;
@@ -166,15 +170,16 @@ static int one_run(const char *name, int pc, const double *pp, int mc, const dou
     s.torque_limit = lim; s.anti_windup = 0; s.noise_q = nq; s.noise_dq = ndq; s.noisy = 1;
     s.quantization = 0.0; s.bound = 1e4; s.save_every = 1; s.metrics = 1; s.w0 = 0.0; s.w1 = 0.4;
     s.tols = tols; s.n_tols = 1; s.sigma_band = 0.01;
+    m.plant = plant; m.model = model; m.law = law; m.plant_p = pp; m.model_p = mp; m.law_params = P;
     memset(&r, 0, sizeof r);
-    r.plant_p = pp; r.model_p = mp; r.gains = g; r.options = o; r.q0 = q0; r.dq0 = dq0; r.xc0 = xc0; r.seed = 7;
+    r.q0 = q0; r.dq0 = dq0; r.xc0 = xc0; r.seed = 7;
     r.q = Q; r.dq = DQ; r.tau = TAU; r.xc = XC; r.sig = SIG; r.metrics = MET;
-    work = calloc(ft_run_work_size(plant, model, n, nx) + 1, sizeof(double));
+    work = calloc(ft_run_work_size(&m, n, nx) + 1, sizeof(double));
     iwork = calloc(ft_run_iwork_size(n, 1) + 1, sizeof(ft_int));
-    st = ft_run(plant, model, law, &grid, &s, &r, work, iwork, &klast);
+    st = ft_run(&m, &grid, &s, &r, work, iwork, &klast);
     printf("RUN %s status %d klast %ld q_last %.17g\n", name, st, (long)klast, klast >= 0 ? Q[klast * n] : 0.0);
     free(qd); free(dqd); free(ddqd); free(d); free(lim); free(nq); free(ndq); free(dq0);
-    free(Q); free(DQ); free(TAU); free(XC); free(SIG); free(MET); free(work); free(iwork);
+    free(Q); free(DQ); free(TAU); free(XC); free(SIG); free(MET); free(work); free(iwork); free(P);
     return st != expect;
 }
 

@@ -52,11 +52,12 @@ calls = {}
 for ctrl in (AdaptiveFTNSM(model=nom), ANFTSMC(model=nom), ComputedTorque(model=nom)):
     code, g, o = ctrl.kernel_spec()
     nx = max(ctrl.n_state, 1)
-    calls["law_eval/" + ctrl.name] = ("law_eval", [code, g, o, 0.0, z(2) + 0.1, z(2), z(2), z(2), z(2), z(nx),
-                                                   np.eye(2), z(2), z(2), z(nx), z(8, 2)])
+    wsize = max(e.law_info(code, 2)[5], 1)  # the law's own scratch: G0 and C0 are None (it reads neither)
+    calls["law_eval/" + ctrl.name] = ("law_eval", [code, g, o, 0.0, 0.5, z(2) + 0.1, z(2), z(2), z(2), z(2), z(nx),
+                                                   np.eye(2), z(2), None, None, z(2), z(nx), z(wsize)])
 code, g, o = AdaptiveFTNSM(model=nom).kernel_spec()
-calls["ftnsm_surface"] = ("ftnsm_surface", [g, o, z(8, 2)])
-calls["ftnsm_implicit_update"] = ("ftnsm_implicit_update", [g, o, 1e-3, 0.1, 1.0, 0.5, z(8, 2)])
+calls["ftnsm_surface"] = ("ftnsm_surface", [g, o, z(7, 2)])
+calls["ftnsm_implicit_update"] = ("ftnsm_implicit_update", [g, o, 1e-3, 0.1, 1.0, 0.5, z(7, 2)])
 pc, p = TwoLinkArm.paper_true().kernel_spec()
 calls["mcg"] = ("mcg", [pc, p, z(2), z(2), z(2, 2), z(2, 2), z(2)])
 calls["gaussian"] = ("gaussian", [1, 2, 3, 4])
@@ -85,8 +86,8 @@ def names_of(fname):
     return [a.strip() for a in m.group(1).split(",")] if m else []
 
 def bad_values(v):
-    """Wrong things in place of a valid argument v."""
-    out = [("None", None), ("str", "x"), ("object", object())]
+    """Wrong things in place of a valid argument v (None is no substitute where None is valid)."""
+    out = ([] if v is None else [("None", None)]) + [("str", "x"), ("object", object())]
     if isinstance(v, np.ndarray):
         out += [("float32", v.astype(np.float32)), ("int32", v.astype(np.int32)),
                 ("short", np.zeros(max(v.size - 1, 0), v.dtype)), ("long", np.zeros(v.size + 3, v.dtype)),
@@ -262,7 +263,8 @@ for name, ctrl in (("ftnsm", AdaptiveFTNSM(model=N)), ("ftnsm_implicit", Adaptiv
         a = dict(g=g.copy(), q=np.array([0.3, 0.1]), M0=np.eye(2))
         mutate(a)
         tau = z(2)
-        e.law_eval(code, a["g"], o, h, a["q"], z(2) + 0.2, z(2), z(2), z(2), z(nx) + 0.1, a["M0"], z(2), tau, z(nx), z(8, 2))
+        e.law_eval(code, a["g"], o, h, 0.0, a["q"], z(2) + 0.2, z(2), z(2), z(2), z(nx) + 0.1, a["M0"], z(2), None,
+                   None, tau, z(nx), z(max(e.law_info(code, 2)[5], 1)))
         raw[f"{name}/{label}"] = bool(np.isfinite(tau).all())
 out["raw_law"] = raw
 

@@ -126,9 +126,11 @@ static PyObject *py_register_law(PyObject *self, PyObject *args) {
         return NULL;
     }
     f = (const ft_law_family *)addr;
-    if (!f->name || !f->eval || !f->n_state || !f->gains_size || f->n_options < 0) {
-        PyErr_Format(PyExc_ValueError, "register_law: the family at code %d must set name, eval, n_state and "
-                     "gains_size, and n_options >= 0", code);
+    if (!f->name || !f->eval || !f->n_state || !f->gains_size || f->n_options < 0 || !f->params_size ||
+        !f->prepare || !f->work_size || (f->needs & ~(FT_NEEDS_G0 | FT_NEEDS_C0))) {
+        PyErr_Format(PyExc_ValueError, "register_law: the family at code %d must set name, eval, n_state, "
+                     "gains_size, params_size, prepare and work_size, n_options >= 0, and needs of FT_NEEDS_G0 "
+                     "and FT_NEEDS_C0 only", code);
         return NULL;
     }
     if (f->code != code) {

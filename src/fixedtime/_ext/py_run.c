@@ -134,8 +134,10 @@ static PyObject *py_run_batch(PyObject *self, PyObject *args) {
     const ft_law_family *law;
     ft_grid grid;
     Py_ssize_t S = 0, i, msize;
-    double *work = NULL;
+    double *work = NULL, *params = NULL;
     ft_int *iwork = NULL;
+    long psize = 0;
+    Py_ssize_t nprep = 0;
     PyObject *result = NULL;
     (void)self;
     memset(all[0], 0, sizeof(ft_buf));
@@ -240,9 +242,30 @@ static PyObject *py_run_batch(PyObject *self, PyObject *args) {
     msize = (Py_ssize_t)ft_metric_size(n, s.n_tols);
     if (s.metrics) OUT("metrics", OM, 2, msize);
 #undef OUT
+    /* the law's parameters: prepared once where every row shares the gains and the
+     * options, else once per row of the range */
+    psize = law->params_size(n);
+    nprep = (CG.row_stride || CO.row_stride) ? stop - start : 1;
+    params = (double *)malloc((size_t)(psize > 0 ? psize : 1) * (size_t)(nprep > 0 ? nprep : 1) * sizeof(double));
+    if (!params) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    for (i = 0; i < nprep; ++i) {
+        const Py_ssize_t row = nprep == 1 ? start : start + i;
+        if (!law->prepare(n, ft_row_d(&CG, row), ft_row_q(&CO, row), params + i * psize)) {
+            PyErr_Format(PyExc_ValueError, "CG: the %s gains of row %zd cannot be prepared", law->name, row);
+            goto done;
+        }
+    }
     {
-        const size_t wsize = ft_run_work_size(plant, model, n, nx);
-        const size_t isize = ft_run_iwork_size(n, s.n_tols);
+        ft_run_model m0;
+        size_t wsize, isize;
+        m0.plant = plant;
+        m0.model = model;
+        m0.law = law;
+        wsize = ft_run_work_size(&m0, n, nx);
+        isize = ft_run_iwork_size(n, s.n_tols);
         work = (double *)malloc(wsize * sizeof(double));
         iwork = (ft_int *)malloc(isize * sizeof(ft_int));
         if (!work || !iwork) {
@@ -252,13 +275,16 @@ static PyObject *py_run_batch(PyObject *self, PyObject *args) {
     }
     Py_BEGIN_ALLOW_THREADS
     for (b = start; b < stop; ++b) {
+        ft_run_model m;
         ft_run_rows r;
         ft_int klast = -1;
         int status;
-        r.plant_p = ft_row_d(&PP, b);
-        r.model_p = ft_row_d(&MP, b);
-        r.gains = ft_row_d(&CG, b);
-        r.options = ft_row_q(&CO, b);
+        m.plant = plant;
+        m.model = model;
+        m.law = law;
+        m.plant_p = ft_row_d(&PP, b);
+        m.model_p = ft_row_d(&MP, b);
+        m.law_params = params + (nprep == 1 ? 0 : (b - start) * psize);
         r.q0 = ft_row_d(&Q0, b);
         r.dq0 = ft_row_d(&DQ0, b);
         r.xc0 = ft_row_d(&XC0, b);
@@ -269,7 +295,7 @@ static PyObject *py_run_batch(PyObject *self, PyObject *args) {
         r.xc = s.save_every > 0 && nx > 0 ? ft_row_d(&OXC, b) : NULL;
         r.sig = s.save_every > 0 ? ft_row_d(&OSIG, b) : NULL;
         r.metrics = s.metrics ? ft_row_d(&OM, b) : NULL;
-        status = ft_run(plant, model, law, &grid, &s, &r, work, iwork, &klast);
+        status = ft_run(&m, &grid, &s, &r, work, iwork, &klast);
         ((ft_int *)OST.data)[b] = status;
         ((ft_int *)OKL.data)[b] = klast;
     }
@@ -279,6 +305,7 @@ static PyObject *py_run_batch(PyObject *self, PyObject *args) {
 done:
     free(work);
     free(iwork);
+    free(params);
     for (i = 0; i < (Py_ssize_t)nall; ++i) ft_buf_release(all[i]);
     return result;
 }
@@ -293,6 +320,7 @@ done:
 typedef struct {
     PyObject_HEAD ft_tick_spec spec;
     ft_buf mp, gains, options, lim, xc, cmd, tau, ref, work;
+    double *params; /* the law's parameters, prepared at init (owned) */
     PyObject *tau_view, *fallback;
     /* the last measurement arrays and their buffers, held (so they stay alive and
      * cannot be resized): a loop that passes the same arrays every tick skips the
@@ -348,6 +376,7 @@ static void Tick_dealloc(TickObject *o) {
     ft_buf_release(&o->tau);
     ft_buf_release(&o->ref);
     ft_buf_release(&o->work);
+    free(o->params);
     Py_XDECREF(o->tau_view);
     Py_XDECREF(o->fallback);
     Py_TYPE(o)->tp_free((PyObject *)o);
@@ -397,8 +426,22 @@ static int Tick_init(TickObject *o, PyObject *args, PyObject *kw) {
     o->block = o->ref.view.shape[1];
     if (!ft_buf_vector(owork, "work", 'd', 1, (Py_ssize_t)ft_tick_work_size(&o->spec), &o->work)) return -1;
     o->spec.model_p = (const double *)o->mp.data;
-    o->spec.gains = (const double *)o->gains.data;
-    o->spec.options = (const ft_int *)o->options.data;
+    {
+        const long ps = o->spec.law->params_size(n);
+        double *P = (double *)malloc((size_t)(ps > 0 ? ps : 1) * sizeof(double));
+        if (!P) {
+            PyErr_NoMemory();
+            return -1;
+        }
+        if (!o->spec.law->prepare(n, (const double *)o->gains.data, (const ft_int *)o->options.data, P)) {
+            free(P);
+            PyErr_Format(PyExc_ValueError, "the %s gains cannot be prepared", o->spec.law->name);
+            return -1;
+        }
+        free(o->params);
+        o->params = P;
+    }
+    o->spec.law_params = o->params;
     o->spec.torque_limit = (const double *)o->lim.data;
     Py_INCREF(oview);
     Py_XSETREF(o->tau_view, oview);

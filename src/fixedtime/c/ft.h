@@ -32,6 +32,8 @@
 #define FT_NDOF 2
 #endif
 
+#include "ft_laws.h" /* the laws' parameter blocks, whose sizes the state structs below hold */
+
 #if FT_NDOF < 1
 #error "FT_NDOF must be at least 1"
 #endif
@@ -134,10 +136,13 @@ typedef struct {
 typedef struct {
     double h[2];          /* adaptive gains h1_hat, h2_hat */
     unsigned long ticks;  /* completed steps */
-    /* cache of the quadratic-branch coefficients j1, j2 of (13), recomputed by the
-     * step whenever Delta, Theta3/Theta4 or j_coeff differ from the cached key */
-    double j1[FT_NDOF], j2[FT_NDOF], jkey_Delta[FT_NDOF], jkey_r;
-    int jkey_code;
+    /* the law's parameters (ft_laws.h), prepared from the gains and options of the
+     * last step: a step whose gains or options differ in any byte prepares them
+     * again (the first step after init always does), any other step reads them */
+    ft_ftnsm_gains key_gains;
+    ft_ftnsm_options key_options;
+    int prepared;
+    double params[FT_FTNSM_PARAMS(FT_NDOF)];
 } ft_ftnsm_state;
 
 void ft_ftnsm_init(ft_ftnsm_state *state, const ft_ftnsm_options *options);
@@ -161,6 +166,11 @@ typedef struct {
 typedef struct {
     double b0_hat[FT_NDOF], b1_hat[FT_NDOF], b2_hat[FT_NDOF];
     unsigned long ticks;
+    /* the prepared parameters, as in ft_ftnsm_state */
+    ft_anftsmc_gains key_gains;
+    ft_anftsmc_options key_options;
+    int prepared;
+    double params[FT_ANFTSMC_PARAMS(FT_NDOF)];
 } ft_anftsmc_state;
 
 void ft_anftsmc_init(ft_anftsmc_state *state, const ft_anftsmc_options *options);
@@ -178,6 +188,11 @@ typedef struct {
 
 typedef struct {
     unsigned long ticks;  /* the law has no adaptive state */
+    /* the prepared parameters, as in ft_ftnsm_state */
+    ft_ctc_gains key_gains;
+    ft_ctc_options key_options;
+    int prepared;
+    double params[FT_CTC_PARAMS(FT_NDOF)];
 } ft_ctc_state;
 
 void ft_ctc_init(ft_ctc_state *state, const ft_ctc_options *options);

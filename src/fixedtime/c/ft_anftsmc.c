@@ -22,47 +22,46 @@
 
 enum { SIGN_STANDARD = 0, SIGN_PRINTED = 1 };
 
-/* the gains row under the paper's names */
-typedef struct {
-    const double *alpha1, *alpha2, *k, *xi, *lambda0, *lambda1, *lambda2; /* n each */
-    double alpha, beta, epsilon;
-} anftsmc_gains;
-
-static FT_INLINE void anftsmc_unpack(int n, const double *g, anftsmc_gains *G) {
-    G->alpha1 = g;
-    G->alpha2 = g + n;
-    G->k = g + 2 * n;
-    G->xi = g + 3 * n;
-    G->lambda0 = g + 4 * n;
-    G->lambda1 = g + 5 * n;
-    G->lambda2 = g + 6 * n;
-    G->alpha = g[7 * n];
-    G->beta = g[7 * n + 1];
-    G->epsilon = g[7 * n + 2];
+/* P: the struct, then alpha1, alpha2, k, xi, lambda0, lambda1, lambda2, a2beta (ft_laws.h) */
+static int anftsmc_prepare(int n, const double *g, const ft_int *o, double *P) {
+    ft_anftsmc_params *a = (ft_anftsmc_params *)P;
+    double *arr = P + FT_ANFTSMC_HEAD, *a2beta = arr + 7 * n;
+    int i;
+    a->n = n;
+    a->sign_convention = o[0];
+    a->alpha = g[7 * n];
+    a->beta = g[7 * n + 1];
+    a->epsilon = g[7 * n + 2];
+    a->two_minus_beta = 2.0 - a->beta;
+    a->beta_minus_1 = a->beta - 1.0;
+    a->alpha_minus_1 = a->alpha - 1.0;
+    for (i = 0; i < 7 * n; ++i) arr[i] = g[i];
+    for (i = 0; i < n; ++i) a2beta[i] = g[n + i] * a->beta;
+    return 1;
 }
 
-/* the law for n joints; ft_anftsmc_law calls it with n the constant 2 for the paper's arm */
-static FT_INLINE double anftsmc_law(const int n, const double *g, const ft_int *o, const ft_law_in *in, double *tau,
-                                    double *dxc, double *W) {
-    const ft_int convention = o[0];
+/* the law for n joints; anftsmc_eval calls it with n the constant 2 for the paper's arm */
+static FT_INLINE double anftsmc_law(const int n, const double *P, const ft_law_in *in, double *tau, double *dxc,
+                                    double *W) {
+    const ft_anftsmc_params *A = (const ft_anftsmc_params *)P;
+    const double *alpha1 = P + FT_ANFTSMC_HEAD, *alpha2 = alpha1 + n, *k = alpha1 + 2 * n, *xi = alpha1 + 3 * n;
+    const double *lambda0 = alpha1 + 4 * n, *lambda1 = alpha1 + 5 * n, *lambda2 = alpha1 + 6 * n;
+    const double *a2beta = alpha1 + 7 * n;
+    const ft_int convention = A->sign_convention;
     const double *b0_hat = in->xc, *b1_hat = in->xc + n, *b2_hat = in->xc + 2 * n;
-    double *u_acc = W + 5 * n, *u_out = W + 6 * n;
-    anftsmc_gains G;
-    double ns = 0.0, alpha, beta, eps;
+    const double alpha = A->alpha, beta = A->beta, eps = A->epsilon;
+    double *u_acc = W, *u_out = W + n;
+    double ns = 0.0;
     int i, j;
 
-    anftsmc_unpack(n, g, &G);
-    alpha = G.alpha;
-    beta = G.beta;
-    eps = G.epsilon;
     for (i = 0; i < n; ++i) {
-        const double a1 = G.alpha1[i], a2 = G.alpha2[i];
+        const double a1 = alpha1[i], a2 = alpha2[i];
         const double z1 = in->q[i] - in->q_d[i], z2 = in->dq[i] - in->dq_d[i];
         const double sigma = z1 + a1 * ft_sigpow(z1, alpha) + a2 * ft_sigpow(z2, beta); /* (28) */
-        const double eq = ft_abspow(z2, 2.0 - beta) * (1.0 + a1 * alpha * ft_abspow(z1, alpha - 1.0)) * ft_sign(z2) /
-                          (a2 * beta);
-        const double rho = b0_hat[i] + b1_hat[i] * fabs(in->q[i]) + b2_hat[i] * in->dq[i] * in->dq[i] + G.xi[i];
-        const double robust = G.k[i] * sigma + rho * tanh(sigma / eps); /* (29), tanh for sign */
+        const double eq = ft_abspow(z2, A->two_minus_beta) * (1.0 + a1 * alpha * ft_abspow(z1, A->alpha_minus_1)) *
+                          ft_sign(z2) / a2beta[i];
+        const double rho = b0_hat[i] + b1_hat[i] * fabs(in->q[i]) + b2_hat[i] * in->dq[i] * in->dq[i] + xi[i];
+        const double robust = k[i] * sigma + rho * tanh(sigma / eps); /* (29), tanh for sign */
         double w2;
         ns += sigma * sigma;
         if (convention == SIGN_STANDARD) {
@@ -75,10 +74,10 @@ static FT_INLINE double anftsmc_law(const int n, const double *g, const ft_int *
             u_acc[i] = in->ddq_d[i] - eq;
             u_out[i] = -robust;
         }
-        w2 = ft_abspow(z2, beta - 1.0) * fabs(sigma); /* (30) */
-        dxc[i] = G.lambda0[i] * w2;
-        dxc[n + i] = G.lambda1[i] * w2 * fabs(in->q[i]);
-        dxc[2 * n + i] = G.lambda2[i] * w2 * in->dq[i] * in->dq[i];
+        w2 = ft_abspow(z2, A->beta_minus_1) * fabs(sigma); /* (30) */
+        dxc[i] = lambda0[i] * w2;
+        dxc[n + i] = lambda1[i] * w2 * fabs(in->q[i]);
+        dxc[2 * n + i] = lambda2[i] * w2 * in->dq[i] * in->dq[i];
     }
     for (i = 0; i < n; ++i) {
         double t = in->b0[i] + u_out[i];
@@ -88,16 +87,21 @@ static FT_INLINE double anftsmc_law(const int n, const double *g, const ft_int *
     return sqrt(ns);
 }
 
-double ft_anftsmc_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc, double *W) {
-    return in->n == 2 ? anftsmc_law(2, g, o, in, tau, dxc, W) : anftsmc_law(in->n, g, o, in, tau, dxc, W);
+static double anftsmc_eval(const double *P, const ft_law_in *in, double *tau, double *dxc, double *W) {
+    return in->n == 2 ? anftsmc_law(2, P, in, tau, dxc, W) : anftsmc_law(in->n, P, in, tau, dxc, W);
 }
 
 static int anftsmc_n_state(int n) { return 3 * n; }
 
 static long anftsmc_gains_size(int n) { return FT_ANFTSMC_ROW(n); }
+static long anftsmc_params_size(int n) { return FT_ANFTSMC_PARAMS(n); }
+static long anftsmc_work_size(int n) { return 2 * n; } /* u_acc, u_out */
 
 /* the values of o[0]: sign_convention 3 */
 static const int anftsmc_option_values[1] = {3};
+static const char *const anftsmc_gain_names[] = {"alpha1[n]", "alpha2[n]", "k[n]", "xi[n]", "lambda0[n]",
+                                                 "lambda1[n]", "lambda2[n]", "alpha", "beta", "epsilon", NULL};
 
-const ft_law_family ft_law_anftsmc = {"anftsmc", FT_LAW_ANFTSMC, ft_anftsmc_law, anftsmc_n_state, anftsmc_gains_size, 1,
-                                       anftsmc_option_values};
+const ft_law_family ft_law_anftsmc = {"anftsmc", FT_LAW_ANFTSMC, anftsmc_eval, anftsmc_n_state, anftsmc_gains_size, 1,
+                                       anftsmc_option_values, anftsmc_params_size, anftsmc_prepare,
+                                       anftsmc_work_size, 0, anftsmc_gain_names};

@@ -80,17 +80,25 @@ static size_t family_ws(const ft_plant_family *f, int n) { return f && f->work_s
 
 /* offsets of the closed loop's scratch w; the total into *size */
 typedef struct {
-    size_t M0, b0, W, cmd, dxc, acc, Rq, Rdq, Rddq, dist, ws, size;
+    size_t P, M0, b0, G0, C0, W, cmd, dxc, acc, Rq, Rdq, Rddq, dist, ws, size;
 } cl_layout;
 
-static void closed_loop_layout(int n, int nx, size_t ws, cl_layout *L) {
+static size_t law_size(long v) { return v > 0 ? (size_t)v : 1; }
+
+static void closed_loop_layout(const ft_law_family *law, int n, int nx, size_t ws, cl_layout *L) {
     size_t nn = (size_t)n, nxx = (size_t)(nx > 1 ? nx : 1), o = 1;
+    L->P = o; /* the law's prepared parameters */
+    o += law_size(law->params_size(n));
     L->M0 = o;
     o += nn * nn;
     L->b0 = o;
     o += nn;
+    L->G0 = o;
+    o += nn;
+    L->C0 = o;
+    o += nn * nn;
     L->W = o;
-    o += FT_LAW_SCRATCH_ROWS * nn;
+    o += law_size(law->work_size(n));
     L->cmd = o;
     o += nn;
     L->dxc = o;
@@ -123,15 +131,18 @@ static int closed_loop_ip(const ft_int *ip, size_t nip, const ft_plant_family **
     *plant = ft_plant_family_of((int)ip[0]);
     *model = ft_plant_family_of((int)ip[1]);
     *law = ft_law_family_of((int)ip[2]);
-    if (!*plant || !*model || !*law || !(*plant)->accel || !(*model)->bias || !(*law)->eval) return FT_DOPRI_E_FAMILY;
+    if (!*plant || !*model || !*law || !(*plant)->accel || !(*model)->bias || !(*law)->eval || !(*law)->prepare ||
+        !(*law)->params_size || !(*law)->work_size)
+        return FT_DOPRI_E_FAMILY;
     return 0;
 }
 
-static size_t closed_loop_w_size(const ft_int *ip, const ft_plant_family *plant, const ft_plant_family *model) {
+static size_t closed_loop_w_size(const ft_int *ip, const ft_plant_family *plant, const ft_plant_family *model,
+                                 const ft_law_family *law) {
     cl_layout L;
     int n = (int)ip[3];
     size_t wsp = family_ws(plant, n), wsm = family_ws(model, n);
-    closed_loop_layout(n, (int)ip[4], wsp > wsm ? wsp : wsm, &L);
+    closed_loop_layout(law, n, (int)ip[4], wsp > wsm ? wsp : wsm, &L);
     return L.size;
 }
 
@@ -145,7 +156,7 @@ size_t ft_dopri_w_size(int code, const ft_int *ip, size_t nip) {
         const ft_plant_family *plant, *model;
         const ft_law_family *law;
         if (closed_loop_ip(ip, nip, &plant, &model, &law)) return 0;
-        return closed_loop_w_size(ip, plant, model);
+        return closed_loop_w_size(ip, plant, model, law);
     }
     return 0;
 }
@@ -161,9 +172,8 @@ int ft_dopri_system_init(ft_dopri_system *s, int code, int dim, const double *p,
     s->plant = s->model = NULL;
     s->law = NULL;
     s->n = s->nx = s->norm = 0;
-    s->pp = s->mp = s->cg = NULL;
-    s->co = NULL;
-    s->M0 = s->b0 = s->W = s->cmd = s->dxc = s->acc = s->Rq = s->Rdq = s->Rddq = s->dist = s->ws = NULL;
+    s->pp = s->mp = s->lp = NULL;
+    s->M0 = s->b0 = s->G0 = s->C0 = s->W = s->cmd = s->dxc = s->acc = s->Rq = s->Rdq = s->Rddq = s->dist = s->ws = NULL;
     s->use_chi = s->theta_mode = s->j = 0;
     if (code == FT_SYS_FIXED_TIME || code == FT_SYS_OSCILLATOR) {
         if (dim != (code == FT_SYS_FIXED_TIME ? 1 : 2)) return FT_DOPRI_E_DIM;
@@ -202,8 +212,6 @@ int ft_dopri_system_init(ft_dopri_system *s, int code, int dim, const double *p,
         if (!p || np < off + (size_t)ip[5] + (size_t)ip[6] + (size_t)ip[7]) return FT_DOPRI_E_P;
         s->pp = p + off;
         s->mp = s->pp + ip[5];
-        s->cg = s->mp + ip[6];
-        s->co = ip + FT_CL_IP_OPT;
         /* the rows against their families (where a family states its row lengths) */
         if (s->plant->param_size && s->plant->param_size(n, 0) != (long)ip[5]) return FT_DOPRI_E_ROWS;
         if (s->model->param_size && s->model->param_size(n, 1) != (long)ip[6]) return FT_DOPRI_E_ROWS;
@@ -214,11 +222,16 @@ int ft_dopri_system_init(ft_dopri_system *s, int code, int dim, const double *p,
             return FT_DOPRI_E_ROWS;
         wsp = family_ws(s->plant, n);
         wsm = family_ws(s->model, n);
-        closed_loop_layout(n, s->nx, wsp > wsm ? wsp : wsm, &L);
+        closed_loop_layout(s->law, n, s->nx, wsp > wsm ? wsp : wsm, &L);
         need = L.size;
         if (!w || nw < need) return FT_DOPRI_E_W;
+        /* the law's parameters, prepared once for the whole integration */
+        if (!s->law->prepare(n, s->mp + ip[6], ip + FT_CL_IP_OPT, w + L.P)) return FT_DOPRI_E_ROWS;
+        s->lp = w + L.P;
         s->M0 = w + L.M0;
         s->b0 = w + L.b0;
+        s->G0 = (s->law->needs & FT_NEEDS_G0) ? w + L.G0 : NULL;
+        s->C0 = (s->law->needs & FT_NEEDS_C0) ? w + L.C0 : NULL;
         s->W = w + L.W;
         s->cmd = w + L.cmd;
         s->dxc = w + L.dxc;
@@ -267,7 +280,9 @@ static int closed_loop_rhs(const ft_dopri_system *s, double t, const double *x, 
     paper_reference(s->p, t, n, s->Rq, s->Rdq, s->Rddq);
     paper_disturbance(s->p, t, n, s->dist);
     s->model->bias(s->mp, n, q, dq, s->M0, s->b0, s->ws);
+    if (s->G0 || s->C0) s->model->gravity_coriolis(s->mp, n, q, dq, s->G0, s->C0, s->ws);
     in.n = n;
+    in.t = t;
     in.h = 0.0;
     in.q = q;
     in.dq = dq;
@@ -276,8 +291,10 @@ static int closed_loop_rhs(const ft_dopri_system *s, double t, const double *x, 
     in.ddq_d = s->Rddq;
     in.M0 = s->M0;
     in.b0 = s->b0;
+    in.G0 = s->G0;
+    in.C0 = s->C0;
     in.xc = xc;
-    (void)s->law->eval(s->cg, s->co, &in, s->cmd, s->dxc, s->W);
+    (void)s->law->eval(s->lp, &in, s->cmd, s->dxc, s->W);
     for (i = 0; i < n; ++i) {
         const double c = s->cmd[i];
         if (!isfinite(c)) return 0;

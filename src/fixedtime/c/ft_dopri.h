@@ -119,9 +119,9 @@ typedef struct ft_dopri_system {
     const ft_plant_family *plant, *model;
     const ft_law_family *law;
     int n, nx, norm;
-    const double *pp, *mp, *cg;
-    const ft_int *co;
-    double *M0, *b0, *W, *cmd, *dxc, *acc, *Rq, *Rdq, *Rddq, *dist, *ws;
+    const double *pp, *mp; /* the plant's and the model's rows */
+    const double *lp;      /* the law's parameters, prepared by init in w */
+    double *M0, *b0, *G0, *C0, *W, *cmd, *dxc, *acc, *Rq, *Rdq, *Rddq, *dist, *ws;
     /* FT_SYS_REDUCED */
     int use_chi, theta_mode, j;
 } ft_dopri_system;

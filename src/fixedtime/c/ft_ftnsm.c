@@ -35,51 +35,55 @@
 
 #define FT_Z_FLOOR 1e-12 /* rad; guards |z1|^(r-1) when sbar_switch = tol picks the power branch near 0 */
 
-/* option positions and values */
-enum { O_J_COEFF, O_SBAR_SWITCH, O_THETA_SWITCH, O_PHI_SWITCH, O_UV, O_SECOND_EXPONENT, O_SURFACE, O_DISCRETIZATION };
 enum { SBAR_IGNORE = 0, SBAR_EXACT = 1 };
 enum { UV_LINEAR = 0, UV_PRINTED = 1, UV_CORLESS = 2 };
 enum { SURFACE_FTNSM = 0, SURFACE_HUANG_JIA = 1, SURFACE_NI = 2 };
 enum { DISCRETIZATION_IMPLICIT = 1 };
 
-/* the gains row under the paper's names */
-typedef struct {
-    const double *a1, *a2, *Delta; /* alpha_1i, alpha_2i, Delta_sigma_i (n each) */
-    const double *j1, *j2;         /* j1_i, j2_i of (13) for the reading o[0] selects (n each) */
-    double Lambda_a, Lambda_b, Lambda_c, Theta1, Theta2, Theta3, Theta4, phi1, phi2, varphi, Psi, nu, mu, alpha3,
-        alpha4, alpha5, Gamma, ell1, ell2, d1, d2, sbar_tol;
-} ftnsm_gains;
+typedef ft_ftnsm_params ftnsm_gains; /* the law reads its gains through the prepared struct */
 
-static FT_INLINE void ftnsm_unpack(int n, const double *g, const ft_int *o, ftnsm_gains *G) {
+/* The parameters of ft_laws.h from the gains row and the codes: the row's scalars
+ * under their names, the quotients of the odd exponents, and j1, j2 of (13) for
+ * the reading o[0] selects (any code but derived reads printed). */
+static int ftnsm_prepare(int n, const double *g, const ft_int *o, double *P) {
+    ft_ftnsm_params *G = (ft_ftnsm_params *)P;
     const double *s = g + 3 * n;
-    const double *j = g + FT_FTNSM_J(n, o[O_J_COEFF] != 0); /* any code but derived reads printed */
-    G->a1 = g;
-    G->a2 = g + n;
-    G->Delta = g + 2 * n;
-    G->j1 = j;
-    G->j2 = j + n;
-    G->Lambda_a = s[FT_FTNSM_LAMBDA_A];
-    G->Lambda_b = s[FT_FTNSM_LAMBDA_B];
-    G->Lambda_c = s[FT_FTNSM_LAMBDA_C];
-    G->Theta1 = s[FT_FTNSM_THETA1];
-    G->Theta2 = s[FT_FTNSM_THETA2];
-    G->Theta3 = s[FT_FTNSM_THETA3];
-    G->Theta4 = s[FT_FTNSM_THETA4];
-    G->phi1 = s[FT_FTNSM_PHI1];
-    G->phi2 = s[FT_FTNSM_PHI2];
-    G->varphi = s[FT_FTNSM_VARPHI];
-    G->Psi = s[FT_FTNSM_PSI];
-    G->nu = s[FT_FTNSM_NU];
-    G->mu = s[FT_FTNSM_MU];
-    G->alpha3 = s[FT_FTNSM_ALPHA3];
-    G->alpha4 = s[FT_FTNSM_ALPHA4];
-    G->alpha5 = s[FT_FTNSM_ALPHA5];
-    G->Gamma = s[FT_FTNSM_GAMMA];
-    G->ell1 = s[FT_FTNSM_ELL1];
-    G->ell2 = s[FT_FTNSM_ELL2];
-    G->d1 = s[FT_FTNSM_D1];
-    G->d2 = s[FT_FTNSM_D2];
-    G->sbar_tol = s[FT_FTNSM_SBAR_TOL];
+    double *a1 = FT_FTNSM_A1(P, n), *j1 = FT_FTNSM_J1(P, n), *j2 = FT_FTNSM_J2(P, n);
+    double T3, T4, r;
+    int i;
+    G->n = n;
+    G->j_coeff = o[0];
+    G->sbar_switch = o[1];
+    G->theta_switch = o[2];
+    G->phi_switch = o[3];
+    G->uv = o[4];
+    G->second_exponent = o[5];
+    G->surface = o[6];
+    G->discretization = o[7];
+#define FT_FTNSM_TAKE_(name) G->name = s[FT_FTNSM_##name];
+    FT_FTNSM_SCALARS(FT_FTNSM_TAKE_)
+#undef FT_FTNSM_TAKE_
+    G->Theta_hi = G->Theta1 / G->Theta2;
+    T3 = G->Theta3;
+    T4 = G->Theta4;
+    G->r = r = T3 / T4;
+    G->phi_hi = G->phi1 / G->phi2;
+    G->two_La = 2.0 * G->Lambda_a;
+    G->chi_dot_gain = 2.0 * G->Lambda_a * G->Lambda_b * G->Lambda_c / FT_PI;
+    G->r_floor = r * pow(FT_Z_FLOOR, r - 1.0);
+    G->Gamma2 = G->Gamma * G->Gamma;
+    for (i = 0; i < 3 * n; ++i) a1[i] = g[i]; /* a1, a2, Delta */
+    for (i = 0; i < n; ++i) {
+        const double D = g[2 * n + i], p1 = pow(D, r - 1.0), p2 = pow(D, r - 2.0);
+        if (o[0] == 0) { /* derived */
+            j1[i] = (2.0 - r) * p1;
+            j2[i] = (r - 1.0) * p2;
+        } else {
+            j1[i] = (2.0 * T4 - T3 / T4) * p1;
+            j2[i] = (T3 - T4 / T4) * p2;
+        }
+    }
+    return 1;
 }
 
 /* Omega(s) = 1 + Psi - Psi exp(-nu ||s||^mu)                                     (22) */
@@ -89,15 +93,17 @@ static FT_INLINE double ftnsm_Omega(const ftnsm_gains *G, double norm_s) {
 
 /* ---- the sliding variable ----------------------------------------------------------- */
 
-static FT_INLINE void ftnsm_surface(int n, const ftnsm_gains *G, const ft_int *o, double *W, double *chi_out,
-                          double *chi_dot_out) {
+static FT_INLINE void ftnsm_surface(int n, const double *P, double *W, double *chi_out, double *chi_dot_out) {
+    const ftnsm_gains *G = (const ftnsm_gains *)P;
+    const double *a1v = FT_FTNSM_A1(P, n), *a2v = FT_FTNSM_A2(P, n), *Deltav = FT_FTNSM_DELTA(P, n);
+    const double *j1v = FT_FTNSM_J1(P, n), *j2v = FT_FTNSM_J2(P, n);
     const double *z1 = W, *z2 = W + n;
     double *sigma = W + 2 * n, *S = W + 3 * n, *S_dot = W + 4 * n;
-    const double La = G->Lambda_a, Lb = G->Lambda_b, Lc = G->Lambda_c;
-    const double Theta_hi = G->Theta1 / G->Theta2; /* Theta switches 1 <-> Theta1/Theta2 */
-    const double r = G->Theta3 / G->Theta4;
-    const ft_int sbar_switch = o[O_SBAR_SWITCH], surface = o[O_SURFACE];
-    int theta_element = o[O_THETA_SWITCH] == 1;
+    const double Lb = G->Lambda_b, Lc = G->Lambda_c;
+    const double Theta_hi = G->Theta_hi; /* Theta switches 1 <-> Theta1/Theta2 */
+    const double r = G->r;
+    const ft_int sbar_switch = G->sbar_switch, surface = G->surface;
+    int theta_element = G->theta_switch == 1;
     double acc = 0.0, norm_z1, chi, chi_dot, Theta_norm;
     int i;
 
@@ -106,7 +112,7 @@ static FT_INLINE void ftnsm_surface(int n, const ftnsm_gains *G, const ft_int *o
     if (surface == SURFACE_FTNSM) {
         /* chi(z1) = 1 + 2 La atan(Lb ||z1||^Lc) / pi (Remark 1) and its derivative */
         const double x = Lb * ft_abspow(norm_z1, Lc);
-        chi = 1.0 + 2.0 * La * atan(x) / FT_PI;
+        chi = 1.0 + G->two_La * atan(x) / FT_PI;
         if (norm_z1 == 0.0) {
             chi_dot = 0.0;
         } else {
@@ -118,7 +124,7 @@ static FT_INLINE void ftnsm_surface(int n, const ftnsm_gains *G, const ft_int *o
                 pw = 1.0;
             else
                 pw = pow(norm_z1, Lc - 2.0);
-            chi_dot = 2.0 * La * Lb * Lc / FT_PI * pw * dot / (1.0 + x * x);
+            chi_dot = G->chi_dot_gain * pw * dot / (1.0 + x * x);
         }
     } else {
         /* Remark 2's variables have chi = 1; Ni's switches Theta per element */
@@ -128,7 +134,7 @@ static FT_INLINE void ftnsm_surface(int n, const ftnsm_gains *G, const ft_int *o
     }
     Theta_norm = ft_switch_exponent(norm_z1, Theta_hi);
     for (i = 0; i < n; ++i) {
-        const double a1 = G->a1[i], a2 = G->a2[i], Delta = G->Delta[i];
+        const double a1 = a1v[i], a2 = a2v[i], Delta = Deltav[i];
         const double z = z1[i], dz = z2[i], az = fabs(z);
         double Theta, sig_Theta, dsig_Theta, sigma_d, sigma_d_dot;
         int power;
@@ -159,11 +165,11 @@ static FT_INLINE void ftnsm_surface(int n, const ftnsm_gains *G, const ft_int *o
             else if (az >= FT_Z_FLOOR)
                 sigma_d_dot = r * (pz / az) * dz;
             else
-                sigma_d_dot = r * pow(FT_Z_FLOOR, r - 1.0) * dz;
+                sigma_d_dot = G->r_floor * dz;
         } else {
             /* the quadratic branch: sigma_d = j1 z1 + j2 sign(z1) z1^2, its derivative
              * j1 z2 + 2 j2 |z1| z2 */
-            const double j1 = G->j1[i], j2 = G->j2[i];
+            const double j1 = j1v[i], j2 = j2v[i];
             sigma_d = j1 * z + j2 * ft_sign(z) * z * z;
             sigma_d_dot = j1 * dz + 2.0 * j2 * az * dz;
         }
@@ -175,10 +181,8 @@ static FT_INLINE void ftnsm_surface(int n, const ftnsm_gains *G, const ft_int *o
     *chi_dot_out = chi_dot;
 }
 
-void ft_ftnsm_surface(int n, const double *g, const ft_int *o, double *W, double *chi, double *chi_dot) {
-    ftnsm_gains G;
-    ftnsm_unpack(n, g, o, &G);
-    ftnsm_surface(n, &G, o, W, chi, chi_dot);
+void ft_ftnsm_surface(const double *P, double *W, double *chi, double *chi_dot) {
+    ftnsm_surface((int)((const ftnsm_gains *)P)->n, P, W, chi, chi_dot);
 }
 
 /* ---- implicit (consistent) discretisation of the reaching law --------------------------
@@ -290,8 +294,8 @@ static double ftnsm_impl_joint(double sg, const ftnsm_impl_eq *p) {
 }
 
 /* s(Omega(rho)) of every joint into W row 6; returns ||s|| */
-static double ftnsm_impl_sweep(int n, const ftnsm_gains *G, const ft_int *o, double h, double rho,
-                               double phi_norm, double K, double *W) {
+static double ftnsm_impl_sweep(int n, const ftnsm_gains *G, double h, double rho, double phi_norm, double K,
+                               double *W) {
     const double *sigma = W + 2 * n;
     double *s_new = W + 6 * n;
     ftnsm_impl_eq p;
@@ -303,11 +307,11 @@ static double ftnsm_impl_sweep(int n, const ftnsm_gains *G, const ft_int *o, dou
     p.alpha4 = G->alpha4;
     p.alpha5 = G->alpha5;
     p.phi = phi_norm;
-    p.phi_hi = G->phi1 / G->phi2;
-    p.phi_element = o[O_PHI_SWITCH] == 1;
-    p.second_phi = o[O_SECOND_EXPONENT] == 1;
+    p.phi_hi = G->phi_hi;
+    p.phi_element = G->phi_switch == 1;
+    p.second_phi = G->second_exponent == 1;
     p.e2 = p.second_phi ? phi_norm : G->varphi;
-    p.uv = o[O_UV];
+    p.uv = G->uv;
     p.K = K;
     p.Gamma = G->Gamma;
     for (i = 0; i < n; ++i) {
@@ -322,8 +326,8 @@ static double ftnsm_impl_sweep(int n, const ftnsm_gains *G, const ft_int *o, dou
  * scalar fixed point rho = ||s(Omega(rho))|| is bracketed by [0, ||sigma_k||] and
  * found by regula falsi with the Illinois modification (bisection when a step
  * leaves the bracket), to round-off. */
-static double ftnsm_impl_update(int n, const ftnsm_gains *G, const ft_int *o, double h, double nsig,
-                                double phi_norm, double K, double *W) {
+static double ftnsm_impl_update(int n, const ftnsm_gains *G, double h, double nsig, double phi_norm, double K,
+                                double *W) {
     double lo, flo, hi, fhi, rho, x, fx;
     int i, it, side;
     if (nsig == 0.0) {
@@ -331,16 +335,16 @@ static double ftnsm_impl_update(int n, const ftnsm_gains *G, const ft_int *o, do
         return 0.0;
     }
     lo = 0.0;
-    flo = -ftnsm_impl_sweep(n, G, o, h, 0.0, phi_norm, K, W);
+    flo = -ftnsm_impl_sweep(n, G, h, 0.0, phi_norm, K, W);
     hi = nsig;
-    fhi = nsig - ftnsm_impl_sweep(n, G, o, h, nsig, phi_norm, K, W);
+    fhi = nsig - ftnsm_impl_sweep(n, G, h, nsig, phi_norm, K, W);
     if (fhi <= 0.0) return nsig - fhi;
     side = 0;
     rho = hi;
     for (it = 0; it < FT_IMPL_RFIT; ++it) {
         x = (lo * fhi - hi * flo) / (fhi - flo);
         if (!(lo < x && x < hi)) x = 0.5 * (lo + hi);
-        rho = ftnsm_impl_sweep(n, G, o, h, x, phi_norm, K, W);
+        rho = ftnsm_impl_sweep(n, G, h, x, phi_norm, K, W);
         fx = x - rho;
         if (fx == 0.0 || fabs(fx) <= FT_IMPL_RTOL * x) break;
         if (fx < 0.0) {
@@ -359,11 +363,9 @@ static double ftnsm_impl_update(int n, const ftnsm_gains *G, const ft_int *o, do
     return rho;
 }
 
-double ft_ftnsm_implicit_update(int n, const double *g, const ft_int *o, double h, double nsig, double phi_norm,
-                                double K, double *W) {
-    ftnsm_gains G;
-    ftnsm_unpack(n, g, o, &G);
-    return ftnsm_impl_update(n, &G, o, h, nsig, phi_norm, K, W);
+double ft_ftnsm_implicit_update(const double *P, double h, double nsig, double phi_norm, double K, double *W) {
+    const ftnsm_gains *G = (const ftnsm_gains *)P;
+    return ftnsm_impl_update((int)G->n, G, h, nsig, phi_norm, K, W);
 }
 
 /* tau = b0 + M0 u_acc (u_acc = W row 5)                                         (19) */
@@ -381,16 +383,16 @@ static FT_INLINE void ftnsm_torque(int n, const ft_law_in *in, const double *u_a
  * implicit Euler of (24) with the leakage at the new estimate and sigma_{k+1}, written
  * as the derivative that the caller's xc += h dxc turns into the new estimate.
  * Out of line: the explicit law stays as compact as without it. */
-static FT_NOINLINE void ftnsm_implicit(int n, const ftnsm_gains *G, const ft_int *o, const ft_law_in *in,
-                                       double chi, double chi_dot, double nsig, double Gm, double phi_norm,
-                                       double K, double *tau, double *dxc, double *W) {
+static FT_NOINLINE void ftnsm_implicit(int n, const ftnsm_gains *G, const ft_law_in *in, double chi,
+                                       double chi_dot, double nsig, double Gm, double phi_norm, double K,
+                                       double *tau, double *dxc, double *W) {
     const double h = in->h;
     const double *sigma = W + 2 * n, *S = W + 3 * n, *S_dot = W + 4 * n, *s_new = W + 6 * n;
     double *u_acc = W + 5 * n;
     const double h1 = in->xc[0], h2 = in->xc[1];
     double rho, e1, e2, h1_new, h2_new;
     int i;
-    rho = ftnsm_impl_update(n, G, o, h, nsig, phi_norm, K, W);
+    rho = ftnsm_impl_update(n, G, h, nsig, phi_norm, K, W);
     for (i = 0; i < n; ++i) u_acc[i] = in->ddq_d[i] - chi_dot * S[i] - chi * S_dot[i] - (sigma[i] - s_new[i]) / h;
     ftnsm_torque(n, in, u_acc, tau);
     e1 = h * G->ell1;
@@ -402,21 +404,20 @@ static FT_NOINLINE void ftnsm_implicit(int n, const ftnsm_gains *G, const ft_int
 }
 
 /* the law for n joints; ft_ftnsm_law calls it with n the constant 2 for the paper's arm */
-static FT_INLINE double ftnsm_law(const int n, const double *g, const ft_int *o, const ft_law_in *in, double *tau,
-                                  double *dxc, double *W) {
+static FT_INLINE double ftnsm_law(const int n, const double *P, const ft_law_in *in, double *tau, double *dxc,
+                                  double *W) {
+    const ftnsm_gains *Gp = (const ftnsm_gains *)P;
     double *z1 = W, *z2 = W + n, *u_acc = W + 5 * n;
     const double *sigma = W + 2 * n, *S = W + 3 * n, *S_dot = W + 4 * n;
-    ftnsm_gains G;
     double chi, chi_dot, nsig = 0.0, Gq = 0.0, ndq2 = 0.0, Gm, phi_hi, phi_norm, Omega, h1, h2, K, Gam;
     int i, phi_element, second_phi;
     ft_int uv;
 
-    ftnsm_unpack(n, g, o, &G);
     for (i = 0; i < n; ++i) {
         z1[i] = in->q[i] - in->q_d[i];
         z2[i] = in->dq[i] - in->dq_d[i];
     }
-    ftnsm_surface(n, &G, o, W, &chi, &chi_dot);
+    ftnsm_surface(n, P, W, &chi, &chi_dot);
     for (i = 0; i < n; ++i) {
         nsig += sigma[i] * sigma[i];
         Gq += in->q[i] * in->q[i];
@@ -424,26 +425,26 @@ static FT_INLINE double ftnsm_law(const int n, const double *g, const ft_int *o,
     }
     nsig = sqrt(nsig);
     Gm = sqrt(Gq) + ndq2; /* G = ||q|| + ||dq||^2 of (18) */
-    phi_hi = G.phi1 / G.phi2;
+    phi_hi = Gp->phi_hi;
     phi_norm = ft_switch_exponent(nsig, phi_hi);
     h1 = in->xc[0];
     h2 = in->xc[1];
     K = h1 + h2 * Gm; /* h1_hat + h2_hat G of (23) */
-    if (o[O_DISCRETIZATION] == DISCRETIZATION_IMPLICIT && in->h > 0.0) {
-        ftnsm_implicit(n, &G, o, in, chi, chi_dot, nsig, Gm, phi_norm, K, tau, dxc, W);
+    if (Gp->discretization == DISCRETIZATION_IMPLICIT && in->h > 0.0) {
+        ftnsm_implicit(n, Gp, in, chi, chi_dot, nsig, Gm, phi_norm, K, tau, dxc, W);
         return nsig;
     }
     /* h == 0 (a continuous controller) is the implicit law's h -> 0 limit: the explicit one */
-    phi_element = o[O_PHI_SWITCH] == 1;
-    second_phi = o[O_SECOND_EXPONENT] == 1;
-    uv = o[O_UV];
-    Omega = ftnsm_Omega(&G, nsig);
-    Gam = G.Gamma;
+    phi_element = Gp->phi_switch == 1;
+    second_phi = Gp->second_exponent == 1;
+    uv = Gp->uv;
+    Omega = ftnsm_Omega(Gp, nsig);
+    Gam = Gp->Gamma;
     for (i = 0; i < n; ++i) {
         const double si = sigma[i], asi = fabs(si);
         const double phi = phi_element ? ft_switch_exponent(asi, phi_hi) : phi_norm;
-        const double e = second_phi ? phi : G.varphi;
-        const double reach = Omega * (G.alpha3 * ft_sigpow(si, phi) + G.alpha4 * ft_sigpow(si, e) + G.alpha5 * si);
+        const double e = second_phi ? phi : Gp->varphi;
+        const double reach = Omega * (Gp->alpha3 * ft_sigpow(si, phi) + Gp->alpha4 * ft_sigpow(si, e) + Gp->alpha5 * si);
         double u_v; /* (23) */
         if (uv == UV_CORLESS) {
             if (K * asi >= Gam)
@@ -455,18 +456,18 @@ static FT_INLINE double ftnsm_law(const int n, const double *g, const ft_int *o,
         } else if (uv == UV_LINEAR) {
             u_v = si * K / Gam;
         } else { /* printed */
-            u_v = si / (Gam * Gam) * K * K;
+            u_v = si / Gp->Gamma2 * K * K;
         }
         u_acc[i] = in->ddq_d[i] - chi_dot * S[i] - chi * S_dot[i] - reach - u_v; /* (20), (21) */
     }
     ftnsm_torque(n, in, u_acc, tau);
-    dxc[0] = G.ell1 * (nsig - G.d1 * h1); /* (24) */
-    dxc[1] = G.ell2 * (nsig * Gm - G.d2 * h2);
+    dxc[0] = Gp->ell1 * (nsig - Gp->d1 * h1); /* (24) */
+    dxc[1] = Gp->ell2 * (nsig * Gm - Gp->d2 * h2);
     return nsig;
 }
 
-double ft_ftnsm_law(const double *g, const ft_int *o, const ft_law_in *in, double *tau, double *dxc, double *W) {
-    return in->n == 2 ? ftnsm_law(2, g, o, in, tau, dxc, W) : ftnsm_law(in->n, g, o, in, tau, dxc, W);
+static double ftnsm_eval(const double *P, const ft_law_in *in, double *tau, double *dxc, double *W) {
+    return in->n == 2 ? ftnsm_law(2, P, in, tau, dxc, W) : ftnsm_law(in->n, P, in, tau, dxc, W);
 }
 
 static int ftnsm_n_state(int n) {
@@ -475,10 +476,16 @@ static int ftnsm_n_state(int n) {
 }
 
 static long ftnsm_gains_size(int n) { return FT_FTNSM_ROW(n); }
+static long ftnsm_params_size(int n) { return FT_FTNSM_PARAMS(n); }
+static long ftnsm_work_size(int n) { return FT_FTNSM_WORK_ROWS * (long)n; }
 
 /* the values of o[0..7]: j_coeff 2, sbar_switch 3, theta_switch 2, phi_switch 2, uv 3,
  * second_exponent 2, surface 3, discretization 2 */
 static const int ftnsm_option_values[FT_FTNSM_NOPT] = {2, 3, 2, 2, 3, 2, 3, 2};
+#define FT_FTNSM_NAME_(name) #name,
+static const char *const ftnsm_gain_names[] = {"a1[n]", "a2[n]", "Delta[n]", FT_FTNSM_SCALARS(FT_FTNSM_NAME_) NULL};
+#undef FT_FTNSM_NAME_
 
-const ft_law_family ft_law_ftnsm = {"ftnsm", FT_LAW_FTNSM, ft_ftnsm_law, ftnsm_n_state, ftnsm_gains_size, FT_FTNSM_NOPT,
-                                     ftnsm_option_values};
+const ft_law_family ft_law_ftnsm = {"ftnsm", FT_LAW_FTNSM, ftnsm_eval, ftnsm_n_state, ftnsm_gains_size, FT_FTNSM_NOPT,
+                                     ftnsm_option_values, ftnsm_params_size, ftnsm_prepare, ftnsm_work_size, 0,
+                                     ftnsm_gain_names};

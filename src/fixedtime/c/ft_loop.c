@@ -11,7 +11,8 @@ size_t ft_metric_size(int n, int n_tols) { return (size_t)(5 * n + n_tols * n + 
 
 /* ---- scratch of one run, carved from the caller's buffer ------------------------ */
 typedef struct {
-    double *M0, *b0, *W;            /* the model's M0, b0; the law's 8 x n scratch */
+    double *M0, *b0, *W;            /* the model's M0, b0; the law's scratch */
+    double *G0, *C0;                /* the model's G0, C0 (where the law needs them, else NULL) */
     double *qm, *dqm;               /* the measured state */
     double *cmd, *app, *prev_cmd;   /* command, applied torque, last tick's command (delay) */
     double *dxc, *dxc_tick, *xcs;   /* law state derivative, its value at the tick, stage state */
@@ -25,11 +26,16 @@ typedef struct {
 
 static size_t family_ws(const ft_plant_family *f, int n) { return f->work_size ? f->work_size(n) : 0; }
 
-static size_t carve(run_work *w, double *base, const ft_plant_family *plant, const ft_plant_family *model, int n,
-                    int nx) {
+static size_t law_ws(const ft_law_family *law, int n) {
+    const long s = law->work_size ? law->work_size(n) : 0;
+    return s > 0 ? (size_t)s : 1;
+}
+
+static size_t carve(run_work *w, double *base, const ft_run_model *m, int n, int nx) {
     size_t o = 0, nn = (size_t)n, nxx = (size_t)nx_or_1(nx);
-    size_t wsp = family_ws(plant, n), wsm = family_ws(model, n);
+    size_t wsp = family_ws(m->plant, n), wsm = family_ws(m->model, n);
     size_t ws = wsp > wsm ? wsp : wsm;
+    const int needs = m->law->needs;
 #define FT_TAKE(field, count)                      \
     do {                                           \
         if (base) w->field = base + o;             \
@@ -37,7 +43,10 @@ static size_t carve(run_work *w, double *base, const ft_plant_family *plant, con
     } while (0)
     FT_TAKE(M0, nn * nn);
     FT_TAKE(b0, nn);
-    FT_TAKE(W, FT_LAW_SCRATCH_ROWS * nn);
+    FT_TAKE(W, law_ws(m->law, n));
+    if (base) w->G0 = w->C0 = NULL;
+    if (needs & FT_NEEDS_G0) FT_TAKE(G0, nn);
+    if (needs & FT_NEEDS_C0) FT_TAKE(C0, nn * nn);
     FT_TAKE(qm, nn);
     FT_TAKE(dqm, nn);
     FT_TAKE(cmd, nn);
@@ -66,9 +75,9 @@ static size_t carve(run_work *w, double *base, const ft_plant_family *plant, con
     return o;
 }
 
-size_t ft_run_work_size(const ft_plant_family *plant, const ft_plant_family *model, int n, int nx) {
+size_t ft_run_work_size(const ft_run_model *m, int n, int nx) {
     run_work w;
-    return carve(&w, NULL, plant, model, n, nx);
+    return carve(&w, NULL, m, n, nx);
 }
 
 size_t ft_run_iwork_size(int n, int n_tols) { return (size_t)(n_tols > 0 ? n_tols * n : 1); }
@@ -135,10 +144,18 @@ static FT_INLINE void measure(int n, ft_int k, const double *q, const double *dq
     }
 }
 
+/* the model's M0, b0 at the measured state, and its G0, C0 where the law reads them */
+static FT_INLINE void model_eval(const ft_plant_family *model, const double *p, int n, const double *q, const double *dq,
+                                 double *M0, double *b0, double *G0, double *C0, double *ws) {
+    model->bias(p, n, q, dq, M0, b0, ws);
+    if (FT_UNLIKELY(G0 || C0)) model->gravity_coriolis(p, n, q, dq, G0, C0, ws);
+}
+
 /* one run of n joints; ft_run calls it with n the constant 2 for two-joint plants */
-static FT_INLINE int run(const int n, const ft_plant_family *plant, const ft_plant_family *model,
-                         const ft_law_family *law, const ft_grid *grid, const ft_run_settings *s,
+static FT_INLINE int run(const int n, const ft_run_model *rm, const ft_grid *grid, const ft_run_settings *s,
                          const ft_run_rows *r, double *work, ft_int *lastbad, ft_int *klast_out) {
+    const ft_plant_family *plant = rm->plant, *model = rm->model;
+    const ft_law_family *law = rm->law;
     const int nx = s->nx, K = s->n_tols;
     const int nxx = nx_or_1(nx);
     const double dt = s->dt, t0 = s->t0;
@@ -146,7 +163,7 @@ static FT_INLINE int run(const int n, const ft_plant_family *plant, const ft_pla
     const double law_period = s->hold == FT_HOLD_ZOH ? (double)s->every * dt : 0.0;
     const int delayed = s->hold == FT_HOLD_ZOH && s->delay == 1;
     run_work w;
-    size_t total = carve(&w, work, plant, model, n, nx), z;
+    size_t total = carve(&w, work, rm, n, nx), z;
     ft_int k, cnt = 0, first_w = -1, last_w = -1, lastsig = -1, klast = -1;
     int sig_seen = 0, status = FT_STATUS_OK, i, m, st;
     double signorm = -1.0;
@@ -166,6 +183,8 @@ static FT_INLINE int run(const int n, const ft_plant_family *plant, const ft_pla
     in.dq = w.dqm;
     in.M0 = w.M0;
     in.b0 = w.b0;
+    in.G0 = w.G0;
+    in.C0 = w.C0;
     in.xc = w.xcs;
 
     for (k = 0; k <= N; ++k) {
@@ -196,11 +215,12 @@ static FT_INLINE int run(const int n, const ft_plant_family *plant, const ft_pla
                 double sn;
                 int ok;
                 measure(n, k, w.qs, w.dqs, s, r->seed, w.qm, w.dqm);
-                model->bias(r->model_p, n, w.qm, w.dqm, w.M0, w.b0, w.ws);
+                model_eval(model, rm->model_p, n, w.qm, w.dqm, w.M0, w.b0, w.G0, w.C0, w.ws);
+                in.t = t0 + (0.5 * (double)gs) * dt; /* row gs of the half-step grid */
                 in.q_d = grid->q_d + gs * n;
                 in.dq_d = grid->dq_d + gs * n;
                 in.ddq_d = grid->ddq_d + gs * n;
-                sn = law->eval(r->gains, r->options, &in, w.cmd, w.dxc, w.W);
+                sn = law->eval(rm->law_params, &in, w.cmd, w.dxc, w.W);
                 if (st == 0) signorm = sn;
                 ok = apply_command(n, nx, delayed, s->torque_limit, s->anti_windup, w.cmd, w.prev_cmd, w.dxc,
                                    w.app);
@@ -255,7 +275,7 @@ static FT_INLINE int run(const int n, const ft_plant_family *plant, const ft_pla
                     for (i = 0; i < nx; ++i) w.dxc_tick[i] = w.dxc[i];
             }
             /* ---- plant acceleration ------------------------------------------------ */
-            if (!plant->accel(r->plant_p, n, w.qs, w.dqs, w.app, grid->d + gs * n, w.acc, w.ws)) {
+            if (!plant->accel(rm->plant_p, n, w.qs, w.dqs, w.app, grid->d + gs * n, w.acc, w.ws)) {
                 status = FT_STATUS_NONFINITE;
                 break;
             }
@@ -332,31 +352,34 @@ static FT_INLINE int run(const int n, const ft_plant_family *plant, const ft_pla
     return status;
 }
 
-int ft_run(const ft_plant_family *plant, const ft_plant_family *model, const ft_law_family *law,
-           const ft_grid *grid, const ft_run_settings *s, const ft_run_rows *r, double *work, ft_int *lastbad,
-           ft_int *klast_out) {
-    if (s->n == 2) return run(2, plant, model, law, grid, s, r, work, lastbad, klast_out);
-    return run(s->n, plant, model, law, grid, s, r, work, lastbad, klast_out);
+int ft_run(const ft_run_model *m, const ft_grid *grid, const ft_run_settings *s, const ft_run_rows *r, double *work,
+           ft_int *lastbad, ft_int *klast_out) {
+    if (s->n == 2) return run(2, m, grid, s, r, work, lastbad, klast_out);
+    return run(s->n, m, grid, s, r, work, lastbad, klast_out);
 }
 
 /* ---- the live tick ----------------------------------------------------------------- */
+/* the tick's scratch: M0, b0, G0, C0, the law's W, dxc, the model family's own */
 size_t ft_tick_work_size(const ft_tick_spec *spec) {
     const size_t n = (size_t)spec->n;
-    return n * n + n + FT_LAW_SCRATCH_ROWS * n + (size_t)nx_or_1(spec->nx) + family_ws(spec->model, spec->n);
+    return 2 * n * n + 2 * n + law_ws(spec->law, spec->n) + (size_t)nx_or_1(spec->nx) +
+           family_ws(spec->model, spec->n);
 }
 
 int ft_tick(const ft_tick_spec *spec, double t, const double *q, const double *dq, const double *q_d,
             const double *dq_d, const double *ddq_d, double *xc, double *cmd, double *tau, double *sigma_norm,
             double *work) {
-    const int n = spec->n, nx = spec->nx;
-    double *M0 = work, *b0 = M0 + n * n, *W = b0 + n, *dxc = W + FT_LAW_SCRATCH_ROWS * n;
+    const int n = spec->n, nx = spec->nx, needs = spec->law->needs;
+    double *M0 = work, *b0 = M0 + n * n, *G0 = b0 + n, *C0 = G0 + n, *W = C0 + n * n;
+    double *dxc = W + law_ws(spec->law, n);
     double *ws = dxc + nx_or_1(nx);
     double sn;
     ft_law_in in;
     int i;
-    (void)t; /* the laws read the reference row, not the time */
-    spec->model->bias(spec->model_p, n, q, dq, M0, b0, ws);
+    model_eval(spec->model, spec->model_p, n, q, dq, M0, b0, (needs & FT_NEEDS_G0) ? G0 : NULL,
+               (needs & FT_NEEDS_C0) ? C0 : NULL, ws);
     in.n = n;
+    in.t = t;
     in.h = spec->period;
     in.q = q;
     in.dq = dq;
@@ -365,8 +388,10 @@ int ft_tick(const ft_tick_spec *spec, double t, const double *q, const double *d
     in.ddq_d = ddq_d;
     in.M0 = M0;
     in.b0 = b0;
+    in.G0 = (needs & FT_NEEDS_G0) ? G0 : NULL;
+    in.C0 = (needs & FT_NEEDS_C0) ? C0 : NULL;
     in.xc = xc;
-    sn = spec->law->eval(spec->gains, spec->options, &in, cmd, dxc, W);
+    sn = spec->law->eval(spec->law_params, &in, cmd, dxc, W);
     if (!apply_command(n, nx, 0, spec->torque_limit, spec->anti_windup, cmd, cmd, dxc, tau))
         return FT_TICK_NONFINITE;
     *sigma_norm = sn;

@@ -16,7 +16,8 @@
  *
  * Per stage the loop evaluates, in this order: the measurement (noise of step k
  * held over its stages, then quantisation of q), the model's M0 and b0 at the
- * measured state, the law, the command as the plant receives it (one-tick delay,
+ * measured state (and G0, C0 where the law's family needs them), the law at the
+ * stage's time t0 + (k + c) dt (c = 0, 1/2, 1/2, 1), the command as the plant receives it (one-tick delay,
  * saturation, anti-windup), then the plant's acceleration. Status codes: the run
  * stops at the first event and keeps every sample before it. */
 #ifndef FIXEDTIME_FT_LOOP_H
@@ -68,12 +69,19 @@ typedef struct ft_run_settings {
     double sigma_band;           /* ||sigma|| band of the sliding time */
 } ft_run_settings;
 
-/* The rows of one run: its descriptions, initial state, seed and outputs. */
+/* What is constant for a run: the families and their prepared parameters. Runs of
+ * a batch that share a plant row, a model row or a law's parameters share them. */
+typedef struct ft_run_model {
+    const ft_plant_family *plant;  /* the true plant's family */
+    const ft_plant_family *model;  /* the controller's nominal model's family */
+    const ft_law_family *law;
+    const double *plant_p;         /* true plant's parameter row */
+    const double *model_p;         /* nominal model's parameter row */
+    const double *law_params;      /* the law's parameters, from law->prepare */
+} ft_run_model;
+
+/* What is one run's own: its initial state, seed and outputs. */
 typedef struct ft_run_rows {
-    const double *plant_p;  /* true plant's parameter row */
-    const double *model_p;  /* nominal model's parameter row */
-    const double *gains;    /* the law's gains row */
-    const ft_int *options;  /* the law's option codes */
     const double *q0, *dq0, *xc0;
     ft_int seed;            /* of the measurement noise */
     /* outputs: (N / save_every + 1) rows of n (xc: nx, sig: 1), or NULL when
@@ -88,14 +96,13 @@ typedef struct ft_run_rows {
 size_t ft_metric_size(int n, int n_tols);
 
 /* doubles and integers of scratch one run needs (ft_run's work, iwork) */
-size_t ft_run_work_size(const ft_plant_family *plant, const ft_plant_family *model, int n, int nx);
+size_t ft_run_work_size(const ft_run_model *m, int n, int nx);
 size_t ft_run_iwork_size(int n, int n_tols);
 
 /* One run. Returns its FT_STATUS_*; *klast gets the index of the last kept
  * sample (-1 when the first step failed). */
-int ft_run(const ft_plant_family *plant, const ft_plant_family *model, const ft_law_family *law,
-           const ft_grid *grid, const ft_run_settings *s, const ft_run_rows *r, double *work, ft_int *iwork,
-           ft_int *klast);
+int ft_run(const ft_run_model *m, const ft_grid *grid, const ft_run_settings *s, const ft_run_rows *r, double *work,
+           ft_int *iwork, ft_int *klast);
 
 /* ---- the live controller's tick -------------------------------------------------- */
 #define FT_TICK_OK 0
@@ -106,8 +113,8 @@ typedef struct ft_tick_spec {
     const ft_law_family *law;
     int n, nx;
     double period;
-    const double *model_p, *gains;
-    const ft_int *options;
+    const double *model_p;
+    const double *law_params;   /* from law->prepare */
     const double *torque_limit; /* n */
     int anti_windup;
 } ft_tick_spec;

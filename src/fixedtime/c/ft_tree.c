@@ -457,8 +457,12 @@ int ft_tree_memo_take(int n, const double *q, const double *dq, double k, double
 
 /* ---- plant families FT_PLANT_TREE and FT_PLANT_TREE_SHARED ------------------------ */
 /* Scratch of the entries: the tree's (ft_tree_work_size), then M (n x n),
- * rhs (n), L (n x n). */
-static size_t tree_family_work_size(int n) { return ft_tree_work_size(n) + 2 * (size_t)n * (size_t)n + (size_t)n; }
+ * rhs (n), L (n x n); then, for gravity_coriolis, a zero velocity (n) and the
+ * Coriolis matrix's scratch (ft_tree_coriolis_work_size). */
+static size_t tree_solve_work_size(int n) { return ft_tree_work_size(n) + 2 * (size_t)n * (size_t)n + (size_t)n; }
+static size_t tree_family_work_size(int n) {
+    return tree_solve_work_size(n) + (size_t)n + ft_tree_coriolis_work_size(n);
+}
 
 /* acc = M^-1 ((tau + d) - b), M and b in the entry's scratch */
 static int tree_solve(int n, const double *tau, const double *d, double *acc, double *ws) {
@@ -500,6 +504,19 @@ static void tree_shared_bias(const double *p, int n, const double *q, const doub
     ft_tree_memo_store(n, q, dq, M0, b0, ws);
 }
 
+/* G0 = the bias by RNEA at zero velocity, C0 the Coriolis matrix; the memo of the
+ * shared tree (past the RNEA's scratch) is left as bias stored it */
+static void tree_gravity_coriolis(const double *p, int n, const double *q, const double *dq, double *G0, double *C0,
+                                  double *ws) {
+    double *zero = ws + tree_solve_work_size(n);
+    int i;
+    if (G0) {
+        for (i = 0; i < n; ++i) zero[i] = 0.0;
+        ft_tree_bias(p, q, zero, G0, ws);
+    }
+    if (C0) ft_tree_coriolis(p, q, dq, C0, zero + n);
+}
+
 static long tree_param_size(int n, int as_model) {
     (void)as_model;
     return n >= 1 ? (long)ft_tree_param_size(n) : -1;
@@ -512,10 +529,10 @@ static long tree_shared_param_size(int n, int as_model) {
 }
 
 const ft_plant_family ft_plant_tree = {"tree", FT_PLANT_TREE, tree_accel, tree_bias, tree_family_work_size,
-                                       tree_param_size, ft_tree_check_params};
+                                       tree_param_size, ft_tree_check_params, tree_gravity_coriolis};
 const ft_plant_family ft_plant_tree_shared = {"tree_shared", FT_PLANT_TREE_SHARED, tree_shared_accel,
                                               tree_shared_bias, tree_family_work_size, tree_shared_param_size,
-                                              ft_tree_check_params};
+                                              ft_tree_check_params, tree_gravity_coriolis};
 
 /* ---- the Coriolis matrix --------------------------------------------------------------
  * With every body l in the world frame (spatial vectors linear part first, about

@@ -61,6 +61,8 @@ class ANFTSMCGains:
     epsilon: float = 0.01
 
     PER_JOINT = ("alpha1", "alpha2", "k", "xi", "lambda0", "lambda1", "lambda2")
+    #: the gains row's layout (as_array, from_array), as the engine's law entry names it
+    ROW = tuple(f"{name}[n]" for name in PER_JOINT) + ("alpha", "beta", "epsilon")
 
     def __post_init__(self):
         for name in ("alpha", "beta", "epsilon"):
@@ -108,7 +110,8 @@ class ANFTSMC(ControllerBase):
     TUNE_RANK = 1
     C_EXPORT = {"options": ("sign_convention",),
                 "state": (("b0_hat", "double[n]"), ("b1_hat", "double[n]"), ("b2_hat", "double[n]"),
-                          ("ticks", "ulong")),
+                          ("ticks", "ulong"), ("key_gains", "gains"), ("key_options", "options"),
+                          ("prepared", "int"), ("params", "params")),
                 "state_vector": ("b0_hat", "b1_hat", "b2_hat")}
 
     @classmethod

@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 import threading
 from dataclasses import fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -228,13 +229,6 @@ class ControllerBase:
         ``type(gains).from_array`` reads back)."""
         return self._gains_array()
 
-    def kernel_gains(self, rows) -> np.ndarray:
-        """Gains rows (B, G) for the kernel from rows of this controller's gains array
-        (:meth:`gains_row`, or the kernel's own rows, whose first ``gains_row().size``
-        entries are the gains): the identity for a law that reads the gains alone; a law
-        with constants derived from its gains (the FTNSM) recomputes them from each row."""
-        return np.ascontiguousarray(rows, dtype=np.float64)
-
     def describe(self) -> dict:
         """Everything that defines this controller, as plain data (for result metadata)."""
         g = {f.name: _plain(getattr(self.gains, f.name)) for f in fields(self.gains)}
@@ -272,17 +266,40 @@ class ControllerBase:
             xc = np.zeros(0)
         from .. import _engine
 
+        code, g, o = self.kernel_spec()
+        info = law_info(code, n)
         M0 = np.ascontiguousarray(self.model.mass_matrix(q), dtype=np.float64)
         b0 = np.ascontiguousarray(self.model.bias(q, dq), dtype=np.float64)
-        code, g, o = self.kernel_spec()
+        G0 = np.ascontiguousarray(self.model.gravity(q), dtype=np.float64) if info.needs_G0 else None
+        C0 = np.ascontiguousarray(self.model.coriolis(q, dq), dtype=np.float64) if info.needs_C0 else None
         tau = np.empty(n)
         dxc = np.zeros(max(self.n_state, 1))
         xcv = np.zeros(max(self.n_state, 1))
         xcv[: self.n_state] = xc
-        W = np.zeros((8, n))
+        W = np.zeros(max(info.work_size, 1))
         _engine.law_eval(code, np.ascontiguousarray(g, dtype=np.float64), np.ascontiguousarray(o, dtype=np.int64),
-                         hc, q, dq, q_ref, dq_ref, ddq_ref, xcv, M0, b0, tau, dxc, W)
+                         hc, t, q, dq, q_ref, dq_ref, ddq_ref, xcv, M0, b0, G0, C0, tau, dxc, W)
         return tau, dxc[: self.n_state].copy()
+
+
+class LawInfo(NamedTuple):
+    """What the engine's table entry of a law says of it at n joints."""
+
+    name: str
+    n_state: int
+    gain_names: tuple  #: the gains row's entries in order; "name[n]" stands for n of them
+    needs_G0: bool     #: the law reads G0(q) beside b0
+    needs_C0: bool     #: the law reads the Coriolis matrix C0(q, dq)
+    params_size: int   #: doubles of its prepared parameters
+    work_size: int     #: doubles of its scratch
+
+
+def law_info(code: int, n: int) -> LawInfo:
+    """The engine's description of law ``code`` at ``n`` joints."""
+    from .. import _engine
+
+    name, nx, names, needs, psize, wsize = _engine.law_info(int(code), int(n))
+    return LawInfo(name, nx, tuple(names), bool(needs & 1), bool(needs & 2), psize, wsize)
 
 
 # ---- the table of families (fixedtime.controllers.registry reads it) ---------------------

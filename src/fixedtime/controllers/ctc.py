@@ -34,6 +34,8 @@ class CTCGains:
     Kd: object = 20.0
 
     PER_JOINT = ("Kp", "Kd")
+    #: the gains row's layout (as_array, from_array), as the engine's law entry names it
+    ROW = ("Kp[n]", "Kd[n]")
 
     def __post_init__(self):
         for name in ("Kp", "Kd"):
@@ -73,7 +75,8 @@ class ComputedTorque(ControllerBase):
     PLOT_STYLE = {"color": "#0072B2", "linestyle": "--", "marker": "o"}
     SHARED_GAINS = {"Kp": ("Kp1", "Kp2"), "Kd": ("Kd1", "Kd2")}
     TUNE_RANK = 2
-    C_EXPORT = {"options": ("form",), "state": (("ticks", "ulong"),), "state_vector": ()}
+    C_EXPORT = {"options": ("form",), "state": (("ticks", "ulong"), ("key_gains", "gains"), ("key_options", "options"),
+                                              ("prepared", "int"), ("params", "params")), "state_vector": ()}
 
     @classmethod
     def tuning_space(cls):

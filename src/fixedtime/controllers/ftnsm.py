@@ -169,6 +169,9 @@ class FTNSMGains:
     SCALARS = ("Lambda_a", "Lambda_b", "Lambda_c", "Theta1", "Theta2", "Theta3", "Theta4", "phi1", "phi2",
                "varphi", "Psi", "nu", "mu", "alpha3", "alpha4", "alpha5", "Gamma", "ell1", "ell2", "d1",
                "d2", "sbar_tol")
+    #: the gains row's layout (as_array, from_array), as the engine's law entry names it
+    #: ("[n]": one entry per joint); the C side is FT_FTNSM_SCALARS in ft_laws.h
+    ROW = tuple(f"{name}[n]" for name in PER_JOINT) + SCALARS
 
     @classmethod
     def from_array(cls, arr, n):
@@ -228,8 +231,8 @@ class AdaptiveFTNSM(ControllerBase):
     TUNE_RANK = 0
     C_EXPORT = {"options": ("j_coeff", "sbar_switch", "theta_switch", "phi_switch", "uv", "second_exponent",
                             "surface"),
-                "state": (("h", "double[2]"), ("ticks", "ulong"), ("j1", "double[n]"), ("j2", "double[n]"),
-                          ("jkey_Delta", "double[n]"), ("jkey_r", "double"), ("jkey_code", "int")),
+                "state": (("h", "double[2]"), ("ticks", "ulong"), ("key_gains", "gains"), ("key_options", "options"),
+                          ("prepared", "int"), ("params", "params")),
                 "state_vector": ("h",)}
 
     @classmethod
@@ -286,15 +289,7 @@ class AdaptiveFTNSM(ControllerBase):
         return d
 
     def _gains_array(self):
-        return kernel_gains(self.gains.as_array(self.n_dof), self.n_dof)
-
-    def gains_row(self) -> np.ndarray:
         return self.gains.as_array(self.n_dof)
-
-    def kernel_gains(self, rows) -> np.ndarray:
-        m = 3 * self.n_dof + _NSCALAR
-        rows = np.asarray(rows, dtype=np.float64)
-        return kernel_gains(rows[..., :m], self.n_dof)
 
     def initial_state(self):
         return np.array(self.h0, dtype=np.float64)
@@ -318,7 +313,7 @@ class AdaptiveFTNSM(ControllerBase):
         return np.asarray(ddq, float) - np.asarray(ddq_ref, float) + chid * W[3] + chi * W[4]
 
     def _scratch(self, q, dq, q_ref, dq_ref):
-        W = np.zeros((8, self.n_dof))
+        W = np.zeros((_WORK_ROWS, self.n_dof))
         W[0] = np.asarray(q, float) - np.asarray(q_ref, float)
         W[1] = np.asarray(dq, float) - np.asarray(dq_ref, float)
         return W
@@ -339,7 +334,7 @@ class AdaptiveFTNSM(ControllerBase):
             raise ValueError("the implicit step needs a monotone u_v; uv='printed' is not")
         g = self._gains_array()
         o = self._option_codes()
-        W = np.zeros((8, n))
+        W = np.zeros((_WORK_ROWS, n))
         W[2] = sig
         nsig = float(np.sqrt(sig @ sig))
         phi_norm = switch_exponent(nsig, self.gains.phi1 / self.gains.phi2)
@@ -349,50 +344,24 @@ class AdaptiveFTNSM(ControllerBase):
         return W[6].copy()
 
     def j_coefficients(self):
-        """(j1, j2) per joint as used by the quadratic branch of (13): the values the
-        kernel reads (:func:`kernel_gains`) for this controller's ``j_coeff``."""
-        n = self.n_dof
-        o = 3 * n + _NSCALAR + 2 * n * self.OPTIONS["j_coeff"].index(self.j_coeff)
-        k = self._gains_array()
-        return k[o:o + n].copy(), k[o + n:o + 2 * n].copy()
-
-
-# Offsets of the scalar gains after the 3n per-joint entries.
-_LA, _LB, _LC, _T1, _T2, _T3, _T4, _P1, _P2, _VPHI, _PSI, _NU, _MU, _A3, _A4, _A5, _GAM, \
-    _ELL1, _ELL2, _D1, _D2, _SBTOL = range(22)
-_NSCALAR = len(FTNSMGains.SCALARS)
-
-
-def kernel_gains(arr, n):
-    """The kernel's gains rows: ``FTNSMGains.as_array(n)`` rows (..., 3n + 22) followed by
-    the constants j1, j2 of the quadratic branch of (13) per joint, for both readings of
-    ``j_coeff``: [j1 derived (n), j2 derived (n), j1 printed (n), j2 printed (n)].
-
-    They depend on the gains alone (Delta_i and r = Theta3/Theta4), so they are computed
-    here once instead of two ``pow`` calls per joint at every RK stage (near the surface,
-    where most of a run is spent, every joint is on that branch). Each is the expression
-    the law used to evaluate, in Python floats (C ``pow``, the same function the compiled
-    code calls), so the kernel's results do not change by a bit."""
-    a = np.asarray(arr, dtype=np.float64)
-    m = 3 * n + _NSCALAR
-    if a.shape[-1] != m:
-        raise ValueError(f"FTNSM gains rows must have {m} entries for n = {n}, got shape {a.shape}")
-    rows = a.reshape(-1, m)
-    out = np.empty((rows.shape[0], m + 4 * n))
-    out[:, :m] = rows
-    for b in range(rows.shape[0]):
-        T3 = float(rows[b, 3 * n + _T3])
-        T4 = float(rows[b, 3 * n + _T4])
+        """(j1, j2) per joint of the quadratic branch of (13) for this controller's
+        ``j_coeff``, with r = Theta3/Theta4 and D = Delta_i: derived (2 - r) D^(r-1),
+        (r - 1) D^(r-2); printed (2 Theta4 - Theta3/Theta4) D^(r-1), (Theta3 -
+        Theta4/Theta4) D^(r-2). (The engine's prepare step computes the same constants
+        once per run; this helper is for analysis.)"""
+        g = self.gains
+        T3, T4 = float(g.Theta3), float(g.Theta4)
         r = T3 / T4
-        for i in range(n):
-            D = float(rows[b, 2 * n + i])
-            p1 = D ** (r - 1.0)
-            p2 = D ** (r - 2.0)
-            out[b, m + i] = (2.0 - r) * p1
-            out[b, m + n + i] = (r - 1.0) * p2
-            out[b, m + 2 * n + i] = (2.0 * T4 - T3 / T4) * p1
-            out[b, m + 3 * n + i] = (T3 - T4 / T4) * p2
-    return out.reshape(a.shape[:-1] + (m + 4 * n,))
+        D = self.gains.per_joint("Delta", self.n_dof)
+        p1, p2 = D ** (r - 1.0), D ** (r - 2.0)
+        if self.j_coeff == "derived":
+            return (2.0 - r) * p1, (r - 1.0) * p2
+        return (2.0 * T4 - T3 / T4) * p1, (T3 - T4 / T4) * p2
+
+
+#: rows of n of the FTNSM's scratch W (ft_laws.h: z1, z2, sigma, S, S_dot, u_acc, sigma_{k+1})
+_WORK_ROWS = 7
+
 
 def switch_exponent(arg, high):
     """The paper's switching exponent 1/2 + h/2 + (h/2 - 1/2) sign(arg - 1), exactly:
