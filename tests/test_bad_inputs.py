@@ -561,10 +561,7 @@ def test_cli_certify_robot_bad_inputs(argv, words, capsys, tmp_path, monkeypatch
 def test_certify_robot_without_pinocchio_is_one_line(capsys, monkeypatch):
     import sys
 
-    from fixedtime.studies.certify import case
-
-    case._robot_case.cache_clear()  # a robot read earlier in this process would hide the missing extra
-    monkeypatch.setitem(sys.modules, "pinocchio", None)
+    monkeypatch.setitem(sys.modules, "pinocchio", None)  # a URDF read earlier in this process hides nothing
     assert main(["certify", "--robot", "panda", "--samples", "2", "--executor", "none"]) == 2
     err = capsys.readouterr().err
     assert "fixedtime[robots]" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -66,8 +66,8 @@ SUBS: dict[str, list[tuple[int, str, str]]] = {
         (0, '"my_arm.urdf"', '"panda"'),
         (0, '["gripper_left", "gripper_right"]', '["panda_finger_joint1", "panda_finger_joint2"]'),
         (0, "t_final=10.0", "t_final=0.1"),
-        (2, "np.linspace(0.8, 1.2, 100)", "np.linspace(0.8, 1.2, 3)"),
-        (2, "np.tile(robot.home(), (100, 1)), t_final=10.0", "np.tile(robot.home(), (3, 1)), t_final=6.0"),
+        (3, "np.linspace(0.8, 1.2, 100)", "np.linspace(0.8, 1.2, 3)"),
+        (3, "np.tile(robot.home(), (100, 1)), t_final=10.0", "np.tile(robot.home(), (3, 1)), t_final=6.0"),
     ],
     "docs/scale-out.md": [
         (0, 'open_executor("dask", address="tcp://scheduler-host:8786")', LOCAL_DASK),

@@ -71,7 +71,7 @@ def test_urdfdom_messages_go_into_the_error(tmp_path, capfd, monkeypatch):
     import fixedtime.plants.pinocchio as P
 
     f = _urdf(tmp_path, mass1="nan")
-    monkeypatch.setattr(P, "check_urdf_numbers", lambda path: None)  # let the parser see the NaN
+    monkeypatch.setattr(P, "check_urdf_numbers", lambda path, **kw: None)  # let the parser see the NaN
     with pytest.raises(ValueError) as e:
         PinocchioRobot(f)
     msg = str(e.value)

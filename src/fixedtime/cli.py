@@ -52,6 +52,33 @@ def main(argv=None) -> int:
 
 
 def _dispatch(args) -> int:
+    import warnings
+
+    shown = warnings.showwarning
+    warnings.showwarning = _warning_shower(args.command, shown)
+    try:
+        return _run_command(args)
+    finally:
+        warnings.showwarning = shown
+
+
+def _warning_shower(command, shown):
+    """``warnings.showwarning`` for a command: a repaired robot file
+    (``InertiaRepairWarning``) is one line, ``fixedtime CMD: warning: ...``, like the errors;
+    any other warning as Python shows it."""
+    def show(message, category, filename, lineno, file=None, line=None):
+        if category.__name__ == "InertiaRepairWarning":
+            from .commands._run_options import inertia_flags
+
+            print(f"fixedtime {command}: warning: {inertia_flags(str(message))}",
+                  file=sys.stderr if file is None else file)
+            return
+        shown(message, category, filename, lineno, file, line)
+
+    return show
+
+
+def _run_command(args) -> int:
     from ._workers import Terminated
 
     try:
@@ -128,6 +155,10 @@ def _one_line(exc) -> str:
     text = str(exc) or type(exc).__name__
     if isinstance(exc, OSError) and exc.filename is not None and str(exc.filename) not in text:
         text = f"{exc.filename}: {exc.strerror or text}"
+    if "inertia='" in text:  # a refused URDF names the repairs as the library's argument: say the flag
+        from .commands._run_options import inertia_flags
+
+        text = inertia_flags(text)
     return text
 
 

@@ -104,7 +104,7 @@ def scaled_gain_settings(controller: str, kappa: float) -> dict:
 
 
 def robot_case(robot="panda", *, mass_error=0.1, amplitude=0.2, omega=1.0, disturbance_scale=1.0,
-               locked_joints=None, armature=0.0):
+               locked_joints=None, armature=0.0, inertia="check"):
     """The robot counterpart of :func:`fixedtime.paper.paper_case`: (plant, nominal model,
     reference, disturbance, q0, dq0).
 
@@ -113,12 +113,15 @@ def robot_case(robot="panda", *, mass_error=0.1, amplitude=0.2, omega=1.0, distu
     sinusoid of ``amplitude`` [rad] and ``omega`` [rad/s] around the home posture (phase 0,
     so q_ref(0) = home but dq_ref(0) != 0: the run starts with a velocity error); the
     disturbance is :func:`robot_disturbance` times ``disturbance_scale`` (0 = none);
-    q0 = home, dq0 = 0."""
+    q0 = home, dq0 = 0. ``inertia``: what to do with a URDF link whose rotational inertia no
+    body has (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`'s ``inertia``: ``"check"``
+    refuses it, ``"balance"`` or ``"from-geometry"`` repair it); not used when ``robot`` is a
+    PinocchioRobot already."""
     me = finite_float("mass_error", mass_error)
     if not -1.0 < me < 1.0:
         raise ValueError(f"mass_error must be in (-1, 1) (0.1 = nominal masses 10 % low), got {me!r}")
     plant = robot if isinstance(robot, PinocchioRobot) else PinocchioRobot(
-        robot, locked_joints=locked_joints, armature=armature)
+        robot, locked_joints=locked_joints, armature=armature, inertia=inertia)
     model = plant.nominal(1.0 - me)
     home = plant.home()
     ref = SinusoidReference(offset=tuple(home), amplitude=amplitude, omega=omega)

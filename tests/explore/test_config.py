@@ -14,7 +14,6 @@ from fixedtime.controllers.ctc import CTCGains
 from fixedtime.controllers.factory import make_controller
 from fixedtime.controllers.ftnsm import FTNSMGains
 from fixedtime.disturbances import ScaledDisturbance
-from fixedtime.explore import config as explore_config
 from fixedtime.explore.config import ExploreConfig, RobotSpec, gain_specs, gains_toml, run_config, to_command
 from fixedtime.results import ARRAY_NAMES, Result
 from fixedtime.simulate import simulate
@@ -266,14 +265,8 @@ def test_explore_robot_errors_are_one_line(capsys):
 
 def test_explore_robot_without_pinocchio_is_one_line(capsys, monkeypatch):
     """No Pinocchio (here: hidden from the import system): exit 2 with the install hint, no traceback."""
-    monkeypatch.setitem(sys.modules, "pinocchio", None)
-    explore_config._robot_plant.cache_clear()
-    explore_config.robot_setup.cache_clear()
-    try:
-        assert cli.main(["explore", "--robot", "panda", "--no-browser"]) == 2
-    finally:
-        explore_config._robot_plant.cache_clear()
-        explore_config.robot_setup.cache_clear()
+    monkeypatch.setitem(sys.modules, "pinocchio", None)  # a URDF read earlier in this process hides nothing
+    assert cli.main(["explore", "--robot", "panda", "--no-browser"]) == 2
     err = capsys.readouterr().err
     assert "needs the Pinocchio library" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 

@@ -223,8 +223,8 @@ def test_paper_arm_as_urdf_gives_the_paper_certificate(tmp_path, monkeypatch):
     urdf_case = case_mod.Case(setup=setup, robot="paper_arm_urdf", joint_names=("q1", "q2"),
                               effort_limits=(100.0, 100.0))
     real = case_mod.case_of
-    monkeypatch.setattr(case_mod, "case_of", lambda robot=None, scale_gains=True:
-                        urdf_case if robot == "paper_arm_urdf" else real(robot, scale_gains))
+    monkeypatch.setattr(case_mod, "case_of", lambda robot=None, scale_gains=True, inertia="check":
+                        urdf_case if robot == "paper_arm_urdf" else real(robot, scale_gains, inertia))
     kw = dict(samples=6, closed_loop_samples=6, seed=5, t_final=2.0, chunk_size=3, reduced_chunk_size=6,
               configs=("ftnsm", "huang_jia", "ctc", "anftsmc"), sigma_band=0.5, dt_check_runs=0,
               continuous_samples=0, radius_directions=0, torque_limit=None)

@@ -144,6 +144,28 @@ def add_scale_argument(parser):
                              "(m1, m2, l1, l2, J1, J2, g; repeatable; paper arm only)")
 
 
+def add_inertia_argument(parser):
+    """``--inertia {check,balance,from-geometry}``: what a ``--robot`` URDF's physically
+    impossible link inertias get (``PinocchioRobot``'s ``inertia``; the module that declares
+    the modes imports Pinocchio only when a robot is built)."""
+    from ..plants.pinocchio import INERTIA_MODES
+
+    parser.add_argument("--inertia", choices=INERTIA_MODES, default=INERTIA_MODES[0],
+                        help="with --robot: a URDF link whose rotational inertia no body has (a negative principal "
+                             "moment, or one above the sum of the other two): check = refuse the file, naming the "
+                             "link; balance = raise the offending principal moments until a body has them; "
+                             "from-geometry = the inertia of the link's box, cylinder or sphere with its mass "
+                             "(balanced where it has none). Repaired links are named in a warning")
+
+
+def refuse_inertia_without_robot(args):
+    """``--inertia`` other than ``check`` without ``--robot`` is an error naming it (the paper's
+    arm has no URDF)."""
+    if getattr(args, "robot", None) is None and getattr(args, "inertia", "check") != "check":
+        raise ValueError(f"--inertia {args.inertia} applies to --robot runs only (it repairs a URDF's link "
+                         "inertias; the paper's arm has none); give --robot NAME|URDF or drop it")
+
+
 def add_robot_arguments(parser, robot_help=None):
     """The ``--robot`` flags (robot, mass error, locked joints, reference, disturbance, gain
     scaling) in one group; ``simulate`` and ``explore`` take them from here.
@@ -164,18 +186,25 @@ def add_robot_arguments(parser, robot_help=None):
     r.add_argument("--scale-gains", action="store_true",
                    help="scale the robust gains by the robot's uncertainty relative to the paper's "
                         "(fixedtime.robots.scaled_gain_settings); --set still overrides")
+    add_inertia_argument(r)
     return r
 
 
 #: the robot-only flags of :func:`add_robot_arguments` and their defaults
 ROBOT_ONLY_FLAGS = {"mass_error": ("--mass-error", 0.1), "lock": ("--lock", None), "amplitude": ("--amplitude", 0.2),
                     "omega": ("--omega", 1.0), "disturbance": ("--disturbance", 0.0),
-                    "scale_gains": ("--scale-gains", False)}
+                    "scale_gains": ("--scale-gains", False), "inertia": ("--inertia", "check")}
 
 
 #: the library's names of the robot settings, and the flags that set them
 ROBOT_FLAG_NAMES = {"locked_joints": "--lock", "mass_error": "--mass-error", "amplitude": "--amplitude",
                     "omega": "--omega", "disturbance_scale": "--disturbance"}
+
+
+def inertia_flags(message: str) -> str:
+    """Rewrite the library's ``inertia='MODE'`` in an error message as the flag ``--inertia MODE``
+    (the word "inertia" alone stays: it is prose too)."""
+    return re.sub(r"(?<![\w-])inertia='(check|balance|from-geometry)'", r"--inertia \1", message)
 
 
 def robot_flags(message: str) -> str:

@@ -11,6 +11,7 @@ from .._validate import integer
 from ..studies import robustness as R
 from . import add_format_flag, formats_from_args
 from ._executor import add_executor_arguments, executor_from_args
+from ._run_options import add_inertia_argument, refuse_inertia_without_robot
 
 
 def register(sub):
@@ -31,6 +32,7 @@ def register(sub):
     p.add_argument("--robot", default=None, metavar="NAME",
                    help="sweep a URDF robot (example-robot-data name such as panda, ur5, or a URDF path) "
                         "instead of the paper's arm; robust gains scaled by kappa")
+    add_inertia_argument(p)
     p.add_argument("--seeds", type=int, default=None, help="noise seeds per level (default 3, quick 2)")
     add_executor_arguments(p)
     p.set_defaults(func=run)
@@ -51,14 +53,16 @@ def run(args):
     if args.seeds is not None:
         integer("--seeds", args.seeds, minimum=1)
         changes["seeds"] = args.seeds
+    refuse_inertia_without_robot(args)
     if getattr(args, "robot", None) is not None:
         changes["robot"] = args.robot
+        changes["inertia"] = args.inertia
     if changes:
         cfg = replace(cfg, **changes)
     if cfg.robot is not None:  # the robot file read (and refused if wrong) before the first line and the pool
         from ..plants.pinocchio import PinocchioRobot
 
-        PinocchioRobot(cfg.robot)
+        PinocchioRobot(cfg.robot, inertia=cfg.inertia)  # and kept: the sweeps here do not read it again
     t0 = time.perf_counter()
     with executor_from_args(args) as ex:  # its flags checked before the first line is printed
         _say(f"writing to {out}; horizon {cfg.t_final:g} s, factors: {', '.join(cfg.factors)}")
@@ -66,7 +70,8 @@ def run(args):
     cmd = "fixedtime robustness" + (" --quick" if args.quick else "") \
         + "".join(f" --factor {f}" for f in (args.factor or [])) \
         + (f" --seeds {args.seeds}" if args.seeds is not None else "") \
-        + (f" --robot {args.robot}" if getattr(args, "robot", None) is not None else "")
+        + (f" --robot {args.robot}" if getattr(args, "robot", None) is not None else "") \
+        + (f" --inertia {args.inertia}" if getattr(args, "inertia", "check") != "check" else "")
     R.write(data, out, command=cmd, progress=_say, formats=formats)
     _say(f"done in {time.perf_counter() - t0:.1f} s: {len(data.rows)} runs -> {out / 'ROBUSTNESS.md'}")
     return 0

@@ -109,7 +109,8 @@ def run(args):
 
         try:
             setup = robot_case(args.robot, mass_error=args.mass_error, amplitude=args.amplitude, omega=args.omega,
-                               disturbance_scale=args.disturbance, locked_joints=args.lock)
+                               disturbance_scale=args.disturbance, locked_joints=args.lock,
+                               inertia=args.inertia)
         except ValueError as exc:
             raise ValueError(robot_flags(str(exc))) from None
         if args.scale_gains:

@@ -8,7 +8,7 @@ from .._io import check_output
 from .._validate import integer
 from ..controllers.registry import tunable_names
 from . import add_format_flag, formats_from_args, input_path
-from ._run_options import names_to_flags
+from ._run_options import add_inertia_argument, names_to_flags, refuse_inertia_without_robot
 
 
 def _window_start(text):
@@ -44,6 +44,7 @@ def register(sub):
                    help="tune on a URDF robot (an example-robot-data name such as panda, ur5, or a URDF path): "
                         "its runs, the peak-torque limit of each joint from the URDF's effort limits "
                         "(--peak-torque is then not used), one gain value shared by every joint")
+    add_inertia_argument(p)
     p.add_argument("--trials", type=int, default=200,
                    help="total complete trials the study should hold (a rerun only runs the missing ones)")
     p.add_argument("--storage", default=None,
@@ -98,13 +99,14 @@ def _run(args):
     if args.study is not None and not args.study.strip():
         raise ValueError("--study must be a non-empty study name (omit it for tune-<controller>)")
     args.out = check_output(args.out, kind="dir", flag="--out")
+    refuse_inertia_without_robot(args)
     if args.storage is not None:
         args.storage = tuning.check_storage(args.storage, flag="--storage")
     try:
         spec = tuning.ObjectiveSpec(ensemble_size=args.ensemble, seed=args.seed, t_final=args.t_final,
                                     dt=args.dt, transient=args.transient,
                                     limits=tuning.Limits(peak_torque=args.peak_torque, chattering=args.chattering),
-                                    robot=args.robot)
+                                    robot=args.robot, inertia=args.inertia)
     except ValueError as exc:  # the library names its arguments; say the flags here
         raise ValueError(names_to_flags(str(exc), _SPEC_FLAGS)) from exc
     names = tunable_names() if args.controller == "all" else (args.controller,)

@@ -108,7 +108,9 @@ class RobotSpec:
     the nominal model's link masses and inertias are scaled by ``1 - mass_error``; lock:
     joints to lock (None: the robot's own default); amplitude, omega: the reference
     sinusoid around the home posture; scale_gains: the robust gains scaled by kappa
-    (:func:`fixedtime.robots.scaled_gain_settings`) as the page's defaults."""
+    (:func:`fixedtime.robots.scaled_gain_settings`) as the page's defaults; inertia: what a
+    URDF link whose rotational inertia no body has gets (``--inertia``: ``"check"`` refuses
+    the file, ``"balance"`` and ``"from-geometry"`` repair it)."""
 
     robot: str
     mass_error: float = 0.1
@@ -116,8 +118,13 @@ class RobotSpec:
     amplitude: float = 0.2
     omega: float = 1.0
     scale_gains: bool = False
+    inertia: str = "check"
 
     def __post_init__(self):
+        from ..plants.pinocchio import INERTIA_MODES  # the modes' declaration; Pinocchio is not imported
+
+        if self.inertia not in INERTIA_MODES:
+            raise ValueError(f"inertia must be one of {', '.join(INERTIA_MODES)}, got {self.inertia!r}")
         if isinstance(self.robot, os.PathLike):
             object.__setattr__(self, "robot", os.fspath(self.robot))
         if not isinstance(self.robot, str) or not self.robot:
@@ -135,7 +142,8 @@ class RobotSpec:
         if getattr(args, "robot", None) is None:
             return None
         return cls(robot=args.robot, mass_error=args.mass_error, lock=args.lock, amplitude=args.amplitude,
-                   omega=args.omega, scale_gains=bool(args.scale_gains))
+                   omega=args.omega, scale_gains=bool(args.scale_gains),
+                   inertia=getattr(args, "inertia", "check"))
 
     def flags(self, disturbance_scale: float) -> list:
         """The ``simulate`` flags of this spec (only those that differ from the flags' defaults)."""
@@ -153,6 +161,8 @@ class RobotSpec:
             parts += ["--disturbance", _fmt(float(disturbance_scale))]
         if self.scale_gains:
             parts += ["--scale-gains"]
+        if self.inertia != "check":
+            parts += ["--inertia", self.inertia]
         return parts
 
 
@@ -168,24 +178,25 @@ def _robot_flag_defaults() -> dict:
     return vars(p.parse_args([]))
 
 
-@lru_cache(maxsize=8)
-def _robot_plant(robot, lock):
+def _robot_plant(robot, lock, inertia="check"):
+    """The URDF robot (its file read once per process while it stays the same:
+    :func:`fixedtime.plants.pinocchio.load_urdf_cached`; an edited file is read again)."""
     from ..plants.pinocchio import PinocchioRobot
 
     try:
-        return PinocchioRobot(robot, locked_joints=None if lock is None else list(lock))
+        return PinocchioRobot(robot, locked_joints=None if lock is None else list(lock), inertia=inertia)
     except ImportError as exc:  # the robots extra is missing: a one-line error, as for any bad input
         raise ValueError(str(exc)) from None
 
 
-@lru_cache(maxsize=16)
 def robot_setup(spec: RobotSpec, disturbance_scale: float = 0.0):
     """(setup, kappa): :func:`fixedtime.robots.robot_case` for ``spec``, as ``simulate --robot``
     builds it, and the robust-gain scale kappa (:func:`fixedtime.robots.robust_gain_scale`;
-    None unless ``spec.scale_gains``). The URDF is read once per robot and locked joints."""
+    None unless ``spec.scale_gains``). Built on every call (a few milliseconds); the URDF file
+    itself is read once per process while it stays the same."""
     from ..robots import robot_case, robust_gain_scale
 
-    plant = _robot_plant(spec.robot, spec.lock)
+    plant = _robot_plant(spec.robot, spec.lock, spec.inertia)
     setup = robot_case(plant, mass_error=spec.mass_error, amplitude=spec.amplitude, omega=spec.omega,
                        disturbance_scale=disturbance_scale)
     kappa = robust_gain_scale(setup.plant, setup.model, setup.disturbance) if spec.scale_gains else None

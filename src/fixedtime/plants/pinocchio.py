@@ -22,6 +22,12 @@ wheel (under its ``share/example-robot-data/robots`` data folder). The separate
 ``example-robot-data-loaders`` package pins an older data release, so it is not used:
 nothing is downloaded.
 
+A URDF's numbers are checked before Pinocchio reads them (:func:`check_urdf_numbers`); a
+link whose rotational inertia no body has is refused, or repaired with ``inertia="balance"``
+or ``"from-geometry"``. Each file is read once per process while it stays the same
+(:func:`load_urdf_cached`, the one cache of every command and study), and again when it
+changes.
+
 The robot counterpart of the paper's setup (disturbance, uncertainty, gain
 scaling, :func:`~fixedtime.robots.robot_case`) is in :mod:`fixedtime.robots`.
 """
@@ -30,7 +36,12 @@ from __future__ import annotations
 
 import contextlib
 import math
+import multiprocessing
 import os
+import threading
+import warnings
+from collections import OrderedDict
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -128,6 +139,152 @@ def _resolve(robot) -> tuple:
 
 
 # ---- the URDF's numbers, checked before Pinocchio reads them ------------------------------------
+#: What :class:`PinocchioRobot` does with a link whose rotational inertia no body can have
+#: (a negative principal moment, or a principal moment larger than the sum of the other two):
+#: ``"check"`` refuses the file, ``"balance"`` raises the offending principal moments until
+#: the rules hold, ``"from-geometry"`` takes the inertia from the link's box, cylinder or
+#: sphere and its mass (the counterparts of MuJoCo's compiler options ``balanceinertia`` and
+#: ``inertiafromgeom``).
+INERTIA_MODES = ("check", "balance", "from-geometry")
+
+#: The round-off tolerance of the inertia rules, relative to the link's largest principal
+#: moment. URDF exporters commonly print 6 significant digits (``%g``): rounding the numbers
+#: of a body that sits on the boundary of the triangle inequality (a thin rod or a flat plate,
+#: whose largest moment is exactly the sum of the other two) moves each moment by up to 5e-6
+#: of itself, so the sum by up to about 1e-5 of the largest moment. A violation that small is
+#: the file's rounding, not its physics. (None of the example-robot-data links violates the
+#: rules by between 0 and 1e-3 of its largest moment: the verdicts there do not depend on
+#: this choice.)
+INERTIA_RTOL = 1e-5
+#: ... and an absolute floor [kg m^2], for links whose inertia is zero written with round-off
+#: residue (iCub writes 1e-35 to 1e-18): the same floor as the model check after Pinocchio
+#: (:func:`fixedtime._validate.symmetric_psd`), a thousandth of the 1e-9 kg m^2 of a 1 g body
+#: of 1 mm radius.
+INERTIA_ATOL = 1e-12
+
+
+class InertiaRepairWarning(UserWarning):
+    """A URDF link's rotational inertia was repaired (``inertia="balance"`` or
+    ``"from-geometry"``); the message names each link and its principal moments before and after."""
+
+
+@dataclass(frozen=True)
+class InertiaRepair:
+    """One link whose rotational inertia was changed at load.
+
+    link  : the URDF link's name
+    rule  : ``"balance"``, ``"from-geometry (collision box)"`` (the shape used),
+            ``"balance (no box, cylinder or sphere)"`` (from-geometry without a shape)
+            or ``"round-off"`` (a violation within the tolerance, clipped)
+    before, after : the principal moments [kg m^2], ascending
+    """
+
+    link: str
+    rule: str
+    before: tuple
+    after: tuple
+
+    def __str__(self):
+        def f(m):
+            return "(" + ", ".join(f"{x:.4g}" for x in m) + ")"
+
+        return f"link {self.link!r} ({self.rule}): principal moments {f(self.before)} -> {f(self.after)} kg m^2"
+
+
+def _inertia_mode(inertia) -> str:
+    if inertia not in INERTIA_MODES:
+        raise ValueError(f"inertia must be one of {', '.join(repr(m) for m in INERTIA_MODES)} (what to do with a "
+                         f"link whose rotational inertia no body has), got {inertia!r}")
+    return inertia
+
+
+def _violation(lam) -> float:
+    """How far the ascending principal moments ``lam`` are from a body's: the most negative
+    moment, or the excess of the largest over the sum of the other two [kg m^2]; 0 if none."""
+    return float(max(-lam[0], lam[2] - lam[0] - lam[1], 0.0))
+
+
+def _tolerance(lam) -> float:
+    return max(INERTIA_RTOL * float(np.abs(lam).max()), INERTIA_ATOL)
+
+
+def _balanced(lam) -> np.ndarray:
+    """The principal moments of MuJoCo's ``balanceinertia`` idea, kept as close to the file's
+    as a raise allows: negative moments clipped to 0, then the two smaller moments each raised
+    by half the excess of the largest over their sum (the largest moment, and the order, stay)."""
+    out = np.maximum(np.asarray(lam, dtype=float), 0.0)
+    excess = out[2] - out[0] - out[1]
+    if excess > 0:
+        out[0] += 0.5 * excess
+        out[1] += 0.5 * excess
+    return out
+
+
+def _rpy(where, elem) -> np.ndarray:
+    """The rotation of an element's ``<origin rpy=...>`` (URDF: R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    o = None if elem is None else elem.find("origin")
+    if o is None or "rpy" not in o.attrib:
+        return np.eye(3)
+    r, p, y = _numbers(f"{where} <origin>", "rpy", o.attrib["rpy"], 3)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _shape_inertia(where, link, mass):
+    """(rotational inertia about the shape's centre in the link frame, 'collision box' ...) of
+    the link's first box, cylinder or sphere (collision geometry before visual), as a uniform
+    solid of ``mass``; None when the link has none."""
+    for tag in ("collision", "visual"):
+        for el in link.findall(tag):
+            geom = el.find("geometry")
+            for shape in (() if geom is None else geom):
+                w = f"{where} <{tag}> <{shape.tag}>"
+                if shape.tag == "box":
+                    a, b, c = _numbers(w, "size", shape.get("size", ""), 3)
+                    d = mass / 12.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+                elif shape.tag == "cylinder":  # its axis is the shape's z
+                    (r,) = _numbers(w, "radius", shape.get("radius", ""), 1)
+                    (ln,) = _numbers(w, "length", shape.get("length", ""), 1)
+                    d = np.array([mass / 12.0 * (3 * r * r + ln * ln)] * 2 + [mass * r * r / 2.0])
+                elif shape.tag == "sphere":
+                    (r,) = _numbers(w, "radius", shape.get("radius", ""), 1)
+                    d = np.full(3, 0.4 * mass * r * r)
+                else:
+                    continue
+                R = _rpy(f"{where} <{tag}>", el)
+                return R @ np.diag(d) @ R.T, f"{tag} {shape.tag}"
+    return None
+
+
+def _inertia_problem(where, shown, lam, tol) -> str:
+    """The rule the principal moments ``lam`` break, in words (one clause of the error)."""
+    moments = "[" + ", ".join(f"{x:.5g}" for x in lam) + "]"
+    if lam[0] < -tol:
+        return (f"{where}: the rotational inertia ({shown}) is not symmetric positive semi-definite (principal "
+                f"moments {moments}: the smallest is below 0 by more than the round-off tolerance {tol:.2g} kg m^2, "
+                "and no body has a negative moment of inertia)")
+    return (f"{where}: the rotational inertia ({shown}) breaks the triangle inequality: its largest principal "
+            f"moment {lam[2]:.6g} exceeds the sum of the other two ({lam[0]:.6g} + {lam[1]:.6g}) by more than the "
+            f"round-off tolerance {tol:.2g} kg m^2, which no body's mass distribution gives")
+
+
+#: the options that repair such a file, as the refusal names them (the command line writes
+#: them as its ``--inertia`` flag)
+_REPAIR_HINT = ("inertia='balance' raises the offending principal moments until a body has them; "
+                "inertia='from-geometry' takes the inertia from the link's box, cylinder or sphere and its mass")
+
+
+@dataclass(frozen=True)
+class UrdfCheck:
+    """What :func:`check_urdf_numbers` found: the inertia ``repairs`` made (empty when
+    none) and ``xml``, the repaired URDF as text (None: the file is used as it is)."""
+
+    repairs: tuple = ()
+    xml: str | None = None
+
+
 def _numbers(where, attr, text, count):
     """The ``count`` numbers of an attribute (``"0 0.1 0"``), each finite; a ValueError naming
     ``where`` (the link or joint and its element) and the text otherwise."""
@@ -152,18 +309,35 @@ def _origin(where, elem):
                 _numbers(f"{where} <origin>", attr, o.attrib[attr], 3)
 
 
-def check_urdf_numbers(path):
+def check_urdf_numbers(path, *, inertia="check") -> UrdfCheck:
     """Refuse a URDF whose numbers describe no physical robot, before Pinocchio sees it
     (urdfdom drops an inertial element it cannot read, e.g. ``mass="nan"``, and the link
-    would then load massless; Pinocchio itself throws on an indefinite inertia).
+    would then load massless; Pinocchio itself throws on some indefinite inertias and
+    loads others).
 
     Every link's inertial origin, mass and inertia and every joint's origin, axis and
     limits must be finite numbers; a mass must be >= 0; a rotational inertia must be
     positive semi-definite and its principal moments must meet the triangle inequality
-    (each at most the sum of the other two); effort and velocity limits must be >= 0.
-    The ValueError names the file, the link or joint, the attribute and its value."""
+    (each at most the sum of the other two), both to the round-off tolerance
+    :data:`INERTIA_RTOL` of the link's largest moment (at least :data:`INERTIA_ATOL`);
+    effort and velocity limits must be >= 0. The ValueError names the file, the link or
+    joint, the attribute and its value.
+
+    ``inertia`` (one of :data:`INERTIA_MODES`) decides what happens to an inertia that breaks
+    the rules by more than the tolerance: ``"check"`` refuses it, naming the link, its
+    principal moments, the rule and the options that repair it; ``"balance"`` clips negative
+    principal moments to 0 and raises the two smaller ones by half the excess of the largest
+    over their sum (the eigenvectors kept); ``"from-geometry"`` takes the inertia of a uniform
+    solid of the link's mass shaped as its first box, cylinder or sphere (collision before
+    visual, turned into the inertial frame; mass and centre of mass stay the file's), and
+    balances a link that has no such shape. A violation within the tolerance is clipped
+    the same way as balancing does, in every mode, and recorded as a ``"round-off"`` repair:
+    the checks after the file is read allow less (Pinocchio refuses a negative diagonal
+    entry, the model check 1e-12 kg m^2), and an inertia they accept is used as it is.
+    Returns a :class:`UrdfCheck`."""
     import xml.etree.ElementTree as ET
 
+    mode = _inertia_mode(inertia)
     path = Path(path)
     try:
         root = ET.parse(path).getroot()
@@ -174,6 +348,8 @@ def check_urdf_numbers(path):
     if root.tag != "robot":
         raise ValueError(f"URDF {str(path)!r}: the root element is <{root.tag}>, not <robot>")
     name = path.name
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    repairs, refused = [], []
     for link in root.iter("link"):
         inertial = link.find("inertial")
         if inertial is None:
@@ -189,20 +365,44 @@ def check_urdf_numbers(path):
         i = inertial.find("inertia")
         if i is None:
             continue
-        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
         v = {k: _numbers(f"{where} <inertia>", k, i.attrib.get(k, "0"), 1)[0] for k in keys}
         I = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
                       [v["ixz"], v["iyz"], v["izz"]]])
-        shown = " ".join(f"{k}={i.attrib.get(k, '0')}" for k in keys)
-        lam = np.linalg.eigvalsh(I)
-        tol = 1e-9 * max(float(np.abs(I).max()), 1e-300)
-        if lam.min() < -tol:
-            raise ValueError(f"{where}: the rotational inertia ({shown}) is not symmetric positive semi-definite "
-                             f"(principal moments {np.round(lam, 12).tolist()})")
-        if lam[2] > lam[0] + lam[1] + tol:
-            raise ValueError(f"{where}: the rotational inertia ({shown}) breaks the triangle inequality: its "
-                             f"largest principal moment {lam[2]:.6g} exceeds the sum of the other two "
-                             f"({lam[0]:.6g} + {lam[1]:.6g}), which no body's mass distribution gives")
+        lam, vec = np.linalg.eigh(I)
+        bad = _violation(lam)
+        tol = _tolerance(lam)
+        if bad <= 1e-12 * max(1.0, float(np.abs(lam).max())) and np.diag(I).min() >= 0.0:
+            continue  # a body's inertia to the round-off the model checks allow (Pinocchio: a diagonal >= 0)
+        new = None
+        if bad <= tol:
+            rule = "round-off"
+        elif mode == "check":
+            shown = " ".join(f"{k}={i.attrib.get(k, '0')}" for k in keys)
+            refused.append((link.get("name"), _inertia_problem(where, shown, lam, tol)))
+            continue
+        elif mode == "from-geometry":
+            shape = _shape_inertia(where, link, mass)
+            if shape is None:
+                rule = "balance (no box, cylinder or sphere)"
+            else:
+                Rin = _rpy(f"{where} <inertial>", inertial)
+                new, rule = Rin.T @ shape[0] @ Rin, f"from-geometry ({shape[1]})"
+        else:
+            rule = "balance"
+        if new is None:
+            new = vec @ np.diag(_balanced(lam)) @ vec.T
+        new = 0.5 * (new + new.T)
+        for k, (r, c) in zip(keys, ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+            i.set(k, repr(float(new[r, c])))
+        repairs.append(InertiaRepair(link=str(link.get("name")), rule=rule, before=tuple(lam.tolist()),
+                                     after=tuple(np.linalg.eigvalsh(new).tolist())))
+    if refused:
+        more = ""
+        if len(refused) > 1:
+            others = [n for n, _ in refused[1:]]
+            shown = ", ".join(repr(n) for n in others[:8]) + (", ..." if len(others) > 8 else "")
+            more = f"; {len(others)} more link{'s' if len(others) > 1 else ''} too ({shown})"
+        raise ValueError(f"{refused[0][1]}{more}; {_REPAIR_HINT}")
     for joint in root.iter("joint"):
         where = f"{name}: joint {joint.get('name')!r}"
         _origin(where, joint)
@@ -216,6 +416,9 @@ def check_urdf_numbers(path):
                     (x,) = _numbers(f"{where} <limit>", k, limit.attrib[k], 1)
                     if k in ("effort", "velocity") and x < 0:
                         raise ValueError(f"{where} <limit>: {k}={limit.attrib[k]!r} is negative")
+    if not repairs:
+        return UrdfCheck()
+    return UrdfCheck(repairs=tuple(repairs), xml=ET.tostring(root, encoding="unicode"))
 
 
 @contextlib.contextmanager
@@ -243,13 +446,14 @@ def _captured_stderr(lines: list):
             lines.extend(ln.strip() for ln in tmp.read().decode("utf-8", "replace").splitlines() if ln.strip())
 
 
-def _build_model(pin, path):
-    """``pin.buildModelFromUrdf`` with urdfdom's messages in the one error: a URDF it reports
-    an error for (a link it dropped) is refused rather than loaded without that part."""
+def _build_model(pin, path, xml=None):
+    """``pin.buildModelFromUrdf`` (or ``pin.buildModelFromXML`` of ``xml``, the file as
+    repaired) with urdfdom's messages in the one error: a URDF it reports an error for (a link
+    it dropped) is refused rather than loaded without that part."""
     said: list = []
     try:
         with _captured_stderr(said):
-            full = pin.buildModelFromUrdf(str(path))
+            full = pin.buildModelFromUrdf(str(path)) if xml is None else pin.buildModelFromXML(xml)
     except Exception as exc:  # Pinocchio raises ValueError/RuntimeError on a bad URDF
         extra = f" (the URDF parser said: {' '.join(said)})" if said else ""
         raise ValueError(f"URDF {str(path)!r} could not be parsed by Pinocchio: {exc}{extra}") from None
@@ -258,10 +462,115 @@ def _build_model(pin, path):
         raise ValueError(f"URDF {str(path)!r}: the URDF parser reported errors, so the model would miss "
                          f"what it skipped: {' '.join(said)}")
     if said:
-        import warnings
-
-        warnings.warn(f"URDF {str(path)!r}: {' '.join(said)}", stacklevel=3)
+        warnings.warn(f"URDF {str(path)!r}: {' '.join(said)}", stacklevel=5)
     return full
+
+
+# ---- each URDF file read once per process, and again when it changes -----------------------------
+@dataclass(frozen=True)
+class LoadedUrdf:
+    """One URDF file as read by :func:`load_urdf_cached`.
+
+    path    : the resolved path of the file
+    stamp   : (st_mtime_ns, st_size, st_ino) of the file when it was read
+    inertia : the inertia mode it was read with (:data:`INERTIA_MODES`)
+    model   : the full Pinocchio model (nothing locked). Shared by every robot built from
+              this entry: it is never changed; :class:`PinocchioRobot` works on a copy
+    repairs : the :class:`InertiaRepair` of each link whose inertia was changed at load
+    """
+
+    path: Path
+    stamp: tuple
+    inertia: str
+    model: object
+    repairs: tuple = ()
+
+
+#: how many URDF files (path, contents and inertia mode) one process keeps read
+URDF_CACHE_SIZE = 4
+_URDF_CACHE: OrderedDict = OrderedDict()
+_URDF_LOCK = threading.Lock()
+_URDF_COUNTS = {"reads": 0, "hits": 0}
+
+
+def _stamp(path: Path) -> tuple:
+    """What tells one version of a file from another: its modification time, size and inode
+    (a file replaced by a rename, as editors save, is another inode)."""
+    st = path.stat()
+    return (st.st_mtime_ns, st.st_size, st.st_ino)
+
+
+def _read_urdf(path: Path, inertia: str) -> tuple:
+    """Check the file's numbers (repairing inertias as ``inertia`` says) and build the
+    Pinocchio model: (model, repairs). The one place a URDF file is read."""
+    pin = _pin()
+    checked = check_urdf_numbers(path, inertia=inertia)  # before Pinocchio: urdfdom drops what it cannot read
+    repairs = tuple(getattr(checked, "repairs", ()) or ())
+    full = _build_model(pin, path, getattr(checked, "xml", None))
+    told = [r for r in repairs if r.rule != "round-off"]
+    # a pool's worker reads the file again: the process that started the work has said it already
+    if told and multiprocessing.parent_process() is None:
+        warnings.warn(f"{path.name}: inertia={inertia!r} repaired {len(told)} link{'s' if len(told) > 1 else ''} "
+                      "whose rotational inertia no body has: " + "; ".join(str(r) for r in told),
+                      InertiaRepairWarning, stacklevel=4)
+    return full, repairs
+
+
+def load_urdf_cached(path, *, inertia="check") -> LoadedUrdf:
+    """The URDF file at ``path`` read, checked (:func:`check_urdf_numbers`) and built into a
+    Pinocchio model: once per process while the file stays the same.
+
+    The key is (resolved path, st_mtime_ns, st_size, st_ino, ``inertia``): a file rewritten in
+    place (another size or modification time) or replaced (another inode) is read again, and
+    the entry of its older version is dropped. (A rewrite that keeps the size within the file
+    system's timestamp granularity, a few milliseconds on some, is not seen.) At most
+    :data:`URDF_CACHE_SIZE` entries are kept (least recently used first out). Every
+    :class:`PinocchioRobot` of a file comes from here (so every command and study:
+    ``simulate``, ``explore``, ``tune``, ``robustness``, ``certify``), and each worker process
+    of a pool reads a file at most once. A file that is refused is not kept: it is read, and
+    refused, again."""
+    mode = _inertia_mode(inertia)
+    p = Path(os.fspath(path)).resolve()
+    try:
+        stamp = _stamp(p)
+    except OSError as exc:
+        raise FileNotFoundError(f"URDF {os.fspath(path)!r} cannot be read: {exc.strerror or exc}") from None
+    key = (str(p), stamp, mode)
+    with _URDF_LOCK:
+        hit = _URDF_CACHE.get(key)
+        if hit is not None:
+            _URDF_CACHE.move_to_end(key)
+            _URDF_COUNTS["hits"] += 1
+            return hit
+        _URDF_COUNTS["reads"] += 1
+    model, repairs = _read_urdf(p, mode)
+    loaded = LoadedUrdf(path=p, stamp=stamp, inertia=mode, model=model, repairs=repairs)
+    try:
+        unchanged = _stamp(p) == stamp
+    except OSError:
+        unchanged = False
+    if unchanged:  # a file rewritten while it was read is not kept under the old stamp
+        with _URDF_LOCK:
+            for k in [k for k in _URDF_CACHE if k[0] == key[0] and k[2] == mode]:
+                del _URDF_CACHE[k]  # an older version of the same file
+            _URDF_CACHE[key] = loaded
+            while len(_URDF_CACHE) > URDF_CACHE_SIZE:
+                _URDF_CACHE.popitem(last=False)
+    return loaded
+
+
+def clear_urdf_cache():
+    """Forget every URDF file :func:`load_urdf_cached` has read in this process."""
+    with _URDF_LOCK:
+        _URDF_CACHE.clear()
+
+
+def urdf_cache_info() -> dict:
+    """This process's URDF reads so far: ``reads`` (files read and built, refused ones
+    included), ``hits`` (loads answered from the cache) and ``files`` (the resolved paths kept
+    now, least recently used first)."""
+    with _URDF_LOCK:
+        return dict(_URDF_COUNTS, files=[k[0] for k in _URDF_CACHE])
 
 
 class PinocchioRobot(PlantBase):
@@ -279,6 +588,15 @@ class PinocchioRobot(PlantBase):
     mass_scale, inertia_scale : factors on every link mass and on every link's
                     rotational inertia about its centre of mass (1 = as in the URDF);
                     :meth:`nominal` is the usual way to set them
+    inertia       : what to do with a link whose rotational inertia no body has (a
+                    negative principal moment, or one above the sum of the other two):
+                    ``"check"`` (default) refuses the file naming the link, ``"balance"``
+                    raises the offending principal moments, ``"from-geometry"`` takes the
+                    inertia from the link's box, cylinder or sphere and its mass
+                    (:func:`check_urdf_numbers`); :attr:`inertia_repairs` lists what changed
+
+    The file is read through :func:`load_urdf_cached`: once per process while it stays the
+    same, again when it changes.
 
     Every moving joint left after locking must be revolute, prismatic or continuous
     (an unbounded revolute joint); floating, planar and spherical joints are refused.
@@ -287,16 +605,26 @@ class PinocchioRobot(PlantBase):
     """
 
     def __init__(self, robot, *, locked_joints=None, locked_positions=None, gravity=(0.0, 0.0, -9.81),
-                 armature=0.0, mass_scale=1.0, inertia_scale=1.0):
-        pin = _pin()
+                 armature=0.0, mass_scale=1.0, inertia_scale=1.0, inertia="check"):
+        _pin()
         path, default_locked, home = _resolve(robot)
-        self._robot = os.fspath(robot)
+        _inertia_mode(inertia)
+        src = load_urdf_cached(path, inertia=inertia)
+        self._setup(os.fspath(robot), path, src, home, default_locked if locked_joints is None else locked_joints,
+                    locked_positions, gravity, armature, mass_scale, inertia_scale)
+
+    def _setup(self, robot, path, src, home, locked_joints, locked_positions, gravity, armature, mass_scale,
+               inertia_scale):
+        """Build this robot from ``src`` (a :class:`LoadedUrdf`, whose model is copied, never changed)."""
+        pin = _pin()
+        self._robot = robot
         self._path = path
-        check_urdf_numbers(path)  # before Pinocchio: urdfdom drops a link it cannot read and goes on
-        full = _build_model(pin, path)
+        self._src = src
+        self._inertia = src.inertia
+        self._repairs = tuple(src.repairs)
+        full = src.model
         names = [full.names[i] for i in range(1, full.njoints)]
-        locked = tuple(default_locked if locked_joints is None else
-                       ((locked_joints,) if isinstance(locked_joints, str) else locked_joints))
+        locked = tuple((locked_joints,) if isinstance(locked_joints, str) else locked_joints)
         twice = sorted({j for j in locked if locked.count(j) > 1})
         if twice:
             raise ValueError(f"locked_joints names {twice} more than once; name each joint to lock once")
@@ -322,7 +650,7 @@ class PinocchioRobot(PlantBase):
         if locked:
             model = pin.buildReducedModel(full, [full.getJointId(j) for j in locked], q_lock)
         else:
-            model = full
+            model = full.copy()  # the cached model is shared: this robot changes its own copy
         odd = [f"{model.names[i]} ({model.joints[i].shortname()})" for i in range(1, model.njoints)
                if model.joints[i].nv != 1
                or (model.joints[i].nq != 1 and model.joints[i].shortname() not in CONTINUOUS_JOINTS)]
@@ -426,6 +754,17 @@ class PinocchioRobot(PlantBase):
         return self._js
 
     @property
+    def inertia(self) -> str:
+        """The inertia mode the URDF was read with (``"check"``, ``"balance"``, ``"from-geometry"``)."""
+        return self._inertia
+
+    @property
+    def inertia_repairs(self) -> tuple:
+        """The :class:`InertiaRepair` of each URDF link whose rotational inertia was changed at
+        load (the option's repairs, and round-off clips within the tolerance); () when none."""
+        return self._repairs
+
+    @property
     def continuous_joints(self) -> tuple:
         """Names of the continuous (unbounded revolute) joints."""
         return tuple(name for name, c in zip(self.joint_names, self._continuous) if c)
@@ -476,7 +815,20 @@ class PinocchioRobot(PlantBase):
 
     def _kwargs(self):
         return dict(locked_joints=self._locked, locked_positions=self._lpos, gravity=self._gravity,
-                    armature=self._armature, mass_scale=self._ms, inertia_scale=self._js)
+                    armature=self._armature, mass_scale=self._ms, inertia_scale=self._js, inertia=self.inertia)
+
+    def _source(self) -> LoadedUrdf:
+        """The read file this robot was built from (read again through the cache after
+        unpickling, where it is not carried)."""
+        if getattr(self, "_src", None) is None:
+            self._src = load_urdf_cached(self._path, inertia=self._inertia)
+        return self._src
+
+    def __getstate__(self):
+        # a robot sent to a worker process carries its own model, not the file's full one too
+        state = dict(self.__dict__)
+        state["_src"] = None
+        return state
 
     def scaled(self, mass=1.0, inertia=None, armature=None) -> "PinocchioRobot":
         """A copy with every link mass times ``mass``, every link's rotational
@@ -486,10 +838,11 @@ class PinocchioRobot(PlantBase):
         ms = finite_float("mass factor", mass, positive=True)
         js = ms if inertia is None else finite_float("inertia factor", inertia, positive=True)
         as_ = ms if armature is None else finite_float("armature factor", armature, positive=True)
-        kw = self._kwargs()
-        kw.update(mass_scale=self._ms * ms, inertia_scale=self._js * js,
-                  armature=tuple(np.multiply(self._armature, as_)))
-        return PinocchioRobot(self._robot, **kw)
+        new = PinocchioRobot.__new__(PinocchioRobot)
+        # from the same read file as this robot (not the file again: it may have changed since)
+        new._setup(self._robot, self._path, self._source(), self._home, self._locked, self._lpos, self._gravity,
+                   tuple(np.multiply(self._armature, as_)), self._ms * ms, self._js * js)
+        return new
 
     def nominal(self, mass_scale=0.9, inertia_scale=None, armature_scale=None) -> "PinocchioRobot":
         """The controller's model: :meth:`scaled` with its defaults for a model,
@@ -508,13 +861,15 @@ class PinocchioRobot(PlantBase):
             parts.append(f"armature={list(self._armature)}")
         if self._ms != 1.0 or self._js != 1.0:
             parts.append(f"mass_scale={self._ms:g}, inertia_scale={self._js:g}")
+        if self.inertia != "check":
+            parts.append(f"inertia={self.inertia!r}")
         return f"PinocchioRobot({', '.join(parts)})"
 
     def __eq__(self, other):
         return isinstance(other, PinocchioRobot) and (self._robot, self._kwargs()) == (other._robot, other._kwargs())
 
     def __hash__(self):
-        return hash((self._robot, self._locked, self._gravity, self._armature, self._ms, self._js))
+        return hash((self._robot, self._locked, self._gravity, self._armature, self._ms, self._js, self.inertia))
 
     # --- the compiled tree ---------------------------------------------------
     def tree_params(self) -> np.ndarray:

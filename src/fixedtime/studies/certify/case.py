@@ -12,7 +12,6 @@ of ``tune --robot``) unless ``scale_gains`` is False.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,7 +24,8 @@ class Case:
     """``setup`` (plant, model, reference, disturbance, q0, dq0), ``base``: gain
     settings per controller name that every configuration starts from, ``kappa``
     (None on the paper's arm or without gain scaling), the robot's name (None: the
-    paper's arm), joint names and URDF effort limits."""
+    paper's arm), joint names, URDF effort limits and the link inertias repaired at load
+    (one line each, :class:`~fixedtime.plants.pinocchio.InertiaRepair`)."""
 
     setup: object
     base: dict = field(default_factory=dict)
@@ -33,17 +33,26 @@ class Case:
     robot: str | None = None
     joint_names: tuple = ()
     effort_limits: tuple = ()
+    inertia_repairs: tuple = ()
 
     @property
     def n(self) -> int:
         return int(self.setup.model.n_dof)
 
 
-@functools.lru_cache(maxsize=8)
-def _robot_case(robot, scale_gains, stamp=None):
+def case_of(robot=None, scale_gains=True, inertia="check") -> Case:
+    """The :class:`Case` of a certificate: the paper's arm (``robot`` None) or the robot's
+    case, built on every call (milliseconds: the URDF file itself is read once per process
+    while it stays the same, :func:`fixedtime.plants.pinocchio.load_urdf_cached`, and again
+    when it changes). ``inertia``: the URDF's inertia mode (``PinocchioRobot``'s)."""
+    if robot is None:
+        from ... import paper
+
+        return Case(setup=paper.paper_case(1))
     from ...robots import robot_case, robust_gain_scale, scaled_gain_settings
 
-    setup = robot_case(robot)
+    robot = str(robot)
+    setup = robot_case(robot, inertia=inertia)
     kappa = None
     base = {}
     if scale_gains:
@@ -52,22 +61,8 @@ def _robot_case(robot, scale_gains, stamp=None):
                 for name in dict.fromkeys(name for name, _ in CLOSED_LOOP_CONFIGS.values())}
     plant = setup.plant
     return Case(setup=setup, base=base, kappa=kappa, robot=robot, joint_names=tuple(plant.joint_names),
-                effort_limits=tuple(float(x) for x in plant.effort_limits))
-
-
-def case_of(robot=None, scale_gains=True) -> Case:
-    """The :class:`Case` of a certificate (cached per process: a robot's URDF is read once
-    while the file stays unchanged)."""
-    if robot is None:
-        from ... import paper
-
-        return Case(setup=paper.paper_case(1))
-    from pathlib import Path
-
-    path = Path(str(robot))
-    # a URDF file is read again when it changed (its size and modification time are part of the key)
-    stamp = (path.stat().st_mtime_ns, path.stat().st_size) if path.is_file() else None
-    return _robot_case(str(robot), bool(scale_gains), stamp)
+                effort_limits=tuple(float(x) for x in plant.effort_limits),
+                inertia_repairs=tuple(str(r) for r in plant.inertia_repairs))
 
 
 def controller(case, config, theta_switch, extra=None):
@@ -106,7 +101,7 @@ def _paper_setup():
 
 def _case(s):
     """The :class:`~.case.Case` of a settings dict (the paper's arm or its robot)."""
-    return case_of(s.get("robot"), s.get("scale_gains", True))
+    return case_of(s.get("robot"), s.get("scale_gains", True), s.get("inertia", "check"))
 
 
 def _controller(config, model, theta_switch, extra=None, case=None):

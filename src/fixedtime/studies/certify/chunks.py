@@ -71,7 +71,7 @@ def _run_radius_chunk(spec):
     s = spec["settings"]
     dt, hold = ladder_run(spec["step"], s["dt"])
     common = dict(dt=dt, hold=hold, config="ftnsm", theta_switch=s["theta_switch"], robot=s.get("robot"),
-                  scale_gains=s.get("scale_gains", True),
+                  scale_gains=s.get("scale_gains", True), inertia=s.get("inertia", "check"),
                   controller_settings=dict(s["radius_controller_settings"]) or None, t_final=s["radius_t_final"],
                   tol=s["converge_tol"], bound=s["bound"])
     if spec["kind"] == "radius":
@@ -111,7 +111,7 @@ def _calibrate_band(config, settings):
     at rest); nan for controllers without sigma."""
     from ...simulate import simulate
 
-    case = _case(dict(robot=settings.robot, scale_gains=settings.scale_gains))
+    case = _case(dict(robot=settings.robot, scale_gains=settings.scale_gains, inertia=settings.inertia))
     setup = case.setup
     ctrl = _controller(config, setup.model, settings.theta_switch, case=case)
     res = simulate(setup.plant, ctrl, setup.reference, q0=setup.q0, dq0=setup.dq0, t_final=settings.t_final,

@@ -125,7 +125,7 @@ class _Loop:
     """The paper's case with one controller, run from stacked initial errors."""
 
     def __init__(self, config, controller_settings, theta_switch, dt, hold, t_final, tol, torque_limit, bound,
-                 executor, robot=None, scale_gains=True, usage_of=None):
+                 executor, robot=None, scale_gains=True, usage_of=None, inertia="check"):
         from .case import case_of, controller, limits_array
 
         if config not in CLOSED_LOOP_CONFIGS:
@@ -140,7 +140,7 @@ class _Loop:
             raise ValueError(f"dt ({self.dt}) must be smaller than t_final ({self.t_final})")
         self.tol = _positive("tol", tol)
         self.bound = _positive("bound", bound)
-        case = case_of(robot, scale_gains)
+        case = case_of(robot, scale_gains, inertia)
         self.n = case.n
         self.torque_limit = _limit("torque_limit", torque_limit, self.n)
         self.usage_of = None if usage_of is None else limits_array(_limit("usage_of", usage_of, self.n), self.n)
@@ -180,7 +180,7 @@ class _Loop:
 def survivable_radius(directions, *, dt, config="ftnsm", controller_settings=None, theta_switch="norm",
                       hold="zoh", t_final=2.0, tol=DEFAULT_TOL, r_lo=DEFAULT_R_LO, r_hi=DEFAULT_R_HI,
                       iters=DEFAULT_ITERS, torque_limit=None, bound=1e4, executor=None, robot=None,
-                      scale_gains=True) -> dict:
+                      scale_gains=True, inertia="check") -> dict:
     """Largest initial-error radius from which the sampled closed loop converges,
     per direction (module docstring: the setup, "converges", the interval
     assumption).
@@ -193,7 +193,7 @@ def survivable_radius(directions, *, dt, config="ftnsm", controller_settings=Non
     undecided directions in one :func:`fixedtime.simulate_batch` call.
     ``torque_limit``: actuator saturation [N m], a number or one per joint (None:
     unlimited). ``robot``: a URDF robot's case instead of the paper's
-    (:mod:`.case`; ``scale_gains`` as there), directions then of R^(2n).
+    (:mod:`.case`; ``scale_gains`` and ``inertia`` as there), directions then of R^(2n).
 
     Returns a dict: ``radius`` (D,) the largest converging radius found (nan where
     the answer is outside the bracket), ``bracket`` (D,) "inside" | "below" |
@@ -203,7 +203,7 @@ def survivable_radius(directions, *, dt, config="ftnsm", controller_settings=Non
     (simulations and seconds spent).
     """
     loop = _Loop(config, controller_settings, theta_switch, dt, hold, t_final, tol, torque_limit, bound, executor,
-                 robot, scale_gains)
+                 robot, scale_gains, inertia=inertia)
     d = _check_directions(directions, loop.n)
     r_lo = _positive("r_lo", r_lo)
     r_hi = _positive("r_hi", r_hi)
@@ -237,16 +237,16 @@ def survivable_radius(directions, *, dt, config="ftnsm", controller_settings=Non
 
 def peak_torque_grid(directions, radii, *, dt, config="ftnsm", controller_settings=None, theta_switch="norm",
                      hold="zoh", t_final=2.0, tol=DEFAULT_TOL, torque_limit=None, bound=1e4, executor=None,
-                     robot=None, scale_gains=True, usage_of=None) -> dict:
+                     robot=None, scale_gains=True, usage_of=None, inertia="check") -> dict:
     """Runs along each direction at each radius (one simulate_batch call):
     ``peak_torque`` (D, G) max_t max_i |tau_i| [N m], ``converged`` (D, G)
     (the definition of the module docstring), ``settle_time`` (D, G) the time
     after which max_i |e_i| stays <= tol until the end (inf: never or failed),
-    ``status`` (D, G), ``radii`` (G,). ``robot``, ``scale_gains``: as
+    ``status`` (D, G), ``radii`` (G,). ``robot``, ``scale_gains``, ``inertia``: as
     :func:`survivable_radius`. ``usage_of``: per-joint limits L_i [N m]; adds
     ``limit_usage`` (D, G) = max_t max_i |tau_i| / L_i (above 1: a joint broke its limit)."""
     loop = _Loop(config, controller_settings, theta_switch, dt, hold, t_final, tol, torque_limit, bound, executor,
-                 robot, scale_gains, usage_of)
+                 robot, scale_gains, usage_of, inertia=inertia)
     d = _check_directions(directions, loop.n)
     radii = np.asarray(radii, dtype=float).ravel()
     if radii.size < 1 or not np.isfinite(radii).all() or not (radii > 0).all():

@@ -78,6 +78,10 @@ class CertifySettings:
                        kappa (:func:`fixedtime.robots.scaled_gain_settings`), as
                        ``robustness --robot`` runs them (default); False: the paper's
                        gains unchanged
+    inertia            robot only: what a URDF link whose rotational inertia no body has
+                       gets (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`'s
+                       ``inertia``): "check" (default) refuses the file, "balance" and
+                       "from-geometry" repair it
     """
 
     samples: int = 10_000
@@ -110,6 +114,7 @@ class CertifySettings:
     torque_limit: float | tuple | str | None = "default"
     robot: str | None = None
     scale_gains: bool = True
+    inertia: str = "check"
 
     def __post_init__(self):
         def _int(name, v, minimum):
@@ -183,7 +188,14 @@ class CertifySettings:
         if not isinstance(self.scale_gains, (bool, np.bool_)):
             raise ValueError(f"scale_gains must be True or False, got {self.scale_gains!r}")
         object.__setattr__(self, "scale_gains", bool(self.scale_gains))
+        from ...plants.pinocchio import INERTIA_MODES
+
+        if self.inertia not in INERTIA_MODES:
+            raise ValueError(f"inertia must be one of {', '.join(INERTIA_MODES)}, got {self.inertia!r}")
         if self.robot is None:
+            if self.inertia != "check":
+                raise ValueError(f"inertia={self.inertia!r} applies to a robot only (it repairs a URDF's link "
+                                 "inertias; the paper's arm has none); give robot=... or leave inertia at 'check'")
             if not self.scale_gains:
                 raise ValueError("scale_gains=False applies to a robot only (the paper's arm runs the paper's "
                                  "gains); give robot=... or leave scale_gains at True")
@@ -201,7 +213,7 @@ class CertifySettings:
             return 2
         from .case import case_of
 
-        return case_of(self.robot, self.scale_gains).n
+        return case_of(self.robot, self.scale_gains, self.inertia).n
 
     def _check_parts(self, _int):
         if self.continuous_samples is None:
@@ -276,7 +288,8 @@ class CertifySettings:
             from .case import case_of, controller
 
             try:
-                controller(case_of(self.robot, self.scale_gains), "ftnsm", self.theta_switch, dict(pairs))
+                controller(case_of(self.robot, self.scale_gains, self.inertia), "ftnsm", self.theta_switch,
+                           dict(pairs))
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"radius_controller_settings: {exc}") from None
 
@@ -288,7 +301,7 @@ class CertifySettings:
             else:
                 from .case import case_of
 
-                case = case_of(self.robot, self.scale_gains)
+                case = case_of(self.robot, self.scale_gains, self.inertia)
                 eff = np.asarray(case.effort_limits, dtype=float)
                 if eff.size != case.n or not np.isfinite(eff).all() or not (eff > 0).all():
                     raise ValueError(f"robot {self.robot!r}: the URDF's effort limits must be positive and finite "
@@ -324,11 +337,15 @@ class CertifySettings:
 
     def as_dict(self) -> dict:
         """The settings as a dict; without ``robot`` and ``scale_gains`` on the paper's arm,
-        so that a certificate of the paper's arm keeps the fingerprint it had before robots."""
+        so that a certificate of the paper's arm keeps the fingerprint it had before robots,
+        and without ``inertia`` when it is "check" (a robot certificate made before the option
+        keeps its fingerprint too)."""
         d = asdict(self)
         if self.robot is None:
             d.pop("robot")
             d.pop("scale_gains")
+        if self.inertia == "check":
+            d.pop("inertia")
         return d
 
     def fingerprint(self) -> str:

@@ -354,7 +354,7 @@ def _bounds_of(s):
         return bound_lines()
     from .case import case_of, ftnsm_gains
 
-    case = case_of(s.robot, s.scale_gains)
+    case = case_of(s.robot, s.scale_gains, s.inertia)
     return bound_lines(case.n, ftnsm_gains(case, s.theta_switch))
 
 

@@ -36,7 +36,7 @@ def _robot_lines(cert):
     from .case import case_of, ftnsm_gains
 
     s = cert.settings
-    case = case_of(s.robot, s.scale_gains)
+    case = case_of(s.robot, s.scale_gains, s.inertia)
     g = ftnsm_gains(case, s.theta_switch)
     L = [f"* Robot: **{s.robot}**, {case.n} joints ({', '.join(case.joint_names)}); URDF effort limits "
          f"[{', '.join(f'{x:g}' for x in case.effort_limits)}] N m. Its case is `fixedtime.robots.robot_case` "
@@ -44,6 +44,9 @@ def _robot_lines(cert):
          "10 % low, reference = a joint sinusoid of 0.2 rad at 1 rad/s around the home posture, the paper's "
          "disturbance (26) carried over at the paper's acceleration level (`fixedtime.robots.robot_disturbance`). "
          f"q0 = q_d(0) + e0, dq0 = dq_d(0) + de0 with e0, de0 in R^{case.n}."]
+    if case.inertia_repairs:
+        L.append(f"* URDF link inertias repaired at load (`inertia={s.inertia!r}`): " + "; ".join(case.inertia_repairs)
+                 + ".")
     if case.kappa is not None:
         L.append(f"* Gains: the paper's Section 4 gains with the robust terms scaled by kappa = {case.kappa:.4g} "
                  f"(`fixedtime.robots.scaled_gain_settings`, as `robustness --robot` runs them): FTNSM alpha3 = "
@@ -493,7 +496,14 @@ def write(cert, out_dir, *, figures=True, formats=None):
     ``CERTIFICATE.md`` into ``out_dir``; returns the paths (also added to
     ``cert.files``)."""
     folder = Path(out_dir)
-    with writing_folder(folder, settings=cert.settings.as_dict(), command="fixedtime certify") as written:
+    settings = cert.settings.as_dict()
+    if cert.settings.robot is not None:  # the manifest says which links of the robot file were changed
+        from .case import case_of
+
+        repaired = case_of(cert.settings.robot, cert.settings.scale_gains, cert.settings.inertia).inertia_repairs
+        if repaired:
+            settings["inertia_repairs"] = list(repaired)
+    with writing_folder(folder, settings=settings, command="fixedtime certify") as written:
         files = []
         with atomic_path(folder / "certificate.npz", suffix=".npz") as tmp:
             np.savez_compressed(tmp, settings=np.array(json.dumps(cert.settings.as_dict())),

@@ -55,6 +55,10 @@ class SweepConfig:
     #: a URDF robot (example-robot-data name or path) instead of the paper's arm: its
     #: :func:`fixedtime.robots.robot_case`, the controllers' robust terms scaled by kappa
     robot: str | None = None
+    #: with ``robot``: what a URDF link whose rotational inertia no body has gets
+    #: (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`'s ``inertia``: ``"check"`` refuses
+    #: the file, ``"balance"`` and ``"from-geometry"`` repair it)
+    inertia: str = "check"
 
     @classmethod
     def quick(cls) -> "SweepConfig":
@@ -70,6 +74,12 @@ class SweepConfig:
         integer("seeds", self.seeds, minimum=1)
         if self.robot is not None and (not isinstance(self.robot, str) or not self.robot):
             raise ValueError(f"robot must be a robot name or URDF path (str) or None, got {self.robot!r}")
+        from ...plants.pinocchio import INERTIA_MODES
+
+        if self.inertia not in INERTIA_MODES:
+            raise ValueError(f"inertia must be one of {', '.join(INERTIA_MODES)}, got {self.inertia!r}")
+        if self.robot is None and self.inertia != "check":
+            raise ValueError(f"inertia={self.inertia!r} applies to a robot only (it repairs a URDF's link inertias)")
         unknown = set(self.factors) - set(FACTORS)
         if unknown:
             raise ValueError(f"unknown factor(s) {sorted(unknown)}; allowed: {', '.join(FACTORS)}")
@@ -144,7 +154,7 @@ def _setup(cfg):
         return paper.paper_case(cfg.case), {}
     from ...robots import robot_case, robust_gain_scale, scaled_gain_settings
 
-    setup = robot_case(cfg.robot)
+    setup = robot_case(cfg.robot, inertia=cfg.inertia)  # the URDF read once per process (load_urdf_cached)
     kappa = robust_gain_scale(setup.plant, setup.model, setup.disturbance)
     return setup, {name: scaled_gain_settings(name, kappa) for name in dict.fromkeys(v[1] for v in VARIANTS)}
 

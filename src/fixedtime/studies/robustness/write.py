@@ -23,6 +23,16 @@ def _fmt(v):
     return fmt(v, 3, none="—", nan="fail", inf="fail", neg_inf="fail")
 
 
+def inertia_repairs(cfg) -> list:
+    """The robot's repaired link inertias (``--inertia balance|from-geometry``), one line each;
+    [] on the paper's arm or when nothing was repaired."""
+    if getattr(cfg, "robot", None) is None:
+        return []
+    from ...plants.pinocchio import PinocchioRobot
+
+    return [str(r) for r in PinocchioRobot(cfg.robot, inertia=getattr(cfg, "inertia", "check")).inertia_repairs]
+
+
 def summarize(rows, cfg: SweepConfig, wall_time: float | None = None, command: str = "fixedtime robustness") -> str:
     """Markdown summary (ROBUSTNESS.md) computed from ``rows``."""
     variants = [v[0] for v in VARIANTS]
@@ -34,6 +44,10 @@ def summarize(rows, cfg: SweepConfig, wall_time: float | None = None, command: s
                   f"Table 1 case {cfg.case}" if robot is None else
                   f"robot {robot} (URDF plant, model masses and inertias 10 % low, per-joint disturbance, "
                   "0.2 rad sinusoid around home; robust gains scaled by kappa)")
+    repaired = inertia_repairs(cfg)
+    if repaired:
+        setup_text += (f"; URDF link inertias repaired at load (inertia={cfg.inertia!r}): "
+                       + "; ".join(repaired))
     L.append(f"Produced by `{command}`"
              + (f" in {wall_time:.0f} s" if wall_time is not None else "") + ". "
              f"Setup: {setup_text}, RK4 dt = {cfg.dt:g} s, horizon {cfg.t_final:g} s; metrics over "
@@ -136,6 +150,9 @@ def write(data, out_dir, *, command="fixedtime robustness", progress=None, forma
     out = Path(out_dir)
     rows, cfg = data.rows, data.settings
     settings = asdict(cfg) if is_dataclass(cfg) else cfg
+    repaired = inertia_repairs(cfg)
+    if repaired:  # the manifest says which links of the robot file were changed
+        settings = dict(settings, inertia_repairs=repaired)
     with writing_folder(out, settings=settings, command=command) as files:
         files.append(write_rows(out / "rows.csv", rows))
         figs = []

@@ -7,7 +7,6 @@ total variation are the max over the joints (the limits hold for every joint).
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -69,6 +68,10 @@ class ObjectiveSpec:
     param_spread: float = 0.2
     limits: Limits = Limits()
     robot: str | None = None
+    #: with ``robot``: what a URDF link whose rotational inertia no body has gets
+    #: (``PinocchioRobot``'s ``inertia``: "check" refuses the file, "balance" and
+    #: "from-geometry" repair it)
+    inertia: str = "check"
 
     def __post_init__(self):
         integer("ensemble_size", self.ensemble_size, minimum=1)
@@ -90,6 +93,12 @@ class ObjectiveSpec:
             object.__setattr__(self, "limits", Limits(**self.limits))
         if self.robot is not None and (not isinstance(self.robot, str) or not self.robot):
             raise ValueError(f"robot must be a robot name or URDF path (str) or None, got {self.robot!r}")
+        from ...plants.pinocchio import INERTIA_MODES
+
+        if self.inertia not in INERTIA_MODES:
+            raise ValueError(f"inertia must be one of {', '.join(INERTIA_MODES)}, got {self.inertia!r}")
+        if self.robot is None and self.inertia != "check":
+            raise ValueError(f"inertia={self.inertia!r} applies to a robot only (it repairs a URDF's link inertias)")
 
     @property
     def window(self):
@@ -105,11 +114,14 @@ class ObjectiveSpec:
         return cls(**d)
 
     def as_stored(self):
-        """:meth:`as_dict` without ``robot`` when it is None, so that a study
-        created before robots existed resumes unchanged."""
+        """:meth:`as_dict` without ``robot`` when it is None and without ``inertia`` when it
+        is "check", so that a study created before robots (or before the inertia option)
+        existed resumes unchanged."""
         d = self.as_dict()
         if d.get("robot") is None:
             d.pop("robot", None)
+        if d.get("inertia") == "check":
+            d.pop("inertia", None)
         return d
 
 
@@ -145,16 +157,18 @@ def make_ensemble(size: int, seed: int, q0_spread: float = 0.15, param_spread: f
     return Ensemble(q0=q0, plant_params=np.array(rows), seed=int(seed), cases=cases)
 
 
-@functools.lru_cache(maxsize=4)
-def robot_setup(robot: str):
+def robot_setup(robot: str, inertia: str = "check"):
     """The robot case of a tuning study on ``robot`` (a name of
     :func:`~fixedtime.plants.pinocchio.available_robots` or a URDF path):
     :func:`fixedtime.robots.robot_case` with its defaults (model masses and
     inertias 10 % low, a 0.2 rad sinusoid around home, the per-joint
-    disturbance)."""
+    disturbance); ``inertia``: the URDF's inertia mode (``PinocchioRobot``'s).
+    Built on every call (milliseconds): the URDF file is read once per process while
+    it stays the same (:func:`fixedtime.plants.pinocchio.load_urdf_cached`), so a file
+    edited between two studies of one process is read again."""
     from ...robots import robot_case
 
-    case = robot_case(robot)
+    case = robot_case(robot, inertia=inertia)
     eff = np.asarray(case.plant.effort_limits, dtype=float)
     if not (np.isfinite(eff).all() and (eff > 0).all()):
         raise ValueError(f"robot {robot!r}: the URDF's effort limits must be positive and finite for every "
@@ -163,13 +177,13 @@ def robot_setup(robot: str):
 
 
 def make_robot_ensemble(robot: str, size: int, seed: int, q0_spread: float = 0.15,
-                        param_spread: float = 0.2) -> Ensemble:
+                        param_spread: float = 0.2, inertia: str = "check") -> Ensemble:
     """``size`` runs on ``robot``: q0 = home plus a uniform offset (``q0_spread``
     rad per joint); the true plant is the URDF robot with every link mass scaled
     by one factor and every inertia by another, both uniform in
     ``1 +- param_spread`` (the controller's model stays at 0.9)."""
     rng = np.random.default_rng(seed)
-    plant = robot_setup(robot).plant
+    plant = robot_setup(robot, inertia).plant
     home = plant.home()
     q0 = home + rng.uniform(-q0_spread, q0_spread, size=(size, plant.n_dof))
     f = 1.0 + rng.uniform(-param_spread, param_spread, size=(size, 2))
@@ -179,7 +193,8 @@ def make_robot_ensemble(robot: str, size: int, seed: int, q0_spread: float = 0.1
 
 def objective_ensemble(spec: ObjectiveSpec) -> Ensemble:
     if spec.robot is not None:
-        return make_robot_ensemble(spec.robot, spec.ensemble_size, spec.seed, spec.q0_spread, spec.param_spread)
+        return make_robot_ensemble(spec.robot, spec.ensemble_size, spec.seed, spec.q0_spread, spec.param_spread,
+                                   spec.inertia)
     return make_ensemble(spec.ensemble_size, spec.seed, spec.q0_spread, spec.param_spread)
 
 
@@ -193,7 +208,7 @@ def heldout_ensemble(spec: ObjectiveSpec, size: int = 32, seed: int | None = Non
     if s == spec.seed:
         raise ValueError(f"the held-out seed must differ from the objective's seed {spec.seed}")
     if spec.robot is not None:
-        return make_robot_ensemble(spec.robot, size, s, spec.q0_spread, spec.param_spread)
+        return make_robot_ensemble(spec.robot, size, s, spec.q0_spread, spec.param_spread, spec.inertia)
     return make_ensemble(size, s, spec.q0_spread, spec.param_spread)
 
 
@@ -256,18 +271,18 @@ def build_controller(controller: str, gains, model=None):
 
 
 def evaluate(controller: str, gains, ensemble: Ensemble, *, t_final: float, dt: float, window,
-             limits: Limits = Limits(), robot: str | None = None) -> Evaluation:
+             limits: Limits = Limits(), robot: str | None = None, inertia: str = "check") -> Evaluation:
     """Run ``ensemble`` under ``controller`` with ``gains``; metrics only, never raises for a bad run.
 
     With ``robot`` the runs are that robot's case (:func:`robot_setup`) and the
     peak-torque limit of joint i is the URDF's effort limit of joint i: the
     returned ``peak`` is then max_i peak |tau_i| / effort_i (1 = at the limit)
-    and ``limits.peak_torque`` is not used."""
+    and ``limits.peak_torque`` is not used. ``inertia``: the URDF's inertia mode."""
     if robot is None:
         setup = paper.paper_case(1)
         model = None
     else:
-        setup = robot_setup(robot)
+        setup = robot_setup(robot, inertia)
         model = setup.model
     ctrl = build_controller(controller, gains, model)
     res = simulate_batch(setup.plant, ctrl, setup.reference, q0=ensemble.q0, dq0=np.zeros_like(ensemble.q0),

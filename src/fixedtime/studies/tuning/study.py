@@ -137,7 +137,7 @@ def _start_coordinates(space, spec):
     from ...robots import robust_gain_scale, scaled_gain_settings
     from .objective import robot_setup
 
-    case = robot_setup(spec.robot)
+    case = robot_setup(spec.robot, spec.inertia)
     kappa = robust_gain_scale(case.plant, case.model, case.disturbance)
     gains = space.gains_class(**scaled_gain_settings(space.controller, kappa))
     x = space.encode_fn(gains)
@@ -271,7 +271,7 @@ def tune(controller: str, *, trials: int = 200, out="tune-out", storage: str | N
             gains = space.gains(params)
             with sigterm_allowed():  # a SIGTERM here fails this trial (Optuna records it), then stops
                 ev = evaluate(controller, gains, ens, t_final=spec.t_final, dt=spec.dt, window=spec.window,
-                              limits=spec.limits, robot=spec.robot)
+                              limits=spec.limits, robot=spec.robot, inertia=spec.inertia)
         except ValueError as exc:  # an invalid gain set is penalised, not fatal
             if trial.user_attrs.get("start") == "paper gains":
                 # the paper's own gains are valid: the settings fail, and would fail every trial alike
@@ -377,12 +377,19 @@ def _write_study_outputs(study, controller, space, spec, out, url, times, format
                f"[{spec.transient:g}, {spec.t_final:g}] s, limits peak "
                + (f"{spec.limits.peak_torque:g} N m, " if spec.robot is None else "= effort limits, ") +
                f"chattering {spec.limits.chattering:g} N m/s")
+    settings = spec.as_dict()
     if spec.robot is not None:
         comment += (f"\nrobot {spec.robot}: peak limit per joint = the URDF effort limit; "
                     "one gain value shared by every joint")
+        from .objective import robot_setup
+
+        repaired = [str(r) for r in robot_setup(spec.robot, spec.inertia).plant.inertia_repairs]
+        if repaired:  # in the gains file and the manifest: which links of the robot file were changed
+            comment += f"\nURDF link inertias repaired at load (inertia={spec.inertia!r}): " + "; ".join(repaired)
+            settings["inertia_repairs"] = repaired
     files = {"gains": out / f"best_gains_{controller}.toml", "study": out / f"study_{controller}.json",
              "history": out / f"history_{controller}.png"}
-    with writing_folder(out, settings=spec.as_dict(), command=f"fixedtime tune --controller {controller}"):
+    with writing_folder(out, settings=settings, command=f"fixedtime tune --controller {controller}"):
         _write_files(files, controller, gains, comment, study, url, spec, trials, best, feasible, times, formats)
     return TuneResult(controller=controller, study_name=study.study_name, storage=url, n_complete=len(trials),
                       best_value=float(best.value), best_feasible=feasible, best_gains=gains, files=files,
