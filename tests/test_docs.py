@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import missing_extras, require_extras
+from extras import missing_extras, require_extras
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC_FILES = ["README.md"] + sorted(f"docs/{p.name}" for p in (ROOT / "docs").glob("*.md"))
