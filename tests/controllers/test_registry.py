@@ -433,3 +433,49 @@ def test_a_variant_of_a_builtin_family_shares_its_law():
     finally:
         registry.unregister("stiff_ctc")
     assert "stiff_ctc" not in registry.names()
+
+
+# ---- the law contract: G0, C0 and t reach a law on every model family ---------------------
+
+def _toy_on(toy, plant, t_final=0.5):
+    """The toy (which reads G0, C0 and t) on ``plant`` as its own nominal model: the compiled
+    loop against the Python-object loop, whose model terms come from the plant's Python
+    methods (gravity, coriolis), not from the engine's gravity_coriolis."""
+    from python_loop import NoKernel
+
+    n = plant.n_dof
+    ctrl = toy(model=plant)
+    ref = ft.SinusoidReference(offset=[0.1] * n, amplitude=[0.2] * n, omega=[1.0 + 0.2 * i for i in range(n)])
+    q0 = np.full(n, 0.15)
+    kw = dict(q0=q0, t_final=t_final, dt=1e-3)
+    compiled = ft.simulate(plant, ctrl, ref, **kw)
+    python = ft.simulate(NoKernel(plant), ft.make_controller(TOY, NoKernel(plant), {}), ref, **kw)
+    assert compiled.ok and python.ok
+    return compiled, python
+
+
+@needs_cc
+@pytest.mark.parametrize("family", ["twolink", "nlink", "tree"])
+def test_the_toy_reads_G0_C0_and_t_of_every_model_family(toy, family):
+    if family == "twolink":
+        plant = TwoLinkArm(PLANT)
+    elif family == "nlink":
+        plant = ft.NLinkPlanarArm(masses=[1.0, 0.8, 0.5], lengths=[0.5, 0.4, 0.3])
+    else:
+        pytest.importorskip("pinocchio", reason="needs the robots extra: pip install 'fixedtime[robots]'")
+        from fixedtime.robots import robot_case
+
+        plant = robot_case("ur5").plant
+    compiled, python = _toy_on(toy, plant)
+    assert close(compiled.q, python.q) and close(compiled.tau, python.tau)
+    # G0 and C0 matter: the same loop with them replaced by zero would not be this one
+    assert np.abs(compiled.tau).max() > 1.0
+
+
+@needs_cc
+def test_the_toy_gains_row_is_the_law_files_layout(toy):
+    from fixedtime.controllers.base import law_info
+
+    info = law_info(toy.load_law(), 2)
+    assert info.gain_names == ToyGains.ROW and info.needs_G0 and info.needs_C0
+    assert info.params_size == 4 and info.work_size == 0
