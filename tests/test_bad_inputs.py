@@ -425,7 +425,7 @@ def test_certify_closed_loop_samples_follow_samples():
     # robot-only flags on the paper's arm would be ignored without a word
     (["simulate", "--amplitude", "nan"], ["--amplitude", "--robot runs only"]),
     (["simulate", "--mass-error", "0.3", "--omega", "2"], ["--mass-error, --omega", "--robot runs only"]),
-    (["simulate", "--disturbance", "1"], ["--disturbance", "--robot runs only"]),
+    (["simulate", "--disturbance", "0"], ["--disturbance", "--robot runs only"]),
     (["explore", "--no-browser", "--amplitude", "0.1"], ["--amplitude", "--robot runs only"]),
     (["simulate", "--scenario", ""], ["scenario file ''", "not found"]),
     (["simulate", "--scenario", "section_4_1", "--robot", "panda"], ["--robot", "--scenario"]),

@@ -52,3 +52,47 @@ def test_a_larger_model_error_needs_larger_gains():
     assert 0.0 < small < large
     # no model error, no disturbance: nothing to dominate
     assert robots.acceleration_uncertainty(true, true, np.zeros(2)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_robot_defaults_are_declared_once():
+    """robot_case's keywords, the --robot flags of simulate and explore (and the refusal of
+    robot-only flags without --robot), the explorer's robot spec and its disturbance scale
+    all take their defaults from robots.ROBOT_DEFAULTS; the explorer reads none of them
+    from a command."""
+    import ast
+    import inspect
+    from pathlib import Path
+
+    from fixedtime import cli
+    from fixedtime.commands import _run_options
+    from fixedtime.explore import config
+
+    D = robots.ROBOT_DEFAULTS
+    assert isinstance(D, robots.RobotCaseDefaults)
+    assert (D.mass_error, D.amplitude, D.omega, D.disturbance_scale, D.locked_joints) == (0.1, 0.2, 1.0, 1.0, None)
+    with pytest.raises(AttributeError):
+        D.disturbance_scale = 0.0  # frozen: one value for everyone
+    sig = inspect.signature(robots.robot_case).parameters
+    for f in fields(D):
+        assert sig[f.name].default == getattr(D, f.name), f.name
+    flag_dest = {"mass_error": "mass_error", "amplitude": "amplitude", "omega": "omega",
+                 "disturbance_scale": "disturbance", "locked_joints": "lock"}
+    assert set(flag_dest) == {f.name for f in fields(D)}
+    for command in ("simulate", "explore"):
+        args = cli.build_parser().parse_args([command, "--robot", "panda"])
+        for name, dest in flag_dest.items():
+            assert getattr(args, dest) == getattr(D, name), (command, dest)
+            assert _run_options.ROBOT_ONLY_FLAGS[dest][1] == getattr(D, name), dest
+    spec = config.RobotSpec("panda")
+    assert (spec.mass_error, spec.amplitude, spec.omega, spec.lock) == (D.mass_error, D.amplitude, D.omega,
+                                                                       D.locked_joints)
+    assert config.ExploreConfig().disturbance_scale == D.disturbance_scale
+    assert inspect.signature(config.robot_setup).parameters["disturbance_scale"].default == D.disturbance_scale
+    explore_dir = Path(config.__file__).parent
+    for path in sorted(explore_dir.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom):
+                target = (node.module or "") if node.level == 0 else "." * node.level + (node.module or "")
+                assert not target.startswith(("fixedtime.commands", "..commands")), f"explore/{path.name}: {target}"
+            elif isinstance(node, ast.Import):
+                assert not any(a.name.startswith("fixedtime.commands") for a in node.names), path.name

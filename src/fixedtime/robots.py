@@ -9,12 +9,16 @@ any plant) this module gives
   uncertainty the robust terms must dominate [rad/s^2];
 * :func:`robust_gain_scale` (kappa) and :func:`scaled_gain_settings`: the
   paper's robust gains scaled by kappa;
-* :func:`robot_case`: the counterpart of :func:`fixedtime.paper.paper_case`.
+* :func:`robot_case`: the counterpart of :func:`fixedtime.paper.paper_case`, with its
+  defaults declared once in :data:`ROBOT_DEFAULTS` (the command line's robot flags, the
+  explorer and the studies read them there).
 
 Nothing here needs Pinocchio except :func:`robot_case` given a robot name or URDF.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -26,7 +30,8 @@ from .plants.pinocchio import PinocchioRobot
 from .references import SinusoidReference
 
 __all__ = ["PAPER_M11", "robot_disturbance", "acceleration_uncertainty", "paper_uncertainty",
-           "robust_gain_scale", "scaled_gain_settings", "robot_case", "JointDisturbance"]
+           "robust_gain_scale", "scaled_gain_settings", "robot_case", "RobotCaseDefaults", "ROBOT_DEFAULTS",
+           "JointDisturbance"]
 
 
 #: M11 of the paper's true arm at q = 0 [kg m^2]: J1 + (m1 + m2) l1^2 + m2 l2^2 + 2 m2 l1 l2.
@@ -103,8 +108,33 @@ def scaled_gain_settings(controller: str, kappa: float) -> dict:
     return registry.lookup(controller).scaled_gain_settings(k)
 
 
-def robot_case(robot="panda", *, mass_error=0.1, amplitude=0.2, omega=1.0, disturbance_scale=1.0,
-               locked_joints=None, armature=0.0, inertia="check"):
+@dataclass(frozen=True)
+class RobotCaseDefaults:
+    """The settings of :func:`robot_case` when none is given: the paper's setup carried over.
+
+    mass_error: the controller's model has link masses and inertias ``1 - mass_error`` times
+    the robot's (0.1: 10 % low; the paper's nominal arm is 1/6 low); amplitude
+    [rad], omega [rad/s]: the joint sinusoid around the home posture; disturbance_scale:
+    the paper's (26) at the paper's acceleration level (:func:`robot_disturbance`) times
+    this, 1 = the paper's level (0 = none); locked_joints: None, the robot's own (the
+    Panda's fingers)."""
+
+    mass_error: float = 0.1
+    amplitude: float = 0.2
+    omega: float = 1.0
+    disturbance_scale: float = 1.0
+    locked_joints: tuple | None = None
+
+
+#: the one declaration of the robot case's defaults: :func:`robot_case`'s keywords, the
+#: ``--robot`` flags of ``fixedtime simulate`` / ``explore``, the explorer's robot spec and
+#: the studies' robot cases all read them here
+ROBOT_DEFAULTS = RobotCaseDefaults()
+
+
+def robot_case(robot="panda", *, mass_error=ROBOT_DEFAULTS.mass_error, amplitude=ROBOT_DEFAULTS.amplitude,
+               omega=ROBOT_DEFAULTS.omega, disturbance_scale=ROBOT_DEFAULTS.disturbance_scale,
+               locked_joints=ROBOT_DEFAULTS.locked_joints, armature=0.0, inertia="check"):
     """The robot counterpart of :func:`fixedtime.paper.paper_case`: (plant, nominal model,
     reference, disturbance, q0, dq0).
 
@@ -116,7 +146,7 @@ def robot_case(robot="panda", *, mass_error=0.1, amplitude=0.2, omega=1.0, distu
     q0 = home, dq0 = 0. ``inertia``: what to do with a URDF link whose rotational inertia no
     body has (:class:`~fixedtime.plants.pinocchio.PinocchioRobot`'s ``inertia``: ``"check"``
     refuses it, ``"balance"`` or ``"from-geometry"`` repair it); not used when ``robot`` is a
-    PinocchioRobot already."""
+    PinocchioRobot already. The defaults are :data:`ROBOT_DEFAULTS`."""
     me = finite_float("mass_error", mass_error)
     if not -1.0 < me < 1.0:
         raise ValueError(f"mass_error must be in (-1, 1) (0.1 = nominal masses 10 % low), got {me!r}")

@@ -244,10 +244,12 @@ def test_robot_gains_file_drives_simulate_robot(tmp_path, capsys):
 
 @needs_pinocchio
 def test_robot_command_notes_a_custom_start_and_names_only_changed_flags():
-    line, notes = to_command(ExploreConfig(robot=RobotSpec("panda"), disturbance_scale=0.0))
+    line, notes = to_command(ExploreConfig(robot=RobotSpec("panda")))
     assert line == "fixedtime simulate --controller ftnsm --robot panda"
+    line, _ = to_command(ExploreConfig(robot=RobotSpec("panda"), disturbance_scale=0.0))
+    assert line == "fixedtime simulate --controller ftnsm --robot panda --disturbance 0.0"
     home = ExploreConfig(robot=RobotSpec("panda")).robot_setup()[0].q0
-    _, notes = to_command(ExploreConfig(robot=RobotSpec("panda"), q0=tuple(home + 0.1), disturbance_scale=0.0))
+    _, notes = to_command(ExploreConfig(robot=RobotSpec("panda"), q0=tuple(home + 0.1)))
     assert len(notes) == 1 and "q0" in notes[0] and "home posture" in notes[0]
 
 
@@ -279,7 +281,8 @@ def test_robot_spec_takes_simulates_robot_flags_and_defaults():
                                               "--lock", "b", "--omega", "2", "--scale-gains"])
         assert RobotSpec.from_args(args) == RobotSpec("ur5", mass_error=0.3, lock=("a", "b"), omega=2.0,
                                                       scale_gains=True)
-    assert RobotSpec("panda").flags(0.0) == ["--robot", "panda"]
+    assert RobotSpec("panda").flags(1.0) == ["--robot", "panda"]  # the default scale is not written
+    assert RobotSpec("panda").flags(0.0) == ["--robot", "panda", "--disturbance", "0.0"]
     for bad in ((), ("",), (3,)):  # "lock nothing" has no command line: refused
         with pytest.raises(ValueError, match="lock must name the joints"):
             RobotSpec("panda", lock=bad)

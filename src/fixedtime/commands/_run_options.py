@@ -13,6 +13,7 @@ import re
 
 from ..options import ANTI_WINDUP, HOLDS, RunOptions
 from ..controllers.factory import settable_names
+from ..robots import ROBOT_DEFAULTS
 
 GROUP_TITLE = "run options (time grid, sampling, actuator and sensor imperfections)"
 #: the argparse dest names of the flags, which are the RunOptions field names
@@ -168,20 +169,22 @@ def refuse_inertia_without_robot(args):
 
 def add_robot_arguments(parser, robot_help=None):
     """The ``--robot`` flags (robot, mass error, locked joints, reference, disturbance, gain
-    scaling) in one group; ``simulate`` and ``explore`` take them from here.
+    scaling) in one group; ``simulate`` and ``explore`` take them from here. Their defaults
+    are the library's (:data:`fixedtime.robots.ROBOT_DEFAULTS`).
     ``robot_help`` replaces the first words of ``--robot``'s help. Returns the group."""
+    d = ROBOT_DEFAULTS
     r = parser.add_argument_group("URDF robots (needs the robots extra: pip install 'fixedtime[robots]')")
     r.add_argument("--robot", metavar="NAME|URDF", default=None,
                    help=(robot_help or "simulate a robot instead of the paper's arm")
                    + ": a name shipped by example-robot-data (panda, ur5, ...) or a URDF path; reference: a "
                      "joint sinusoid around its home posture")
-    r.add_argument("--mass-error", type=float, default=0.1,
+    r.add_argument("--mass-error", type=float, default=d.mass_error,
                    help="the controller's model has link masses/inertias scaled by 1 - this")
-    r.add_argument("--lock", action="append", metavar="JOINT", default=None,
+    r.add_argument("--lock", action="append", metavar="JOINT", default=d.locked_joints,
                    help="joint to lock (repeatable; default: the robot's own, e.g. the Panda's fingers)")
-    r.add_argument("--amplitude", type=float, default=0.2, help="reference sinusoid amplitude [rad]")
-    r.add_argument("--omega", type=float, default=1.0, help="reference sinusoid frequency [rad/s]")
-    r.add_argument("--disturbance", type=float, default=0.0, metavar="SCALE",
+    r.add_argument("--amplitude", type=float, default=d.amplitude, help="reference sinusoid amplitude [rad]")
+    r.add_argument("--omega", type=float, default=d.omega, help="reference sinusoid frequency [rad/s]")
+    r.add_argument("--disturbance", type=float, default=d.disturbance_scale, metavar="SCALE",
                    help="robot disturbance: the paper's (26) at the paper's acceleration level times SCALE (0 = none)")
     r.add_argument("--scale-gains", action="store_true",
                    help="scale the robust gains by the robot's uncertainty relative to the paper's "
@@ -190,9 +193,12 @@ def add_robot_arguments(parser, robot_help=None):
     return r
 
 
-#: the robot-only flags of :func:`add_robot_arguments` and their defaults
-ROBOT_ONLY_FLAGS = {"mass_error": ("--mass-error", 0.1), "lock": ("--lock", None), "amplitude": ("--amplitude", 0.2),
-                    "omega": ("--omega", 1.0), "disturbance": ("--disturbance", 0.0),
+#: the robot-only flags of :func:`add_robot_arguments` and their defaults (the library's)
+ROBOT_ONLY_FLAGS = {"mass_error": ("--mass-error", ROBOT_DEFAULTS.mass_error),
+                    "lock": ("--lock", ROBOT_DEFAULTS.locked_joints),
+                    "amplitude": ("--amplitude", ROBOT_DEFAULTS.amplitude),
+                    "omega": ("--omega", ROBOT_DEFAULTS.omega),
+                    "disturbance": ("--disturbance", ROBOT_DEFAULTS.disturbance_scale),
                     "scale_gains": ("--scale-gains", False), "inertia": ("--inertia", "check")}
 
 

@@ -27,6 +27,7 @@ from ..controllers import registry
 from ..controllers.factory import make_controller
 from ..disturbances import Disturbance, ScaledDisturbance
 from ..references import Reference
+from ..robots import ROBOT_DEFAULTS
 from ..simulate import simulate
 
 #: control periods offered [s]; None = continuous (controller at every RK stage)
@@ -101,8 +102,9 @@ def default_gains(controller: str, n: int = N_DOF, base: dict | None = None) -> 
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """A URDF robot and the setup flags of ``fixedtime simulate --robot`` (same names, same
-    defaults; the disturbance scale is :attr:`ExploreConfig.disturbance_scale`).
+    """A URDF robot and the setup flags of ``fixedtime simulate --robot`` (same names; the
+    defaults of both are :data:`fixedtime.robots.ROBOT_DEFAULTS`; the disturbance scale is
+    :attr:`ExploreConfig.disturbance_scale`).
 
     robot: an example-robot-data name (``panda``, ``ur5``, ...) or a URDF path; mass_error:
     the nominal model's link masses and inertias are scaled by ``1 - mass_error``; lock:
@@ -113,10 +115,10 @@ class RobotSpec:
     the file, ``"balance"`` and ``"from-geometry"`` repair it)."""
 
     robot: str
-    mass_error: float = 0.1
-    lock: tuple | None = None
-    amplitude: float = 0.2
-    omega: float = 1.0
+    mass_error: float = ROBOT_DEFAULTS.mass_error
+    lock: tuple | None = ROBOT_DEFAULTS.locked_joints
+    amplitude: float = ROBOT_DEFAULTS.amplitude
+    omega: float = ROBOT_DEFAULTS.omega
     scale_gains: bool = False
     inertia: str = "check"
 
@@ -146,36 +148,25 @@ class RobotSpec:
                    inertia=getattr(args, "inertia", "check"))
 
     def flags(self, disturbance_scale: float) -> list:
-        """The ``simulate`` flags of this spec (only those that differ from the flags' defaults)."""
-        d = _robot_flag_defaults()
+        """The ``simulate`` flags of this spec (only those that differ from the flags' defaults,
+        :data:`fixedtime.robots.ROBOT_DEFAULTS`)."""
+        d = ROBOT_DEFAULTS
         parts = ["--robot", self.robot]
-        if self.mass_error != d["mass_error"]:
+        if self.mass_error != d.mass_error:
             parts += ["--mass-error", _fmt(float(self.mass_error))]
         for j in self.lock or ():
             parts += ["--lock", j]
-        if self.amplitude != d["amplitude"]:
+        if self.amplitude != d.amplitude:
             parts += ["--amplitude", _fmt(float(self.amplitude))]
-        if self.omega != d["omega"]:
+        if self.omega != d.omega:
             parts += ["--omega", _fmt(float(self.omega))]
-        if disturbance_scale != d["disturbance"]:
+        if disturbance_scale != d.disturbance_scale:
             parts += ["--disturbance", _fmt(float(disturbance_scale))]
         if self.scale_gains:
             parts += ["--scale-gains"]
         if self.inertia != "check":
             parts += ["--inertia", self.inertia]
         return parts
-
-
-@lru_cache(maxsize=1)
-def _robot_flag_defaults() -> dict:
-    """The defaults of simulate's ``--robot`` flags, read from the flags themselves."""
-    import argparse
-
-    from ..commands._run_options import add_robot_arguments
-
-    p = argparse.ArgumentParser()
-    add_robot_arguments(p)
-    return vars(p.parse_args([]))
 
 
 def _robot_plant(robot, lock, inertia="check"):
@@ -189,7 +180,7 @@ def _robot_plant(robot, lock, inertia="check"):
         raise ValueError(str(exc)) from None
 
 
-def robot_setup(spec: RobotSpec, disturbance_scale: float = 0.0):
+def robot_setup(spec: RobotSpec, disturbance_scale: float = ROBOT_DEFAULTS.disturbance_scale):
     """(setup, kappa): :func:`fixedtime.robots.robot_case` for ``spec``, as ``simulate --robot``
     builds it, and the robust-gain scale kappa (:func:`fixedtime.robots.robust_gain_scale`;
     None unless ``spec.scale_gains``). Built on every call (a few milliseconds); the URDF file
@@ -210,7 +201,7 @@ class ExploreConfig:
     gains: dict = field(default_factory=dict)     # widget key -> value; missing = default
     case: int = 1
     q0: tuple | None = None                       # overrides ``case``
-    disturbance_scale: float = 1.0
+    disturbance_scale: float = ROBOT_DEFAULTS.disturbance_scale  # (26) x this; on a robot, robot_case's scale
     torque_limit: float | None = None             # N m, every joint; None = unlimited
     noise_q: float = 0.0                          # std of noise on measured q [rad]
     control_period: float | None = None           # s; None = continuous

@@ -29,7 +29,7 @@ if sys.argv[1] == "paper":
                  disturbance=s.disturbance)
 else:
     from fixedtime.robots import robot_case
-    c = robot_case(sys.argv[1], mass_error=0.1, disturbance_scale=1.0)
+    c = robot_case(sys.argv[1])  # the robot case's defaults (fixedtime.robots.ROBOT_DEFAULTS)
     r = simulate(c.plant, make_controller("ftnsm", c.model), c.reference, q0=c.q0, dq0=c.dq0, t_final=30.0,
                  disturbance=c.disturbance)
 print("first result", r.status, float(r.q[-1, 0]))
@@ -291,7 +291,7 @@ def bench_robot(robot="panda", t_final=30.0, repeats=3, py_t_final=2.0, batch_ru
     from ...robots import robot_case
     from ...simulate import prepare, simulate
 
-    c = robot_case(robot, mass_error=0.1, disturbance_scale=1.0)
+    c = robot_case(robot)  # the robot case's defaults (fixedtime.robots.ROBOT_DEFAULTS)
     ctrl = make_controller("ftnsm", c.model)
     s = paper_case(1)
     pctrl = make_controller("ftnsm", s.model, {})
