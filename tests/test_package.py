@@ -131,3 +131,101 @@ def test_reference_keywords_are_q_ref_and_the_old_names_are_gone():
                                       ctrl.sliding_derivative(q, dq, ddq, qr, dqr, ddqr))
         with pytest.raises(TypeError, match="qd"):
             ctrl.sliding_variable(q, dq, qd=qr, dqd=dqr)
+
+
+# ---- the floors of docs/design.md ----------------------------------------------------------
+DESIGN = ROOT.parents[1] / "docs" / "design.md"
+
+
+def design_floors(text=None):
+    """{room: floor} from the floor table of docs/design.md: a room is a module or package
+    of fixedtime (``_io.py`` -> ``fixedtime._io``, ``plants/`` -> ``fixedtime.plants``,
+    ``studies/tuning`` -> ``fixedtime.studies.tuning``) or the compiled module it names;
+    ``c/`` and ``_ext/`` (C sources) are left out."""
+    import re
+
+    text = DESIGN.read_text(encoding="utf-8") if text is None else text
+    section = text.split("## The floors, from the bottom", 1)[1].split("\n\n", 2)[1]
+    rooms = {}
+    for line in section.splitlines():
+        m = re.match(r"\|\s*(\d+),[^|]*\|([^|]*)\|", line)
+        if not m:
+            continue
+        floor = int(m.group(1))
+        for name in re.findall(r"`([^`]+)`", m.group(2)):
+            if name.startswith("fixedtime."):
+                rooms[name] = floor
+            elif name not in ("c/", "_ext/"):
+                rooms["fixedtime." + name.removesuffix(".py").rstrip("/").replace("/", ".")] = floor
+    return rooms
+
+
+def room_of(module, rooms):
+    """The room holding ``module``: itself, the package above it, or (for a package whose
+    rooms are its subpackages, ``fixedtime.studies``) the lowest room inside it."""
+    parts = module.split(".")
+    for k in range(len(parts), 1, -1):
+        if ".".join(parts[:k]) in rooms:
+            return ".".join(parts[:k])
+    inside = [r for r in rooms if r.startswith(module + ".")]
+    return min(inside, key=rooms.get) if inside else None
+
+
+def floor_violations(graph, rooms):
+    """What breaks the table's rules: a module in no room, an import of a higher floor, a
+    study importing another study, a command importing another command. The package
+    root (``fixedtime``: the re-exports and ``__version__``) stands outside the floors."""
+    bad = []
+    for mod in sorted(graph):
+        if mod == "fixedtime":
+            continue
+        room = room_of(mod, rooms)
+        if room is None:
+            bad.append(f"{mod}: in no room of the table")
+            continue
+        for dep in sorted(graph[mod]):
+            if dep == "fixedtime":
+                continue
+            droom = room_of(dep, rooms)
+            if droom is None:
+                continue  # reported as a module of its own
+            if rooms[droom] > rooms[room]:
+                bad.append(f"{mod} (floor {rooms[room]}) imports {dep} (floor {rooms[droom]})")
+            for peers in ("fixedtime.studies.", "fixedtime.commands."):  # (_name: shared helpers)
+                if mod.startswith(peers) and dep.startswith(peers):
+                    mine, theirs = mod[len(peers):].split(".")[0], dep[len(peers):].split(".")[0]
+                    if mine != theirs and not mine.startswith("_") and not theirs.startswith("_"):
+                        bad.append(f"{mod} imports its peer {dep}")
+    return bad
+
+
+def test_imports_follow_the_floors_of_design_md():
+    rooms = design_floors()
+    assert rooms["fixedtime._validate"] == 0 and rooms["fixedtime._engine"] == rooms["fixedtime._core"]
+    assert rooms["fixedtime.studies.tuning"] == rooms["fixedtime.studies.bench"]
+    graph = import_graph()
+    assert not floor_violations(graph, rooms), "\n".join(floor_violations(graph, rooms))
+    # no import circle anywhere in the package
+    for mod in graph:
+        for dep in graph[mod]:
+            assert not _reaches(graph, dep, mod), f"{mod} -> {dep} -> ... -> {mod}"
+
+
+def test_the_floor_check_finds_what_it_checks():
+    rooms = design_floors()
+    graph = {m: set(d) for m, d in import_graph().items()}
+    graph["fixedtime.explore.config"].add("fixedtime.commands._run_options")  # up a floor
+    graph["fixedtime.studies.bench.study"].add("fixedtime.studies.tuning.objective")  # a peer study
+    graph["fixedtime.commands.simulate"].add("fixedtime.commands.robustness")  # a peer command
+    graph["fixedtime.brand_new"] = set()  # in no room
+    found = "\n".join(floor_violations(graph, rooms))
+    for needle in ("explore.config (floor 8) imports fixedtime.commands._run_options (floor 9)",
+                   "studies.bench.study imports its peer fixedtime.studies.tuning.objective",
+                   "commands.simulate imports its peer fixedtime.commands.robustness",
+                   "fixedtime.brand_new: in no room"):
+        assert needle in found, (needle, found)
+    # the table is read from the page: moving a room up a floor is seen
+    text = DESIGN.read_text(encoding="utf-8").replace("| 0, utilities | `_validate.py`, ", "| 0, utilities | ")
+    text = text.replace("`commands/` |", "`commands/`, `_validate.py` |", 1)
+    assert design_floors(text)["fixedtime._validate"] == 9
+    assert floor_violations(import_graph(), design_floors(text))
