@@ -3,6 +3,8 @@
 * every src/fixedtime/c/*.c compiles with ``-std=c99 -Wall -Wextra -Wpedantic -Werror
   -ffp-contract=off`` (example.c against an ``ft_export.h`` written by
   ``fixedtime.export_c``, as a user would build it);
+* every src/fixedtime/_ext/*.c (the CPython extension) compiles with ``-Wall -Wextra
+  -Wpedantic -Werror`` against this Python's headers: the installed build is warning-free;
 * a C driver written here runs closed loops of every law (CTC, FTNSM explicit and
   implicit, ANFTSMC) on every plant family (two-link, n-link, tree) through ft_run
   (ft_loop.h), and the exported steps of ft.h (ft_ftnsm_step, ft_anftsmc_step,
@@ -55,6 +57,21 @@ def test_every_c_file_compiles_strict_c99(tmp_path):
     for src in files:
         compile_([*STRICT, "-I", str(C_DIR), "-I", str(tmp_path), "-c", str(src), "-o",
                   str(tmp_path / (src.stem + ".o"))], tmp_path)
+
+
+def test_the_extension_compiles_without_warnings(tmp_path):
+    import sysconfig
+
+    include = Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").is_file():
+        pytest.skip(f"no Python.h in {include}")
+    ext = C_DIR.parent / "_ext"
+    files = sorted(ext.glob("*.c"))
+    assert {"module.c", "py_run.c", "py_plants.c", "py_laws.c", "py_dopri.c"} <= {p.name for p in files}
+    for src in files:  # each file includes only some of ft_pybuf.h's helpers
+        compile_(["-Wall", "-Wextra", "-Wpedantic", "-Werror", "-ffp-contract=off", "-I", str(include),
+                  "-I", str(C_DIR), "-I", str(ext), "-c", str(src), "-o", str(tmp_path / (src.stem + ".o"))],
+                 tmp_path)
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,7 +1,9 @@
 /* Buffers of the Python objects the extension receives (NumPy arrays or anything
  * with the buffer protocol), checked once per call: element type, shape and the
  * layout the engine needs. Every failure sets a Python exception naming the
- * argument and returns 0. */
+ * argument and returns 0. The helpers are static inline: a file that includes
+ * this header and uses only some of them compiles without unused-function
+ * warnings. */
 #ifndef FIXEDTIME_FT_PYBUF_H
 #define FIXEDTIME_FT_PYBUF_H
 
@@ -20,14 +22,14 @@ typedef struct {
     Py_ssize_t row_len;    /* elements per row (product of the other dimensions) */
 } ft_buf;
 
-static void ft_buf_release(ft_buf *b) {
+static inline void ft_buf_release(ft_buf *b) {
     if (b->held) {
         PyBuffer_Release(&b->view);
         b->held = 0;
     }
 }
 
-static int ft_format_ok(const char *fmt, char kind) {
+static inline int ft_format_ok(const char *fmt, char kind) {
     if (fmt == NULL) return kind == 'B';
     if (fmt[0] == '<' || fmt[0] == '=' || fmt[0] == '@') ++fmt;
     if (kind == 'd') return strcmp(fmt, "d") == 0;
@@ -40,7 +42,7 @@ static int ft_format_ok(const char *fmt, char kind) {
  * dimensions required (1, 2 or 3; 0: any). Rows (the first dimension) may have
  * any stride, 0 included (a broadcast row); within a row the elements must be
  * C-contiguous. */
-static int ft_buf_get(PyObject *obj, const char *name, char kind, int writable, int ndim, ft_buf *b) {
+static inline int ft_buf_get(PyObject *obj, const char *name, char kind, int writable, int ndim, ft_buf *b) {
     int flags = PyBUF_STRIDES | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
     Py_ssize_t item = 8, expect, i;
     memset(b, 0, sizeof(*b));
@@ -92,7 +94,7 @@ static int ft_buf_get(PyObject *obj, const char *name, char kind, int writable, 
 }
 
 /* Require at least `rows` rows (or a single row, broadcast) of exactly `len` elements. */
-static int ft_buf_rows(ft_buf *b, const char *name, Py_ssize_t rows, Py_ssize_t len) {
+static inline int ft_buf_rows(ft_buf *b, const char *name, Py_ssize_t rows, Py_ssize_t len) {
     if (b->row_len != len) {
         PyErr_Format(PyExc_ValueError, "%s: rows of %zd elements expected, got %zd", name, len, b->row_len);
         return 0;
@@ -109,7 +111,7 @@ static inline double *ft_row_d(const ft_buf *b, Py_ssize_t r) { return (double *
 static inline ft_int *ft_row_q(const ft_buf *b, Py_ssize_t r) { return (ft_int *)(b->data + r * b->row_stride); }
 
 /* the whole buffer as one contiguous vector of exactly `len` elements */
-static int ft_buf_vector(PyObject *obj, const char *name, char kind, int writable, Py_ssize_t len, ft_buf *b) {
+static inline int ft_buf_vector(PyObject *obj, const char *name, char kind, int writable, Py_ssize_t len, ft_buf *b) {
     if (!ft_buf_get(obj, name, kind, writable, 0, b)) return 0;
     if (b->view.len / 8 != len || !PyBuffer_IsContiguous(&b->view, 'C')) {
         PyErr_Format(PyExc_ValueError, "%s must be a contiguous array of %zd elements, got %zd", name, len,

@@ -11,9 +11,9 @@
  * b0 = C0 dq + G0, and the adaptation
  *   d/dt b0_hat = lambda0 |z2|^(beta-1) |sigma|, b1_hat: x |q_i|, b2_hat: x dq_i^2  (30)
  *
- * This is fixedtime.controllers.anftsmc.anftsmc_law in C, with the same order of
- * floating-point operations and the same libm calls: both give the same bits.
- * Gains row g (ANFTSMCGains.as_array): [alpha1 (n), alpha2 (n), k (n), xi (n),
+ * The index i of (29)-(30) is read per joint (one set of estimates per joint,
+ * starting at 0); sign(z2) in eq_i is kept, |z2|^(2-beta) sign(z2) being
+ * continuous (docs/paper-notes.md, "The baselines"). Gains row g (ANFTSMCGains.as_array): [alpha1 (n), alpha2 (n), k (n), xi (n),
  * lambda0 (n), lambda1 (n), lambda2 (n), alpha, beta, epsilon]. State xc =
  * [b0_hat (n), b1_hat (n), b2_hat (n)]. Scratch rows of W: 5 the acceleration
  * command, 6 the torque added outside M0. */

@@ -2,8 +2,9 @@
  * e = q - q_d, de = dq - dq_d, b0 = C0 dq + G0, in the two readings of o[0] (form):
  *   0 standard:  tau = b0 + M0 (ddq_d - Kd de - Kp e)   (Kp [1/s^2], Kd [1/s])
  *   1 torque_pd: tau = b0 + M0 ddq_d - (Kp e + Kd de)   (Kp [N m/rad], Kd [N m s/rad])
- * This is fixedtime.controllers.ctc.ctc_law in C, with the same order of
- * floating-point operations: both give the same bits. Gains row g: [Kp (n), Kd (n)].
+ * The paper cites the baseline with Kp = 200, Kd = 20 but prints no law; these are
+ * its two readings (docs/paper-notes.md, "The baselines"). Gains row g (CTCGains):
+ * [Kp (n), Kd (n)].
  * No state; scratch row 5 of W holds the acceleration command. */
 #include "ft_laws.h"
 #include "ft_math.h"

@@ -1,10 +1,9 @@
 /* The continuous-time integrator (Dormand-Prince 5(4)) and its systems: see ft_dopri.h.
  *
- * Order of operations: every expression below is evaluated as fixedtime's
- * Python reference of this integrator (fixedtime._kernels.adaptive) writes it,
- * so that the two agree bit for bit: a stage combines its slopes left to right,
- * skipping the tableau's zeros, and a stage of one slope scales the step first
- * (x + (h a) k); min and max keep their first argument on ties. */
+ * Order of operations, fixed so that every build gives the same bits: a stage
+ * combines its slopes left to right, skipping the tableau's zeros, and a stage
+ * of one slope scales the step first (x + (h a) k); min and max keep their first
+ * argument on ties. */
 #include "ft_dopri.h"
 
 #include <math.h>

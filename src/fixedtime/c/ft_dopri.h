@@ -16,9 +16,8 @@
  *
  * The integrator works on caller-provided buffers only (no allocation, no
  * static mutable state): runs on different buffers are thread-safe. It reports
- * status codes, never aborts. The numbers are those of fixedtime's Python
- * reference of the same integrator (fixedtime._kernels.adaptive), operation for
- * operation, compiled with -ffp-contract=off.
+ * status codes, never aborts. It is compiled with -ffp-contract=off, so every
+ * build rounds each expression as ft_dopri.c writes it.
  *
  * Systems and their arrays (p: doubles, ip: ft_int, w: double scratch whose
  * w[0] is the right-hand side's report slot; the integrator returns the

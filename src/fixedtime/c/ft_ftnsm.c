@@ -5,18 +5,18 @@
  *
  * z1 = q - q_d, z2 = dq - dq_d (the paper's zeta_1, zeta_2), r = Theta3/Theta4,
  *   S       = a1 sig^Theta(z1) + a2 sigma_d(z1),   sigma = z2 + chi(z1) S      (12)
- *   tau     = b0 + M0 u_acc,  b0 = C0 dq + G0,
- *   u_acc   = ddq_d - chi_dot S - chi S_dot                                  (20)
- *             - Omega (alpha3 sig^phi(sigma) + alpha4 sig^e(sigma) + alpha5 sigma)   (21)
- *             - u_v                                                          (23)
+ *   tau     = b0 + M0 u_acc,  b0 = C0 dq + G0,                               (19)
+ *   u_acc   = u_a - u_b - u_v, the three parts of the law:
+ *   u_a     = ddq_d - chi_dot S - chi S_dot        (the equivalent control, (20))
+ *   u_b     = Omega(||sigma||) (alpha3 sig^phi(sigma) + alpha4 sig^e(sigma) + alpha5 sigma)
+ *                                                  (the reaching law, (21)-(22))
+ *   u_v     = the adaptive term of (23) on K = h1_hat + h2_hat G
  *   dh1/dt  = ell1 (||sigma|| - d1 h1),  dh2/dt = ell2 (||sigma|| G - d2 h2),   (24)
- *   G = ||q|| + ||dq||^2,  e = varphi or phi.
+ *   G = ||q|| + ||dq||^2 (18),  e = varphi or phi.
  * chi_dot, used in (16)/(20) but not written in the paper, is
  *   chi_dot = (2 La Lb Lc / pi) ||z1||^(Lc-2) (z1 . z2) / (1 + Lb^2 ||z1||^(2 Lc)).
- *
- * This is fixedtime.controllers.ftnsm (ftnsm_surface, ftnsm_law and the implicit
- * discretisation) in C, with the same order of floating-point operations and the
- * same libm calls: both give the same bits.
+ * A sampled controller can replace u_b + u_v by the implicit step below
+ * (o[7], docs/paper-notes.md, "Implicit discretisation of the sampled law").
  *
  * Gains row g: see ft_laws.h (FT_FTNSM_*). Option codes o[0..7], in the order of
  * AdaptiveFTNSM.OPTIONS, each the position of the value in its option list:
@@ -188,9 +188,11 @@ void ft_ftnsm_surface(int n, const double *g, const ft_int *o, double *W, double
  * value w of Omega, a + h (w F(a) + U(a)) = |sigma_k,i| is strictly increasing in
  * a = |s_i| >= 0, so its root lies in [0, |sigma_k,i|] and s_i has the sign of sigma_k,i.
  * Omega couples the joints through rho = ||s||: rho - ||s(Omega(rho))|| is strictly
- * increasing on [0, ||sigma_k||]. The functions below are fixedtime.controllers.ftnsm's
- * _impl_residual, implicit_joint, _impl_sweep and implicit_update, with the same caps,
- * tolerances and order of operations. */
+ * increasing on [0, ||sigma_k||]. The functions below solve the joint equation by
+ * safeguarded Newton (ftnsm_impl_joint, on the residual ftnsm_impl_residual), sweep
+ * the joints at one rho (ftnsm_impl_sweep) and find rho by regula falsi
+ * (ftnsm_impl_update), each to about 4 machine epsilons relative (steps 4-6 of
+ * docs/paper-notes.md, "Implicit discretisation of the sampled law"). */
 
 #define FT_IMPL_MAXIT 400 /* Newton steps per joint (bisection alone needs ~60 + log2(|sigma| / |s|)) */
 #define FT_IMPL_RFIT 200  /* regula falsi steps on rho */
@@ -233,7 +235,7 @@ static double ftnsm_impl_residual(double a, double b, const ftnsm_impl_eq *p, do
     } else if (p->uv == UV_LINEAR) {
         U = a * K / Gam;
         dU = K / Gam;
-    } else { /* printed: refused by the Python class and the exported step, kept so that the law stays total */
+    } else { /* printed: refused by AdaptiveFTNSM and the exported step, kept so that the law stays total */
         U = a * K * K / (Gam * Gam);
         dU = K * K / (Gam * Gam);
     }

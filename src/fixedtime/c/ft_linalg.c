@@ -2,8 +2,10 @@
  *
  * M(q) of a robot is symmetric positive definite and small (n <= ~10), so a
  * hand-written Cholesky factorisation and two triangular solves are cheaper
- * than a library call per integration stage, and allocate nothing. The
- * operations are those of fixedtime._kernels.linalg.spd_solve, in its order. */
+ * than a library call per integration stage, and allocate nothing. Two joints
+ * are solved in closed form (Cramer's rule on the symmetric part), more by
+ * M = L L^T and forward then back substitution; a matrix that is not positive
+ * definite (or not finite) is refused with 0. */
 #include <math.h>
 
 #include "ft_engine.h"

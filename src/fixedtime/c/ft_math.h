@@ -1,8 +1,10 @@
-/* Scalar helpers of the fixedtime engine's control laws (not part of any API).
- * Each one evaluates exactly what the Python package's helpers of the same name
- * (fixedtime._kernels.mathops: sign, sigpow, abspow, switch_exponent, dsigpow,
- * pow_slope) do, in the same order of operations and with the same libm calls,
- * so that both give the same numbers. Depends on <math.h> only. */
+/* Scalar helpers of the fixedtime engine's control laws (not part of any API):
+ * the paper's sig^a(x) = |x|^a sign(x) and |x|^a with their exact special cases
+ * (a == 1, x == 0, small whole exponents by multiplication), the switching
+ * exponent of (12) and (21) evaluated exactly, the derivative of sig^a along a
+ * rate, and x^a with its slope for the implicit step's Newton iteration. Every
+ * build evaluates them in the order written (no fused multiply-add), so the laws
+ * give the same numbers wherever they are compiled. Depends on <math.h> only. */
 #ifndef FIXEDTIME_FT_MATH_H
 #define FIXEDTIME_FT_MATH_H
 

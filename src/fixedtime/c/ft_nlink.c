@@ -1,6 +1,7 @@
 /* The planar n-link arm with point masses: M, C, G (ft_nlink.h) and the
- * engine's plant family FT_PLANT_NLINK. The operations are those of
- * fixedtime.plants._compiled.nlink_mcg, in its order.
+ * engine's plant family FT_PLANT_NLINK, the paper's Euler-Lagrange model (7)
+ * M(q) ddq + C(q, dq) dq + G(q) = tau + d for a serial chain of n revolute joints
+ * in the vertical plane, angles from the horizontal as for the two-link arm.
  *
  * Mass k sits at p_k = sum_{j<=k} l_j (cos th_j, sin th_j), th_j = q_1 + .. + q_j.
  * With mu_j = sum_{k>=j} m_k (the mass carried beyond link j) and

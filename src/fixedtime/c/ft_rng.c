@@ -7,13 +7,12 @@
  * of the seed and of the sample index, then with 8 j + stream; Box-Muller turns
  * two hashes into one standard normal draw.
  *
- * The Python definition (fixedtime._kernels.rng) works in int64 and masks with
- * 0xFFFFFFFF. Every quantity it hashes is a 32-bit word of an int64 in two's
- * complement (the arithmetic shift seed >> 32 keeps bits 32..63 in its low
- * word, and the low word of j * 8 + stream is that of the wrapped sum), so the
- * same words in uint32/uint64 arithmetic give the same draw for every int64
- * seed, negative ones and seeds >= 2^32 included. The products stay below
- * 2^59: no wrap-around inside the finaliser. */
+ * The draw is defined on int64 arguments: every quantity hashed is a 32-bit word
+ * of an int64 in two's complement (bits 0..31 and 32..63 of the seed and of k,
+ * and the low word of the wrapped sum j * 8 + stream), computed here in
+ * uint32/uint64 arithmetic, so every int64 seed, negative ones and seeds >= 2^32
+ * included, has its own well-defined stream. The products stay below 2^59: no
+ * wrap-around inside the finaliser. */
 #include <math.h>
 #include <stdint.h>
 

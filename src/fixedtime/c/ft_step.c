@@ -5,8 +5,9 @@
  * ft_laws.h, the rows the Python controller classes build), fills an ft_law_in
  * from the ft_input, calls the law (ft_ftnsm.c, ft_anftsmc.c, ft_ctc.c), then
  * saturates the command, applies the anti-windup and advances the state by
- * forward Euler over loop.period: the sequence of fixedtime.RealTimeController
- * (fixedtime._kernels.loop.control_tick, its _apply and _euler).
+ * forward Euler over loop.period: the sequence of the engine's sampled tick
+ * (ft_tick in ft_loop.c, which fixedtime.RealTimeController and the simulator's
+ * hold="zoh" run).
  *
  * b0 = C0 dq + G0 is formed as the engine's model families form it,
  * G0[i] + C0[i][0] dq[0] + C0[i][1] dq[1] + ..., when the input carries the matrix C0
@@ -85,8 +86,8 @@ void ft_ftnsm_init(ft_ftnsm_state *state, const ft_ftnsm_options *options) {
     state->jkey_code = -1;
 }
 
-/* j1, j2 of (13) per joint for the reading j_coeff, as
- * fixedtime.controllers.ftnsm.kernel_gains computes them (r = Theta3/Theta4):
+/* j1, j2 of (13) per joint for the reading j_coeff, the expressions of the FTNSM
+ * gains row (ft_laws.h) in the same order (r = Theta3/Theta4):
  *   derived: (2 - r) Delta^(r-1), (r - 1) Delta^(r-2)
  *   printed: (2 Theta4 - Theta3/Theta4) Delta^(r-1), (Theta3 - Theta4/Theta4) Delta^(r-2).
  * They depend on the gains alone, so the state keeps them (two pow calls per joint
@@ -165,14 +166,14 @@ int ft_ftnsm_step(const ft_ftnsm_gains *g, const ft_ftnsm_options *o, const ft_l
     double row[FTNSM_ROW], b0[FT_NDOF], W[FT_LAW_SCRATCH_ROWS * FT_NDOF], dxc[2];
     ft_int codes[FT_FTNSM_NOPT];
     ft_law_in law;
-    /* what the Python law refuses, before anything is touched: a discretization
+    /* what AdaptiveFTNSM refuses, before anything is touched: a discretization
      * outside the enum, and the implicit law with the non-monotone printed u_v */
     if (FT_UNLIKELY(o->discretization != FT_DISCRETIZATION_EXPLICIT) &&
         (o->discretization != FT_DISCRETIZATION_IMPLICIT || o->uv == FT_UV_PRINTED))
         return FT_BAD_OPTION;
     ftnsm_pack(g, o, state, row, codes);
     ft_law_input(loop, in, state->h, b0, &law);
-    /* a zero period gives the explicit law, the implicit law's h -> 0 limit (as in Python) */
+    /* a zero period gives the explicit law, the implicit law's h -> 0 limit (as ft_ftnsm_law does) */
     out->sigma_norm = ft_ftnsm_law(row, codes, &law, out->command, dxc, W);
     if (!ft_finish(loop, out, dxc, 2)) return FT_NONFINITE;
     state->h[0] += loop->period * dxc[0];

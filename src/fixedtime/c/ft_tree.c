@@ -2,14 +2,20 @@
  * the engine's plant families FT_PLANT_TREE and FT_PLANT_TREE_SHARED.
  *
  *   - kinematics: every joint frame in its parent's frame at q;
- *   - the bias C(q, dq) dq + G(q) by recursive Newton-Euler (RNEA) at zero
- *     acceleration, gravity as a base acceleration;
- *   - the mass matrix by the composite-rigid-body algorithm (CRBA);
- *   - the forward dynamics by a Cholesky solve of M ddq = tau - bias;
- *   - the Coriolis matrix from world-frame Jacobians.
- *
- * The operations are those of fixedtime._kernels.tree and tree_coriolis, in
- * their order. */
+ *   - the bias C(q, dq) dq + G(q) by the recursive Newton-Euler algorithm (RNEA,
+ *     Featherstone, "Rigid Body Dynamics Algorithms", 2008, Sec. 5.3) at zero
+ *     acceleration, gravity as a fictitious base acceleration: Pinocchio's
+ *     rnea(model, data, q, dq, 0);
+ *   - the mass matrix by the composite-rigid-body algorithm (CRBA, Featherstone
+ *     Sec. 6.2), plus the armature on the diagonal: Pinocchio's crba with the
+ *     model's armature;
+ *   - the forward dynamics by a Cholesky solve of M ddq = tau - bias (what
+ *     Pinocchio's aba gives, by another algorithm);
+ *   - the Coriolis matrix from world-frame Jacobians, the C of Pinocchio's
+ *     computeCoriolisMatrix (C dq = the RNEA's velocity terms, dM/dt - 2 C
+ *     skew-symmetric).
+ * tests/plants/test_tree.py and test_tree_coriolis.py check each against
+ * Pinocchio. */
 #include <math.h>
 #include <stddef.h>
 

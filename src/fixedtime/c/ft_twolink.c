@@ -1,6 +1,9 @@
-/* The paper's two-link arm: M, C, G (ft_twolink.h) and the engine's plant
- * family FT_PLANT_TWOLINK. The operations are those of
- * fixedtime.plants._compiled.twolink_mcg, in its order. */
+/* The paper's two-link arm (Section 4, (25)): M, C, G (ft_twolink.h) and the
+ * engine's plant family FT_PLANT_TWOLINK. M is the printed mass matrix with
+ * J1, J2 on its diagonal, G the printed gravity (angles from the horizontal),
+ * and C the Christoffel matrix [[h dq2, h (dq1 + dq2)], [-h dq1, 0]],
+ * h = -m2 l1 l2 sin q2, which gives the printed Z's product: C dq = Z dq
+ * (docs/paper-notes.md, "The plant"). */
 #include <math.h>
 
 #include "ft_engine.h"
