@@ -170,9 +170,9 @@ def test_process_pool_chunks_equal_in_process_bit_for_bit():
 
 
 def test_fork_process_pool_after_an_in_process_batch_works():
-    # The in-process batch starts Numba's threading layer (GNU OpenMP here); a
-    # forked worker that touched it again would be aborted by libgomp. Chunks on an
-    # executor therefore run the serial kernel, which this checks with "fork".
+    # The in-process batch may run on a pool of threads (fixedtime.set_threads); a
+    # forked worker copies the process without them. A chunk on an executor runs the
+    # engine on one thread, which this checks with "fork" after an in-process batch.
     c, kw = _chunk_case()
     ref = ft.simulate_batch(S.plant, c, S.reference, **kw)
     with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as ex:

@@ -12,8 +12,8 @@ from sigterm_helpers import env
 
 import fixedtime
 
-#: the engine (compiled kernels or the C extension) and every numerical module
-HEAVY = ("numba", "numpy", "fixedtime._kernels", "fixedtime._engine", "fixedtime._core", "fixedtime.simulate",
+#: the engine (the C extension) and every numerical module
+HEAVY = ("numpy", "fixedtime._engine", "fixedtime._core", "fixedtime.simulate",
          "fixedtime.controllers", "fixedtime.commands")
 
 
@@ -50,7 +50,7 @@ def test_other_starts_import_the_package_as_before(argv):
 def test_a_version_only_process_still_reaches_the_api():
     code = ("import sys; sys.orig_argv = [sys.executable, '-m', 'fixedtime', '--version']\n"
             "import fixedtime as ft\n"
-            "assert not ft._loaded and 'numba' not in sys.modules\n"
+            "assert not ft._loaded and 'fixedtime._engine' not in sys.modules\n"
             "print(ft.simulate.__name__, ft.RunOptions().dt, ft._loaded)")
     r = subprocess.run([sys.executable, "-c", code], env=env(), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

@@ -60,7 +60,7 @@ def _explore(*flags):
                              *flags], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     url = f"http://127.0.0.1:{port}/"
     try:
-        deadline = time.time() + 900  # a cold Numba cache compiles the loop first (minutes on a busy machine)
+        deadline = time.time() + 900  # generous: the server starts and runs its first simulation (slow on a busy machine)
         page = None
         while time.time() < deadline and proc.poll() is None:
             try:

@@ -78,7 +78,7 @@ def run(settings: ReproduceSettings | None = None, *, executor=None, progress=No
     say = progress or _noop
     t0 = time.perf_counter()
     t_final = settings.t_final
-    say("[1/4] simulating (the first run compiles the kernel, ~25 s when not cached)")
+    say("[1/4] simulating the three scenarios")
     runs = run_all(t_final, say)
     say(f"  timing: {settings.timing_repeats} interleaved repeats; chattering: the FTNSM and ANFTSMC runs at dt/2")
     timing = time_controllers(runs, t_final, settings.timing_repeats)
