@@ -11,7 +11,9 @@ local by the same substitutions or by a ``PRELUDE`` that defines the measured va
 checks that every entry names a block that exists).
 
 Every script in examples/ runs with a short horizon. docs/testing.md must name every test
-file, and no user-visible file may send the reader to the developers' notes.
+file, and no user-visible file may send the reader to the developers' notes. No source file
+or page names a module of the package that does not exist, and every image under docs/ is
+shown by a page.
 """
 
 from __future__ import annotations
@@ -378,3 +380,225 @@ def test_readme_commands_are_exactly_true():
             assert args.out == "fixedtime-results" and args.func.__module__.endswith("commands.reproduce")
         else:
             assert run == ["python", "-m", "pytest", "-q"] and (ROOT / "tests").is_dir()
+
+
+# ---- stale names and images -----------------------------------------------------------------
+PKG = ROOT / "src" / "fixedtime"
+#: a module path of the package: fixedtime.a.b...
+DOTTED = re.compile(r"(?<![\w.])fixedtime(?:\.[A-Za-z_]\w*)+")
+#: a private module path written without the package: _name.attr (in prose only)
+PRIVATE = re.compile(r"(?<![\w./-])(_[a-z]\w*)((?:\.[A-Za-z_]\w*)+)")
+IMAGE_SUFFIXES = {".png", ".svg", ".jpg", ".jpeg", ".gif"}
+#: a last part that makes a dotted name a file name (``_validate.py``, ``fig10_cases_printed.png``)
+FILE_PARTS = {"py", "c", "h", "md", "toml", "json", "csv", "npz", "png", "pdf", "svg", "txt", "so", "html", "db"}
+IMAGE_REF = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)|<img\s[^>]*src=\"([^\"]+)\"")
+
+
+def _hygiene_docs(root):
+    """README.md and every page under docs/ but the benchmark history (a record of the past)."""
+    out = [root / "README.md"] if (root / "README.md").exists() else []
+    return out + [p for p in sorted((root / "docs").rglob("*.md")) if p.name != "benchmark-history.md"]
+
+
+def _top_names(path: Path) -> set:
+    """The names a Python module defines at its top level (def, class, assignment, import,
+    ``__all__``), looking inside if/try blocks but not into functions or classes."""
+    import ast
+
+    names = set()
+
+    def walk(body):
+        for node in body:
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                names.add(node.name)
+                continue
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names.update((a.asname or a.name).split(".")[0] for a in node.names)
+            elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.AugAssign)):
+                targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+                names.update(n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name))
+                if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets) and node.value is not None:
+                    names.update(e.value for e in getattr(node.value, "elts", []) if isinstance(e, ast.Constant))
+            for field in ("body", "orelse", "finalbody", "handlers"):
+                walk(getattr(node, field, None) or [])
+
+    walk(ast.parse(path.read_text(encoding="utf-8")).body)
+    return names
+
+
+def _compiled_names(pkg: Path) -> dict:
+    """{name of a compiled module of the package: the names it defines}: the modules the root
+    CMakeLists.txt builds, their names read from the built module (None where not built)."""
+    import importlib
+
+    out = {}
+    for name in re.findall(r"Python_add_library\((\w+)", (pkg.parents[1] / "CMakeLists.txt").read_text()):
+        try:
+            out[name] = set(dir(importlib.import_module(f"fixedtime.{name}")))
+        except ImportError:
+            out[name] = None
+    return out
+
+
+def missing_module_path(dotted: str, pkg: Path = PKG, compiled=None) -> str | None:
+    """What of ``fixedtime.a.b...`` does not exist in the source tree ``pkg`` (None: it all
+    does). Each part is a subpackage, a module, a compiled module or, once a module is
+    reached, a name it defines (what follows a name, an attribute of it, is not checked)."""
+    compiled = _compiled_names(pkg) if compiled is None else compiled
+    parts = dotted.split(".")[1:]
+    here = pkg
+    for i, part in enumerate(parts):
+        if (here / part / "__init__.py").is_file():
+            here = here / part
+            continue
+        if (here / f"{part}.py").is_file():
+            rest = parts[i + 1:]
+            if rest and rest[0] not in _top_names(here / f"{part}.py"):
+                return f"{'.'.join(['fixedtime', *parts[:i + 1]])} has no {rest[0]!r}"
+            return None
+        if here == pkg and part in compiled:
+            names, rest = compiled[part], parts[i + 1:]
+            if rest and names is not None and rest[0] not in names:
+                return f"fixedtime.{part} has no {rest[0]!r}"
+            return None
+        if part not in _top_names(here / "__init__.py"):
+            return f"no module or name {'.'.join(['fixedtime', *parts[:i + 1]])}"
+        return None
+    return None
+
+
+def _private_modules(pkg: Path) -> dict:
+    """{_name: [module paths]} of every private module or package of the package (and its
+    compiled modules), for paths written without the package (``_engine.law_eval``)."""
+    out = {}
+    for p in pkg.rglob("_*"):
+        if p.suffix == ".py" and p.stem != "__init__" and not p.stem.startswith("__"):
+            out.setdefault(p.stem, []).append(".".join(("fixedtime", *p.relative_to(pkg).with_suffix("").parts)))
+        elif p.is_dir() and (p / "__init__.py").is_file():
+            out.setdefault(p.name, []).append(".".join(("fixedtime", *p.relative_to(pkg).parts)))
+    for name in _compiled_names(pkg):
+        out.setdefault(name, []).append(f"fixedtime.{name}")
+    return out
+
+
+def _prose(path: Path) -> str:
+    """The comments and strings of a source file (C: /* */ and //; Python: # and string
+    tokens), a page without its code blocks: where a module path is written as words."""
+    text = path.read_text(encoding="utf-8")
+    if path.suffix == ".md":
+        return re.sub(r"^```.*?^```", "", text, flags=re.DOTALL | re.MULTILINE)
+    if path.suffix in (".c", ".h"):
+        return "\n".join(re.findall(r"/\*.*?\*/|//[^\n]*", text, re.DOTALL))
+    if path.suffix == ".py":
+        import io
+        import tokenize
+
+        toks = tokenize.generate_tokens(io.StringIO(text).readline)
+        return "\n".join(t.string for t in toks if t.type in (tokenize.COMMENT, tokenize.STRING))
+    return text
+
+
+def stale_module_paths(root: Path = ROOT) -> list:
+    """Every ``fixedtime.xxx`` path in src/ (C and Python) and in the pages, and every
+    private ``_module.name`` path in their prose, that names no existing module or name."""
+    pkg = root / "src" / "fixedtime"
+    compiled = _compiled_names(pkg)
+    private = _private_modules(pkg)
+    files = [p for p in sorted(pkg.rglob("*")) if p.suffix in (".py", ".c", ".h")] + _hygiene_docs(root)
+    bad = []
+
+    def written(m):
+        """The path as meant: a file name's suffix dropped, a ``name*`` wildcard kept out."""
+        parts = m.group().split(".")
+        if parts[-1] in FILE_PARTS or m.string[m.end():m.end() + 1] == "*":
+            parts = parts[:-1]
+        return ".".join(parts)
+
+    for path in files:
+        rel = path.relative_to(root)
+        for m in DOTTED.finditer(path.read_text(encoding="utf-8")):
+            why = missing_module_path(written(m), pkg, compiled)
+            if why:
+                bad.append(f"{rel}: {m.group()} ({why})")
+        for m in PRIVATE.finditer(_prose(path)):
+            head, tail = m.group(1), written(m)[len(m.group(1)):]
+            if not tail:  # a file name (``_printed.png``)
+                continue
+            if head not in private:
+                bad.append(f"{rel}: {m.group()} (no module {head} in the package)")
+                continue
+            if not any(missing_module_path(base + tail, pkg, compiled) is None for base in private[head]):
+                bad.append(f"{rel}: {m.group()} (no such name in {', '.join(private[head])})")
+    return bad
+
+
+def test_no_text_names_a_module_that_does_not_exist():
+    bad = stale_module_paths()
+    assert not bad, "names of modules or functions that do not exist:\n" + "\n".join(bad)
+
+
+def test_the_stale_name_check_catches_the_names_it_is_for(tmp_path):
+    """Names of the package before its C engine, in a copy of the tree, are found; module
+    paths that exist (a module, a package's attribute, a compiled module's function) are not."""
+    import shutil
+
+    shutil.copytree(PKG, tmp_path / "src" / "fixedtime", ignore=shutil.ignore_patterns("*.so", "__pycache__"))
+    shutil.copy(ROOT / "CMakeLists.txt", tmp_path / "CMakeLists.txt")
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "page.md").write_text(
+        "`fixedtime.simulate`, `fixedtime.RealTimeController.step`, `fixedtime.robots.ROBOT_DEFAULTS`,\n"
+        "`fixedtime._engine.law_eval`, `fixedtime.controllers.ftnsm.kernel_gains`, `_engine.Tick`.\n"
+        "Gone: `fixedtime._kernels.mathops` and `fixedtime.controllers.ctc.ctc_law`.\n", encoding="utf-8")
+    (tmp_path / "docs" / "benchmark-history.md").write_text("fixedtime._kernels.loop, once\n", encoding="utf-8")
+    c = tmp_path / "src" / "fixedtime" / "c" / "ft_stale.c"
+    c.write_text("/* the operations of _kernels.tree and of fixedtime.plants._compiled.nlink_mcg */\n"
+                 "int ft_stale(void) { return 0; }\n", encoding="utf-8")
+    bad = "\n".join(stale_module_paths(tmp_path))
+    for name in ("fixedtime._kernels.mathops", "fixedtime.controllers.ctc.ctc_law", "_kernels.tree",
+                 "fixedtime.plants._compiled.nlink_mcg"):
+        assert name in bad, (name, bad)
+    assert "benchmark-history" not in bad  # history may name what is gone
+    for name in ("fixedtime.simulate", "RealTimeController", "ROBOT_DEFAULTS", "law_eval", "kernel_gains", "Tick"):
+        assert name not in bad, (name, bad)
+
+
+def _image_refs(md: Path):
+    """(target as written, resolved path) of every image or link to an image in ``md``."""
+    for m in IMAGE_REF.finditer(md.read_text(encoding="utf-8")):
+        target = (m.group(1) or m.group(2)).partition("#")[0]
+        if target and not re.match(r"^[a-z]+://", target) and Path(target).suffix.lower() in IMAGE_SUFFIXES:
+            yield target, (md.parent / target).resolve()
+
+
+def image_problems(root: Path = ROOT) -> list:
+    """Images under docs/ that no page (README.md or docs/**/*.md) shows or links to, and
+    image references of those pages that name no file."""
+    pages = [root / "README.md"] + sorted((root / "docs").rglob("*.md"))
+    images = {p.resolve() for p in (root / "docs").rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES}
+    shown, bad = set(), []
+    for page in pages:
+        if not page.exists():
+            continue
+        for target, path in _image_refs(page):
+            if path.is_file():
+                shown.add(path)
+            else:
+                bad.append(f"{page.relative_to(root)}: {target} names no file")
+    bad += [f"{p.relative_to(root.resolve())}: shown or linked by no page" for p in sorted(images - shown)]
+    return bad
+
+
+def test_every_image_is_shown_and_every_image_reference_resolves():
+    bad = image_problems()
+    assert not bad, "\n".join(bad)
+
+
+def test_the_image_check_catches_an_orphan_and_a_broken_reference(tmp_path):
+    (tmp_path / "docs" / "img").mkdir(parents=True)
+    for name in ("shown.png", "linked.png", "orphan.png"):
+        (tmp_path / "docs" / "img" / name).write_bytes(b"\x89PNG\r\n\x1a\n")
+    (tmp_path / "README.md").write_text("![a figure](docs/img/shown.png)\n", encoding="utf-8")
+    (tmp_path / "docs" / "page.md").write_text("[the other](img/linked.png), ![gone](img/missing.png)\n",
+                                               encoding="utf-8")
+    bad = image_problems(tmp_path)
+    assert bad == ["docs/page.md: img/missing.png names no file", "docs/img/orphan.png: shown or linked by no page"]
