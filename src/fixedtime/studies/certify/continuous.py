@@ -38,7 +38,8 @@ STATUSES = ("settled", "not_settled", "diverged", "min_step", "max_steps", "nonf
 NORMS = ("2", "max")
 
 
-def _kernels():
+def _integrator():
+    """The engine's Dormand-Prince integrator (fixedtime._dopri), imported on first use."""
     from ... import _dopri
 
     return _dopri
@@ -138,7 +139,7 @@ def aggregate(verdicts):
 
 def _run_starts(code, p, ip, w_size, X0, nb, t_final, tol, rtol, atol, h_min, h_max, max_steps, bound):
     """Integrate each row of X0; returns the raw per-start arrays."""
-    K = _kernels()
+    K = _integrator()
     m = X0.shape[0]
     out = {k: np.empty(m) for k in ("settle_time", "peak", "min_step", "max_step", "steps", "rejected",
                                     "t_end", "wall")}
@@ -195,7 +196,7 @@ def closed_loop_system(config="ftnsm", theta_switch="norm", norm="2"):
         raise ValueError(f"theta_switch must be 'norm' or 'element', got {theta_switch!r}")
     if norm not in NORMS:
         raise ValueError(f"norm must be one of {list(NORMS)} (of q - q_ref), got {norm!r}")
-    K = _kernels()
+    K = _integrator()
     setup = _paper_setup()
     ctrl = _controller(config, setup.model, theta_switch)
     pcode, pp = setup.plant.kernel_spec()
@@ -258,7 +259,7 @@ def continuous_certificate(e0, de0, *, config="ftnsm", theta_switch="norm", t_fi
     p, ip, size, ctrl, setup = closed_loop_system(config, theta_switch, norm)
     X0 = initial_states(e0, de0, ctrl, setup)
     n = ctrl.n_dof
-    raw = _run_starts(_kernels().SYS_CLOSED_LOOP, p, ip, size, X0, 2 * n, t_final, tol, rtol, atol, h_min, h_max,
+    raw = _run_starts(_integrator().SYS_CLOSED_LOOP, p, ip, size, X0, 2 * n, t_final, tol, rtol, atol, h_min, h_max,
                       max_steps, bound)
     return _result(raw, bound_time, tol, rtol, atol, h_min,
                    {"config": config, "initial_error": np.hypot(np.linalg.norm(e0, axis=1),
@@ -280,7 +281,7 @@ def scalar_fixed_time_certificate(x0, m, *, t_final, tol, bound_time, rtol=CONTI
         raise ValueError(f"m must satisfy 0 < m < 1, got {m!r}")
     t_final, tol, rtol, atol, h_min, h_max, max_steps, bound, bound_time = _settings(
         t_final, tol, rtol, atol, h_min, h_max, max_steps, bound, bound_time)
-    K = _kernels()
+    K = _integrator()
     raw = _run_starts(K.SYS_FIXED_TIME, np.array([m]), np.zeros(1, np.int64), 1, x0[:, None], 1, t_final, tol,
                       rtol, atol, h_min, h_max, max_steps, bound)
     return _result(raw, bound_time, tol, rtol, atol, h_min)
