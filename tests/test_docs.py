@@ -547,7 +547,7 @@ def test_the_stale_name_check_catches_the_names_it_is_for(tmp_path):
     (tmp_path / "docs").mkdir()
     (tmp_path / "docs" / "page.md").write_text(
         "`fixedtime.simulate`, `fixedtime.RealTimeController.step`, `fixedtime.robots.ROBOT_DEFAULTS`,\n"
-        "`fixedtime._engine.law_eval`, `fixedtime.controllers.ftnsm.kernel_gains`, `_engine.Tick`.\n"
+        "`fixedtime._engine.law_eval`, `fixedtime.controllers.ftnsm.switch_exponent`, `_engine.Tick`.\n"
         "Gone: `fixedtime._kernels.mathops` and `fixedtime.controllers.ctc.ctc_law`.\n", encoding="utf-8")
     (tmp_path / "docs" / "benchmark-history.md").write_text("fixedtime._kernels.loop, once\n", encoding="utf-8")
     c = tmp_path / "src" / "fixedtime" / "c" / "ft_stale.c"
@@ -558,7 +558,7 @@ def test_the_stale_name_check_catches_the_names_it_is_for(tmp_path):
                  "fixedtime.plants._compiled.nlink_mcg"):
         assert name in bad, (name, bad)
     assert "benchmark-history" not in bad  # history may name what is gone
-    for name in ("fixedtime.simulate", "RealTimeController", "ROBOT_DEFAULTS", "law_eval", "kernel_gains", "Tick"):
+    for name in ("fixedtime.simulate", "RealTimeController", "ROBOT_DEFAULTS", "law_eval", "switch_exponent", "Tick"):
         assert name not in bad, (name, bad)
 
 

@@ -124,3 +124,38 @@ def test_bad_inputs_are_refused():
     with pytest.raises(ValueError, match="before t0"):
         rt.step(0.5, np.zeros(2), np.zeros(2))
     assert rt.step(1.0, [0.1, 0.2], [0.0, 0.0]).shape == (2,)  # lists are converted (slow path)
+
+
+def test_step_writes_into_out_on_the_fast_and_the_slow_path():
+    """step(..., out=buf) writes the torque into buf and returns buf, on the fast path
+    and on the slow one (a list, an off-grid time, a block refill), with the torques of
+    a controller stepped without out; a wrong out is refused naming it and what it must be."""
+    c = make_controller("ftnsm", S.model, {})
+    a = ft.RealTimeController(c, S.reference, 1e-3, block=8)
+    b = ft.RealTimeController(c, S.reference, 1e-3, block=8)
+    buf = np.zeros(2)
+    q, dq = S.q0.copy(), np.array([0.1, -0.2])
+    for k in range(20):  # two refills of the 8-tick block
+        assert b.step(k * 1e-3, q, dq, out=buf) is buf
+        assert np.array_equal(buf, a.step(k * 1e-3, q, dq))
+    assert b.step(0.0205, list(q), list(dq), out=buf) is buf  # converted input, off the grid
+    assert np.array_equal(buf, a.step(0.0205, list(q), list(dq)))
+    assert b.step(0.021, q, dq, None) is not buf  # out=None: the torque view
+    for bad in (np.zeros(3), np.zeros(2, dtype=np.float32), np.zeros(4)[::2], "x"):
+        with pytest.raises(ValueError, match=r"out must be a writable, contiguous float64 array of shape \(2,\)"):
+            b.step(0.03, q, dq, out=bad)
+    with pytest.raises(ValueError, match="out must be"):
+        b.step(0.03, q, dq, out=a.step(0.03, q, dq))  # the read-only view of another controller
+    with pytest.raises(TypeError, match="keyword out= only"):
+        b.step(0.04, q, dq, tau=buf)
+
+
+def test_a_step_with_out_allocates_nothing():
+    c = make_controller("ftnsm", S.model, {})
+    rt = ft.RealTimeController(c, S.reference, 1e-3, block=100000)
+    buf, q, dq = np.zeros(2), S.q0.copy(), np.zeros(2)
+    times = [k * 1e-3 for k in range(2000)]
+    step = rt.step
+    harness = _peak_bytes_over_calls(lambda k: times[k])
+    assert _peak_bytes_over_calls(lambda k: step(times[k], q, dq, out=buf)) <= harness
+    assert buf.any()  # the torque did land in buf

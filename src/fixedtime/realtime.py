@@ -13,7 +13,9 @@ the function the exported C controller runs too) works in place, and the referen
 is evaluated ahead in blocks of ticks on the grid ``t0 + k * period`` (one block
 refill, which allocates, every ``block`` ticks). ``step`` is the engine's own
 method: a call from Python goes straight to C. It returns a read-only view of the
-torque buffer that the next call overwrites: copy it if you keep it.
+torque buffer that the next call overwrites: copy it if you keep it, or pass
+``out=`` an array of your own (float64, length n) that the torque is written into
+and that the call returns.
 
 Ticks must come in increasing time: a time at or before the last tick's is a
 ValueError (the state would otherwise advance twice for one instant).
@@ -205,14 +207,16 @@ class RealTimeController:
             self._R[j] = arr
         self._tick.k_lo = int(k_lo)
 
-    def step(self, t, q, dq):  # replaced per instance by the engine's tick (see __init__)
+    def step(self, t, q, dq, out=None):  # replaced per instance by the engine's tick (see __init__)
         """Torque for the measurement (q, dq) at time t, and advance the state.
 
         t: the tick's time [s], later than the last tick's; q, dq: float64 arrays of
         length n (other numbers and sequences of length n are converted, slower).
-        Returns a read-only view of the torque buffer, overwritten by the next call.
+        Returns a read-only view of the torque buffer, overwritten by the next call;
+        with ``out`` (a writable float64 array of length n) the torque is written
+        into it and ``out`` is returned.
         """
-        return self._tick.step(t, q, dq)
+        return self._tick.step(t, q, dq, out=out)
 
     # the engine's reasons for leaving its fast path (fixedtime/_ext/py_run.c)
     _NEED_REFERENCE, _OFF_GRID, _NONFINITE, _BAD_INPUT, _NOT_LATER = 1, 2, 3, 4, 5

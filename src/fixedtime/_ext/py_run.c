@@ -327,6 +327,9 @@ typedef struct {
      * buffer protocol */
     PyObject *last_q, *last_dq;
     Py_buffer vq, vdq;
+    /* the last out= array of step and its buffer, held as the measurements are */
+    PyObject *last_out;
+    Py_buffer vout;
     double t0, last_t, sigma_norm;
     Py_ssize_t k_lo, block;
 } TickObject;
@@ -345,6 +348,10 @@ static void tick_forget(TickObject *o) {
         PyBuffer_Release(&o->vdq);
         Py_CLEAR(o->last_dq);
     }
+    if (o->last_out) {
+        PyBuffer_Release(&o->vout);
+        Py_CLEAR(o->last_out);
+    }
 }
 
 /* The fallback is the RealTimeController's slow path, a bound method that holds the
@@ -356,6 +363,7 @@ static int Tick_traverse(TickObject *o, visitproc visit, void *arg) {
     Py_VISIT(o->tau_view);
     Py_VISIT(o->last_q);
     Py_VISIT(o->last_dq);
+    Py_VISIT(o->last_out);
     return 0;
 }
 
@@ -496,36 +504,91 @@ static int tick_run(TickObject *o, double t, const double *q, const double *dq, 
     return code;
 }
 
-static PyObject *Tick_step(TickObject *o, PyObject *const *args, Py_ssize_t nargs) {
-    PyObject *ot, *oq, *odq;
+/* `out` as the writable float64 vector of n that step(..., out=) copies the torque into
+ * (held between calls like the measurements); 0 with a ValueError naming out */
+static int tick_out(TickObject *o, PyObject *out) {
+    Py_ssize_t n = o->spec.n;
+    if (out == o->last_out) return 1;
+    if (o->last_out) {
+        PyBuffer_Release(&o->vout);
+        Py_CLEAR(o->last_out);
+    }
+    if (PyObject_GetBuffer(out, &o->vout, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) != 0) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_ValueError, "out must be a writable, contiguous float64 array of shape (%zd,), got %.80s",
+                     n, Py_TYPE(out)->tp_name);
+        return 0;
+    }
+    if (o->vout.ndim != 1 || o->vout.shape[0] != n || o->vout.itemsize != 8 || !ft_format_ok(o->vout.format, 'd')) {
+        PyBuffer_Release(&o->vout);
+        PyErr_Format(PyExc_ValueError, "out must be a writable, contiguous float64 array of shape (%zd,)", n);
+        return 0;
+    }
+    Py_INCREF(out);
+    o->last_out = out;
+    return 1;
+}
+
+/* the torque of the tick just run, into out (returned) or as the torque view */
+static PyObject *tick_result(TickObject *o, PyObject *res, PyObject *out) {
+    Py_ssize_t i, n = o->spec.n;
+    if (!res || !out) return res;
+    Py_DECREF(res);
+    for (i = 0; i < n; ++i) ((double *)o->vout.buf)[i] = ((const double *)o->tau.data)[i];
+    Py_INCREF(out);
+    return out;
+}
+
+static PyObject *Tick_step(TickObject *o, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
+    PyObject *ot, *oq, *odq, *out = NULL;
     double t, kf;
     Py_ssize_t k, gi, n = o->spec.n, bn;
     const double *R;
     int code;
+    if (kwnames && PyTuple_GET_SIZE(kwnames) > 0) {
+        if (PyTuple_GET_SIZE(kwnames) != 1 || !PyUnicode_Check(PyTuple_GET_ITEM(kwnames, 0)) ||
+            PyUnicode_CompareWithASCIIString(PyTuple_GET_ITEM(kwnames, 0), "out") != 0) {
+            PyErr_SetString(PyExc_TypeError, "step() takes t, q, dq and the keyword out= only");
+            return NULL;
+        }
+        out = args[nargs];
+    } else if (nargs == 4) {
+        out = args[3];
+        nargs = 3;
+    }
     if (nargs != 3) {
-        PyErr_Format(PyExc_TypeError, "step() takes 3 arguments (t, q, dq), got %zd", nargs);
+        PyErr_Format(PyExc_TypeError, "step() takes 3 arguments (t, q, dq) and out=, got %zd", nargs);
         return NULL;
     }
+    if (out == Py_None) out = NULL;
+    if (out && !tick_out(o, out)) return NULL;
     ot = args[0];
     oq = args[1];
     odq = args[2];
-    if (!PyFloat_CheckExact(ot)) return tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT);
+    if (!PyFloat_CheckExact(ot)) return tick_result(o, tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT), out);
     t = PyFloat_AS_DOUBLE(ot);
-    if (!isfinite(t)) return tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT);
-    if (!(t > o->last_t)) return tick_fallback(o, ot, oq, odq, TICK_NOT_LATER);
+    if (!isfinite(t)) return tick_result(o, tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT), out);
+    if (!(t > o->last_t)) return tick_result(o, tick_fallback(o, ot, oq, odq, TICK_NOT_LATER), out);
     kf = floor((t - o->t0) / o->spec.period + 0.5);
     if (!(fabs(t - (o->t0 + kf * o->spec.period)) <= 1e-6 * o->spec.period) || kf > 9.0e15)
-        return tick_fallback(o, ot, oq, odq, TICK_OFF_GRID);
+        return tick_result(o, tick_fallback(o, ot, oq, odq, TICK_OFF_GRID), out);
     k = (Py_ssize_t)kf;
     gi = k - o->k_lo;
-    if (gi < 0 || gi >= o->block) return tick_fallback(o, ot, oq, odq, TICK_NEED_REFERENCE);
+    if (gi < 0 || gi >= o->block) return tick_result(o, tick_fallback(o, ot, oq, odq, TICK_NEED_REFERENCE), out);
     if (oq == odq || !tick_vector(oq, n, &o->last_q, &o->vq) || !tick_vector(odq, n, &o->last_dq, &o->vdq))
-        return tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT);
+        return tick_result(o, tick_fallback(o, ot, oq, odq, TICK_BAD_INPUT), out);
     R = (const double *)o->ref.data;
     bn = o->block * n;
     code = tick_run(o, t, (const double *)o->vq.buf, (const double *)o->vdq.buf, R + gi * n, R + bn + gi * n,
                     R + 2 * bn + gi * n);
-    if (code != FT_TICK_OK) return tick_fallback(o, ot, oq, odq, code);
+    if (code != FT_TICK_OK) return tick_result(o, tick_fallback(o, ot, oq, odq, code), out);
+    if (out) {
+        double *dst = (double *)o->vout.buf;
+        const double *src = (const double *)o->tau.data;
+        for (k = 0; k < n; ++k) dst[k] = src[k];
+        Py_INCREF(out);
+        return out;
+    }
     Py_INCREF(o->tau_view);
     return o->tau_view;
 }
@@ -604,7 +667,8 @@ static PyObject *Tick_reset(TickObject *o, PyObject *unused) {
 }
 
 static PyMethodDef Tick_methods[] = {
-    {"step", (PyCFunction)(void (*)(void))Tick_step, METH_FASTCALL, "step(t, q, dq) -> tau (see RealTimeController.step)"},
+    {"step", (PyCFunction)(void (*)(void))Tick_step, METH_FASTCALL | METH_KEYWORDS,
+     "step(t, q, dq, out=None) -> tau (see RealTimeController.step)"},
     {"row", (PyCFunction)Tick_row, METH_VARARGS, "row(t, q, dq, q_d, dq_d, ddq_d) -> code"},
     {"reset", (PyCFunction)Tick_reset, METH_NOARGS, "forget the last tick's time and sigma"},
     {NULL, NULL, 0, NULL}};
