@@ -201,7 +201,7 @@ def floor_violations(graph, rooms):
 
 def test_imports_follow_the_floors_of_design_md():
     rooms = design_floors()
-    assert rooms["fixedtime._validate"] == 0 and rooms["fixedtime._engine"] == rooms["fixedtime._core"]
+    assert rooms["fixedtime._validate"] == 0 and rooms["fixedtime._engine"] == rooms["fixedtime._extension"]
     assert rooms["fixedtime.studies.tuning"] == rooms["fixedtime.studies.bench"]
     graph = import_graph()
     assert not floor_violations(graph, rooms), "\n".join(floor_violations(graph, rooms))
@@ -229,3 +229,36 @@ def test_the_floor_check_finds_what_it_checks():
     text = text.replace("`commands/` |", "`commands/`, `_validate.py` |", 1)
     assert design_floors(text)["fixedtime._validate"] == 9
     assert floor_violations(import_graph(), design_floors(text))
+
+
+def test_the_extension_has_one_door():
+    """The compiled extension is imported by one module of the package,
+    fixedtime._extension, at its top; every other module reaches the engine through
+    that module (``_extension.engine``), also at its top: no import of the engine is
+    left inside a function (what a JIT-compiled core once needed)."""
+    import ast
+    from pathlib import Path
+
+    pkg = Path(ft.__file__).resolve().parent
+    direct, inside = [], []
+    for path in sorted(pkg.rglob("*.py")):
+        rel = path.relative_to(pkg).as_posix()
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        top = set(map(id, tree.body))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                names = {a.name for a in node.names}
+                mod = node.module or ""
+                engine = ("_engine" in names and mod in ("", "fixedtime")) or mod.endswith("_engine")
+                door = mod.endswith("_extension") or (mod in ("", "fixedtime") and "_extension" in names)
+                if engine and rel != "_extension.py":
+                    direct.append(f"{rel}:{node.lineno}")
+                if (engine or door) and id(node) not in top:
+                    inside.append(f"{rel}:{node.lineno}")
+            elif isinstance(node, ast.Import) and any(a.name == "fixedtime._engine" for a in node.names):
+                direct.append(f"{rel}:{node.lineno}")
+    assert direct == [], direct
+    # the thread settings are read lazily by the package's entry and the workers (their
+    # import is cheap: the door is loaded with the API); the engine itself never is
+    allowed = {"__init__.py", "_workers.py", "studies/certify/chunks.py"}
+    assert [x for x in inside if x.split(":")[0] not in allowed] == [], inside

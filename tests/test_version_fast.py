@@ -13,7 +13,7 @@ from sigterm_helpers import env
 import fixedtime
 
 #: the engine (the C extension) and every numerical module
-HEAVY = ("numpy", "fixedtime._engine", "fixedtime._core", "fixedtime.simulate",
+HEAVY = ("numpy", "fixedtime._engine", "fixedtime._extension", "fixedtime.simulate",
          "fixedtime.controllers", "fixedtime.commands")
 
 

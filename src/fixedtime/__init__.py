@@ -46,7 +46,7 @@ def _import_api():
     from .simulate import simulate
     from .status import Status
     from .realtime import RealTimeController
-    from ._core import get_threads, set_threads
+    from ._extension import get_threads, set_threads
     globals().update({k: v for k, v in locals().items() if not k.startswith("__")})
 
 

@@ -36,8 +36,8 @@ points). Their layouts are documented in ``ft_dopri.h``:
 from __future__ import annotations
 
 import numpy as np
+from ._extension import engine as _engine
 
-from . import _engine
 
 if not hasattr(_engine, "dopri_integrate"):  # an extension built before the integrator's bindings
     raise ImportError("fixedtime._engine has no dopri_integrate: the compiled extension is older than the "

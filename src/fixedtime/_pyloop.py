@@ -36,6 +36,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from ._extension import engine as _engine
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -124,7 +125,6 @@ def _advance(n, nx, hold, tick, period, dt, q, dq, xc, kq, kdq, kxc, dxc_tick):
 def simulate_python(plant, controller, setup, q0, dq0, xc0):
     """Run one closed loop of ``plant`` under ``controller`` with the validated
     ``setup`` (from :func:`fixedtime.simulate.prepare`); returns a Result."""
-    from . import _engine
     from .results import make_result
 
     n, N, dt, t0 = setup.n, setup.N, setup.dt, setup.t0

@@ -52,7 +52,7 @@ def _die_with_parent(parent_pid: int, threads=None, then=None, then_args=()):
     with contextlib.suppress(ValueError, OSError):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     if threads:
-        from ._core import set_threads
+        from ._extension import set_threads
 
         set_threads(int(threads))
     if then is not None:

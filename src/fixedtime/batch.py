@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _extension
 from ._validate import finite_float, float_array, integer, symmetric_psd
 from .options import RunOptions
 from .results import Result
@@ -196,7 +197,6 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     the same bit for bit whatever the thread count. A chunk an executor runs uses
     one thread.
     """
-    from . import _core
 
     plants = list(plant) if isinstance(plant, (list, tuple)) else None
     ctrls = list(controller) if isinstance(controller, (list, tuple)) else None
@@ -206,7 +206,7 @@ def simulate_batch(plant, controller, reference, *, q0, dq0=None, disturbance=No
     if isinstance(options, RunOptions):
         run_opts, options = options, None
     check_executor(executor)
-    threads = _core.get_threads() if threads is None else integer("threads", threads, minimum=1)
+    threads = _extension.get_threads() if threads is None else integer("threads", threads, minimum=1)
     save_every = integer("save_every", save_every)
     n = getattr(p_tmpl, "n_dof", "n")
     Q0 = float_array("q0", q0, f"(B, {n}) (one initial position per run and joint)")
@@ -399,7 +399,6 @@ def _check_gains(tmpl, CG):
 def _run_chunk(job, arrays):
     """Run one chunk of a batch (top level, so process pools can pickle it): on
     ``job["threads"]`` threads (one for a chunk an executor runs)."""
-    from . import _core
 
     setup = job["setup"]
     n, nx, N = job["n"], job["nx"], setup.N
@@ -407,7 +406,7 @@ def _run_chunk(job, arrays):
     K = job["tols"].size
     se = job["save_every"]
     S = N // se + 1 if se > 0 else 0
-    out = dict(metrics=np.zeros((B, _core.metric_size(n, K))), status=np.zeros(B, dtype=np.int64),
+    out = dict(metrics=np.zeros((B, _extension.metric_size(n, K))), status=np.zeros(B, dtype=np.int64),
                klast=np.zeros(B, dtype=np.int64))
     if se > 0:
         out.update(q=np.zeros((B, S, n)), dq=np.zeros((B, S, n)), tau=np.zeros((B, S, n)),
@@ -418,9 +417,9 @@ def _run_chunk(job, arrays):
         + tuple(np.ascontiguousarray(arrays[k], dtype=f64) for k in ("Q0", "DQ0")) \
         + (np.ascontiguousarray(arrays["XC0"] if nx else np.zeros((B, 1)), dtype=f64),
            np.ascontiguousarray(arrays["seeds"], dtype=np.int64))
-    settings = _core.run_settings(setup, save_every=se, metrics=True, window=(job["w0"], job["w1"]),
+    settings = _extension.run_settings(setup, save_every=se, metrics=True, window=(job["w0"], job["w1"]),
                                   tols=job["tols"], sigma_band=job["sigma_band"])
-    _core.run_rows((job["pcode"], job["mcode"], job["ccode"]), n, nx, rows, _core.grid_of(setup), settings, out,
+    _extension.run_rows((job["pcode"], job["mcode"], job["ccode"]), n, nx, rows, _extension.grid_of(setup), settings, out,
                    threads=job.get("threads", 1))
     res = dict(OM=out["metrics"], status=out["status"], klast=out["klast"])
     if se > 0:

@@ -39,6 +39,7 @@ from ._validate import finite_float, integer, vector
 from .controllers.base import ControllerBase
 from .options import ANTI_WINDUP, resolve
 from .references import Reference
+from ._extension import engine as _engine
 
 _ANTI_WINDUP = ANTI_WINDUP
 #: The run options a live controller uses; the others belong to the simulated plant
@@ -117,8 +118,6 @@ class RealTimeController:
         self.n = n
         self.nx = nx = controller.n_state
         self._xc0 = controller.initial_state() if xc0 is None else controller.check_state(xc0, "xc0")
-        from . import _engine
-
         mcode, mp = controller.model.kernel_spec()
         ccode, cg, co = controller.kernel_spec()
         self._mp = np.ascontiguousarray(mp, dtype=np.float64)

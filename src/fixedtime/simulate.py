@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _extension
 from ._limits import check_run_size
 from ._validate import plant_like, vector
 from .controllers.base import ControllerBase
@@ -174,7 +175,6 @@ def simulate(plant, controller, reference, *, q0, dq0=None, disturbance=None, xc
 
 
 def _run_compiled(plant, controller, setup, q0, dq0, xc0):
-    from . import _core
     from .plants.tree import share_tree_model
 
     n, N, nx = setup.n, setup.N, controller.n_state
@@ -190,12 +190,13 @@ def _run_compiled(plant, controller, setup, q0, dq0, xc0):
     out_sig = np.empty((1, S))
     status = np.zeros(1, dtype=np.int64)
     klast = np.zeros(1, dtype=np.int64)
-    rows = (_core.row(pp), _core.row(mp), _core.row(cg), _core.row(co, np.int64), _core.row(q0), _core.row(dq0),
-            _core.row(xc0 if nx else np.zeros(1)), np.array([setup.seed], dtype=np.int64))
+    row = _extension.row
+    rows = (row(pp), row(mp), row(cg), row(co, np.int64), row(q0), row(dq0), row(xc0 if nx else np.zeros(1)),
+            np.array([setup.seed], dtype=np.int64))
     outputs = dict(status=status, klast=klast, q=out_q, dq=out_dq, tau=out_tau, xc=out_xc, sig=out_sig)
-    settings = _core.run_settings(setup, save_every=1)
+    settings = _extension.run_settings(setup, save_every=1)
     t_start = time.perf_counter()
-    _core.run_rows((pcode, mcode, ccode), n, nx, rows, _core.grid_of(setup), settings, outputs)
+    _extension.run_rows((pcode, mcode, ccode), n, nx, rows, _extension.grid_of(setup), settings, outputs)
     wall = time.perf_counter() - t_start
     status, klast = int(status[0]), int(klast[0])
     out_q, out_dq, out_tau, out_xc, out_sig = out_q[0], out_dq[0], out_tau[0], out_xc[0], out_sig[0]

@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._extension import engine as _engine
 from .._validate import choice, finite_float, vector
 from ..plants.base import Plant
 from ._space import tie_joints
@@ -264,8 +265,6 @@ class ControllerBase:
             xc = vector("xc", xc, self.n_state)
         else:
             xc = np.zeros(0)
-        from .. import _engine
-
         code, g, o = self.kernel_spec()
         info = law_info(code, n)
         M0 = np.ascontiguousarray(self.model.mass_matrix(q), dtype=np.float64)
@@ -296,8 +295,6 @@ class LawInfo(NamedTuple):
 
 def law_info(code: int, n: int) -> LawInfo:
     """The engine's description of law ``code`` at ``n`` joints."""
-    from .. import _engine
-
     name, nx, names, needs, psize, wsize = _engine.law_info(int(code), int(n))
     return LawInfo(name, nx, tuple(names), bool(needs & 1), bool(needs & 2), psize, wsize)
 
@@ -438,8 +435,6 @@ def _load_user_law(cls):
 
 def _load_user_law_locked(cls):
     import ctypes
-
-    from .. import _engine
 
     known = _USER_LAWS.get(cls.code)
     if known is not None and known[2] is cls:

@@ -52,6 +52,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 from .._validate import finite_float, vector
+from .._extension import engine as _engine
 from ..plants import TwoLinkArm
 from ._space import Param, SearchSpace
 from .base import ControllerBase, _gain_array
@@ -297,8 +298,6 @@ class AdaptiveFTNSM(ControllerBase):
     # --- analysis helpers (Python) ------------------------------------------
     def sliding_variable(self, q, dq, q_ref, dq_ref):
         """sigma of (12) (or the chosen Remark 2 variable) at one state."""
-        from .. import _engine
-
         W = self._scratch(q, dq, q_ref, dq_ref)
         _engine.ftnsm_surface(self._gains_array(), self._option_codes(), W)
         return W[2].copy()
@@ -306,8 +305,6 @@ class AdaptiveFTNSM(ControllerBase):
     def sliding_derivative(self, q, dq, ddq, q_ref, dq_ref, ddq_ref):
         """Analytic sigma_dot of (16) given the actual acceleration ``ddq``:
         z2_dot + chi_dot S + chi S_dot."""
-        from .. import _engine
-
         W = self._scratch(q, dq, q_ref, dq_ref)
         chi, chid = _engine.ftnsm_surface(self._gains_array(), self._option_codes(), W)
         return np.asarray(ddq, float) - np.asarray(ddq_ref, float) + chid * W[3] + chi * W[4]
@@ -338,8 +335,6 @@ class AdaptiveFTNSM(ControllerBase):
         W[2] = sig
         nsig = float(np.sqrt(sig @ sig))
         phi_norm = switch_exponent(nsig, self.gains.phi1 / self.gains.phi2)
-        from .. import _engine
-
         _engine.ftnsm_implicit_update(g, o, h, nsig, phi_norm, K, W)
         return W[6].copy()
 

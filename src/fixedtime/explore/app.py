@@ -19,6 +19,7 @@ from .. import metrics, paper
 from ..bounds import theorem1_bound
 from ..controllers import registry
 from ..controllers.factory import controller_names
+from .._extension import engine as _engine
 from ..controllers.ftnsm import FTNSMGains
 from ..interop import state_labels
 from .config import CONTROL_PERIODS, N_DOF, ExploreConfig, gains_toml, run_config, to_command
@@ -27,8 +28,6 @@ from .config import CONTROL_PERIODS, N_DOF, ExploreConfig, gains_toml, run_confi
 def n_state_lines(n: int) -> int:
     """Controller-state lines of an ``n``-joint page: the most any registered controller has at
     ``n`` joints (of the built-in ones, ANFTSMC: 3 n), as its law reports it."""
-    from .. import _engine
-
     return max(_engine.law_info(c.load_law(), n)[1] for c in registry.families())
 
 

@@ -24,6 +24,8 @@ Codes:
 
 from __future__ import annotations
 
+from .._extension import engine as _engine
+
 PLANT_TWOLINK = 0
 PLANT_NLINK = 1
 PLANT_TREE = 2
@@ -33,8 +35,6 @@ PLANT_TREE_SHARED = 3
 def mcg(code, params, q, dq, n):
     """M(q), C(q, dq), G(q) of a two-link (code 0) or n-link (code 1) arm, from the engine."""
     import numpy as np
-
-    from .. import _engine
 
     M = np.empty((n, n))
     C = np.empty((n, n))

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._extension import engine as _engine
+
 #: the row layout of ft_tree.h: n and gravity, then TREE_STRIDE values per joint
 TREE_HEADER = 4
 TREE_STRIDE = 28
@@ -100,8 +102,6 @@ class TreeDynamics:
     Each call returns a fresh array; the scratch is allocated once here."""
 
     def __init__(self, params):
-        from .. import _engine
-
         p = np.ascontiguousarray(params, dtype=np.float64)
         n = int(p[0]) if p.size and np.isfinite(p[0]) and 1 <= p[0] <= 4096 else 0
         if n < 1 or p.ndim != 1 or p.size != _engine.tree_param_size(n):
@@ -114,15 +114,11 @@ class TreeDynamics:
         self._L = np.empty((n, n))
 
     def mass_matrix(self, q):
-        from .. import _engine
-
         M = np.empty((self.n_dof, self.n_dof))
         _engine.tree_mass(self.params, np.ascontiguousarray(q, dtype=np.float64), M, self._w)
         return M
 
     def bias(self, q, dq):
-        from .. import _engine
-
         b = np.empty(self.n_dof)
         _engine.tree_bias(self.params, np.ascontiguousarray(q, dtype=np.float64),
                           np.ascontiguousarray(dq, dtype=np.float64), b, self._w)
@@ -135,8 +131,6 @@ class TreeDynamics:
         """C(q, dq): C dq is the Coriolis part of :meth:`bias` and dM/dt - 2 C
         is skew-symmetric (the Christoffel matrix, as Pinocchio's
         ``computeCoriolisMatrix``)."""
-        from .. import _engine
-
         n = self.n_dof
         if not hasattr(self, "_cw"):
             self._cw = np.empty(_engine.tree_coriolis_work_size(n))
@@ -146,8 +140,6 @@ class TreeDynamics:
         return C
 
     def forward_dynamics(self, q, dq, tau):
-        from .. import _engine
-
         out = np.empty(self.n_dof)
         ok = _engine.tree_forward(self.params, np.ascontiguousarray(q, dtype=np.float64),
                                   np.ascontiguousarray(dq, dtype=np.float64), np.ascontiguousarray(tau, dtype=np.float64),

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ... import _extension
+from ..._extension import engine as _engine
 from .verdicts import evaluate_targets
 
 CONTROLLERS = ("ctc", "anftsmc", "ftnsm")
@@ -95,11 +97,10 @@ def _child_json(code, args, env, timeout):
 
 def machine() -> dict:
     """CPU model, logical CPUs, the batch thread count and the software versions."""
-    from ... import _core, _engine
     from ..._report import machine_info
 
     m = machine_info()
-    return {"cpu": m["cpu"], "cpus": m["cpus"], "threads": _core.get_threads(), "python": m["python"],
+    return {"cpu": m["cpu"], "cpus": m["cpus"], "threads": _extension.get_threads(), "python": m["python"],
             "compiler": getattr(_engine, "COMPILER", "unknown"), "numpy": m["numpy"], "platform": m["platform"],
             "load_average_at_start": m["load_average"]}
 
@@ -151,7 +152,6 @@ def bench_single(t_final=30.0, repeats=5, py_t_final=1.0, log=print) -> dict:
 
 def bench_batch(sizes=(100, 1000, 10000), sample_steps=1_000_000, controller="ftnsm", log=print) -> dict:
     """ns per sample-step of simulate_batch (metrics mode) on 1 thread and on all."""
-    from ... import _core
     from ...batch import simulate_batch
     from ...controllers.factory import make_controller
     from ...paper import paper_case
@@ -159,7 +159,7 @@ def bench_batch(sizes=(100, 1000, 10000), sample_steps=1_000_000, controller="ft
     s = paper_case(1)
     c = make_controller(controller, s.model, {})
     rng = np.random.default_rng(5)
-    threads = sorted({1, _core.available_cpus()})
+    threads = sorted({1, _extension.available_cpus()})
     rows = []
     simulate_batch(s.plant, c, s.reference, q0=np.tile(s.q0, (2, 1)), t_final=0.01, window=(0.0, 0.01),
                    disturbance=s.disturbance)  # warm-up
@@ -283,7 +283,6 @@ def bench_robot(robot="panda", t_final=30.0, repeats=3, py_t_final=2.0, batch_ru
     if missing is not None:
         log(f"[bench] {robot}: skipped ({missing})")
         return {"robot": robot, "skipped": missing}
-    from ... import _core, _engine
     from ..._pyloop import simulate_python
     from ...batch import simulate_batch
     from ...controllers.factory import make_controller
@@ -353,7 +352,7 @@ def bench_robot(robot="panda", t_final=30.0, repeats=3, py_t_final=2.0, batch_ru
                    disturbance=c.disturbance)
     rows = []
     bsteps = int(round(batch_t / 1e-3))
-    for nt in sorted({1, _core.available_cpus()}):
+    for nt in sorted({1, _extension.available_cpus()}):
         res = simulate_batch(c.plant, ctrl, c.reference, q0=q0, dq0=dq0, t_final=batch_t,
                              window=(0.0, batch_t), disturbance=c.disturbance, threads=nt)
         us = res.wall_time / (batch_runs * bsteps) * 1e6

@@ -22,7 +22,7 @@ def _run_chunk(spec):
     """Run one chunk (top level, picklable): a dict of arrays comes back."""
     threads = spec.get("threads")
     if threads:
-        from ..._core import set_threads
+        from ..._extension import set_threads
 
         set_threads(int(threads))
     t_start = time.perf_counter()

@@ -1,5 +1,7 @@
-"""The Python side of the C engine (:mod:`fixedtime._engine`): how many threads a
-batch uses, and one batch run split over them.
+"""The one door to the C engine: the only module that imports the compiled extension
+(:mod:`fixedtime._engine`), which the rest of the package reaches as
+``fixedtime._extension.engine``; and the Python side of a batch: how many threads it
+uses, and one batch run split over them.
 
 The engine's closed loop (``src/fixedtime/c/ft_loop.c``) runs rows of a batch with
 the GIL released, on buffers this module allocates; a batch on several threads is
@@ -22,7 +24,10 @@ import numpy as np
 
 from . import _engine
 
-__all__ = ["available_cpus", "get_threads", "set_threads", "run_rows", "metric_size"]
+#: the compiled extension: every other module of the package reaches the engine through this name
+engine = _engine
+
+__all__ = ["engine", "available_cpus", "get_threads", "set_threads", "run_rows", "metric_size"]
 
 _threads: int | None = None
 
