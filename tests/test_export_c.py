@@ -250,9 +250,10 @@ def test_the_library_has_no_mutable_globals_and_calls_only_libm(tmp_path):
     defined = {sym[-1] for sym in syms if sym[-2] in ("T", "D", "R")}
     undefined = {sym[-1] for sym in syms if sym[-2] == "U"} - defined
     libm = {"atan", "exp", "pow", "sqrt", "tanh", "sin", "cos", "sincos", "fabs"}
-    # GCC may turn a loop that clears or copies a buffer into these calls; they are part of
-    # every C environment, freestanding ones included
-    compiler = {"memset", "memcpy", "memmove"}
+    # GCC may turn a loop that clears or copies a buffer into these calls, and the step
+    # compares its gains key with memcmp; the four are what GCC requires of every C
+    # environment, freestanding ones included
+    compiler = {"memset", "memcpy", "memmove", "memcmp"}
     assert undefined <= libm | compiler, undefined - libm - compiler
     api = {"ft_ftnsm_init", "ft_ftnsm_step", "ft_anftsmc_init", "ft_anftsmc_step", "ft_ctc_init", "ft_ctc_step",
            "ft_twolink_mcg", "ft_twolink_input"}

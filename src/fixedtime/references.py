@@ -57,12 +57,14 @@ class PaperReference(Reference):
     def evaluate(self, t):
         t = _times(t)
         c = self.CONSTANTS
-        a = c["A"] * np.cos(c["W1"] * t)
-        b = c["A"] * np.cos(c["W2"] * t - c["P2"])
-        da = -c["DA"] * np.sin(c["W1"] * t)
-        db = -c["DB"] * np.sin(c["W2"] * t - c["P2"])
-        dda = -c["DDA"] * np.cos(c["W1"] * t)
-        ddb = -c["DDB"] * np.cos(c["W2"] * t - c["P2"])
+        w1, w2 = c["W1"] * t, c["W2"] * t - c["P2"]
+        cos1, cos2 = np.cos(w1), np.cos(w2)  # each cosine once: q_d and ddq_d share it
+        a = c["A"] * cos1
+        b = c["A"] * cos2
+        da = -c["DA"] * np.sin(w1)
+        db = -c["DB"] * np.sin(w2)
+        dda = -c["DDA"] * cos1
+        ddb = -c["DDB"] * cos2
         q_ref = np.stack([a + b, b - a], axis=-1)
         dq_ref = np.stack([da + db, db - da], axis=-1)
         ddq_ref = np.stack([dda + ddb, ddb - dda], axis=-1)

@@ -1,7 +1,7 @@
 /* fixedtime control laws in C99: the adaptive fixed-time nonsingular sliding-mode
  * controller (FTNSM) and its two baselines (ANFTSMC, computed torque).
  *
- * Dependencies: <math.h> only. No allocation, no global or static state: every
+ * Dependencies: <math.h> and <string.h> (memcmp, memcpy of the step's gains key). No allocation, no global or static state: every
  * function works on the structs the caller passes, so any number of controllers
  * can run side by side and from any thread.
  *

@@ -13,33 +13,20 @@
  * G0[i] + C0[i][0] dq[0] + C0[i][1] dq[1] + ..., when the input carries the matrix C0
  * (C0_given, as ft_twolink_input fills it): the step then equals the simulator's
  * sampled tick bit for bit. Otherwise it is G0[i] + C0dq[i]. */
+#include <string.h> /* memcmp, memcpy: the one header beyond <math.h> of the exported step */
+
 #include "ft.h"
 #include "ft_laws.h"
 #include "ft_math.h"
 
-/* byte copies and comparisons without <string.h> (the engine's files use <math.h> only) */
-static void ft_bytes_copy(void *dst, const void *src, size_t n) {
-    unsigned char *d = (unsigned char *)dst;
-    const unsigned char *s = (const unsigned char *)src;
-    size_t i;
-    for (i = 0; i < n; ++i) d[i] = s[i];
-}
-
-static int ft_bytes_equal(const void *a, const void *b, size_t n) {
-    const unsigned char *x = (const unsigned char *)a, *y = (const unsigned char *)b;
-    size_t i;
-    for (i = 0; i < n; ++i)
-        if (x[i] != y[i]) return 0;
-    return 1;
-}
-
 /* whether the (gains, options) pair differs in any byte from the key the state was
- * prepared with; if so the key takes it (a byte copy takes the padding too, so that
- * an unchanged struct compares equal at the next step) */
+ * prepared with; if so the key takes it (memcpy copies the padding too, so that an
+ * unchanged struct compares equal at the next step). libc's memcmp: a byte loop here
+ * cost about 60 ns a step. */
 static int ft_changed(const void *g, void *key_g, size_t ng, const void *o, void *key_o, size_t no, int *prepared) {
-    if (*prepared && ft_bytes_equal(g, key_g, ng) && ft_bytes_equal(o, key_o, no)) return 0;
-    ft_bytes_copy(key_g, g, ng);
-    ft_bytes_copy(key_o, o, no);
+    if (*prepared && memcmp(g, key_g, ng) == 0 && memcmp(o, key_o, no) == 0) return 0;
+    memcpy(key_g, g, ng);
+    memcpy(key_o, o, no);
     *prepared = 1;
     return 1;
 }
