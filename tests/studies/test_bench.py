@@ -132,3 +132,42 @@ def test_c_step_target_is_judged_when_measured_and_left_out_when_skipped():
         row = [r for r in evaluate_targets(res) if "C step" in r["target"]]
         assert len(row) == 1 and row[0]["value"] == pytest.approx(ns / 1e3)
         assert row[0]["limit"] == TARGETS["c_step_median_us"] == 0.2 and row[0]["met"] is met
+
+
+# ---- the ratio lines: their arithmetic, not the speed ------------------------------------------
+def test_paired_ratio_is_the_median_of_the_pairs_ratios():
+    from fixedtime.studies.bench.verdicts import paired_ratio
+
+    # a machine that slows down 2x half-way: the pair by pair ratio stays 1.5, the ratio
+    # of the two series' medians would not
+    num = [15.0, 15.0, 30.0, 30.0, 30.0]
+    den = [10.0, 10.0, 20.0, 20.0, 20.0]
+    r = paired_ratio(num, den)
+    assert r == {"median": 1.5, "min": 1.5, "max": 1.5, "pairs": 5}
+    assert paired_ratio([1.0, 3.0, 2.0, 8.0], [1.0, 1.0, 1.0, 1.0]) == {"median": 2.5, "min": 1.0, "max": 8.0,
+                                                                          "pairs": 4}
+    for bad in (([1.0], [1.0, 2.0]), ([], []), ([1.0], [0.0]), ([1.0], [float("nan")])):
+        with pytest.raises(ValueError):
+            paired_ratio(*bad)
+
+
+def test_evaluate_ratios_judges_each_measured_line_against_its_limit():
+    from fixedtime.studies.bench.verdicts import RATIO_TARGETS, evaluate_ratios
+
+    line = lambda m: {"median": m, "min": m - 0.1, "max": m + 0.1, "pairs": 3}  # noqa: E731
+    rows = evaluate_ratios({"ftnsm_over_ctc_loop": line(1.5), "anftsmc_over_ctc_loop": line(1.81),
+                            "not_a_line": line(0.0)})
+    assert [r["key"] for r in rows] == ["ftnsm_over_ctc_loop", "anftsmc_over_ctc_loop"]
+    assert rows[0]["met"] and not rows[1]["met"]  # 1.5 <= 1.5; 1.81 > 1.8
+    assert rows[1]["limit"] == RATIO_TARGETS["anftsmc_over_ctc_loop"][1] and rows[1]["pairs"] == 3
+
+
+def test_the_report_prints_each_ratio_with_its_spread_and_verdict():
+    from fixedtime.studies.bench.verdicts import evaluate_ratios
+    from fixedtime.studies.bench.write import _ratio_lines
+
+    ratios = {"ftnsm_over_ctc_loop": {"median": 2.4, "min": 2.3, "max": 2.5, "pairs": 7}}
+    text = "\n".join(_ratio_lines({"ratios": ratios, "ratio_targets": evaluate_ratios(ratios)}))
+    assert "| FTNSM loop / CTC loop, 30 s paper run | 2.40 | 2.30 - 2.50 over 7 | <= 1.5 | MISSED |" in text
+    quick = "\n".join(_ratio_lines({"ratios": ratios, "ratio_targets": []}))
+    assert "not judged (--quick)" in quick and "MISSED" not in quick

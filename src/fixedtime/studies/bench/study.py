@@ -10,12 +10,13 @@ import sys
 import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ... import _extension
 from ..._extension import engine as _engine
-from .verdicts import evaluate_targets
+from .verdicts import evaluate_ratios, evaluate_targets, paired_ratio
 
 CONTROLLERS = ("ctc", "anftsmc", "ftnsm")
 
@@ -384,6 +385,102 @@ def run(settings: BenchSettings | None = None, *, executor=None, progress=None) 
     return run_benchmark(quick=settings.quick, log=progress or (lambda msg: None))
 
 
+def _process_seconds(argv, env, timeout=600) -> float:
+    """Wall time of one child process, start to exit (it must succeed)."""
+    t = time.perf_counter()
+    proc = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=timeout)
+    elapsed = time.perf_counter() - t
+    if proc.returncode != 0:
+        raise RuntimeError(f"{argv[:4]} failed: {proc.stderr[-500:]}")
+    return elapsed
+
+
+def bench_ratios(rounds=7, t_final=30.0, batch_sizes=(100, 1000, 10000), batch_sample_steps=300_000,
+                 processes=3, cli_long=300.0, log=print) -> dict:
+    """The ratio lines of RATIO_TARGETS, each side measured right after the other:
+
+    * the three laws' loops and the FTNSM's whole call, round by round (CTC, FTNSM,
+      ANFTSMC in each round): FTNSM/CTC, ANFTSMC/CTC, call/loop pair by pair;
+    * per batch size B, a 1-thread batch in metrics mode (``batch_sample_steps`` sample
+      steps) against a single FTNSM run, per step, alternately: the worst B's median;
+    * ``fixedtime simulate --out`` of ``cli_long`` and of ``t_final`` seconds in new
+      processes, alternately, their difference per ``t_final`` of simulated time against
+      an in-process loop of ``t_final`` right after (the marginal cost of writing and
+      holding a longer result);
+    * a new process to its first result against a bare ``import numpy`` process,
+      alternately."""
+    from ...batch import simulate_batch
+    from ...controllers.factory import make_controller
+    from ...paper import paper_case
+    from ...simulate import simulate
+
+    s = paper_case(1)
+    ctrls = {name: make_controller(name, s.model, {}) for name in CONTROLLERS}
+
+    def run(name, T=t_final):
+        return simulate(s.plant, ctrls[name], s.reference, q0=s.q0, t_final=T, disturbance=s.disturbance)
+
+    for name in CONTROLLERS:
+        run(name)  # warm-up
+    loops = {name: [] for name in CONTROLLERS}
+    calls = []
+    for _ in range(rounds):
+        for name in ("ctc", "ftnsm", "anftsmc"):
+            t = time.perf_counter()
+            r = run(name)
+            if name == "ftnsm":
+                calls.append(time.perf_counter() - t)
+            loops[name].append(r.wall_time)
+    out = {"rounds": rounds, "t_final": t_final, "loops_s": loops, "ftnsm_calls_s": calls,
+           "ftnsm_over_ctc_loop": paired_ratio(loops["ftnsm"], loops["ctc"]),
+           "anftsmc_over_ctc_loop": paired_ratio(loops["anftsmc"], loops["ctc"]),
+           "ftnsm_call_over_loop": paired_ratio(calls, loops["ftnsm"])}
+    log(f"[bench] ratios: FTNSM/CTC loop {out['ftnsm_over_ctc_loop']['median']:.2f}, ANFTSMC/CTC "
+        f"{out['anftsmc_over_ctc_loop']['median']:.2f}, FTNSM call/loop {out['ftnsm_call_over_loop']['median']:.2f}")
+    # batches against single runs, per step, alternately
+    c = ctrls["ftnsm"]
+    rng = np.random.default_rng(5)
+    per_B = {}
+    pairs = max(1, min(rounds, 3))
+    for B in batch_sizes:
+        steps = max(1, int(round(batch_sample_steps / B)))
+        T = steps * 1e-3
+        q0 = s.q0 + rng.uniform(-0.2, 0.2, (B, 2))
+        batch_ns, single_ns = [], []
+        for _ in range(pairs):
+            res = simulate_batch(s.plant, c, s.reference, q0=q0, t_final=T, window=(0.0, T),
+                                 disturbance=s.disturbance, threads=1)
+            batch_ns.append(res.wall_time / (B * steps) * 1e9)
+            r = run("ftnsm")
+            single_ns.append(r.wall_time / round(t_final / 1e-3) * 1e9)
+        per_B[str(B)] = dict(paired_ratio(batch_ns, single_ns), batch_ns=batch_ns, single_ns=single_ns)
+    worst = max(per_B.values(), key=lambda r: r["median"])
+    out["batch_over_single_per_step"] = {k: worst[k] for k in ("median", "min", "max", "pairs")}
+    out["batch_per_B"] = per_B
+    log(f"[bench] ratios: batch per sample-step / single loop per step, worst B {worst['median']:.2f}")
+    # new processes: the CLI's marginal cost, and the first result against importing NumPy
+    env = _child_env()
+    with tempfile.TemporaryDirectory(prefix="fixedtime-bench-cli-") as d:
+        longs, shorts, inproc = [], [], []
+        for _ in range(processes):
+            for T, into in ((cli_long, longs), (t_final, shorts)):
+                into.append(_process_seconds([sys.executable, "-m", "fixedtime", "simulate", "--t-final", f"{T:g}",
+                                              "--out", str(Path(d) / "run.npz")], env))
+            inproc.append(run("ftnsm").wall_time)
+        marginal = [(a - b) / ((cli_long - t_final) / t_final) for a, b in zip(longs, shorts)]
+        out["cli_marginal_over_loop"] = paired_ratio(marginal, inproc)
+        out["cli"] = {"long_s": longs, "short_s": shorts, "long_t_final": cli_long}
+        numpy_s, first_s = [], []
+        for _ in range(processes):
+            numpy_s.append(_process_seconds([sys.executable, "-c", "import numpy"], env))
+            first_s.append(_process_seconds([sys.executable, "-c", _CHILD_FIRST, "paper"], env))
+        out["first_result_over_numpy_import"] = paired_ratio(first_s, numpy_s)
+        out["processes"] = {"numpy_import_s": numpy_s, "first_result_s": first_s}
+    log(f"[bench] ratios: CLI marginal / loop {out['cli_marginal_over_loop']['median']:.2f}, first result / "
+        f"import numpy {out['first_result_over_numpy_import']['median']:.2f}")
+    return out
+
+
 def bench_c_step(reps=301, log=print) -> dict:
     """The exported C step of the paper's FTNSM, timed by its C timing loop
     (:func:`fixedtime.export_c.bench_c`); without a C compiler the entry says so."""
@@ -411,6 +508,8 @@ def run_benchmark(quick=False, log=print) -> dict:
         res["startup"] = bench_startup(cold=False, repeats=1, log=log)
         res["robot"] = bench_robot(t_final=0.2, repeats=1, py_t_final=0.02, batch_runs=4, batch_t=0.02,
                                    fd_calls=200, log=log)
+        res["ratios"] = bench_ratios(rounds=2, t_final=0.5, batch_sizes=(10, 100), batch_sample_steps=2_000,
+                                     processes=1, cli_long=1.0, log=log)
     else:
         res["single"] = bench_single(log=log)
         res["batch"] = bench_batch(log=log)
@@ -418,9 +517,15 @@ def run_benchmark(quick=False, log=print) -> dict:
         res["realtime"] = bench_realtime(log=log)
         res["startup"] = bench_startup(log=log)
         res["robot"] = bench_robot(log=log)
+        res["ratios"] = bench_ratios(log=log)
     res["c_step"] = bench_c_step(reps=31 if quick else 301, log=log)
+    if res["c_step"].get("median_ns"):
+        # the two medians of this run (each already the median of its own many calls)
+        res["ratios"]["realtime_over_c_step"] = paired_ratio([res["realtime"]["median_us"] * 1e3],
+                                                             [res["c_step"]["median_ns"]])
     # a smoke test is not a measurement: its shrunk sizes are never judged against the targets
     res["targets"] = [] if quick else evaluate_targets(res)
+    res["ratio_targets"] = [] if quick else evaluate_ratios(res["ratios"])
     res["elapsed_s"] = time.perf_counter() - t0
     return res
 

@@ -71,3 +71,48 @@ def evaluate_targets(res) -> list:
     for r in rows:
         r["met"] = bool(r["value"] <= r["limit"]) if r["le"] else bool(r["value"] >= r["limit"])
     return rows
+
+
+#: The ratio lines: each is the median over pairs of (numerator / denominator), the two
+#: sides measured one right after the other (A B A B ...), so that a drift of the
+#: machine's speed cancels; they hold on any machine, where absolute times do not.
+RATIO_TARGETS = {
+    "ftnsm_over_ctc_loop": ("FTNSM loop / CTC loop, 30 s paper run", 1.5, True),
+    "anftsmc_over_ctc_loop": ("ANFTSMC loop / CTC loop, 30 s paper run", 1.8, True),
+    "ftnsm_call_over_loop": ("simulate() call / its loop, FTNSM", 1.10, True),
+    "cli_marginal_over_loop": ("`fixedtime simulate` marginal cost of 30 s simulated / the loop, FTNSM", 1.5, True),
+    "batch_over_single_per_step": ("batch per sample-step / single loop per step, 1 thread, worst B", 1.10, True),
+    "realtime_over_c_step": ("real-time step from Python / exported C step, medians", 2.0, True),
+    "first_result_over_numpy_import": ("new process to first result / a bare `import numpy` process", 2.5, True),
+}
+
+
+def paired_ratio(numerators, denominators) -> dict:
+    """The ratio of two interleaved series, pair by pair: pair i is
+    numerators[i] / denominators[i] (measured one right after the other); returns the
+    median over the pairs with their min and max. Pairs whose denominator is not
+    positive are an error, as are series of different lengths or no pair at all."""
+    num, den = [float(x) for x in numerators], [float(x) for x in denominators]
+    if len(num) != len(den) or not num:
+        raise ValueError(f"paired_ratio needs two series of one length >= 1, got {len(num)} and {len(den)}")
+    if any(not d > 0 for d in den):
+        raise ValueError(f"paired_ratio: every denominator must be > 0, got {den}")
+    ratios = sorted(n / d for n, d in zip(num, den))
+    k = len(ratios)
+    median = ratios[k // 2] if k % 2 else 0.5 * (ratios[k // 2 - 1] + ratios[k // 2])
+    return {"median": median, "min": ratios[0], "max": ratios[-1], "pairs": k}
+
+
+def evaluate_ratios(ratios: dict) -> list:
+    """One row per measured ratio line of :data:`RATIO_TARGETS`: its median over the
+    pairs, its spread, the limit and whether it is met."""
+    rows = []
+    for key, (label, limit, le) in RATIO_TARGETS.items():
+        r = ratios.get(key)
+        if r is None:
+            continue
+        value = r["median"]
+        rows.append({"key": key, "target": label, "value": value, "min": r["min"], "max": r["max"],
+                     "pairs": r["pairs"], "limit": limit, "le": le,
+                     "met": bool(value <= limit) if le else bool(value >= limit)})
+    return rows

@@ -41,6 +41,28 @@ def _robot_lines(rb):
             md_table(["measurement", "time", "per step", "ratio"], rows), ""]
 
 
+def _ratio_lines(res):
+    """The ratio lines: each the median of its pairs (both sides measured one right
+    after the other), with their spread; judged where the run is a measurement."""
+    ratios = res.get("ratios")
+    if not ratios:
+        return []
+    from .verdicts import RATIO_TARGETS
+
+    judged = {r["key"]: r for r in res.get("ratio_targets", [])}
+    rows = []
+    for key, (label, limit, le) in RATIO_TARGETS.items():
+        r = ratios.get(key)
+        if r is None:
+            continue
+        verdict = ("met" if judged[key]["met"] else "MISSED") if key in judged else "not judged (--quick)"
+        rows.append([label, f"{r['median']:.2f}", f"{r['min']:.2f} - {r['max']:.2f} over {r['pairs']}",
+                     f"{'<=' if le else '>='} {limit:g}", verdict])
+    return ["", "Ratios, each side measured right after the other (A B A B ...), the median of the pairs' ratios "
+                "(they hold on any machine; the absolute lines above move with its load):", "",
+            md_table(["ratio", "median", "pairs' range", "target", ""], rows)]
+
+
 def _value(r):
     return f"{r['value']:.0f}" if r["value"] >= 100 else f"{r['value']:.2f}"
 
@@ -97,6 +119,7 @@ def format_report(res) -> str:
               md_table(["target", "measured", "limit", ""],
                        [[r["target"], f"{_value(r)} {r['unit']}", f"{'<=' if r['le'] else '>='} {r['limit']:g} {r['unit']}",
                          "met" if r["met"] else "MISSED"] for r in res["targets"]])]
+    lines += _ratio_lines(res)
     lines += ["", f"Benchmark took {res['elapsed_s']:.0f} s."]
     return "\n".join(lines)
 
