@@ -284,3 +284,29 @@ def test_settings_that_fail_on_the_paper_gains_stop_the_study_instead_of_penalis
     with pytest.raises(ValueError, match="fails on the paper's gains, so every trial would: window holds no sample"):
         tuning.tune("ctc", trials=5, out=tmp_path, spec=TINY, progress=None)
     assert len(calls) == 1  # the first trial (the paper's gains) stopped it
+
+
+def test_the_verdict_never_says_lower_error_for_the_higher_one():
+    """Tuned FTNSM within the limits against a controller whose lower error breaks one:
+    FTNSM wins on the limits, and the line says the other's error is the lower one (it
+    said '0.536x lower error' of FTNSM's higher error)."""
+    from types import SimpleNamespace
+
+    from fixedtime.studies.tuning.compare import _summary
+    from fixedtime.studies.tuning.objective import Limits
+
+    def ev(rms, feasible):
+        return SimpleNamespace(worst_rms=rms, feasible=feasible, status=np.array(["ok"]), peak=np.array([1.0]),
+                               tv=np.array([1.0]), size=1)
+
+    spec = SimpleNamespace(limits=Limits(), ensemble_size=1, seed=0, q0_spread=0.1, param_spread=0.1, t_final=1.0,
+                           dt=1e-3, transient=0.5)
+    rows = {("ftnsm", k): {"heldout": ev(1.196e-3, True), "case1": ev(1e-3, True)} for k in ("tuned", "paper")}
+    rows.update({("anftsmc", k): {"heldout": ev(6.407e-4, False), "case1": ev(2e-3, False)} for k in ("tuned", "paper")})
+    metas = {c: {"n_complete": 1} for c in ("ftnsm", "anftsmc")}
+    text = _summary(rows, ["ftnsm", "anftsmc"], spec, None, metas, "")
+    held = next(line for line in text.splitlines() if line.startswith("- On the held-out"))
+    assert "FTNSM beats ANFTSMC within the limits" in held and "lower error)" not in held
+    assert "1.87x ANFTSMC's" in held and "only by breaking the limit" in held
+    case1 = next(line for line in text.splitlines() if line.startswith("- On the paper case 1"))
+    assert "2x lower error" in case1  # FTNSM's 1e-3 against 2e-3: really lower

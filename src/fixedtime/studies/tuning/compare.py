@@ -157,9 +157,14 @@ def _summary(rows, found, spec, held, metas, table):
                              f"FTNSM does **not** beat {c.upper()} ({a.worst_rms:.3e} vs {b.worst_rms:.3e} rad).")
                     continue
                 if a.feasible and not b.feasible:
+                    if a.worst_rms <= b.worst_rms:
+                        how = f"{b.worst_rms / a.worst_rms:.3g}x lower error"
+                    else:  # the other's lower error is bought by breaking the limit
+                        how = (f"FTNSM's error is {a.worst_rms / b.worst_rms:.3g}x {c.upper()}'s, which gets its lower "
+                               "error only by breaking the limit")
                     L.append(f"- On the {what}, tuned {c.upper()} breaks a limit while tuned FTNSM does not: "
-                             f"FTNSM beats {c.upper()} ({a.worst_rms:.3e} vs {b.worst_rms:.3e} rad, "
-                             f"{b.worst_rms / a.worst_rms:.3g}x lower error).")
+                             f"FTNSM beats {c.upper()} within the limits ({a.worst_rms:.3e} vs {b.worst_rms:.3e} rad, "
+                             f"{how}).")
                     continue
                 ra, rb = a.worst_rms, b.worst_rms
                 if 1.0 / ON_PAR < rb / ra < ON_PAR:
