@@ -16,20 +16,10 @@ pin = pytest.importorskip("pinocchio", reason="needs the robots extra: pip insta
 
 import fixedtime.plants.pinocchio as P  # noqa: E402
 from fixedtime.plants import PinocchioRobot  # noqa: E402
+from test_robot_files import _URDF as _ARM, GOOD as _GOOD  # noqa: E402
 
-_URDF = """<?xml version="1.0"?>
-<robot name="two">
-  <link name="base"/>
-  <link name="l1"><inertial><origin xyz="0 0 0.15"/><mass value="{m1}"/>
-    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.01"/></inertial></link>
-  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="1.5"/>
-    <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
-  <joint name="yaw" type="revolute"><parent link="base"/><child link="l1"/>
-    <origin xyz="0 0 0.05"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="40" velocity="5"/></joint>
-  <joint name="shoulder" type="revolute"><parent link="l1"/><child link="l2"/>
-    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="30" velocity="5"/></joint>
-</robot>
-"""
+# the two-joint arm of the URDF checks, its first link's mass left to each test
+_URDF = _ARM.format(**dict(_GOOD, mass1="{m1}"))
 
 
 @pytest.fixture

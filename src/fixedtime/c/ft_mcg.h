@@ -40,4 +40,18 @@ static inline void ft_mcg_bias(int n, const double *dq, const double *C0, const 
     }
 }
 
+/* gravity_coriolis of these families: G0 and C0 as their bias just left them in the
+ * scratch (FT_MCG_G, FT_MCG_C), each where its pointer is not NULL */
+static inline void ft_mcg_gravity_coriolis(const double *p, int n, const double *q, const double *dq, double *G0,
+                                           double *C0, double *ws) {
+    int i;
+    (void)p;
+    (void)q;
+    (void)dq;
+    if (G0)
+        for (i = 0; i < n; ++i) G0[i] = FT_MCG_G(ws, n)[i];
+    if (C0)
+        for (i = 0; i < n * n; ++i) C0[i] = FT_MCG_C(ws, n)[i];
+}
+
 #endif /* FIXEDTIME_FT_MCG_H */

@@ -97,19 +97,6 @@ static void nlink_bias(const double *p, int n, const double *q, const double *dq
     ft_mcg_bias(n, dq, C0, G0, b0);
 }
 
-/* G0 and C0 as the bias just above left them in the scratch (FT_MCG_G, FT_MCG_C) */
-static void nlink_gravity_coriolis(const double *p, int n, const double *q, const double *dq, double *G0, double *C0,
-                              double *ws) {
-    int i;
-    (void)p;
-    (void)q;
-    (void)dq;
-    if (G0)
-        for (i = 0; i < n; ++i) G0[i] = FT_MCG_G(ws, n)[i];
-    if (C0)
-        for (i = 0; i < n * n; ++i) C0[i] = FT_MCG_C(ws, n)[i];
-}
-
 static long nlink_param_size(int n, int as_model) {
     (void)as_model;
     return n >= 1 ? (long)FT_NLINK_PARAMS(n) : -1;
@@ -119,4 +106,4 @@ static long nlink_param_size(int n, int as_model) {
 static int nlink_check_params(const double *p, int n) { return p[FT_NLINK_N] == (double)n; }
 
 const ft_plant_family ft_plant_nlink = {"nlink", FT_PLANT_NLINK, nlink_accel, nlink_bias, ft_mcg_work_size,
-                                        nlink_param_size, nlink_check_params, nlink_gravity_coriolis};
+                                        nlink_param_size, nlink_check_params, ft_mcg_gravity_coriolis};

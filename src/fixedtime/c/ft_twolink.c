@@ -145,19 +145,6 @@ static void twolink_bias(const double *p, int n, const double *q, const double *
 }
 
 
-/* G0 and C0 as the bias just above left them in the scratch (FT_MCG_G, FT_MCG_C) */
-static void twolink_gravity_coriolis(const double *p, int n, const double *q, const double *dq, double *G0, double *C0,
-                              double *ws) {
-    int i;
-    (void)p;
-    (void)q;
-    (void)dq;
-    if (G0)
-        for (i = 0; i < n; ++i) G0[i] = FT_MCG_G(ws, n)[i];
-    if (C0)
-        for (i = 0; i < n * n; ++i) C0[i] = FT_MCG_C(ws, n)[i];
-}
-
 /* the row has 7 values, and the arm 2 joints (the plant's row and the model's alike) */
 static long twolink_param_size(int n, int as_model) {
     (void)as_model;
@@ -165,4 +152,4 @@ static long twolink_param_size(int n, int as_model) {
 }
 
 const ft_plant_family ft_plant_twolink = {"twolink", FT_PLANT_TWOLINK, twolink_accel, twolink_bias,
-                                          twolink_work_size, twolink_param_size, NULL, twolink_gravity_coriolis};
+                                          twolink_work_size, twolink_param_size, NULL, ft_mcg_gravity_coriolis};
