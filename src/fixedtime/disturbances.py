@@ -42,7 +42,10 @@ class PaperDisturbance(Disturbance):
         t = _times(t)
         c = self.CONSTANTS
         hf = c["HF"] * np.sin(c["HW"] * np.pi * t)
-        return np.stack([c["S1"] * np.sin(t) + hf, c["C2"] * np.cos(c["W2"] * t) + hf], axis=-1)
+        out = np.empty(t.shape + (2,))  # column by column: np.stack copies twice as long
+        np.add(c["S1"] * np.sin(t), hf, out=out[..., 0])
+        np.add(c["C2"] * np.cos(c["W2"] * t), hf, out=out[..., 1])
+        return out
 
 
 @dataclass(frozen=True)

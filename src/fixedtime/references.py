@@ -65,9 +65,11 @@ class PaperReference(Reference):
         db = -c["DB"] * np.sin(w2)
         dda = -c["DDA"] * cos1
         ddb = -c["DDB"] * cos2
-        q_ref = np.stack([a + b, b - a], axis=-1)
-        dq_ref = np.stack([da + db, db - da], axis=-1)
-        ddq_ref = np.stack([dda + ddb, ddb - dda], axis=-1)
+        # written into the (N, 2) arrays column by column (np.stack copies twice as long)
+        q_ref, dq_ref, ddq_ref = (np.empty(t.shape + (2,)) for _ in range(3))
+        for out, u, v in ((q_ref, a, b), (dq_ref, da, db), (ddq_ref, dda, ddb)):
+            np.add(u, v, out=out[..., 0])
+            np.subtract(v, u, out=out[..., 1])
         return q_ref, dq_ref, ddq_ref
 
 

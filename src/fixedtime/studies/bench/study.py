@@ -423,14 +423,14 @@ def bench_ratios(rounds=7, t_final=30.0, batch_sizes=(100, 1000, 10000), batch_s
     for name in CONTROLLERS:
         run(name)  # warm-up
     loops = {name: [] for name in CONTROLLERS}
-    calls = []
+    whole = {name: [] for name in CONTROLLERS}
     for _ in range(rounds):
         for name in ("ctc", "ftnsm", "anftsmc"):
             t = time.perf_counter()
             r = run(name)
-            if name == "ftnsm":
-                calls.append(time.perf_counter() - t)
+            whole[name].append(time.perf_counter() - t)
             loops[name].append(r.wall_time)
+    calls = whole["ftnsm"]
     out = {"rounds": rounds, "t_final": t_final, "loops_s": loops, "ftnsm_calls_s": calls,
            "ftnsm_over_ctc_loop": paired_ratio(loops["ftnsm"], loops["ctc"]),
            "anftsmc_over_ctc_loop": paired_ratio(loops["anftsmc"], loops["ctc"]),
