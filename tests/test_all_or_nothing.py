@@ -314,5 +314,7 @@ def test_a_resumed_run_prints_no_nan_before_its_first_computed_chunk(capsys):
     assert clock.left() is None
     _progress(4, 10, "closed ctc runs 0-9", 0.0, left=clock.left())
     _progress(0, 10, "closed ctc runs 0-9", 0.0)  # a caller without the estimate, nothing done yet
+    _progress(10, 10, "dt/10 re-run of 0 failed ctc runs", 0.0, left=clock.left())  # the last line of a resume
     err = capsys.readouterr().err
     assert "nan" not in err.lower() and err.count("time left: after the first chunk") == 2
+    assert err.splitlines()[-1].endswith("(   0.0 s elapsed, all done)")

@@ -103,7 +103,12 @@ def _progress(done, total, label, seconds, left=_BY_COUNT):
         left = seconds / done * (total - done) if done else None
     eta = left
     # no estimate before the first chunk computed here (a resumed run's reused chunks took no time)
-    ahead = f"~{eta:5.0f} s left" if eta is not None and math.isfinite(eta) else "time left: after the first chunk"
+    if done >= total:
+        ahead = "all done"
+    elif eta is not None and math.isfinite(eta):
+        ahead = f"~{eta:5.0f} s left"
+    else:
+        ahead = "time left: after the first chunk"
     # one write of the whole line: print() writes the text and the newline apart, and a
     # SIGTERM raised between them glued the command's last line to this one
     sys.stderr.write(f"[{done:3d}/{total}] {label}  ({seconds:6.1f} s elapsed, {ahead})\n")
