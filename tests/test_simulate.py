@@ -19,7 +19,10 @@ import fixedtime as ft
 from fixedtime import (ANFTSMC, AdaptiveFTNSM, CallableDisturbance, ComputedTorque, ConstantReference,
                        CTCGains, PaperDisturbance, PaperReference, Result, SinusoidalDisturbance,
                        TwoLinkArm)
+from fixedtime.paper import paper_case
+from fixedtime.references import CallableReference
 from fixedtime.results import ARRAY_NAMES
+from fixedtime.simulate import simulate
 
 TRUE = TwoLinkArm.paper_true()
 NOMINAL = TwoLinkArm.paper_nominal()
@@ -322,3 +325,50 @@ def test_stage_controller_state_follows_its_derivative():
         _, dxc = ctrl.output(res.t[k], res.q[k], res.dq[k], REF(res.t[k]), x[k])
         fd = (x[k + 1] - x[k - 1]) / 2e-3
         np.testing.assert_allclose(fd, dxc, rtol=1e-4, atol=1e-8)
+
+
+# ---- the time grid kept between runs ----------------------------------------------------------
+def test_the_closed_forms_grid_is_kept_for_the_next_run_and_nothing_else_is():
+    """Two runs of the paper's reference on one grid share its arrays (read-only, the same
+    values a new evaluation gives); another grid, a subclass and a user's function are
+    evaluated afresh, so a function whose values change between runs is seen changing."""
+    from fixedtime.simulate import prepare
+
+    s = paper_case(1)
+    c = ComputedTorque(s.model)
+    a = prepare(s.plant, c, s.reference, disturbance=s.disturbance, t_final=0.2)
+    b = prepare(s.plant, c, s.reference, disturbance=s.disturbance, t_final=0.2)
+    assert a.ref_q is b.ref_q and a.dist is b.dist and not a.ref_q.flags.writeable
+    tg = 0.5 * 1e-3 * np.arange(2 * a.N + 1)
+    assert np.array_equal(a.ref_q, s.reference.evaluate(tg)[0]) and np.array_equal(a.dist, s.disturbance.evaluate(tg))
+    other = prepare(s.plant, c, s.reference, disturbance=s.disturbance, t_final=0.2, dt=5e-4)
+    assert other.ref_q is not a.ref_q and other.N == 2 * a.N
+
+    class Shifted(type(s.reference)):  # a subclass may evaluate otherwise: never kept
+        def evaluate(self, t):
+            q, dq, ddq = super().evaluate(t)
+            return q + 1.0, dq, ddq
+
+    sub = prepare(s.plant, c, Shifted(), disturbance=s.disturbance, t_final=0.2)
+    assert np.array_equal(sub.ref_q, a.ref_q + 1.0)
+
+    calls = []
+
+    def fn(t):
+        calls.append(t)
+        return ([0.1 * len(calls), 0.0], [0.0, 0.0], [0.0, 0.0])
+
+    ref = CallableReference(fn, n_dof=2)
+    r1 = simulate(s.plant, c, ref, q0=s.q0, t_final=0.01)
+    r2 = simulate(s.plant, c, ref, q0=s.q0, t_final=0.01)
+    assert r2.q_ref[0, 0] > r1.q_ref[-1, 0]  # evaluated again: the function's new values
+
+
+def test_a_result_owns_arrays_no_later_run_writes():
+    s = paper_case(1)
+    c = ComputedTorque(s.model)
+    r1 = simulate(s.plant, c, s.reference, q0=s.q0, t_final=0.1, disturbance=s.disturbance)
+    q1, ref1 = r1.q.copy(), r1.q_ref.copy()
+    simulate(s.plant, c, s.reference, q0=s.q0 + 0.1, t_final=0.1, disturbance=s.disturbance)
+    assert np.array_equal(r1.q, q1) and np.array_equal(r1.q_ref, ref1)
+    assert not r1.q.flags.writeable and not r1.q_ref.flags.writeable

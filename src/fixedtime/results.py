@@ -151,7 +151,11 @@ def make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, w
     A run that failed in its very first step (``klast`` = -1: the first
     command or state was not finite) still keeps its initial sample: t0,
     ``initial`` = (q0, dq0, xc0) when given (else what the loop wrote there),
-    tau and ||sigma|| NaN, and ``t_stop = t0``."""
+    tau and ||sigma|| NaN, and ``t_stop = t0``.
+
+    The output buffers are the loop's own, allocated for this run (both loops hand
+    them over): a run that kept every sample keeps them as they are, a shorter one
+    copies what it kept (so that the rest of the buffer is freed)."""
     st = Status.from_code(status)
     klast = int(klast)
     if klast < 0:
@@ -171,12 +175,16 @@ def make_result(setup, status, klast, out_q, out_dq, out_tau, out_xc, out_sig, w
     keep = klast // save_every + 1
     idx = np.arange(keep) * save_every
     t = setup.t0 + idx * setup.dt
+
+    def kept(a):
+        return a if len(a) == keep else a[:keep].copy()
+
     t_stop = setup.t0 + klast * setup.dt
-    return Result(t=t, q=out_q[:keep].copy(), dq=out_dq[:keep].copy(),
-                  q_ref=setup.ref_q[2 * idx].copy(), dq_ref=setup.ref_dq[2 * idx].copy(),
-                  tau=out_tau[:keep].copy(), controller_state=out_xc[:keep].copy(),
+    return Result(t=t, q=kept(out_q), dq=kept(out_dq),
+                  q_ref=setup.ref_q[2 * idx], dq_ref=setup.ref_dq[2 * idx],  # indexing by idx: new arrays
+                  tau=kept(out_tau), controller_state=kept(out_xc),
                   status=st, message=st.message(t_stop=t_stop, kept=keep, bound=setup.bound),
-                  t_stop=t_stop, settings=setup.settings, wall_time=wall, sigma_norm=out_sig[:keep].copy())
+                  t_stop=t_stop, settings=setup.settings, wall_time=wall, sigma_norm=kept(out_sig))
 
 
 class ResultFileError(ValueError):

@@ -10,7 +10,9 @@ The run options (time grid, sampling, limits, noise, bound) are a
 
 from __future__ import annotations
 
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,9 +21,10 @@ from . import _extension
 from ._limits import check_run_size
 from ._validate import plant_like, vector
 from .controllers.base import ControllerBase
-from .disturbances import Disturbance, ZeroDisturbance
+from .disturbances import (Disturbance, PaperDisturbance, ScaledDisturbance, SinusoidalDisturbance,
+                           ZeroDisturbance)
 from .options import ANTI_WINDUP, HOLDS, RunOptions, option_names, resolve
-from .references import Reference
+from .references import ConstantReference, PaperReference, QuinticReference, Reference, SinusoidReference
 from .results import Result, make_result  # noqa: F401 (make_result: old import path)
 
 
@@ -75,6 +78,52 @@ def _check_parts(plant, controller, reference, disturbance):
     return n
 
 
+# ---- the time grid of the closed-form references and disturbances, kept for the next run ----
+#: the library's closed forms: frozen, hashable descriptions whose evaluate() is a pure
+#: function of their fields (a user's function, or a subclass, may not be: never kept)
+_PURE_TERMS = (PaperReference, ConstantReference, SinusoidReference, QuinticReference, PaperDisturbance,
+               ZeroDisturbance, SinusoidalDisturbance)
+#: grids kept (a reference's three arrays or a disturbance's one), and the largest kept [doubles]
+_GRID_KEEP, _GRID_MAX_DOUBLES = 4, 3_000_000
+_grids: OrderedDict = OrderedDict()
+_grids_lock = threading.Lock()
+
+
+def _pure(term) -> bool:
+    if type(term) is ScaledDisturbance:
+        return _pure(term.base)
+    return type(term) in _PURE_TERMS
+
+
+def _grid(term, t0, dt, N, n, name):
+    """``term.evaluate`` on the half-step grid t0 + k dt / 2, k = 0 .. 2N, checked (the
+    shape (2N + 1, n), finite values) and read-only. A run of the library's closed forms
+    takes the arrays an earlier run on the same grid computed (simulate() called over
+    and over with one reference: tuning, studies, benchmarks); they are the same values
+    (a pure function of the same inputs), and read-only so that no caller can change
+    them for the next."""
+    key = (type(term), term, float(t0), float(dt), int(N)) if _pure(term) else None
+    if key is not None:
+        with _grids_lock:
+            hit = _grids.get(key)
+            if hit is not None:
+                _grids.move_to_end(key)
+                return hit
+    tg = t0 + 0.5 * dt * np.arange(2 * N + 1)
+    out = term.evaluate(tg)
+    arrays = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (out if isinstance(out, tuple) else (out,)))
+    for label, arr in zip(name, arrays):
+        if arr.shape != (2 * N + 1, n) or not np.isfinite(arr).all():
+            raise ValueError(f"{label} must give finite values of shape (K, {n}) on the time grid")
+        arr.flags.writeable = False
+    if key is not None and sum(a.size for a in arrays) <= _GRID_MAX_DOUBLES:
+        with _grids_lock:
+            _grids[key] = arrays
+            while len(_grids) > _GRID_KEEP:
+                _grids.popitem(last=False)
+    return arrays
+
+
 def prepare(plant, controller, reference, *, disturbance=None, options=None, runs=1, save_every=1,
             check_only=False, caller="simulate", **run_options) -> LoopSetup | None:
     """Check the run and evaluate the time-only terms on the grid.
@@ -104,13 +153,9 @@ def prepare(plant, controller, reference, *, disturbance=None, options=None, run
     every = opts.steps_per_control
     if check_only:
         return None
-    tg = t0 + 0.5 * dt * np.arange(2 * N + 1)
-    ref_q, ref_dq, ref_ddq = (np.ascontiguousarray(a, dtype=np.float64) for a in reference.evaluate(tg))
-    dist = np.ascontiguousarray(disturbance.evaluate(tg), dtype=np.float64)
-    for name, arr in (("reference", ref_q), ("reference velocity", ref_dq),
-                      ("reference acceleration", ref_ddq), ("disturbance", dist)):
-        if arr.shape != (2 * N + 1, n) or not np.isfinite(arr).all():
-            raise ValueError(f"{name} must give finite values of shape (K, {n}) on the time grid")
+    ref_q, ref_dq, ref_ddq = _grid(reference, t0, dt, N, n, ("reference", "reference velocity",
+                                                             "reference acceleration"))
+    (dist,) = _grid(disturbance, t0, dt, N, n, ("disturbance",))
     settings = {"t0": t0, "t_final": opts.t_final, "dt": dt, "hold": hold_s, "control_period": every * dt,
                 "delay": opts.delay, "torque_limit": lim.tolist(), "anti_windup": opts.anti_windup,
                 "noise_q": std_q.tolist(), "noise_dq": std_dq.tolist(), "quantization": opts.quantization,
