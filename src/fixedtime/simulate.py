@@ -103,6 +103,10 @@ def _grid(term, t0, dt, N, n, name):
     (a pure function of the same inputs), and read-only so that no caller can change
     them for the next."""
     key = (type(term), term, float(t0), float(dt), int(N)) if _pure(term) else None
+    try:
+        hash(key)
+    except TypeError:  # a description holding an array: evaluated every run
+        key = None
     if key is not None:
         with _grids_lock:
             hit = _grids.get(key)
