@@ -84,7 +84,7 @@ def _check_parts(plant, controller, reference, disturbance):
 _PURE_TERMS = (PaperReference, ConstantReference, SinusoidReference, QuinticReference, PaperDisturbance,
                ZeroDisturbance, SinusoidalDisturbance)
 #: grids kept (a reference's three arrays or a disturbance's one), and the largest kept [doubles]
-_GRID_KEEP, _GRID_MAX_DOUBLES = 4, 3_000_000
+_GRID_KEEP, _GRID_MAX_DOUBLES = 4, 1_000_000  # at most 32 MB kept (a 30 s reference: 360,003 doubles)
 _grids: OrderedDict = OrderedDict()
 _grids_lock = threading.Lock()
 
