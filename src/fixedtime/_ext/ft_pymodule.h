@@ -32,5 +32,11 @@ const ft_law_family *ft_py_law_of(int code);
 int ft_engine_check_options(int code, const ft_int *o, Py_ssize_t olen, const char *what);
 /* 1 when gains and option rows of these lengths fit law `code` at n joints */
 int ft_engine_check_law(int code, int n, Py_ssize_t glen, Py_ssize_t olen);
+/* law->prepare of the gains row g and option codes o at n joints into P; 0 with a
+ * ValueError naming the law (and `where`, e.g. "CG row 3", when not NULL) otherwise */
+int ft_engine_prepare(const ft_law_family *law, int n, const double *g, const ft_int *o, double *P, const char *where);
+/* the same into a new buffer of params_size(n) doubles (the caller frees it); NULL with
+ * the error set */
+double *ft_engine_prepared(const ft_law_family *law, int n, const double *g, const ft_int *o);
 
 #endif /* FIXEDTIME_FT_PYMODULE_H */

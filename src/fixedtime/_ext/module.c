@@ -6,6 +6,8 @@
  * integrator); this file collects them into one module. The Python package
  * validates what users pass; the functions here check only what keeps the
  * engine inside its buffers, and release the GIL while it computes. */
+#include <stdlib.h>
+
 #include "ft_pymodule.h"
 
 int ft_engine_check_rows(int code, int as_model, int n, Py_ssize_t len, const char *what) {
@@ -54,6 +56,29 @@ int ft_engine_check_law(int code, int n, Py_ssize_t glen, Py_ssize_t olen) {
         return 0;
     }
     return 1;
+}
+
+int ft_engine_prepare(const ft_law_family *law, int n, const double *g, const ft_int *o, double *P, const char *where) {
+    if (law->prepare(n, g, o, P)) return 1;
+    if (where)
+        PyErr_Format(PyExc_ValueError, "%s: the %s gains row cannot be prepared", where, law->name);
+    else
+        PyErr_Format(PyExc_ValueError, "the %s gains row cannot be prepared", law->name);
+    return 0;
+}
+
+double *ft_engine_prepared(const ft_law_family *law, int n, const double *g, const ft_int *o) {
+    const long ps = law->params_size(n);
+    double *P = (double *)malloc((size_t)(ps > 0 ? ps : 1) * sizeof(double));
+    if (!P) {
+        PyErr_NoMemory();
+        return NULL;
+    }
+    if (!ft_engine_prepare(law, n, g, o, P, NULL)) {
+        free(P);
+        return NULL;
+    }
+    return P;
 }
 
 int ft_engine_check_options(int code, const ft_int *o, Py_ssize_t olen, const char *what) {

@@ -9,21 +9,12 @@
 
 #define NBUF 15
 
-/* the parameters of law `law` prepared from g and o into a new buffer (free()), or
- * NULL with the error set */
-static double *prepared(const ft_law_family *law, int n, const double *g, const ft_int *o) {
-    const long ps = law->params_size(n);
-    double *P = (double *)malloc((size_t)(ps > 0 ? ps : 1) * sizeof(double));
-    if (!P) {
-        PyErr_NoMemory();
-        return NULL;
-    }
-    if (!law->prepare(n, g, o, P)) {
-        free(P);
-        PyErr_Format(PyExc_ValueError, "the %s gains row cannot be prepared", law->name);
-        return NULL;
-    }
-    return P;
+/* the joint count (1 .. 4096) whose gains row has `len` values, or 0 */
+static int joints_of_row(const ft_law_family *law, Py_ssize_t len) {
+    int m;
+    for (m = 1; m <= 4096; ++m)
+        if (law->gains_size(m) == (long)len) return m;
+    return 0;
 }
 
 /* law_eval(code, g, o, h, t, q, dq, q_d, dq_d, ddq_d, xc, M0, b0, G0, C0, tau, dxc, W) -> ||sigma||
@@ -64,13 +55,12 @@ static PyObject *py_law_eval(PyObject *self, PyObject *args) {
         goto done;
     if (law->gains_size && b[0].row_len != (Py_ssize_t)law->gains_size(n)) {
         /* name q when the gains row fits another joint count */
-        int m;
-        for (m = 1; m <= 4096; ++m)
-            if (law->gains_size(m) == (long)b[0].row_len) {
-                PyErr_Format(PyExc_ValueError, "q has %d entries, but the %s gains row (%zd values) is for %d joints",
-                             n, law->name, b[0].row_len, m);
-                goto done;
-            }
+        const int m = joints_of_row(law, b[0].row_len);
+        if (m) {
+            PyErr_Format(PyExc_ValueError, "q has %d entries, but the %s gains row (%zd values) is for %d joints", n,
+                         law->name, b[0].row_len, m);
+            goto done;
+        }
     }
     if (!ft_engine_check_law(code, n, b[0].row_len, b[1].row_len) ||
         !ft_engine_check_options(code, (const ft_int *)b[1].data, b[1].row_len, "o"))
@@ -89,7 +79,7 @@ static PyObject *py_law_eval(PyObject *self, PyObject *args) {
                      (law->needs & FT_NEEDS_G0) && o[13] == Py_None ? "G0" : "C0");
         goto done;
     }
-    if (!(P = prepared(law, n, (const double *)b[0].data, (const ft_int *)b[1].data))) goto done;
+    if (!(P = ft_engine_prepared(law, n, (const double *)b[0].data, (const ft_int *)b[1].data))) goto done;
     in.n = n;
     in.t = t;
     in.h = h;
@@ -114,7 +104,7 @@ done:
 /* law_prepare(code, g, o, P): the law's parameters from the gains row g and the option
  * codes o (the lengths of one joint count n) into P (params_size(n) doubles) */
 static PyObject *py_law_prepare(PyObject *self, PyObject *args) {
-    int code, n = 0, m;
+    int code, n = 0;
     PyObject *og, *oo, *oP;
     ft_buf g, o, P;
     const ft_law_family *law;
@@ -129,9 +119,7 @@ static PyObject *py_law_prepare(PyObject *self, PyObject *args) {
         return NULL;
     }
     if (!ft_buf_get(og, "g", 'd', 0, 1, &g) || !ft_buf_get(oo, "o", 'q', 0, 1, &o)) goto done;
-    for (m = 1; m <= 4096 && !n; ++m)
-        if (law->gains_size(m) == (long)g.row_len) n = m;
-    if (!n) {
+    if (!(n = joints_of_row(law, g.row_len))) {
         PyErr_Format(PyExc_ValueError, "g: %zd values fit no joint count of the %s gains row", g.row_len, law->name);
         goto done;
     }
@@ -139,11 +127,8 @@ static PyObject *py_law_prepare(PyObject *self, PyObject *args) {
         !ft_engine_check_options(code, (const ft_int *)o.data, o.row_len, "o") ||
         !ft_buf_vector(oP, "P", 'd', 1, (Py_ssize_t)law->params_size(n), &P))
         goto done;
-    if (!law->prepare(n, (const double *)g.data, (const ft_int *)o.data, (double *)P.data)) {
-        PyErr_Format(PyExc_ValueError, "the %s gains row cannot be prepared", law->name);
-        goto done;
-    }
-    res = PyLong_FromLong(n);
+    if (ft_engine_prepare(law, n, (const double *)g.data, (const ft_int *)o.data, (double *)P.data, NULL))
+        res = PyLong_FromLong(n);
 done:
     ft_buf_release(&g);
     ft_buf_release(&o);
@@ -166,7 +151,7 @@ static double *ftnsm_rows(PyObject *og, PyObject *oo, PyObject *oW, ft_buf *g, f
     if (!ft_engine_check_law(FT_LAW_FTNSM, *n, g->row_len, o->row_len) ||
         !ft_engine_check_options(FT_LAW_FTNSM, (const ft_int *)o->data, o->row_len, "o"))
         return NULL;
-    return prepared(&ft_law_ftnsm, *n, (const double *)g->data, (const ft_int *)o->data);
+    return ft_engine_prepared(&ft_law_ftnsm, *n, (const double *)g->data, (const ft_int *)o->data);
 }
 
 /* ftnsm_surface(g, o, W) -> (chi, chi_dot): sigma and its parts into W rows 2-4 */

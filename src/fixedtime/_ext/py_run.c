@@ -253,10 +253,9 @@ static PyObject *py_run_batch(PyObject *self, PyObject *args) {
     }
     for (i = 0; i < nprep; ++i) {
         const Py_ssize_t row = nprep == 1 ? start : start + i;
-        if (!law->prepare(n, ft_row_d(&CG, row), ft_row_q(&CO, row), params + i * psize)) {
-            PyErr_Format(PyExc_ValueError, "CG: the %s gains of row %zd cannot be prepared", law->name, row);
-            goto done;
-        }
+        char where[48];
+        PyOS_snprintf(where, sizeof where, "CG row %zd", row);
+        if (!ft_engine_prepare(law, n, ft_row_d(&CG, row), ft_row_q(&CO, row), params + i * psize, where)) goto done;
     }
     {
         ft_run_model m0;
@@ -435,17 +434,8 @@ static int Tick_init(TickObject *o, PyObject *args, PyObject *kw) {
     if (!ft_buf_vector(owork, "work", 'd', 1, (Py_ssize_t)ft_tick_work_size(&o->spec), &o->work)) return -1;
     o->spec.model_p = (const double *)o->mp.data;
     {
-        const long ps = o->spec.law->params_size(n);
-        double *P = (double *)malloc((size_t)(ps > 0 ? ps : 1) * sizeof(double));
-        if (!P) {
-            PyErr_NoMemory();
-            return -1;
-        }
-        if (!o->spec.law->prepare(n, (const double *)o->gains.data, (const ft_int *)o->options.data, P)) {
-            free(P);
-            PyErr_Format(PyExc_ValueError, "the %s gains cannot be prepared", o->spec.law->name);
-            return -1;
-        }
+        double *P = ft_engine_prepared(o->spec.law, n, (const double *)o->gains.data, (const ft_int *)o->options.data);
+        if (!P) return -1;
         free(o->params);
         o->params = P;
     }
