@@ -36,7 +36,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from ._extension import engine as _engine
+from .controllers.base import law_info
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -153,8 +155,6 @@ def simulate_python(plant, controller, setup, q0, dq0, xc0):
     xc = np.zeros(nxb)
     xc[:nx] = xc0
     xcs = np.empty(nxb)
-    from .controllers.base import law_info
-
     info = law_info(ccode, n)
     W = np.zeros(max(info.work_size, 1))
     cmd = np.empty(n)

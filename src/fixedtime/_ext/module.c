@@ -239,6 +239,8 @@ PyMODINIT_FUNC PyInit__engine(void) {
     if (PyModule_AddStringConstant(m, "COMPILER", __VERSION__)) goto fail;
 #endif
     if (PyModule_AddIntConstant(m, "USER_LAW_MIN", FT_USER_LAW_MIN)) goto fail;
+    if (PyModule_AddIntConstant(m, "NEEDS_G0", FT_NEEDS_G0) || PyModule_AddIntConstant(m, "NEEDS_C0", FT_NEEDS_C0))
+        goto fail;
     if (PyModule_AddIntConstant(m, "STATUS_OK", 0) || PyModule_AddIntConstant(m, "STATUS_DIVERGED", 1) ||
         PyModule_AddIntConstant(m, "STATUS_NONFINITE", 2))
         goto fail;

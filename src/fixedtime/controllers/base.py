@@ -296,7 +296,8 @@ class LawInfo(NamedTuple):
 def law_info(code: int, n: int) -> LawInfo:
     """The engine's description of law ``code`` at ``n`` joints."""
     name, nx, names, needs, psize, wsize = _engine.law_info(int(code), int(n))
-    return LawInfo(name, nx, tuple(names), bool(needs & 1), bool(needs & 2), psize, wsize)
+    return LawInfo(name, nx, tuple(names), bool(needs & _engine.NEEDS_G0), bool(needs & _engine.NEEDS_C0), psize,
+                   wsize)
 
 
 # ---- the table of families (fixedtime.controllers.registry reads it) ---------------------
