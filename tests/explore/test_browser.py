@@ -111,8 +111,24 @@ def _act(drv, script, *args, wait=True):
     after = _js(drv, "return window.__ft.requested")
     assert after > before, "the input started no run"
     if wait:
-        _wait(drv, lambda: _done(drv) >= after)
+        _wait_done(drv, after)
     return after
+
+
+def _wait_done(drv, run):
+    """Wait, inside the page, until run number ``run`` is drawn and measured: one script
+    call that polls a variable in the page every 5 ms, so that the test's own round trips
+    (Python, chromedriver, the page's main thread) do not load the machine while the page runs
+    (the latency test measures it)."""
+    errors = drv.execute_async_script("""const [run, done] = [arguments[0], arguments[arguments.length - 1]];
+        const t0 = performance.now();
+        (function check() {
+          const ft = window.__ft;
+          if (ft.errors.length || (ft.done || 0) >= run) return done(ft.errors);
+          if (performance.now() - t0 > 110e3) return done(["the page did not finish run " + run + " in time"]);
+          setTimeout(check, 5);
+        })();""", run)
+    assert not errors, f"the page reported errors: {errors}"
 
 
 def _type(drv, id_, text, wait=True):
@@ -375,14 +391,12 @@ def test_wasm_engine_equals_native_for_every_controller(drv, page, request):
 
 
 # ---- latency ------------------------------------------------------------------------------------------
-def _native_ms(cfg, repeats=7):
+def _native_once(cfg):
+    """The bare fixedtime.simulate time of ``cfg`` [ms] (the explorer's own ``run_config``:
+    the setup built from the configuration, then simulate)."""
+    t0 = time.perf_counter()
     run_config(cfg)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        run_config(cfg)
-        times.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(times)
+    return (time.perf_counter() - t0) * 1e3
 
 
 def _p95(xs):
@@ -399,23 +413,32 @@ def test_latency(drv, paper_url, request):
         _open(drv, paper_url)
         first.append(_js(drv, "return window.__ft.firstPlotMs"))
     # a distinct value at every input: the worker keeps the last runs, and a value typed again
-    # would be drawn from there without running the engine
-    full = []
-    for k in range(16):
-        _type(drv, "gain_alpha5", f"{0.601 + 0.001 * k:.3f}")
-        full.append(_js(drv, "return window.__ft.latencies.at(-1).ms"))
+    # would be drawn from there without running the engine. After each input is drawn (the
+    # page idle), the same case runs natively here: the two are timed in turn, so that a
+    # change of the shared machine's speed falls on both.
+    full, native = [], []
+    for k in range(42):
+        value = f"{0.601 + 0.001 * k:.3f}"
+        _type(drv, "gain_alpha5", value)
+        full.append(_js(drv, "return window.__ft.latencies.at(-1)"))
+        native.append(_native_once(ExploreConfig(gains={"alpha5": float(value)})))
     preview = []
     for k in range(12):
         _slide(drv, "gain_phi1", 11 + 2 * k, release=False)
         preview.append(_js(drv, "return window.__ft.latencies.at(-1).ms"))
     _slide(drv, "gain_phi1", 9)
-    # where a full run's time goes: the module's run, the worker's whole job (run, metrics,
-    # envelope), and the rest (messages, the four plots' redraw, the next frame)
-    lat = _js(drv, "return window.__ft.latencies.filter(x => x.kind === 'full').slice(-14)")
-    split = {k: statistics.median(float(x[k]) for x in lat) for k in ("ms", "engineMs", "workerMs")}
+    full, native = full[2:], native[2:]  # the first runs: the module's code still tiering up
+    frame = [float(x["ms"]) for x in full]
+    drawn = [float(x["drawnMs"]) for x in full]
+    # where a full run's time goes: the module's run, the worker's job until the plot message
+    # (run, envelope), the message's arrival at the page, the plots drawn, the next frame
+    split = {k: statistics.median(float(x[k]) for x in full) for k in ("engineMs", "workerMs", "recvMs", "drawnMs", "ms")}
+    nat = statistics.median(native)
     out = {"load_avg": load, "cpus": os.cpu_count(), "paper_split_median_ms": split,
-           "paper": {"p95_ms": _p95(full[2:]), "median_ms": statistics.median(full[2:]),
-                     "native_ms": _native_ms(ExploreConfig(gains={"alpha5": 0.6}))},
+           "paper": {"p95_ms": _p95(frame), "median_ms": statistics.median(frame),
+                     "drawn_p95_ms": _p95(drawn), "drawn_median_ms": statistics.median(drawn),
+                     "native_ms": nat, "native_p95_ms": _p95(native), "inputs": len(frame),
+                     "p95_over_native": _p95(frame) / nat, "drawn_p95_over_native": _p95(drawn) / nat},
            "preview": {"p95_ms": _p95(preview[2:]), "median_ms": statistics.median(preview[2:])},
            "first_plot_ms": {"median": statistics.median(first), "max": max(first)}}
     try:
@@ -423,13 +446,16 @@ def test_latency(drv, paper_url, request):
     except pytest.skip.Exception:
         panda = None
     if panda:
+        robot = RobotSpec("panda")
         _open(drv, panda)
-        pl = []
-        for k in range(6):
-            _type(drv, "gain_alpha5", f"{0.601 + 0.001 * k:.3f}")
+        pl, pn = [], []
+        for k in range(7):
+            value = f"{0.601 + 0.001 * k:.3f}"
+            _type(drv, "gain_alpha5", value)
             pl.append(_js(drv, "return window.__ft.latencies.at(-1).ms"))
+            pn.append(_native_once(ExploreConfig(robot=robot, gains={"alpha5": float(value)})))
         out["panda"] = {"p95_ms": _p95(pl[1:]), "median_ms": statistics.median(pl[1:]),
-                        "native_ms": _native_ms(ExploreConfig(robot=RobotSpec("panda"), gains={"alpha5": 0.6}), 3)}
+                        "native_ms": statistics.median(pn[1:])}
     out["load_avg_after"] = os.getloadavg()
     print("explorer latency:", json.dumps(out))
     path = os.environ.get("FIXEDTIME_EXPLORE_LATENCY")

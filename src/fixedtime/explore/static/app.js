@@ -423,7 +423,17 @@ function makePlot(id, layoutKey, series, log, xmax) {
 function drawPlots(msg, cfg, ccfg) {
   const n = D.n, p = msg.plot, log = $("log_scale").checked;
   const xmax = msg.N * D.dt;
-  const nan = (a) => Array.from(a, (v) => (Number.isNaN(v) ? null : v));
+  // a line as uPlot reads it: the worker's Float64Array as it is, or, where it has NaN (past
+  // a run's end; ||sigma|| where not positive), an array with null there (a gap)
+  const nan = (a) => {
+    let gaps = false;
+    for (let j = 0; j < a.length; j++) if (a[j] !== a[j]) { gaps = true; break; }
+    if (!gaps) return a;
+    const o = new Array(a.length);
+    for (let j = 0; j < a.length; j++) o[j] = a[j] !== a[j] ? null : a[j];
+    return o;
+  };
+  const xs = p.t;
   const who = ccfg ? (ccfg === state.pinned || $("compare").value === "pinned" ? `pinned ${ccfg.controller}` : `${ccfg.controller}`) : "";
   const cdash = ccfg ? cmpDash(ccfg.controller) : [];
   const joints = (prefix, name) => {
@@ -444,12 +454,12 @@ function drawPlots(msg, cfg, ccfg) {
   {
     const [s, d] = joints(log ? "abs_e" : "e", "joint");
     const u = makePlot("plot_error", key + log, s, log, xmax);
-    u.setData([Array.from(p.t), ...d]);
+    u.setData([xs, ...d]);
   }
   {
     const [s, d] = joints("tau", "tau");
     const u = makePlot("plot_torque", key, s, false, xmax);
-    u.setData([Array.from(p.t), ...d]);
+    u.setData([xs, ...d]);
   }
   {
     const s = [], d = [];
@@ -459,16 +469,16 @@ function drawPlots(msg, cfg, ccfg) {
       s.push({ label: `||sigma||, ${who}`, stroke: D.style.controllers[ccfg.controller].color, dash: cdash, width: 1.25 });
       d.push(nan(p.compare.sigma));
     }
-    if (!s.length) { s.push({ label: "no sliding variable (ctc)", stroke: "#999", show: true }); d.push(p.t.map(() => null)); }
+    if (!s.length) { s.push({ label: "no sliding variable (ctc)", stroke: "#999", show: true }); d.push(new Array(xs.length).fill(null)); }
     const u = makePlot("plot_sigma", key + s.map((x) => x.label).join(), s, true, xmax);
-    u.setData([Array.from(p.t), ...d]);
+    u.setData([xs, ...d]);
   }
   {
     const c = ctrl(cfg.controller), s = [], d = [];
     for (let j = 0; j < c.n_state; j++) { s.push({ label: c.state_labels[j], stroke: seriesStyle(j).color, dash: seriesStyle(j).dash, width: 1.25 }); d.push(nan(p.main[`x${j}`])); }
-    if (!s.length) { s.push({ label: `${cfg.controller} has no adaptive gains`, stroke: "#999" }); d.push(p.t.map(() => null)); }
+    if (!s.length) { s.push({ label: `${cfg.controller} has no adaptive gains`, stroke: "#999" }); d.push(new Array(xs.length).fill(null)); }
     const u = makePlot("plot_adaptive", key + cfg.controller, s, false, xmax);
-    u.setData([Array.from(p.t), ...d]);
+    u.setData([xs, ...d]);
   }
 }
 
@@ -522,11 +532,16 @@ function finish() {
 function onPlot(msg) {
   const f = state.inFlight;
   if (!f || f.id !== msg.id) return;
+  const recvMs = performance.now() - f.t;
   drawPlots(msg, f.cfg, f.ccfg);
   FT.lastPlot = { id: msg.id, kind: f.kind, N: msg.N, t: Array.from(msg.plot.t), main: msg.plot.main, compare: msg.plot.compare, keep: msg.keep };
+  // uPlot draws in a microtask queued by setData: this one runs after the four plots are drawn
+  let drawnMs = NaN;
+  queueMicrotask(() => { drawnMs = performance.now() - f.t; });
   requestAnimationFrame(() => {
     const ms = performance.now() - f.t;
-    FT.latencies.push({ id: msg.id, kind: f.kind, ms, engineMs: msg.engineMs, workerMs: msg.workerMs, controller: f.cfg.controller });
+    // ms: input to the start of the frame that shows the new plots; drawnMs: to the plots drawn
+    FT.latencies.push({ id: msg.id, kind: f.kind, ms, drawnMs, recvMs, engineMs: msg.engineMs, workerMs: msg.workerMs, controller: f.cfg.controller });
     const { command, notes } = toCommand(f.cfg);
     $("command").value = command;
     $("command_note").textContent = notes.length ? "not on the command line: " + notes.join("; ") : "";

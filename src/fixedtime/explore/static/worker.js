@@ -15,59 +15,96 @@
 let E = null;         // the module's exports
 let GRID = null;      // Float64Array of grid.bin
 let META = null;      // {rows, n}
+let LAID = null;      // the time grid in the module's memory: {ptr, dist (the key of its disturbance)}
 const cache = new Map();  // key -> run (the last few: the comparison, the pinned run)
 
 function f64(ptr, len) { return new Float64Array(E.memory.buffer, ptr, len); }
 
+// The time grid of the page in the module's memory, laid once (the reference: q_d, dq_d,
+// ddq_d, each R x n, from grid.bin) and kept below the arena's floor; its fourth array, the
+// disturbance, is written again only when the disturbance changes. Every run, a preview
+// included, reads its first 2N + 1 rows.
+function layGrid(dist) {
+  const R = META.rows, n = META.n;
+  if (!LAID) {
+    E.ftw_reset();
+    const ptr = E.ftw_alloc(4 * R * n * 8);
+    if (!ptr) return null;
+    E.ftw_keep();
+    f64(ptr, 3 * R * n).set(GRID.subarray(0, 3 * R * n));
+    LAID = { ptr, dist: null };
+  }
+  if (dist === null) return LAID.ptr;
+  const key = JSON.stringify(dist);
+  if (LAID.dist !== key) {
+    // disturbance, as fixedtime.simulate forms it: the paper's (26) times its scale; a robot's
+    // joint i: ((scale x M_ii(home)) / M11) x column i mod 2; none at scale 0 on a robot
+    const shape = GRID.subarray(3 * R * n, 3 * R * n + 2 * R);
+    const d = f64(LAID.ptr + 3 * R * n * 8, R * n);
+    if (dist.kind === "scaled") {
+      for (let k = 0; k < R; k++) { d[2 * k] = dist.scale * shape[2 * k]; d[2 * k + 1] = dist.scale * shape[2 * k + 1]; }
+    } else if (dist.scale > 0) {
+      const amp = dist.diag.map((m) => (dist.scale * m) / dist.m11);
+      for (let k = 0; k < R; k++) for (let i = 0; i < n; i++) d[k * n + i] = amp[i] * shape[2 * k + (i % 2)];
+    } else {
+      d.fill(0);
+    }
+    LAID.dist = key;
+  }
+  return LAID.ptr;
+}
+
+// Run a job in the module, or take it from the cache. A fresh run is "live": its arrays are
+// views of the module's memory (made by bind once every buffer of the message is allocated, as
+// a growing memory moves its buffer), read in place for the plot and copied by persist only
+// after the plot is posted. The arena is reset once per message, so the comparison's run does
+// not overwrite the main one.
 function runJob(job) {
   const hit = cache.get(job.key);
   if (hit && hit.N >= job.N) return hit;
   const { n, nx, N } = job;
-  const R = META.rows, S = N + 1, rows = 2 * N + 1;
-  E.ftw_reset();
+  const S = N + 1;
+  const pg = layGrid(job.dist);
   const ps = E.ftw_alloc(job.spec.length * 8);
-  const pg = E.ftw_alloc(4 * rows * n * 8);
   const outLen = 3 * S * n + S * nx + S + 1;
   const po = E.ftw_alloc(outLen * 8);
-  if (!ps || !pg || !po) return { error: "the WebAssembly engine ran out of memory" };
+  const pe = E.ftw_alloc(S * n * 8);
+  if (!pg || !ps || !po || !pe) return { error: "the WebAssembly engine ran out of memory" };
   f64(ps, job.spec.length).set(job.spec);
-  const g = f64(pg, 4 * rows * n);
-  // reference: the first 2N + 1 rows of the page's grid (q_d, dq_d, ddq_d: R x n each)
-  for (let a = 0; a < 3; a++) g.set(GRID.subarray(a * R * n, a * R * n + rows * n), a * rows * n);
-  // disturbance, as fixedtime.simulate forms it: the paper's (26) times its scale; a robot's
-  // joint i: ((scale x M_ii(home)) / M11) x column i mod 2; none at scale 0 on a robot
-  const shape = GRID.subarray(3 * R * n, 3 * R * n + 2 * R);
-  const d = g.subarray(3 * rows * n);
-  const dist = job.dist;
-  if (dist.kind === "scaled") {
-    for (let k = 0; k < rows; k++) { d[2 * k] = dist.scale * shape[2 * k]; d[2 * k + 1] = dist.scale * shape[2 * k + 1]; }
-  } else if (dist.scale > 0) {
-    const amp = dist.diag.map((m) => (dist.scale * m) / dist.m11);
-    for (let k = 0; k < rows; k++) for (let i = 0; i < n; i++) d[k * n + i] = amp[i] * shape[2 * k + (i % 2)];
-  } else {
-    d.fill(0);
-  }
   const t0 = performance.now();
-  const status = E.ftw_run(ps, pg, po);
+  const status = E.ftw_run(ps, pg, META.rows, po);
   const ms = performance.now() - t0;
   if (status < 0) return { error: ENGINE_ERRORS[-status] || `engine error ${status}` };
-  const out = f64(po, outLen).slice();
-  const klast = out[outLen - 1];
-  const keep = klast + 1;
-  const run = {
-    N, n, nx, status, klast, keep, ms,
-    q: out.subarray(0, S * n), tau: out.subarray(2 * S * n, 3 * S * n),
-    xc: out.subarray(3 * S * n, 3 * S * n + S * nx), sig: out.subarray(3 * S * n + S * nx, 3 * S * n + S * nx + S),
-  };
-  // e = q - q_d at the samples t_k (rows 2k of the grid)
-  const e = new Float64Array(S * n);
-  for (let k = 0; k < keep; k++) for (let i = 0; i < n; i++) e[k * n + i] = run.q[k * n + i] - GRID[(2 * k) * n + i];
+  const klast = f64(po, outLen)[outLen - 1];
+  return { key: job.key, N, n, nx, status, klast, keep: klast + 1, ms, live: { po, pe, S } };
+}
+
+// the arrays of a live run as views of the module's memory; e = q - q_d at the samples t_k
+// (rows 2k of the grid), written beside the run's outputs
+function bind(run) {
+  if (!run.live) return;
+  const { po, pe, S } = run.live, { n, nx, keep } = run;
+  const q = f64(po, S * n), e = f64(pe, S * n);
+  for (let k = 0; k < keep; k++) for (let i = 0; i < n; i++) e[k * n + i] = q[k * n + i] - GRID[(2 * k) * n + i];
   run.e = e;
-  if (job.key) {
-    cache.set(job.key, run);
+  run.tau = f64(po + 2 * S * n * 8, S * n);
+  run.xc = f64(po + 3 * S * n * 8, S * nx);
+  run.sig = f64(po + (3 * S * n + S * nx) * 8, S);
+  let hasSigma = false;
+  for (let k = 0; k < keep; k++) if (run.sig[k] > 0) { hasSigma = true; break; }
+  run.hasSigma = hasSigma;
+}
+
+// a live run's arrays copied out of the module's memory (the next message reuses it), and the
+// run kept in the cache
+function persist(run) {
+  if (!run.live) return;
+  for (const k of ["e", "tau", "xc", "sig"]) run[k] = run[k].slice();
+  delete run.live;
+  if (run.key) {
+    cache.set(run.key, run);
     while (cache.size > 4) cache.delete(cache.keys().next().value);
   }
-  return run;
 }
 
 const ENGINE_ERRORS = {
@@ -76,59 +113,80 @@ const ENGINE_ERRORS = {
   5: "the law cannot prepare these gains", 6: "the WebAssembly engine ran out of memory", 7: "a run setting is out of range",
 };
 
-// the lines of one run at its first `keep` samples, as columns
-function lines(run, keep) {
-  const { n, nx } = run, L = {};
-  for (let i = 0; i < n; i++) {
-    const e = new Float64Array(keep), a = new Float64Array(keep), t = new Float64Array(keep);
-    for (let k = 0; k < keep; k++) { e[k] = run.e[k * n + i]; a[k] = Math.abs(e[k]); t[k] = run.tau[k * n + i]; }
-    L[`e${i}`] = e; L[`abs_e${i}`] = a; L[`tau${i}`] = t;
-  }
-  const s = new Float64Array(keep);
-  let hasSigma = false;
-  for (let k = 0; k < keep; k++) { s[k] = run.sig[k] > 0 ? run.sig[k] : NaN; if (run.sig[k] > 0) hasSigma = true; }
-  L.sigma = s;
-  run.hasSigma = hasSigma;
-  for (let j = 0; j < nx; j++) {
-    const x = new Float64Array(keep);
-    for (let k = 0; k < keep; k++) x[k] = run.xc[k * nx + j];
-    L[`x${j}`] = x;
-  }
+// The lines of a run, each read in place from the run's arrays: [name, array, stride, offset,
+// kind] (kind: "e" the error, whose |e| is a line too; "sigma" drawn where positive; else plain)
+function lineSpecs(run) {
+  const { n, nx } = run, L = [];
+  for (let i = 0; i < n; i++) L.push([`e${i}`, run.e, n, i, "e"], [`tau${i}`, run.tau, n, i, ""]);
+  L.push(["sigma", run.sig, 1, 0, "sigma"]);
+  for (let j = 0; j < nx; j++) L.push([`x${j}`, run.xc, nx, j, ""]);
   return L;
 }
 
-// sample indices keeping, per stretch of `buckets`, the first sample and every line's
-// min and max (fixedtime's envelope of the plotted lines), plus the last sample
-function envelope(cols, N, buckets) {
-  if (N <= 4 * buckets) return Int32Array.from({ length: N }, (_, i) => i);
-  const b = Math.ceil(N / buckets);
-  const keep = new Uint8Array(N);
-  for (let k = 0; k < N; k += b) keep[k] = 1;
-  keep[N - 1] = 1;
-  for (const y of cols) {
-    const m = Math.min(y.length, N);
-    for (let s = 0; s < m; s += b) {
-      let lo = s, hi = s;
-      const end = Math.min(s + b, m);
-      for (let k = s + 1; k < end; k++) {
-        const v = y[k];
-        if (v < y[lo] || Number.isNaN(y[lo])) lo = k;
-        if (v > y[hi] || Number.isNaN(y[hi])) hi = k;
+// Mark, in every stretch of b samples of the first `keep`, the samples of each line's minimum
+// and maximum (of |e| too for an error line; of the positive values of ||sigma||): the
+// envelope of the plotted lines (marks[k] = 1)
+let MARKS = new Uint8Array(0);
+function markLines(run, keep, b, marks) {
+  for (const [, a, st, off, kind] of lineSpecs(run)) {
+    for (let s = 0; s < keep; s += b) {
+      const end = Math.min(s + b, keep);
+      let lo = -1, hi = -1, lv = Infinity, hv = -Infinity, alo = -1, ahi = -1, alv = Infinity, ahv = -Infinity;
+      for (let k = s; k < end; k++) {
+        const v = a[k * st + off];
+        if (kind === "sigma" && !(v > 0)) continue;
+        if (v < lv) { lv = v; lo = k; }
+        if (v > hv) { hv = v; hi = k; }
+        if (kind === "e") {
+          const w = Math.abs(v);
+          if (w < alv) { alv = w; alo = k; }
+          if (w > ahv) { ahv = w; ahi = k; }
+        }
       }
-      keep[lo] = 1; keep[hi] = 1;
+      if (lo >= 0) marks[lo] = 1;
+      if (hi >= 0) marks[hi] = 1;
+      if (alo >= 0) marks[alo] = 1;
+      if (ahi >= 0) marks[ahi] = 1;
     }
   }
+}
+
+// The sample indices drawn for the runs (the first `span` samples): every stretch's first
+// sample, the last sample, and each line's min and max in every stretch; every sample when
+// the runs are short
+function envelope(runs, span, buckets) {
+  if (span <= 4 * buckets) return Int32Array.from({ length: span }, (_, i) => i);
+  const b = Math.ceil(span / buckets);
+  if (MARKS.length < span) MARKS = new Uint8Array(span);
+  const marks = MARKS;
+  marks.fill(0, 0, span);
+  for (let k = 0; k < span; k += b) marks[k] = 1;
+  marks[span - 1] = 1;
+  for (const [run, keep] of runs) markLines(run, keep, b, marks);
   let c = 0;
-  for (let k = 0; k < N; k++) c += keep[k];
+  for (let k = 0; k < span; k++) c += marks[k];
   const idx = new Int32Array(c);
-  for (let k = 0, j = 0; k < N; k++) if (keep[k]) idx[j++] = k;
+  for (let k = 0, j = 0; k < span; k++) if (marks[k]) idx[j++] = k;
   return idx;
 }
 
-function pick(col, idx) {
-  const o = new Float64Array(idx.length);
-  for (let j = 0; j < idx.length; j++) { const k = idx[j]; o[j] = k < col.length ? col[k] : NaN; }
-  return o;
+// the plotted samples of one run at idx, by line name (NaN past the run's end; ||sigma||
+// NaN where not positive, a gap on its log axis)
+function pickLines(run, keep, idx) {
+  const P = {};
+  for (const [name, a, st, off, kind] of lineSpecs(run)) {
+    const o = new Float64Array(idx.length);
+    const ab = kind === "e" ? new Float64Array(idx.length) : null;
+    for (let j = 0; j < idx.length; j++) {
+      const k = idx[j];
+      const v = k < keep ? a[k * st + off] : NaN;
+      o[j] = kind === "sigma" && !(v > 0) ? NaN : v;
+      if (ab) ab[j] = Math.abs(v);
+    }
+    P[name] = o;
+    if (ab) P[`abs_${name}`] = ab;
+  }
+  return P;
 }
 
 // ---- metrics: fixedtime.metrics' definitions ---------------------------------------------
@@ -265,11 +323,13 @@ self.onmessage = async (ev) => {
       E = instance.exports;
       GRID = new Float64Array(grid);
       META = { rows: m.rows, n: m.n };
+      if (!layGrid(null)) throw new Error("the WebAssembly engine ran out of memory");
       self.postMessage({ type: "ready", bytes: wasm.byteLength });
       return;
     }
     if (m.type !== "run") return;
     const t0 = performance.now();
+    E.ftw_reset();
     const main = runJob(m.main);
     if (main.error) { self.postMessage({ type: "error", id: m.id, error: main.error }); return; }
     let cmp = null, cmpError = null;
@@ -277,22 +337,23 @@ self.onmessage = async (ev) => {
       cmp = runJob(m.compare);
       if (cmp.error) { cmpError = cmp.error; cmp = null; }
     }
+    bind(main);
+    if (cmp) bind(cmp);
     const N = m.main.N + 1;
-    const keepMain = Math.min(main.keep, N);
-    const Lm = lines(main, keepMain);
-    const Lc = cmp ? lines(cmp, Math.min(cmp.keep, N)) : null;
-    const cols = Object.values(Lm).concat(Lc ? Object.values(Lc) : []);
-    const span = Math.max(keepMain, Lc ? Math.min(cmp.keep, N) : 0);
-    const idx = envelope(cols, span, m.buckets);
-    const plot = { t: new Float64Array(idx.length), main: {}, compare: null };
+    const keepMain = Math.min(main.keep, N), keepCmp = cmp ? Math.min(cmp.keep, N) : 0;
+    const span = Math.max(keepMain, keepCmp);
+    const idx = envelope(cmp ? [[main, keepMain], [cmp, keepCmp]] : [[main, keepMain]], span, m.buckets);
+    const plot = { t: new Float64Array(idx.length), main: pickLines(main, keepMain, idx), compare: cmp ? pickLines(cmp, keepCmp, idx) : null };
     for (let j = 0; j < idx.length; j++) plot.t[j] = idx[j] * m.dt;
-    for (const [k, v] of Object.entries(Lm)) plot.main[k] = pick(v, idx);
-    if (Lc) { plot.compare = {}; for (const [k, v] of Object.entries(Lc)) plot.compare[k] = pick(v, idx); }
     const tPlot = performance.now() - t0;
+    const buffers = [idx.buffer, plot.t.buffer, ...Object.values(plot.main).map((a) => a.buffer),
+                     ...(plot.compare ? Object.values(plot.compare).map((a) => a.buffer) : [])];
     self.postMessage({ type: "plot", id: m.id, idx, plot, status: main.status, keep: keepMain, N: m.main.N,
                        hasSigma: main.hasSigma, cmpHasSigma: cmp ? cmp.hasSigma : false,
-                       cmpStatus: cmp ? cmp.status : null, cmpKeep: cmp ? Math.min(cmp.keep, N) : 0, cmpError,
-                       engineMs: main.ms, workerMs: tPlot });
+                       cmpStatus: cmp ? cmp.status : null, cmpKeep: keepCmp, cmpError,
+                       engineMs: main.ms, workerMs: tPlot }, buffers);
+    persist(main);
+    if (cmp) persist(cmp);
     if (m.full) {
       const view = (run) => ({ ...run, keep: Math.min(run.keep, N) });
       const mm = metrics(view(main), m.metrics.rows, m.dt, m.metrics.window, m.metrics.cutoff);

@@ -8,7 +8,9 @@
  * hands the native engine: plant and model parameter rows, the law's gains row and
  * option codes, the initial state, the reference and disturbance on the half-step
  * grid) into buffers it asks for with ftw_alloc, calls ftw_run, and reads the
- * outputs back. Every check the Python extension makes before a run (families,
+ * outputs back. The time grid is laid once per page (it is the same for every run
+ * of the page's horizon, and for every shorter preview: rows 0 .. 2N of it) and kept
+ * below the arena's floor (ftw_keep), so that a run writes only its own rows. Every check the Python extension makes before a run (families,
  * joint and state counts, row lengths, the plant rows' own check, the option codes
  * against the law's table, the law's prepare) is made here too: a row the page
  * could craft never reaches the loop unchecked. */
@@ -20,11 +22,20 @@
 
 extern unsigned char __heap_base;
 static uintptr_t heap_top = 0;
+static uintptr_t heap_floor = 0; /* what ftw_reset keeps: buffers allocated before ftw_keep */
 
 #define FTW_PAGE 65536u
 
-/* a fresh arena: every buffer of the last run is released */
-__attribute__((export_name("ftw_reset"))) void ftw_reset(void) { heap_top = (uintptr_t)&__heap_base; }
+/* a fresh arena: every buffer allocated since the last ftw_keep is released */
+__attribute__((export_name("ftw_reset"))) void ftw_reset(void) {
+    heap_top = heap_floor ? heap_floor : (uintptr_t)&__heap_base;
+}
+
+/* keep every buffer allocated so far across later resets (the page's time grid) */
+__attribute__((export_name("ftw_keep"))) void ftw_keep(void) {
+    if (heap_top == 0) ftw_reset();
+    heap_floor = heap_top;
+}
 
 /* `bytes` of memory aligned to 16 bytes; 0 when the memory cannot grow */
 __attribute__((export_name("ftw_alloc"))) uintptr_t ftw_alloc(uint32_t bytes) {
@@ -57,9 +68,10 @@ __attribute__((export_name("ftw_alloc"))) uintptr_t ftw_alloc(uint32_t bytes) {
  *  [18] option codes
  * then, in order: torque_limit (n), noise_q (n), noise_dq (n), plant row, model row,
  * gains row, option codes, q0 (n), dq0 (n), xc0 (nx).
- * grid: q_d, dq_d, ddq_d, d, each (2N + 1) x n. out: q, dq, tau ((N + 1) x n each),
+ * grid: q_d, dq_d, ddq_d, d, each grid_rows x n (grid_rows >= 2N + 1: the rows of the
+ * half-step grid from t0; a run of N steps reads the first 2N + 1 of each). out: q, dq, tau ((N + 1) x n each),
  * xc ((N + 1) x nx), sig (N + 1), then klast (1). Returns the status or an FTW_E_*. */
-__attribute__((export_name("ftw_run"))) int ftw_run(const double *spec, const double *grid, double *out) {
+__attribute__((export_name("ftw_run"))) int ftw_run(const double *spec, const double *grid, uint32_t grid_rows, double *out) {
     const ft_plant_family *plant, *model;
     const ft_law_family *law;
     ft_run_settings s;
@@ -149,7 +161,8 @@ __attribute__((export_name("ftw_run"))) int ftw_run(const double *spec, const do
     r.xc0 = p + 2 * n;
     r.seed = (ft_int)spec[14];
     S = (size_t)s.N + 1;
-    G = (2 * (size_t)s.N + 1) * (size_t)n;
+    if ((size_t)grid_rows < 2 * (size_t)s.N + 1) return FTW_E_SETTINGS;
+    G = (size_t)grid_rows * (size_t)n;
     g.q_d = grid;
     g.dq_d = grid + G;
     g.ddq_d = grid + 2 * G;
