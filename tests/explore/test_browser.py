@@ -311,6 +311,39 @@ def test_errors_sit_beside_their_input_and_nothing_runs(drv, paper_url):
     assert _js(drv, "return window.__ft.requested") == n
 
 
+def test_the_module_refuses_crafted_rows_the_page_never_sends(drv, paper_url):
+    """Rows posted to a worker directly, past the page's checks (as a crafted page could):
+    the WebAssembly entry point refuses each with its reason, and still runs a good job."""
+    _open(drv, paper_url)
+    got = drv.execute_async_script("""const done = arguments[arguments.length - 1];
+        const good = job(FT.current, D.N);
+        const w = new Worker("worker.js"), out = {}, cases = [];
+        const crafted = (name, edit) => { const j = job(FT.current, D.N); edit(j); j.key = ""; cases.push([name, j]); };
+        crafted("option", (j) => { j.spec[j.spec.length - 2 * D.n - ctrl(FT.current.controller).n_state - 1] = 99; });
+        crafted("law", (j) => { j.spec[2] = 123; });
+        crafted("row", (j) => { j.spec[17] += 1; });
+        crafted("horizon", (j) => { j.spec[5] = 2 * D.N; j.N = 2 * D.N; });
+        crafted("period", (j) => { j.spec[9] = 0; });
+        cases.push(["good", { ...good, key: "" }]);
+        let k = 0;
+        w.onmessage = (ev) => {
+          const m = ev.data;
+          if (m.type === "ready") { next(); return; }
+          if (m.type === "plot" || m.type === "error") { out[cases[k][0]] = m.type === "error" ? m.error : "ran"; k++; next(); }
+        };
+        function next() {
+          if (k === cases.length) { w.terminate(); done(out); return; }
+          w.postMessage({ type: "run", id: k, main: cases[k][1], compare: null, full: false, dt: D.dt, buckets: D.run.buckets, metrics: D.metrics });
+        }
+        w.postMessage({ type: "init", wasm: "engine.wasm", grid: D.grid.file, rows: D.grid.rows, n: D.n });""")
+    assert got == {"option": "an option code is outside the law's table",
+                   "law": "the engine does not know this plant, model or law",
+                   "row": "joints, states or a row length do not fit the law",
+                   "horizon": "a run setting is out of range",
+                   "period": "a run setting is out of range",
+                   "good": "ran"}, got
+
+
 def test_running_state_and_stale_marks(drv, paper_url):
     _open(drv, paper_url)
     state = _js(drv, """const e = document.getElementById('gain_alpha4'); e.value = '0.7';
