@@ -116,18 +116,20 @@ def _act(drv, script, *args, wait=True):
 
 
 def _wait_done(drv, run):
-    """Wait, inside the page, until run number ``run`` is drawn and measured: one script
-    call that polls a variable in the page every 5 ms, so that the test's own round trips
-    (Python, chromedriver, the page's main thread) do not load the machine while the page runs
-    (the latency test measures it)."""
+    """Wait, inside the page, until run number ``run`` is drawn and measured: one script call
+    that listens for the page's "ft:done" event, so that the test's own round trips (Python,
+    chromedriver, the page's main thread) do not load the machine while the page runs (the
+    latency test measures it)."""
     errors = drv.execute_async_script("""const [run, done] = [arguments[0], arguments[arguments.length - 1]];
-        const t0 = performance.now();
-        (function check() {
-          const ft = window.__ft;
-          if (ft.errors.length || (ft.done || 0) >= run) return done(ft.errors);
-          if (performance.now() - t0 > 110e3) return done(["the page did not finish run " + run + " in time"]);
-          setTimeout(check, 5);
-        })();""", run)
+        const ft = window.__ft;
+        if (ft.errors.length || (ft.done || 0) >= run) return done(ft.errors);
+        const timer = setTimeout(() => { removeEventListener("ft:done", on); done(ft.errors.concat(["the page did not finish run " + run + " in time"])); }, 110e3);
+        const fail = setInterval(() => { if (ft.errors.length) { clearInterval(fail); clearTimeout(timer); removeEventListener("ft:done", on); done(ft.errors); } }, 250);
+        function on() {
+          if ((ft.done || 0) < run) return;
+          removeEventListener("ft:done", on); clearTimeout(timer); clearInterval(fail); done(ft.errors);
+        }
+        addEventListener("ft:done", on);""", run)
     assert not errors, f"the page reported errors: {errors}"
 
 
@@ -465,13 +467,22 @@ def test_latency(drv, paper_url, request):
     drawn = [float(x["drawnMs"]) for x in full]
     # where a full run's time goes: the module's run, the worker's job until the plot message
     # (run, envelope), the message's arrival at the page, the plots drawn, the next frame
-    split = {k: statistics.median(float(x[k]) for x in full) for k in ("engineMs", "workerMs", "recvMs", "drawnMs", "ms")}
+    keys = ("engineMs", "workerMs", "recvMs", "drawnMs", "ms")
+    split = {k: statistics.median(float(x[k]) for x in full) for k in keys}
+    slowest = [{k: round(float(x[k]), 1) for k in keys} for x in sorted(full, key=lambda x: -float(x["ms"]))[:3]]
     nat = statistics.median(native)
-    out = {"load_avg": load, "cpus": os.cpu_count(), "paper_split_median_ms": split,
+    out = {"load_avg": load, "cpus": os.cpu_count(), "paper_split_median_ms": split, "paper_slowest_ms": slowest,
            "paper": {"p95_ms": _p95(frame), "median_ms": statistics.median(frame),
                      "drawn_p95_ms": _p95(drawn), "drawn_median_ms": statistics.median(drawn),
                      "native_ms": nat, "native_p95_ms": _p95(native), "inputs": len(frame),
-                     "p95_over_native": _p95(frame) / nat, "drawn_p95_over_native": _p95(drawn) / nat},
+                     "p95_over_native": _p95(frame) / nat, "drawn_p95_over_native": _p95(drawn) / nat,
+                     "p95_over_native_p95": _p95(frame) / _p95(native),
+                     # each input's time over the native run timed right after it: a change of
+                     # the machine's speed between the two halves of the test cancels out
+                     "paired_ratio_p95": _p95([a / b for a, b in zip(frame, native)]),
+                     "paired_ratio_median": statistics.median(a / b for a, b in zip(frame, native)),
+                     "drawn_paired_ratio_p95": _p95([a / b for a, b in zip(drawn, native)]),
+                     "frame_ms": [round(x, 1) for x in frame], "native_each_ms": [round(x, 2) for x in native]},
            "preview": {"p95_ms": _p95(preview[2:]), "median_ms": statistics.median(preview[2:])},
            "first_plot_ms": {"median": statistics.median(first), "max": max(first)}}
     try:

@@ -524,6 +524,13 @@ function send(req) {
     dt: D.dt, buckets: D.run.buckets, metrics: D.metrics });
 }
 
+// a run drawn and measured: window.__ft.done, and an "ft:done" event for whoever waits on it
+// (the browser test waits so, without polling the page)
+function markDone(id) {
+  FT.done = id;
+  window.dispatchEvent(new CustomEvent("ft:done", { detail: id }));
+}
+
 function finish() {
   state.inFlight = null;
   if (state.pending) { const p = state.pending; state.pending = null; send(p); }
@@ -567,7 +574,7 @@ function onPlot(msg) {
       for (const id of ["command", "bound"]) $(id).classList.remove("stale");
       document.querySelectorAll(".plot").forEach((p) => p.classList.remove("stale"));
     }
-    if (f.kind === "preview") { FT.done = msg.id; finish(); }
+    if (f.kind === "preview") { markDone(msg.id); finish(); }
   });
 }
 
@@ -592,7 +599,7 @@ function onMetrics(msg) {
     $("metrics").replaceChildren(table);
     $("metrics").classList.remove("stale");
     FT.metrics = { id: msg.id, main: msg.main, compare: msg.compare };
-    FT.done = msg.id;
+    markDone(msg.id);
     finish();
   });
 }
