@@ -96,14 +96,37 @@ function bind(run) {
 }
 
 // a live run's arrays copied out of the module's memory (the next message reuses it), and the
-// run kept in the cache
+// run kept in the cache. The copies reuse the arrays of runs the cache let go (at the start of
+// the message after: nothing holds them then), so that a run does not hand the garbage
+// collector megabytes of fresh arrays.
+const POOL = new Map();  // length -> arrays free for reuse
+let RETIRED = [];        // runs the cache let go during the last message
+function recycle() {
+  for (const run of RETIRED) {
+    for (const k of ["e", "tau", "xc", "sig"]) {
+      const a = run[k];
+      if (!POOL.has(a.length)) POOL.set(a.length, []);
+      if (POOL.get(a.length).length < 8) POOL.get(a.length).push(a);
+    }
+  }
+  RETIRED = [];
+}
 function persist(run) {
   if (!run.live) return;
-  for (const k of ["e", "tau", "xc", "sig"]) run[k] = run[k].slice();
+  for (const k of ["e", "tau", "xc", "sig"]) {
+    const free = POOL.get(run[k].length);
+    const c = free && free.length ? free.pop() : new Float64Array(run[k].length);
+    c.set(run[k]);
+    run[k] = c;
+  }
   delete run.live;
   if (run.key) {
     cache.set(run.key, run);
-    while (cache.size > 4) cache.delete(cache.keys().next().value);
+    while (cache.size > 4) {
+      const old = cache.keys().next().value;
+      RETIRED.push(cache.get(old));
+      cache.delete(old);
+    }
   }
 }
 
@@ -226,25 +249,40 @@ function fft(re, im, inverse) {
   }
 }
 
-// |X_k|^2 of the DFT of real x, k = 0 .. floor(N/2) (Bluestein for any N)
-function powerSpectrum(x) {
-  const N = x.length;
+// What the spectra of one window length N share, computed once per N and kept (every full run
+// of the page has the same metrics window): the Bluestein chirp w, the FFT of its conjugate
+// filter b, the Hann window and the working arrays. A fresh set of large arrays per call would
+// hand the worker's garbage collector megabytes per run, and its pauses fall into later runs.
+let BLUE = null;
+function bluestein(N) {
+  if (BLUE && BLUE.N === N) return BLUE;
   let M = 1;
   while (M < 2 * N - 1) M <<= 1;
-  const wr = new Float64Array(N), wi = new Float64Array(N);
+  const wr = new Float64Array(N), wi = new Float64Array(N), hann = new Float64Array(N);
   for (let k = 0; k < N; k++) {
     const ang = Math.PI * ((k * k) % (2 * N)) / N;
     wr[k] = Math.cos(ang); wi[k] = -Math.sin(ang);
+    hann[k] = 0.5 - 0.5 * Math.cos(2 * Math.PI * k / (N - 1));
   }
-  const ar = new Float64Array(M), ai = new Float64Array(M), br = new Float64Array(M), bi = new Float64Array(M);
-  for (let k = 0; k < N; k++) { ar[k] = x[k] * wr[k]; ai[k] = x[k] * wi[k]; }
+  const br = new Float64Array(M), bi = new Float64Array(M);
   br[0] = wr[0]; bi[0] = -wi[0];
   for (let k = 1; k < N; k++) { br[k] = br[M - k] = wr[k]; bi[k] = bi[M - k] = -wi[k]; }
-  fft(ar, ai, false); fft(br, bi, false);
+  fft(br, bi, false);
+  BLUE = { N, M, wr, wi, br, bi, hann, ar: new Float64Array(M), ai: new Float64Array(M), x: new Float64Array(N),
+           P: new Float64Array(Math.floor(N / 2) + 1) };
+  return BLUE;
+}
+
+// |X_k|^2 of the DFT of real x (B.x, length B.N), k = 0 .. floor(N/2), into B.P (Bluestein
+// for any N)
+function powerSpectrum(B) {
+  const { N, M, wr, wi, br, bi, ar, ai, x, P } = B;
+  ar.fill(0); ai.fill(0);
+  for (let k = 0; k < N; k++) { ar[k] = x[k] * wr[k]; ai[k] = x[k] * wi[k]; }
+  fft(ar, ai, false);
   for (let k = 0; k < M; k++) { const r = ar[k] * br[k] - ai[k] * bi[k]; ai[k] = ar[k] * bi[k] + ai[k] * br[k]; ar[k] = r; }
   fft(ar, ai, true);
-  const H = Math.floor(N / 2) + 1, P = new Float64Array(H);
-  for (let k = 0; k < H; k++) {
+  for (let k = 0; k < P.length; k++) {
     const r = (ar[k] * wr[k] - ai[k] * wi[k]) / M, i = (ar[k] * wi[k] + ai[k] * wr[k]) / M;
     P[k] = r * r + i * i;
   }
@@ -254,16 +292,16 @@ function powerSpectrum(x) {
 function hfRms(tau, n, i0, i1, i, dt, cutoff) {
   const N = i1 - i0 + 1;
   if (N < 3) return 0;
-  const x = new Float64Array(N);
+  const B = bluestein(N), x = B.x, hann = B.hann;
   const first = tau[i0 * n + i], last = tau[i1 * n + i];
   let ww = 0;
   for (let k = 0; k < N; k++) {
     const ramp = k / (N - 1);
-    const w = 0.5 - 0.5 * Math.cos(2 * Math.PI * k / (N - 1));
+    const w = hann[k];
     ww += w * w;
     x[k] = (tau[(i0 + k) * n + i] - (first + (last - first) * ramp)) * w;
   }
-  const P = powerSpectrum(x);
+  const P = powerSpectrum(B);
   let power = 0;
   for (let k = 0; k < P.length; k++) {
     const f = k / (N * dt);
@@ -329,6 +367,7 @@ self.onmessage = async (ev) => {
     }
     if (m.type !== "run") return;
     const t0 = performance.now();
+    recycle();
     E.ftw_reset();
     const main = runJob(m.main);
     if (main.error) { self.postMessage({ type: "error", id: m.id, error: main.error }); return; }
