@@ -104,33 +104,26 @@ def _done(drv):
 
 
 def _act(drv, script, *args, wait=True):
-    """Run ``script`` (an input event) and wait until the page has drawn and measured the run it
-    started; returns the run's number."""
-    before = _js(drv, "return window.__ft.requested")
-    _js(drv, script, *args)
-    after = _js(drv, "return window.__ft.requested")
-    assert after > before, "the input started no run"
-    if wait:
-        _wait_done(drv, after)
-    return after
-
-
-def _wait_done(drv, run):
-    """Wait, inside the page, until run number ``run`` is drawn and measured: one script call
-    that listens for the page's "ft:done" event, so that the test's own round trips (Python,
-    chromedriver, the page's main thread) do not load the machine while the page runs (the
-    latency test measures it)."""
-    errors = drv.execute_async_script("""const [run, done] = [arguments[0], arguments[arguments.length - 1]];
-        const ft = window.__ft;
-        if (ft.errors.length || (ft.done || 0) >= run) return done(ft.errors);
-        const timer = setTimeout(() => { removeEventListener("ft:done", on); done(ft.errors.concat(["the page did not finish run " + run + " in time"])); }, 110e3);
-        const fail = setInterval(() => { if (ft.errors.length) { clearInterval(fail); clearTimeout(timer); removeEventListener("ft:done", on); done(ft.errors); } }, 250);
-        function on() {
-          if ((ft.done || 0) < run) return;
-          removeEventListener("ft:done", on); clearTimeout(timer); clearInterval(fail); done(ft.errors);
-        }
-        addEventListener("ft:done", on);""", run)
+    """Run ``script`` (an input event) and, with ``wait``, wait until the page has drawn and
+    measured the run it started; returns the run's number. The input and the wait are one
+    script call that listens for the page's "ft:done" event: no round trips of the test
+    (Python, chromedriver, the page's main thread) run beside the page's run, which the
+    latency test measures."""
+    got = drv.execute_async_script("""const done = arguments[arguments.length - 1];
+        const ft = window.__ft, before = ft.requested;
+        (function () { %s }).apply(null, Array.from(arguments).slice(0, -1));
+        const run = ft.requested;
+        if (!arguments[arguments.length - 2] || run <= before || ft.errors.length || (ft.done || 0) >= run)
+          return done([before, run, ft.errors]);
+        const timer = setTimeout(() => { stop(); done([before, run, ft.errors.concat(["the page did not finish run " + run + " in time"])]); }, 110e3);
+        const fail = setInterval(() => { if (ft.errors.length) { stop(); done([before, run, ft.errors]); } }, 250);
+        function stop() { removeEventListener("ft:done", on); clearTimeout(timer); clearInterval(fail); }
+        function on() { if ((ft.done || 0) >= run) { stop(); done([before, run, ft.errors]); } }
+        addEventListener("ft:done", on);""" % script, *args, bool(wait))
+    before, after, errors = got
     assert not errors, f"the page reported errors: {errors}"
+    assert after > before, "the input started no run"
+    return after
 
 
 def _type(drv, id_, text, wait=True):
