@@ -115,7 +115,8 @@ def _act(drv, script, *args, wait=True):
         const run = ft.requested;
         if (!arguments[arguments.length - 2] || run <= before || ft.errors.length || (ft.done || 0) >= run)
           return done([before, run, ft.errors]);
-        const timer = setTimeout(() => { stop(); done([before, run, ft.errors.concat(["the page did not finish run " + run + " in time"])]); }, 110e3);
+        const late = () => ft.errors.concat(["the page did not finish run " + run + " in time"]);
+        const timer = setTimeout(() => { stop(); done([before, run, late()]); }, 110e3);
         const fail = setInterval(() => { if (ft.errors.length) { stop(); done([before, run, ft.errors]); } }, 250);
         function stop() { removeEventListener("ft:done", on); clearTimeout(timer); clearInterval(fail); }
         function on() { if ((ft.done || 0) >= run) { stop(); done([before, run, ft.errors]); } }
@@ -328,7 +329,8 @@ def test_the_module_refuses_crafted_rows_the_page_never_sends(drv, paper_url):
         };
         function next() {
           if (k === cases.length) { w.terminate(); done(out); return; }
-          w.postMessage({ type: "run", id: k, main: cases[k][1], compare: null, full: false, dt: D.dt, buckets: D.run.buckets, metrics: D.metrics });
+          w.postMessage({ type: "run", id: k, main: cases[k][1], compare: null, full: false, dt: D.dt,
+                          buckets: D.run.buckets, metrics: D.metrics });
         }
         w.postMessage({ type: "init", wasm: "engine.wasm", grid: D.grid.file, rows: D.grid.rows, n: D.n });""")
     assert got == {"option": "an option code is outside the law's table",

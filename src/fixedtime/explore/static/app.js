@@ -403,13 +403,19 @@ const plotLayout = {};
 function seriesStyle(k) { return D.style.series[k % D.style.series.length]; }
 function cmpDash(name) { const d = D.style.controllers[name].dash; return d.length ? d : [6, 3]; }
 
+const dashed = (s) => !!(s.dash && s.dash.length);
+
 function makePlot(id, layoutKey, series, log, xmax) {
   const host = $(id);
   if (plots[id] && plotLayout[id] === layoutKey) return plots[id];
   if (plots[id]) plots[id].destroy();
   const width = Math.max(240, host.clientWidth);
   const opts = {
-    width, height: 210, legend: { live: false }, cursor: { drag: { x: true, y: false } },
+    width, height: 210,
+    // in the legend a solid line has a filled marker, a dashed one (the comparison; the
+    // report's line styles) a hollow, dashed one
+    legend: { live: false, markers: { dash: (u, i) => (dashed(u.series[i]) ? "dashed" : "solid"),
+                                      fill: (u, i) => (dashed(u.series[i]) ? "transparent" : u.series[i].stroke(u, i)) } }, cursor: { drag: { x: true, y: false } },
     scales: { x: { time: false, range: [0, xmax] }, y: log ? { distr: 3 } : {} },
     axes: [{ label: "t [s]", size: 36 }, log ? { size: 56, values: (u, ticks) => ticks.map((v) => (v == null ? "" : fmt(v, "e", 0))), filter: (u, ticks) => ticks.map((v) => (v != null && Math.abs(Math.log10(v) - Math.round(Math.log10(v))) < 1e-9 ? v : null)) }
       : { size: 56, values: (u, ticks) => ticks.map((v) => (v == null ? "" : Math.abs(v) >= 1e4 || (v !== 0 && Math.abs(v) < 1e-3) ? fmt(v, "e", 0) : String(+v.toPrecision(4)))) }],
