@@ -175,20 +175,12 @@ def _check_against(drv, plotted, which, cfg, n, atol=E_TOL):
 
 
 def _metric_reference(res):
-    w = ftm.clip_window(res, ftm.DEFAULT_WINDOW)
+    """The page's metric rows from fixedtime.metrics.summarize, the library's table of one run
+    (windowed metrics NaN where the window holds no sample of the run)."""
+    summ = ftm.summarize(res)
     out = []
     for _, key, _ in METRIC_ROWS:
-        if isinstance(key, float):
-            out.append(ftm.convergence_time(res, key))
-        elif key == "peak_tau":
-            out.append(ftm.peak_torque(res))
-        elif key == "effort":
-            out.append(ftm.control_effort(res))
-        elif key == "hf_rms":
-            out.append(ftm.high_frequency_rms(res, ftm.DEFAULT_CUTOFF, w))
-        else:
-            fn = {"rms_error": ftm.rms_error, "max_error": ftm.max_error, "tv_rate": ftm.total_variation_rate}[key]
-            out.append(fn(res, w))
+        out.append(summ["convergence_time"][repr(float(key))] if isinstance(key, float) else summ[key])
     return np.array(out, dtype=float)
 
 
@@ -271,6 +263,28 @@ def test_every_input_kind_reruns_as_simulate(drv, paper_url):
     _check_against(drv, p, "compare", ExploreConfig(controller="ctc", case=3), 2)
     legend = _js(drv, "return Array.from(document.querySelectorAll('#plot_error .u-legend .u-series')).map(e => e.textContent)")
     assert legend == ["joint 1", "joint 2", "ctc, joint 1", "ctc, joint 2"]  # only the lines that exist
+
+
+def test_runs_that_stop_early_report_as_simulate(drv, paper_url):
+    """A run that fails at its first step (a gain of 1e200: the torque is not finite) and one
+    that diverges at its first sample (noise of 1e6 rad on q): the status where they stopped,
+    the metrics as fixedtime.metrics.summarize gives them, nothing plotted past the stop."""
+    _open(drv, paper_url)
+    _type(drv, "gain_a1[0]", "1e200")
+    cfg = _cfg_now(gains={"a1[0]": 1e200})
+    res, _ = run_config(cfg)
+    assert res.status == "non-finite" and res.t_stop == 0.0
+    assert _js(drv, "return document.getElementById('status').textContent").endswith("non-finite at the first step (t = 0 s)")
+    _check_metrics(drv, res)
+    assert all(v is None for v in _plotted(drv)["main"]["e0"])
+    _type(drv, "gain_a1[0]", "1.6")
+    _type(drv, "noise_q", "1e6")
+    cfg = _cfg_now(noise_q=1e6)
+    res, _ = run_config(cfg)
+    assert res.status == "diverged" and res.t.size == 1
+    assert _js(drv, "return document.getElementById('status').textContent").endswith("diverged at t = 0.000 s")
+    _check_metrics(drv, res)
+    _check_against(drv, _plotted(drv), "main", cfg, 2)
 
 
 def test_errors_sit_beside_their_input_and_nothing_runs(drv, paper_url):

@@ -67,6 +67,15 @@ def test_anftsmc_rule_comes_from_its_dataclass():
     assert str(got.value) == str(ref.value)
 
 
+def test_a_gain_key_that_is_not_an_input_is_refused_by_name():
+    # "a1" is the dataclass field; the explorer's inputs are "a1[0]", "a1[1]" (one per joint):
+    # it was left out without a word, and the run used the default a1
+    with pytest.raises(ValueError, match=r"ftnsm has no gain input 'a1'; its inputs are .*a1\[0\], a1\[1\]"):
+        run_config(ExploreConfig(gains={"a1": [1e200, 1.7]}))
+    with pytest.raises(ValueError, match="ctc has no gain input 'alpha5'"):
+        run_config(ExploreConfig(controller="ctc", gains={"alpha5": 0.6}))
+
+
 def _independent(controller, settings, case=1, q0=None, scale=1.0, **kw):
     """The same run built directly from the library, not through the explorer."""
     s = paper.paper_case(case)

@@ -236,10 +236,18 @@ class ExploreConfig:
         return default_gains(self.controller, self.n_dof, self.base_gains())
 
     def gain_values(self) -> dict:
-        """{gain field: value} for make_controller: per-joint inputs joined into tuples."""
+        """{gain field: value} for make_controller: per-joint inputs joined into tuples. A key
+        that is not one of the controller's inputs (``a1`` where the inputs are ``a1[0]``,
+        ``a1[1]``) is refused by name, not left out."""
+        specs = self.gain_specs()
+        known = [s.key for s in specs]
+        unknown = [k for k in self.gains if k not in known]
+        if unknown:
+            raise ValueError(f"{self.controller} has no gain input {unknown[0]!r}; its inputs are "
+                             + ", ".join(known))
         vals = {**self.default_gains(), **self.gains}
         out = {}
-        for s in self.gain_specs():
+        for s in specs:
             v = vals[s.key]
             if s.joint is None:
                 out[s.gain] = v

@@ -568,7 +568,10 @@ function onPlot(msg) {
     FT.current = f.cfg; FT.compare = f.ccfg; FT.toml = gainsToml(f.cfg);
     const ok = msg.status === 0;
     const st = ["ok", "diverged", "non-finite"][msg.status] || `status ${msg.status}`;
-    let text = `run #${msg.id}: ${st}` + (ok ? "" : ` at t = ${((msg.keep - 1) * D.dt).toFixed(3)} s`) + (f.kind === "preview" ? ` (preview, ${(msg.N * D.dt).toFixed(1)} s)` : "");
+    // where a run stopped: its last kept sample, or its first step (nothing kept past the
+    // initial state: the simulator's "at the first step")
+    const where = msg.keep > 0 ? ` at t = ${((msg.keep - 1) * D.dt).toFixed(3)} s` : " at the first step (t = 0 s)";
+    let text = `run #${msg.id}: ${st}` + (ok ? "" : where) + (f.kind === "preview" ? ` (preview, ${(msg.N * D.dt).toFixed(1)} s)` : "");
     if (msg.cmpError) text += ` | comparison not run: ${msg.cmpError}`;
     else if (msg.cmpStatus !== null && msg.cmpStatus !== 0) text += ` | comparison ${["ok", "diverged", "non-finite"][msg.cmpStatus]}`;
     $("timing").textContent = `engine ${msg.engineMs.toFixed(1)} ms (WebAssembly), input to plot ${ms.toFixed(0)} ms`;

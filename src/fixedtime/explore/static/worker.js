@@ -326,7 +326,11 @@ function metrics(run, rows, dt, win, cutoff) {
         v[i] = !ok || last === keep - 1 ? Infinity : last < 0 ? 0 : (last + 1) * dt;
         continue;
       }
-      if (r.key === "peak_tau") { let m = 0; for (let k = 0; k < keep; k++) m = Math.max(m, Math.abs(run.tau[k * n + i])); v[i] = m; continue; }
+      if (r.key === "peak_tau") {  // a run that failed at its first step has no torque: NaN, as simulate's
+        let m = keep > 0 ? 0 : NaN;
+        for (let k = 0; k < keep; k++) m = Math.max(m, Math.abs(run.tau[k * n + i]));
+        v[i] = m; continue;
+      }
       if (r.key === "effort") {
         let s = 0;
         for (let k = 0; k + 1 < keep; k++) { const a = run.tau[k * n + i], b = run.tau[(k + 1) * n + i]; s += dt * (a * a + b * b) / 2; }
