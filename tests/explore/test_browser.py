@@ -242,6 +242,12 @@ def test_every_input_kind_reruns_as_simulate(drv, paper_url):
     _select(drv, "case", "3")
     cfg = cfg.with_(case=3)
     _check_against(drv, _plotted(drv), "main", cfg, 2)
+    # the disturbance scale: the worker rewrites the grid's disturbance column when it
+    # changes (and only then), so a change and the way back are each simulate's run
+    _type(drv, "disturbance_scale", "0.5")
+    _check_against(drv, _plotted(drv), "main", cfg.with_(disturbance_scale=0.5), 2)
+    _type(drv, "disturbance_scale", "1.0")
+    _check_against(drv, _plotted(drv), "main", cfg, 2)
     # a saturating, then a sampled and noisy run: there the last-bit differences of the two
     # libms grow as a 1-ulp change of q0 does (docs/explore.md: up to about 1e-4 rad)
     _type(drv, "torque_limit", "30")
@@ -432,6 +438,11 @@ def test_wasm_engine_equals_native_for_every_controller(drv, page, request):
         assert _js(drv, "return document.getElementById('command').value") == to_command(cfg)[0]
         if robot is not None and cls.name == "ftnsm":
             _check_metrics(drv, res)
+            # a robot's disturbance: none at scale 0, and back (the column rewritten each time)
+            for scale in (0.0, 2.0):
+                _type(drv, "disturbance_scale", str(scale))
+                _check_against(drv, _plotted(drv), "main", cfg.with_(disturbance_scale=scale), n)
+            _type(drv, "disturbance_scale", "1.0")
 
 
 # ---- latency ------------------------------------------------------------------------------------------
