@@ -271,6 +271,30 @@ def test_every_input_kind_reruns_as_simulate(drv, paper_url):
     assert legend == ["joint 1", "joint 2", "ctc, joint 1", "ctc, joint 2"]  # only the lines that exist
 
 
+def test_a_pinned_configuration_is_compared_as_simulate_runs_it(drv, paper_url):
+    """Pin the current configuration, change gains: the comparison is the pinned run (from the
+    worker's cache after its first run, and run again once the cache has let it go), the main
+    line the new one; both held to simulate."""
+    _open(drv, paper_url)
+    _act(drv, "document.getElementById('pin').click();")
+    pinned = _cfg_now()
+    assert _js(drv, "return document.getElementById('compare').value") == "pinned"
+    p = _plotted(drv)
+    _check_against(drv, p, "main", pinned, 2)
+    _check_against(drv, p, "compare", pinned, 2)
+    # more new runs than the cache holds (4): the pinned run is let go and run again, and the
+    # copies of later runs reuse the arrays of the runs let go
+    for k in range(7):
+        value = 0.651 + 0.01 * k
+        _type(drv, "gain_alpha5", f"{value:.3f}")
+        if k in (0, 6):
+            p = _plotted(drv)
+            _check_against(drv, p, "main", _cfg_now(gains={"alpha5": value}), 2)
+            _check_against(drv, p, "compare", pinned, 2)
+    legend = _js(drv, "return Array.from(document.querySelectorAll('#plot_error .u-legend .u-series')).map(e => e.textContent)")
+    assert legend == ["joint 1", "joint 2", "pinned ftnsm, joint 1", "pinned ftnsm, joint 2"]
+
+
 def test_runs_that_stop_early_report_as_simulate(drv, paper_url):
     """A run that fails at its first step (a gain of 1e200: the torque is not finite) and one
     that diverges at its first sample (noise of 1e6 rad on q): the status where they stopped,
