@@ -428,6 +428,33 @@ class _CancelledRace(logging.Filter):
                     or type(exc).__name__ == "FutureCancelledError")
 
 
+class _SchedulerGone(logging.Filter):
+    """In a worker of a local Dask cluster this process started: drops the worker's report
+    that a heartbeat could not reach the scheduler. That scheduler lives in this process and
+    closes only when the run ends (or this process is stopped: SIGTERM, Ctrl-C), so the report
+    is the race of a worker's periodic heartbeat with that close: a traceback on stderr after
+    the command's last line, not its output. Every other record of the worker passes."""
+
+    def filter(self, record):
+        return not str(record.msg).startswith("Failed to communicate with scheduler during heartbeat")
+
+
+def _quiet_heartbeat_plugin():
+    """A Dask worker plugin that installs :class:`_SchedulerGone` on the worker's logger (made
+    here, as Dask is an optional dependency; Dask pickles it by value)."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class QuietHeartbeat(WorkerPlugin):
+        name = "fixedtime-scheduler-gone"
+
+        def setup(self, worker):
+            log = logging.getLogger("distributed.worker")
+            if not any(isinstance(f, _SchedulerGone) for f in log.filters):
+                log.addFilter(_SchedulerGone())
+
+    return QuietHeartbeat()
+
+
 #: the port a bare host name means, per executor (Dask's scheduler, Ray's GCS)
 DEFAULT_PORTS = {"dask": 8786, "ray": 6379}
 #: how long a cluster's port may take to accept a connection before the address is reported [s]
@@ -589,6 +616,7 @@ def open_executor(name: str = "process", *, workers: int | None = None, address:
                                    processes=True, host="127.0.0.1", dashboard_address=None,
                                    silence_logs=logging.ERROR)
             client = Client(cluster)
+            client.register_plugin(_quiet_heartbeat_plugin())
         else:
             client = Client(address)
         quiet = _CancelledRace()

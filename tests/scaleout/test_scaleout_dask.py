@@ -3,8 +3,12 @@ the in-process computation, bit for bit; a worker killed mid-batch loses nothing
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 from _scaleout_helpers import KillOnce, assert_same_batch, batch_case, pid_alive
+from conftest import need
 
 from fixedtime import executors
 
@@ -52,3 +56,33 @@ def test_robustness_sweep_through_dask_equals_in_process(dask_executor):
         assert set(a) == set(b)
         for k in a:
             np.testing.assert_array_equal(np.asarray(a[k]), np.asarray(b[k]), err_msg=k)
+
+
+_HEARTBEAT_SCRIPT = '''
+import logging
+from fixedtime.executors import open_executor
+
+def report():
+    # what a worker logs when its heartbeat meets the scheduler closing, and another error
+    logging.getLogger("distributed.worker").error("Failed to communicate with scheduler during heartbeat.")
+    logging.getLogger("distributed.worker").error("another error of the worker")
+    return 1
+
+if __name__ == "__main__":
+    with open_executor("dask", workers=1) as ex:
+        print(ex.submit(report).result())
+'''
+
+
+def test_a_workers_heartbeat_meeting_the_closing_scheduler_is_not_printed(tmp_path):
+    # a SIGTERM test caught it once: the local cluster's scheduler closed while a worker's
+    # periodic heartbeat was on its way, and the worker printed a traceback after the
+    # command's last line. The workers of a cluster the executor starts drop that one report;
+    # their other errors still reach the command's stderr.
+    need("distributed", "dask")
+    script = tmp_path / "heartbeat.py"
+    script.write_text(_HEARTBEAT_SCRIPT)
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=180, cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout.strip() == "1", r.stderr
+    assert "another error of the worker" in r.stderr
+    assert "Failed to communicate with scheduler" not in r.stderr, r.stderr
