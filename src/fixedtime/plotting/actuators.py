@@ -37,28 +37,27 @@ def _steps(ax, t, y, **kw):
     ax.step(t, y, where="post", **kw)
 
 
-def figure_filter():
+def _step_response(row, step, label, title):
+    """A command step of ``step`` N m at the fifth tick through the stage ``row`` sets."""
     t = np.arange(40) * T
-    cmd = np.where(t >= 5 * T, 10.0, 0.0)[:, None]
-    out = trace(_row(command_filter_hz=100.0), T, np.zeros_like(cmd), cmd=cmd)["app"]
+    cmd = np.where(t >= 5 * T, step, 0.0)[:, None]
+    out = trace(row, T, np.zeros_like(cmd), cmd=cmd)["app"]
     fig, (ax,) = _fig()
     _steps(ax, t * 1e3, cmd[:, 0], label="command", color="0.5")
-    _steps(ax, t * 1e3, out[:, 0], label="after the 100 Hz filter (1 kHz)")
-    ax.set(xlabel="t [ms]", ylabel="tau [N m]", title="Command low-pass (libfranka's): 1 - 0.6141^k of a step")
+    _steps(ax, t * 1e3, out[:, 0], label=label)
+    ax.set(xlabel="t [ms]", ylabel="tau [N m]", title=title)
     ax.legend(fontsize=8)
     return fig
+
+
+def figure_filter():
+    return _step_response(_row(command_filter_hz=100.0), 10.0, "after the 100 Hz filter (1 kHz)",
+                          "Command low-pass (libfranka's): 1 - 0.6141^k of a step")
 
 
 def figure_rate_limit():
-    t = np.arange(40) * T
-    cmd = np.where(t >= 5 * T, 24.0, 0.0)[:, None]
-    out = trace(_row(rate_limit=1000.0), T, np.zeros_like(cmd), cmd=cmd)["app"]
-    fig, (ax,) = _fig()
-    _steps(ax, t * 1e3, cmd[:, 0], label="command", color="0.5")
-    _steps(ax, t * 1e3, out[:, 0], label="after the 1000 N m/s limit")
-    ax.set(xlabel="t [ms]", ylabel="tau [N m]", title="Torque-rate limit: a 24 N m step becomes a 1 N m per tick ramp")
-    ax.legend(fontsize=8)
-    return fig
+    return _step_response(_row(rate_limit=1000.0), 24.0, "after the 1000 N m/s limit",
+                          "Torque-rate limit: a 24 N m step becomes a 1 N m per tick ramp")
 
 
 def figure_packets():
