@@ -414,8 +414,14 @@ function makePlot(id, layoutKey, series, log, xmax) {
     width, height: 210,
     // in the legend a solid line has a filled marker, a dashed one (the comparison; the
     // report's line styles) a hollow, dashed one
-    legend: { live: false, markers: { dash: (u, i) => (dashed(u.series[i]) ? "dashed" : "solid"),
-                                      fill: (u, i) => (dashed(u.series[i]) ? "transparent" : u.series[i].stroke(u, i)) } }, cursor: { drag: { x: true, y: false } },
+    legend: {
+      live: false,
+      markers: {
+        dash: (u, i) => (dashed(u.series[i]) ? "dashed" : "solid"),
+        fill: (u, i) => (dashed(u.series[i]) ? "transparent" : u.series[i].stroke(u, i)),
+      },
+    },
+    cursor: { drag: { x: true, y: false } },
     scales: { x: { time: false, range: [0, xmax] }, y: log ? { distr: 3 } : {} },
     axes: [{ label: "t [s]", size: 36 }, log ? { size: 56, values: (u, ticks) => ticks.map((v) => (v == null ? "" : fmt(v, "e", 0))), filter: (u, ticks) => ticks.map((v) => (v != null && Math.abs(Math.log10(v) - Math.round(Math.log10(v))) < 1e-9 ? v : null)) }
       : { size: 56, values: (u, ticks) => ticks.map((v) => (v == null ? "" : Math.abs(v) >= 1e4 || (v !== 0 && Math.abs(v) < 1e-3) ? fmt(v, "e", 0) : String(+v.toPrecision(4)))) }],

@@ -10,10 +10,11 @@
  * grid) into buffers it asks for with ftw_alloc, calls ftw_run, and reads the
  * outputs back. The time grid is laid once per page (it is the same for every run
  * of the page's horizon, and for every shorter preview: rows 0 .. 2N of it) and kept
- * below the arena's floor (ftw_keep), so that a run writes only its own rows. Every check the Python extension makes before a run (families,
- * joint and state counts, row lengths, the plant rows' own check, the option codes
- * against the law's table, the law's prepare) is made here too: a row the page
- * could craft never reaches the loop unchecked. */
+ * below the arena's floor (ftw_keep), so that a run writes only its own rows. Every
+ * check the Python extension makes before a run (families, joint and state counts,
+ * row lengths, the plant rows' own check, the option codes against the law's table,
+ * the law's prepare) is made here too: a row the page could craft never reaches the
+ * loop unchecked. */
 #include <stddef.h>
 #include <stdint.h>
 
@@ -69,8 +70,9 @@ __attribute__((export_name("ftw_alloc"))) uintptr_t ftw_alloc(uint32_t bytes) {
  * then, in order: torque_limit (n), noise_q (n), noise_dq (n), plant row, model row,
  * gains row, option codes, q0 (n), dq0 (n), xc0 (nx).
  * grid: q_d, dq_d, ddq_d, d, each grid_rows x n (grid_rows >= 2N + 1: the rows of the
- * half-step grid from t0; a run of N steps reads the first 2N + 1 of each). out: q, dq, tau ((N + 1) x n each),
- * xc ((N + 1) x nx), sig (N + 1), then klast (1). Returns the status or an FTW_E_*. */
+ * half-step grid from t0; a run of N steps reads the first 2N + 1 of each).
+ * out: q, dq, tau ((N + 1) x n each), xc ((N + 1) x nx), sig (N + 1), then klast (1).
+ * Returns the status or an FTW_E_*. */
 __attribute__((export_name("ftw_run"))) int ftw_run(const double *spec, const double *grid, uint32_t grid_rows, double *out) {
     const ft_plant_family *plant, *model;
     const ft_law_family *law;
@@ -99,7 +101,8 @@ __attribute__((export_name("ftw_run"))) int ftw_run(const double *spec, const do
     if (plen != plant->param_size(n, 0) || mlen != model->param_size(n, 1) || glen != law->gains_size(n) ||
         olen != law->n_options)
         return FTW_E_SHAPE;
-    if (!(spec[5] >= 1 && spec[5] <= 1e8) || !(spec[7] > 0) || !(spec[9] >= 1) || !(spec[13] > 0))
+    if (!(spec[5] >= 1 && spec[5] <= 1e8) || !(spec[7] > 0) || !(spec[9] >= 1) || !(spec[13] > 0) ||
+        (double)grid_rows < 2.0 * spec[5] + 1.0)
         return FTW_E_SETTINGS;
     s.n = n;
     s.nx = nx;
@@ -161,7 +164,6 @@ __attribute__((export_name("ftw_run"))) int ftw_run(const double *spec, const do
     r.xc0 = p + 2 * n;
     r.seed = (ft_int)spec[14];
     S = (size_t)s.N + 1;
-    if ((size_t)grid_rows < 2 * (size_t)s.N + 1) return FTW_E_SETTINGS;
     G = (size_t)grid_rows * (size_t)n;
     g.q_d = grid;
     g.dq_d = grid + G;
