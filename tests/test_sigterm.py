@@ -152,3 +152,32 @@ def test_tune_ctrl_c_fails_the_trial_too(tmp_path):
     assert r.after == ["fixedtime tune: interrupted"], r.stderr
     assert "Traceback" not in r.stderr and r.leftover == []
     assert "RUNNING" not in _states(out / "study.db")
+
+
+_FINALIZER_SCRIPT = '''
+import signal, time
+from fixedtime._workers import install_sigterm_handler, Terminated
+install_sigterm_handler()
+
+class Finalized:
+    def __del__(self):
+        signal.raise_signal(signal.SIGTERM)  # the handler runs here, inside the finalizer
+
+try:
+    Finalized()
+    for _ in range(300):
+        time.sleep(0.01)
+    print("not stopped")
+except Terminated:
+    print("stopped")
+'''
+
+
+def test_a_sigterm_that_lands_in_a_finalizer_still_stops_the_command(tmp_path):
+    # test_reproduce[figure] caught it once: SIGTERM came while matplotlib ran a weakref
+    # callback, Python printed "Exception ignored in ..." for the handler's Terminated, and
+    # reproduce finished with exit 0. The signal is now given back to the main thread.
+    script = tmp_path / "finalizer.py"
+    script.write_text(_FINALIZER_SCRIPT)
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip() == "stopped" and r.stderr == "", (r.stdout, r.stderr)

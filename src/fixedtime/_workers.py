@@ -109,17 +109,42 @@ def install_sigterm_handler():
     the block ends (or at the next :func:`sigterm_allowed` inside it)."""
     if threading.current_thread() is not threading.main_thread():
         return None
-
-    def handler(signum, frame):
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
-        STOPPING.set()
-        if _defer["depth"] > 0:
-            _defer["pending"] = signum
-            return
-        raise Terminated(f"terminated by signal {signum}")
-
     _defer["pending"] = None
-    return signal.signal(signal.SIGTERM, handler)
+    if not getattr(sys.unraisablehook, "_fixedtime_terminated", False):
+        sys.unraisablehook = _unraisable_hook(sys.unraisablehook)
+    return signal.signal(signal.SIGTERM, _sigterm)
+
+
+def _sigterm(signum, frame):
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+    STOPPING.set()
+    if _defer["depth"] > 0:
+        _defer["pending"] = signum
+        return
+    raise Terminated(f"terminated by signal {signum}")
+
+
+def _unraisable_hook(previous):
+    """``sys.unraisablehook`` that gives a SIGTERM back when Python swallowed its
+    :class:`Terminated`: a signal handler runs wherever the main thread is, and where that
+    is a finalizer or a weakref callback (matplotlib's, say, while a figure is written)
+    Python prints "Exception ignored in ..." and goes on, so the command would finish as if
+    never told to stop. The hook prints nothing for it, puts the handler back and delivers
+    the signal to the main thread again a moment later, from another thread (delivered
+    here, it could land inside this hook); another swallowed delivery repeats this. Every
+    other unraisable exception goes to ``previous``."""
+
+    def hook(unraisable):
+        if not isinstance(unraisable.exc_value, Terminated):
+            previous(unraisable)
+            return
+        import _thread
+
+        signal.signal(signal.SIGTERM, _sigterm)
+        threading.Timer(0.01, _thread.interrupt_main, (signal.SIGTERM,)).start()
+
+    hook._fixedtime_terminated = True
+    return hook
 
 
 def _raise_pending():
